@@ -1,0 +1,33 @@
+# Every target works as the first command on a fresh clone: the virtual environment at
+# .venv is created from the project's own pyproject.toml when it is missing.
+PY      := .venv/bin/python
+STAMP   := .venv/.installed
+
+.PHONY: test bench fracture-map max-stress-curve clean venv
+
+venv: $(STAMP)
+
+$(STAMP): pyproject.toml
+	test -x $(PY) || python3 -m venv .venv
+	$(PY) -m pip install --quiet --upgrade pip
+	$(PY) -m pip install --quiet -e '.[test]'
+	touch $(STAMP)
+
+test: $(STAMP)
+	$(PY) -m pytest -q
+
+bench: $(STAMP)
+	$(PY) -m bench.run
+
+fracture-map: $(STAMP)
+	$(PY) -m sweep run studies/fracture_map.toml --out results/fracture_map.nc
+	$(PY) -m sweep plot results/fracture_map.nc --out results/fracture_map.png
+
+max-stress-curve: $(STAMP)
+	$(PY) -m sweep run studies/max_stress_curve.toml --out results/max_stress_curve.nc
+	$(PY) -m sweep plot results/max_stress_curve.nc --out results/max_stress_curve.png
+
+# Drops the numba caches too: edits in one kernel file can leave a stale cached caller.
+clean:
+	find . -path ./.venv -prune -o -name __pycache__ -type d -print | xargs rm -rf
+	rm -rf results .pytest_cache
