@@ -124,6 +124,99 @@ class Scene:
         return Scene(**kw)
 
 
-def run_scene(scene: Scene) -> dict:
-    """Solve one scene; returns the observables as a flat dict (the ``--json`` keys)."""
-    raise NotImplementedError("kernels.solver is being written")
+STATUS_WORDS = {0: "ok", 1: "domain", 2: "max_steps", 3: "t_max", 4: "step_underflow", 5: "linear_solve"}
+STATUS_MESSAGES = {
+    0: "settled at equilibrium",
+    1: "a state left the model's domain (J <= 1) and no smaller step helped",
+    2: "step budget exhausted before the scene settled",
+    3: "did not settle before t_max",
+    4: "step size underflow",
+    5: "singular linear system in the implicit step",
+}
+
+# Defaults measured in docs/numerics.md: cells and internal tolerance that deliver scene.rtol.
+DEFAULT_CELLS = 100
+TOL_FACTOR = 1.0
+SETTLE = 1e-5
+T_MAX = 1e6
+MAX_STEPS = 2_000_000
+
+
+def resolve(scene: Scene):
+    """(method code, cells, internal tolerance) for a scene."""
+    from kernels.solve import M_HEUN, M_ROS2
+
+    method = "rosenbrock" if scene.method == "auto" else scene.method
+    code = {"rosenbrock": M_ROS2, "explicit": M_HEUN}[method]
+    cells = scene.cells or DEFAULT_CELLS
+    return method, code, cells, scene.rtol * TOL_FACTOR
+
+
+def run_scene(scene: Scene, trace_rows: int = 0) -> dict:
+    """Solve one scene; returns the observables as a flat dict (the ``--json`` keys).
+
+    ``trace_rows`` > 0 also returns ``trace``: per accepted step t, a, F_d, phi_s, max_r s_t,
+    mu_s, capped (at most that many rows).  No fields are stored otherwise.
+    """
+    from kernels import grid, solve
+    from kernels.laws import a_eq as a_eq_fn
+
+    method, code, cells, tol = resolve(scene)
+    w, al, ch = scene.omega_ratio, scene.alpha, scene.chi
+    a0 = a_eq_fn(scene.mu0, w, al, ch)
+    aeq = a_eq_fn(scene.mu, w, al, ch)
+    R_f = grid.reference_faces(cells, scene.grid)
+    dvref, Rc = grid.geometry(R_f)
+    v = grid.uniform_state(R_f, a0 ** 3)
+    order = np.argsort(np.asarray(scene.times, dtype=float), kind="stable")
+    times = np.asarray(scene.times, dtype=float)[order]
+    a_at = np.full(times.shape, np.nan)
+    trace = np.zeros((trace_rows, solve.NTRACE_COLS))
+    obs = np.zeros(solve.NOBS)
+    work = np.zeros((8, cells))
+    vec = np.zeros((solve.NVEC, cells))
+    surf = np.zeros(8)
+    tmp = np.zeros(2)
+    h0 = 1e-14
+    t0 = time.perf_counter()
+    status = solve.solve_scene(code, v, dvref, Rc, w, al, ch, scene.beta, scene.mu, scene.fd_star, a0, aeq,
+                               tol, h0, T_MAX, MAX_STEPS, SETTLE, times, a_at, trace, obs, work, vec, surf, tmp)
+    wall = time.perf_counter() - t0
+    a_at_out = np.empty_like(a_at)
+    a_at_out[order] = a_at
+    nan2none = lambda x: None if not np.isfinite(x) else float(x)  # noqa: E731
+    out = {
+        "a0": float(a0),
+        "a_eq": float(aeq),
+        "a_final": float(obs[solve.O_A_FINAL]),
+        "t_final": float(obs[solve.O_T_FINAL]),
+        "max_s_theta": float(obs[solve.O_MAX_ST]),
+        "t_max_s_theta": float(obs[solve.O_T_MAX]),
+        "r_max_s_theta": float(obs[solve.O_R_MAX]),
+        "max_at_surface": bool(obs[solve.O_MAX_AT_SURFACE] > 0.5),
+        "t_crossover": nan2none(obs[solve.O_T_CROSS]),
+        "t50": nan2none(obs[solve.O_T50]),
+        "t90": nan2none(obs[solve.O_T90]),
+        "t99": nan2none(obs[solve.O_T99]),
+        "a_at": [nan2none(x) for x in a_at_out],
+        "fd_initial": float(obs[solve.O_FD0]),
+        "fd_max": float(obs[solve.O_FD_MAX]),
+        "steps": int(obs[solve.O_STEPS]),
+        "rejected": int(obs[solve.O_REJECT]),
+        "rhs_evals": int(obs[solve.O_RHS]),
+        "wall_s": wall,
+        "method": method,
+        "cells": cells,
+        "grid": scene.grid,
+        "status": STATUS_WORDS.get(int(status), "error"),
+        "status_code": int(status),
+        "message": STATUS_MESSAGES.get(int(status), f"status {status}"),
+    }
+    if trace_rows:
+        out["trace"] = trace[: int(obs[solve.O_NTRACE])].copy()
+    return out
+
+
+def run_batch(scenes) -> list:
+    """Run several scenes in one call (one result dict each, in order)."""
+    return [run_scene(s) for s in scenes]

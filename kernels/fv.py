@@ -1,0 +1,159 @@
+"""Finite-volume discretisation of fluid conservation in cumulative-volume variables.
+
+State: v[i] = r**3/3 at the outer material face of cell i (i = 0..N-1; v[N-1] = a**3/3).
+Each cell keeps its solid volume dvref[i] exactly, so solid is conserved by construction, and
+    dv[i]/dt = -Q[i],   Q = -r**2 k(phi) dmu/dr   (eq:phi_law in Lagrangian form, eq:darcy)
+is the fluid volume flux (per steradian) out through face i.  Mechanical equilibrium
+(eq:equilibrium) enters only through differences of mu between neighbouring cells, so Q[i]
+depends on v[i-1], v[i], v[i+1] and the Jacobian is tridiagonal.
+
+Cell index diagram (faces are where v lives):
+    centre |-- cell 0 --|-- cell 1 --| ... |-- cell N-1 --| surface (r = a)
+          v=0         v[0]         v[1]  v[N-2]         v[N-1]
+"""
+import math
+
+from numba import njit
+
+from .laws import osmotic_pressure, permeability_J, surface_J
+
+THIRD = 1.0 / 3.0
+
+
+@njit(cache=True)
+def cell_states(v, dvref, Rc, w, alpha, chi, beta, J, rc, lnr, m, g, k, st):
+    """Cell J, centre radius, s_r - Pi, s_r - s_t, k and s_t   (eq:J_to_u, eq:sigprime, eq:PiMix_nondim).
+
+    Returns 0, or 1 if some J is not > 1 (the state is outside the model's domain).
+    """
+    n = v.shape[0]
+    vlo = 0.0
+    for i in range(n):
+        vhi = v[i]
+        Ji = (vhi - vlo) / dvref[i]
+        if not (Ji > 1.0 and Ji < 1e300):
+            return 1
+        r_c = (1.5 * (vlo + vhi)) ** THIRD
+        lam_t = r_c / Rc[i]
+        lam_r = Ji / (lam_t * lam_t)
+        sr = (lam_r * lam_r - 1.0) / Ji
+        stt = (lam_t * lam_t - 1.0) / Ji
+        J[i] = Ji
+        rc[i] = r_c
+        lnr[i] = math.log(r_c)
+        m[i] = sr - osmotic_pressure(Ji, w, alpha, chi)
+        g[i] = sr - stt
+        k[i] = permeability_J(Ji, beta)
+        st[i] = stt
+        vlo = vhi
+    return 0
+
+
+@njit(cache=True)
+def surface_flux(mu_s, a, J_N, rc_N, lnr_N, m_N, g_N, k_N, w, alpha, chi, beta, Js_guess, out):
+    """Outward flux Q through r = a for surface chemical potential mu_s   (eq:sigrstar, eq:mustar).
+
+    The surface state J_s solves s_r(J_s, a) - Pi(J_s) = mu_s; mu just inside is
+    m_N - sigma_r(r_N) with sigma_r(r_N) = int_{r_N}^a 2 (s_r - s_t)/r dr (trapezoid in ln r).
+    Writes out[0] = J_s and returns Q.
+    """
+    Js = surface_J(a, mu_s, w, alpha, chi, Js_guess)
+    lam_r = Js / (a * a)
+    g_s = (lam_r * lam_r - a * a) / Js
+    dmu = mu_s - m_N + (g_N + g_s) * (math.log(a) - lnr_N)
+    kf = 0.5 * (k_N + permeability_J(Js, beta))
+    out[0] = Js
+    return -a * a * kf * dmu / (a - rc_N)
+
+
+@njit(cache=True)
+def interior_fluxes(v, rc, lnr, m, g, k, Q):
+    """Q[i] through face i between cells i and i+1 (i = 0..N-2)   (eq:equilibrium, eq:darcy)."""
+    n = v.shape[0]
+    for i in range(n - 1):
+        dmu = m[i + 1] - m[i] + (g[i] + g[i + 1]) * (lnr[i + 1] - lnr[i])
+        rf2 = (3.0 * v[i]) ** (2.0 * THIRD)
+        kf = 0.5 * (k[i] + k[i + 1])
+        Q[i] = -rf2 * kf * dmu / (rc[i + 1] - rc[i])
+
+
+@njit(cache=True)
+def rhs(v, dvref, Rc, w, alpha, chi, beta, mu_star, fd_star, work, surf, dvdt):
+    """dv/dt = -Q with the evaporation limit F_d <= F_d*   (eq:phi_law; appendix Evaporation-limited drying).
+
+    The surface sees max(mu_star, mu_d(t)); the outflow a^2 F_d is then min(Q(mu_star), a^2 F_d*).
+    work: (8, N) scratch; surf: [F_free, capped, J_s(free), a] (surf[2] is also the Newton guess).
+    Returns 0, or 1 if the state is outside the domain (some J <= 1).
+    """
+    n = v.shape[0]
+    J = work[0]
+    rc = work[1]
+    lnr = work[2]
+    m = work[3]
+    g = work[4]
+    k = work[5]
+    st = work[6]
+    Q = work[7]
+    if cell_states(v, dvref, Rc, w, alpha, chi, beta, J, rc, lnr, m, g, k, st) != 0:
+        return 1
+    interior_fluxes(v, rc, lnr, m, g, k, Q)
+    a = (3.0 * v[n - 1]) ** THIRD
+    tmp = surf[4:5]
+    Qs = surface_flux(mu_star, a, J[n - 1], rc[n - 1], lnr[n - 1], m[n - 1], g[n - 1], k[n - 1],
+                      w, alpha, chi, beta, surf[2], tmp)
+    surf[2] = tmp[0]
+    surf[0] = Qs / (a * a)
+    surf[3] = a
+    if Qs > a * a * fd_star:
+        Qs = a * a * fd_star
+        surf[1] = 1.0
+    else:
+        surf[1] = 0.0
+    Q[n - 1] = Qs
+    for i in range(n):
+        dvdt[i] = -Q[i]
+    return 0
+
+
+@njit(cache=True)
+def capped_surface_mu(a, fd_star, mu_star, J_N, rc_N, lnr_N, m_N, g_N, k_N, w, alpha, chi, beta, Js_guess, out):
+    """mu_d > mu_star at which the outflow equals a^2 F_d*   (appendix Evaporation-limited drying).
+
+    Called only when the free outflow exceeds the limit.  The flux falls as mu_s rises (drying
+    slows as the surface is wetter); Illinois regula falsi on the bracket [mu_star, hi].
+    Writes out[0] = J_s and returns mu_d.
+    """
+    target = a * a * fd_star
+    lo = mu_star
+    flo = surface_flux(lo, a, J_N, rc_N, lnr_N, m_N, g_N, k_N, w, alpha, chi, beta, Js_guess, out) - target
+    step = max(1.0, abs(m_N - mu_star))
+    hi = mu_star + step
+    fhi = surface_flux(hi, a, J_N, rc_N, lnr_N, m_N, g_N, k_N, w, alpha, chi, beta, out[0], out) - target
+    it = 0
+    while fhi > 0.0 and it < 60:
+        lo = hi
+        flo = fhi
+        step *= 2.0
+        hi = mu_star + step
+        fhi = surface_flux(hi, a, J_N, rc_N, lnr_N, m_N, g_N, k_N, w, alpha, chi, beta, out[0], out) - target
+        it += 1
+    side = 0
+    x = hi
+    for _ in range(200):
+        x = (lo * fhi - hi * flo) / (fhi - flo)
+        fx = surface_flux(x, a, J_N, rc_N, lnr_N, m_N, g_N, k_N, w, alpha, chi, beta, out[0], out) - target
+        if abs(fx) <= 1e-13 * target or abs(hi - lo) <= 1e-15 * (abs(lo) + abs(hi)):
+            break
+        if fx > 0.0:
+            lo = x
+            flo = fx
+            if side == 1:
+                fhi *= 0.5
+            side = 1
+        else:
+            hi = x
+            fhi = fx
+            if side == -1:
+                flo *= 0.5
+            side = -1
+    return x

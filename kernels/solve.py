@@ -1,0 +1,308 @@
+"""The whole time loop of one scene, compiled end to end (nopython mode).
+
+Adaptive steps from an embedded error estimate; the explicit baseline is also capped at its
+stability limit.  The crossover time (the evaporation limit ceasing to bind) is located as an
+event: the step that crosses it is shortened by regula falsi so that a step ends on it.
+Integer status codes; ``sweep`` turns them into messages.
+"""
+import math
+
+import numpy as np
+from numba import njit
+
+from .fv import rhs
+from .jacobian import fd_jacobian
+from .observe import hermite, hermite_crossing, max_cell_stress, surface_state
+from .steppers import error_norm, heun_step, ros2_step
+from .tridiag import gershgorin_radius
+
+# methods
+M_ROS2 = 0
+M_HEUN = 1
+
+# status codes
+S_OK = 0
+S_DOMAIN = 1      # a state left the model's domain (J <= 1) and no smaller step helped
+S_MAXSTEPS = 2
+S_TMAX = 3        # did not settle before t_max
+S_HMIN = 4        # step size underflow
+S_LINEAR = 5
+
+# observable slots in obs
+O_A_FINAL, O_T_FINAL, O_MAX_ST, O_T_MAX, O_R_MAX, O_T_CROSS, O_T50, O_T90, O_T99 = 0, 1, 2, 3, 4, 5, 6, 7, 8
+O_STEPS, O_RHS, O_REJECT, O_CAPPED, O_MAX_SURF, O_MAX_CELLS, O_JACS, O_FD0, O_FD_MAX, O_NTRACE = (
+    9, 10, 11, 12, 13, 14, 15, 16, 17, 18)
+O_MAX_AT_SURFACE = 19
+NOBS = 24
+
+# trace columns
+T_T, T_A, T_FD, T_PHI_S, T_MAX_ST, T_MU_S, T_CAPPED = 0, 1, 2, 3, 4, 5, 6
+NTRACE_COLS = 7
+
+NVEC = 20
+
+
+@njit(cache=True)
+def _observe(t, v, f, a, capped, surf, mu_star, fd_star, work, w, alpha, chi, beta, tmp, obs, trace):
+    """Update running observables at an accepted state (work/surf from rhs at this state)."""
+    n = v.shape[0]
+    Js, mu_s = surface_state(a, capped, surf[2], mu_star, fd_star, work, w, alpha, chi, beta, tmp)
+    st_surf = (a * a - 1.0) / Js
+    st_cell, ic = max_cell_stress(work)
+    fd = -f[n - 1] / (a * a)
+    if st_surf > obs[O_MAX_SURF]:
+        obs[O_MAX_SURF] = st_surf
+    if st_cell > obs[O_MAX_CELLS]:
+        obs[O_MAX_CELLS] = st_cell
+    m = st_surf
+    r = a
+    at_surface = 1.0
+    if st_cell > st_surf:
+        m = st_cell
+        r = work[1, ic]
+        at_surface = 0.0
+    if m > obs[O_MAX_ST]:
+        obs[O_MAX_ST] = m
+        obs[O_T_MAX] = t
+        obs[O_R_MAX] = r
+        obs[O_MAX_AT_SURFACE] = at_surface
+    if fd > obs[O_FD_MAX]:
+        obs[O_FD_MAX] = fd
+    k = int(obs[O_NTRACE])
+    if k < trace.shape[0]:
+        trace[k, T_T] = t
+        trace[k, T_A] = a
+        trace[k, T_FD] = fd
+        trace[k, T_PHI_S] = 1.0 - 1.0 / Js
+        trace[k, T_MAX_ST] = m
+        trace[k, T_MU_S] = mu_s
+        trace[k, T_CAPPED] = capped
+        obs[O_NTRACE] = k + 1
+
+
+@njit(cache=True)
+def _settled(v, dvref, a, a0, a_eq, settle):
+    """|a - a_eq| and max |J - J_eq| within settle of their initial distances."""
+    if abs(a - a_eq) > settle * abs(a0 - a_eq):
+        return False
+    Jeq = a_eq * a_eq * a_eq
+    J0 = a0 * a0 * a0
+    lim = settle * abs(J0 - Jeq)
+    vlo = 0.0
+    for i in range(v.shape[0]):
+        J = (v[i] - vlo) / dvref[i]
+        if abs(J - Jeq) > lim:
+            return False
+        vlo = v[i]
+    return True
+
+
+@njit(cache=True)
+def solve_scene(method, v, dvref, Rc, w, alpha, chi, beta, mu_star, fd_star, a0, a_eq,
+                tol, h0, t_max, max_steps, settle, times, a_at, trace, obs, work, vec, surf, tmp):
+    """Integrate one scene from the state v (overwritten with the final state) until it settles.
+
+    times (sorted) -> a_at; trace (rows, 7) filled while rows last; obs (NOBS,) observables.
+    work (8, N), vec (NVEC, N), surf (8,), tmp (2,) are scratch.  Returns a status code.
+    """
+    n = v.shape[0]
+    f0 = vec[0]
+    k1 = vec[1]
+    k2 = vec[2]
+    y2 = vec[3]
+    vnew = vec[4]
+    fnew = vec[5]
+    errv = vec[6]
+    lo = vec[7]
+    di = vec[8]
+    up = vec[9]
+    mlo = vec[10]
+    mdi = vec[11]
+    mup = vec[12]
+    c = vec[13]
+    d = vec[14]
+    delta = vec[15]
+    vp = vec[16]
+    fp = vec[17]
+    vbest = vec[18]
+    fbest = vec[19]
+
+    for i in range(NOBS):
+        obs[i] = 0.0
+    obs[O_MAX_ST] = -math.inf
+    obs[O_MAX_SURF] = -math.inf
+    obs[O_MAX_CELLS] = -math.inf
+    obs[O_FD_MAX] = -math.inf
+    obs[O_T_CROSS] = math.nan
+    obs[O_T50] = math.nan
+    obs[O_T90] = math.nan
+    obs[O_T99] = math.nan
+    fracs = (0.5, 0.9, 0.99)
+    nfr = 0  # fractions found so far
+    it_times = 0
+    while it_times < times.shape[0] and times[it_times] <= 0.0:
+        a_at[it_times] = a0
+        it_times += 1
+    t_need = times[times.shape[0] - 1] if times.shape[0] > 0 else 0.0
+    surf[2] = 2.0
+    nrhs = 0
+    if rhs(v, dvref, Rc, w, alpha, chi, beta, mu_star, fd_star, work, surf, f0) != 0:
+        return S_DOMAIN
+    nrhs += 1
+    t = 0.0
+    a = surf[3]
+    capped = surf[1]
+    c_old = surf[0] - fd_star
+    if capped > 0.5:
+        obs[O_CAPPED] = 1.0
+    _observe(t, v, f0, a, capped, surf, mu_star, fd_star, work, w, alpha, chi, beta, tmp, obs, trace)
+    obs[O_FD0] = -f0[n - 1] / (a * a)
+    h = h0
+    steps = 0
+    rejects = 0
+    njac = 0
+    status = S_OK
+    need_jac = True
+    surf_guess = surf[2]
+    while True:
+        if steps >= max_steps:
+            status = S_MAXSTEPS
+            break
+        if t >= t_max:
+            status = S_TMAX
+            break
+        if h < 1e-300 or h < 1e-14 * t:
+            status = S_HMIN
+            break
+        # ---- Jacobian (ROS2 every step; Heun for its stability limit)
+        if need_jac:
+            st = fd_jacobian(v, f0, dvref, Rc, w, alpha, chi, beta, mu_star, fd_star, work, surf,
+                             delta, vp, fp, lo, di, up)
+            nrhs += 3
+            njac += 1
+            if st != 0:
+                status = S_DOMAIN
+                break
+            need_jac = False
+        if method == M_HEUN:
+            h_stab = 0.9 * 2.0 / gershgorin_radius(lo, di, up)
+            if h > h_stab:
+                h = h_stab
+        if t + h > t_max:
+            h = t_max - t
+        # ---- trial step
+        surf[2] = surf_guess
+        if method == M_ROS2:
+            st = ros2_step(v, f0, h, lo, di, up, dvref, Rc, w, alpha, chi, beta, mu_star, fd_star, work,
+                           surf, mlo, mdi, mup, c, d, k1, k2, y2, vnew, errv)
+        else:
+            st = heun_step(v, f0, h, dvref, Rc, w, alpha, chi, beta, mu_star, fd_star, work, surf,
+                           y2, k2, vnew, errv)
+        nrhs += 1
+        if st == S_LINEAR:
+            status = S_LINEAR
+            break
+        err = math.inf
+        if st == 0:
+            err = error_norm(errv, vnew, dvref, tol)
+        if err <= 1.0:
+            surf[2] = surf_guess
+            st = rhs(vnew, dvref, Rc, w, alpha, chi, beta, mu_star, fd_star, work, surf, fnew)
+            nrhs += 1
+            if st != 0:
+                err = math.inf
+        if not (err <= 1.0):
+            rejects += 1
+            h *= 0.25 if err == math.inf else max(0.2, 0.9 / math.sqrt(err))
+            continue
+        h_used = h
+        c_new = surf[0] - fd_star
+        # ---- event: the evaporation limit stops binding inside this step
+        if capped > 0.5 and surf[1] < 0.5:
+            hlo = 0.0
+            hhi = h
+            clo = c_old
+            chi_ = c_new
+            side = 0
+            for _ in range(40):
+                he = (hlo * chi_ - hhi * clo) / (chi_ - clo)
+                surf[2] = surf_guess
+                if method == M_ROS2:
+                    st = ros2_step(v, f0, he, lo, di, up, dvref, Rc, w, alpha, chi, beta, mu_star, fd_star,
+                                   work, surf, mlo, mdi, mup, c, d, k1, k2, y2, vbest, errv)
+                else:
+                    st = heun_step(v, f0, he, dvref, Rc, w, alpha, chi, beta, mu_star, fd_star, work, surf,
+                                   y2, k2, vbest, errv)
+                nrhs += 1
+                if st != 0:
+                    break
+                surf[2] = surf_guess
+                st = rhs(vbest, dvref, Rc, w, alpha, chi, beta, mu_star, fd_star, work, surf, fbest)
+                nrhs += 1
+                if st != 0:
+                    break
+                ce = surf[0] - fd_star
+                h_used = he
+                for i in range(n):
+                    vnew[i] = vbest[i]
+                    fnew[i] = fbest[i]
+                c_new = ce
+                if abs(ce) <= 1e-10 * fd_star or (hhi - hlo) <= 1e-10 * h:
+                    break
+                if ce > 0.0:
+                    hlo = he
+                    clo = ce
+                    if side == 1:
+                        chi_ *= 0.5
+                    side = 1
+                else:
+                    hhi = he
+                    chi_ = ce
+                    if side == -1:
+                        clo *= 0.5
+                    side = -1
+            if st != 0:
+                status = S_DOMAIN
+                break
+            obs[O_T_CROSS] = t + h_used
+            surf[1] = 0.0  # the state on the event is taken as released
+        # ---- accept
+        a_new = surf[3]
+        t_new = t + h_used
+        da_old = f0[n - 1] / (a * a)
+        da_new = fnew[n - 1] / (a_new * a_new)
+        while it_times < times.shape[0] and times[it_times] <= t_new:
+            a_at[it_times] = hermite(t, t_new, a, a_new, da_old, da_new, times[it_times])
+            it_times += 1
+        while nfr < 3:
+            target = a0 + fracs[nfr] * (a_eq - a0)
+            if (a_new - target) * (a_eq - a0) >= 0.0:
+                obs[O_T50 + nfr] = hermite_crossing(t, t_new, a, a_new, da_old, da_new, target)
+                nfr += 1
+            else:
+                break
+        for i in range(n):
+            v[i] = vnew[i]
+            f0[i] = fnew[i]
+        t = t_new
+        a = a_new
+        capped = surf[1]
+        if capped > 0.5:
+            obs[O_CAPPED] = 1.0
+        c_old = c_new
+        surf_guess = surf[2]
+        steps += 1
+        _observe(t, v, f0, a, capped, surf, mu_star, fd_star, work, w, alpha, chi, beta, tmp, obs, trace)
+        surf[2] = surf_guess
+        need_jac = True
+        if capped < 0.5 and t >= t_need and nfr == 3 and _settled(v, dvref, a, a0, a_eq, settle):
+            break
+        fac = 4.0 if err == 0.0 else min(4.0, max(0.2, 0.9 / math.sqrt(err)))
+        h = h_used * fac if h_used < h else h * fac
+    obs[O_A_FINAL] = a
+    obs[O_T_FINAL] = t
+    obs[O_STEPS] = steps
+    obs[O_RHS] = nrhs
+    obs[O_REJECT] = rejects
+    obs[O_JACS] = njac
+    return status

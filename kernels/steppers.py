@@ -1,0 +1,89 @@
+"""One time step of each integrator, over caller-allocated arrays.
+
+* ``ros2_step``: the second-order L-stable Rosenbrock method ROS2 (Verwer, Spee, Blom &
+  Hundsdorfer, SIAM J. Sci. Comput. 20, 1999), gamma = 1 + 1/sqrt(2), with a first-order
+  embedded solution for the error estimate.  Order 2 holds for any approximation of the
+  Jacobian (W-method property), so the finite-difference tridiagonal Jacobian is enough.
+* ``heun_step``: explicit Heun (RK2) with embedded Euler: the baseline, run at its stability
+  limit h <= 2/rho (rho: Gershgorin bound of the tridiagonal Jacobian).
+"""
+import math
+
+from numba import njit
+
+from .fv import rhs
+from .tridiag import thomas_factor, thomas_solve
+
+GAMMA_ROS2 = 1.0 + 1.0 / math.sqrt(2.0)
+
+
+@njit(cache=True)
+def ros2_step(v, f0, h, lo, di, up, dvref, Rc, w, alpha, chi, beta, mu_star, fd_star, work, surf,
+              mlo, mdi, mup, c, d, k1, k2, y2, vnew, errv):
+    """ROS2: (I - g h A) k1 = f(y); (I - g h A) k2 = f(y + h k1) - 2 k1; y+ = y + h(3 k1 + k2)/2.
+
+    errv = y+ - (y + h k1).  Returns 0, 1 (stage outside the domain) or 5 (singular matrix).
+    """
+    n = v.shape[0]
+    gh = GAMMA_ROS2 * h
+    for i in range(n):
+        mlo[i] = -gh * lo[i]
+        mdi[i] = 1.0 - gh * di[i]
+        mup[i] = -gh * up[i]
+    if thomas_factor(mlo, mdi, mup, c, d) != 0:
+        return 5
+    thomas_solve(mlo, c, d, f0, k1)
+    for i in range(n):
+        y2[i] = v[i] + h * k1[i]
+    if rhs(y2, dvref, Rc, w, alpha, chi, beta, mu_star, fd_star, work, surf, k2) != 0:
+        return 1
+    for i in range(n):
+        k2[i] -= 2.0 * k1[i]
+    thomas_solve(mlo, c, d, k2, k2)
+    for i in range(n):
+        vnew[i] = v[i] + h * (1.5 * k1[i] + 0.5 * k2[i])
+        errv[i] = 0.5 * h * (k1[i] + k2[i])
+    return 0
+
+
+@njit(cache=True)
+def heun_step(v, f0, h, dvref, Rc, w, alpha, chi, beta, mu_star, fd_star, work, surf, y2, f2, vnew, errv):
+    """Heun: y+ = y + h (f(y) + f(y + h f(y)))/2; errv = y+ - (y + h f(y)).  Returns 0 or 1."""
+    n = v.shape[0]
+    for i in range(n):
+        y2[i] = v[i] + h * f0[i]
+    if rhs(y2, dvref, Rc, w, alpha, chi, beta, mu_star, fd_star, work, surf, f2) != 0:
+        return 1
+    for i in range(n):
+        vnew[i] = v[i] + 0.5 * h * (f0[i] + f2[i])
+        errv[i] = 0.5 * h * (f2[i] - f0[i])
+    return 0
+
+
+@njit(cache=True)
+def error_norm(errv, vnew, dvref, tol):
+    """Max over cells of |error of J| / (tol (J - 1)), and of the radius a relative to tol.
+
+    J-differences of the face volumes: the error that matters for the stresses and for phi.
+    Returns inf if the new state leaves the domain (some J <= 1).
+    """
+    n = vnew.shape[0]
+    e_prev = 0.0
+    v_prev = 0.0
+    mx = 0.0
+    for i in range(n):
+        Jn = (vnew[i] - v_prev) / dvref[i]
+        if not (Jn > 1.0):
+            return math.inf
+        eJ = abs(errv[i] - e_prev) / dvref[i]
+        r = eJ / (tol * (Jn - 1.0))
+        if r > mx:
+            mx = r
+        e_prev = errv[i]
+        v_prev = vnew[i]
+    ea = abs(errv[n - 1]) / (3.0 * tol * vnew[n - 1])  # relative error of a = (3v)^(1/3)
+    if ea > mx:
+        mx = ea
+    if mx != mx:
+        return math.inf
+    return mx
