@@ -1,0 +1,144 @@
+"""Crash-safe checkpoint of finished scenes: ``RESULT.nc.partial/``.
+
+One writer (the client process) holds an exclusive ``flock`` on ``lock``.  ``study.json`` is
+written once, atomically (temp file, fsync, ``os.replace``, fsync of the directory).
+``results.jsonl`` gets one JSON line per finished scene, ``{"i": flat index, "r": run_scene
+dict}``, appended and fsync'd after every task, so a SIGKILL at any moment loses at most the
+line being written; a torn last line is dropped (and truncated away) on resume.  Floats are
+written by ``json`` with ``repr`` precision and ``Infinity``/``NaN`` literals, so numbers come
+back bit for bit.
+"""
+from __future__ import annotations
+
+import fcntl
+import json
+import os
+from pathlib import Path
+
+
+class CheckpointError(RuntimeError):
+    pass
+
+
+def fsync_dir(path) -> None:
+    fd = os.open(path, os.O_RDONLY)
+    try:
+        os.fsync(fd)
+    finally:
+        os.close(fd)
+
+
+def atomic_write_bytes(path, data: bytes) -> None:
+    path = Path(path)
+    tmp = path.with_name(f".{path.name}.tmp{os.getpid()}")
+    with open(tmp, "wb") as f:
+        f.write(data)
+        f.flush()
+        os.fsync(f.fileno())
+    os.replace(tmp, path)
+    fsync_dir(path.parent)
+
+
+def partial_dir(out) -> Path:
+    out = Path(out)
+    return out.with_name(out.name + ".partial")
+
+
+class Checkpoint:
+    """Open (or create) the checkpoint of ``out``; use as a context manager."""
+
+    def __init__(self, out, header: dict, resume: bool, restart: bool):
+        self.dir = partial_dir(out)
+        self.header = header
+        self.records: dict[int, dict] = {}
+        exists = (self.dir / "study.json").exists()
+        self.dir.mkdir(parents=True, exist_ok=True)
+        self._lock = open(self.dir / "lock", "w")
+        try:
+            fcntl.flock(self._lock, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            self._lock.close()
+            raise CheckpointError(f"{self.dir} is locked: another `sweep run` is writing this result") from None
+        try:
+            if exists and not (resume or restart):
+                n = self._count_lines()
+                raise CheckpointError(
+                    f"{self.dir} holds a checkpoint ({n} finished scenes) from an earlier run: pass --resume to "
+                    "reuse it, or --restart to discard it")
+            if exists and resume:
+                old = json.loads((self.dir / "study.json").read_text())
+                if old.get("study_hash") != header["study_hash"]:
+                    raise CheckpointError(
+                        f"cannot resume: {self.dir} was made by a different study (hash {old.get('study_hash')} "
+                        f"from {old.get('study_file')!r}; this study hashes to {header['study_hash']}). "
+                        "The study changed since that run; use --restart to discard the old checkpoint, or "
+                        "choose another --out")
+                self.old_header = old
+                self._load()
+            else:
+                self.old_header = None
+                for name in ("results.jsonl", "study.json"):
+                    (self.dir / name).unlink(missing_ok=True)
+                atomic_write_bytes(self.dir / "study.json", json.dumps(header, indent=1).encode())
+            self._f = open(self.dir / "results.jsonl", "ab")
+            fsync_dir(self.dir)
+        except BaseException:
+            self._lock.close()
+            raise
+
+    def _count_lines(self) -> int:
+        p = self.dir / "results.jsonl"
+        return p.read_bytes().count(b"\n") if p.exists() else 0
+
+    def _load(self) -> None:
+        p = self.dir / "results.jsonl"
+        if not p.exists():
+            return
+        data = p.read_bytes()
+        good = 0
+        lines = data.split(b"\n")
+        for k, line in enumerate(lines):
+            last = k == len(lines) - 1
+            if last:
+                # Text after the final newline is a torn write (SIGKILL mid-line): drop it.
+                break
+            try:
+                rec = json.loads(line)
+                self.records[int(rec["i"])] = rec["r"]
+            except (ValueError, KeyError, TypeError) as e:
+                raise CheckpointError(f"{p}: line {k + 1} is corrupt ({e}); use --restart") from None
+            good += len(line) + 1
+        if good != len(data):
+            with open(p, "r+b") as f:
+                f.truncate(good)
+                f.flush()
+                os.fsync(f.fileno())
+
+    def append(self, pairs) -> None:
+        """Record finished scenes [(flat index, result dict), ...] durably."""
+        buf = b"".join(json.dumps({"i": i, "r": r}, allow_nan=True).encode() + b"\n" for i, r in pairs)
+        self._f.write(buf)
+        self._f.flush()
+        os.fsync(self._f.fileno())
+        for i, r in pairs:
+            self.records[i] = r
+
+    def close(self) -> None:
+        self._f.close()
+        self._lock.close()
+
+    def remove(self) -> None:
+        for name in ("results.jsonl", "study.json", "lock"):
+            (self.dir / name).unlink(missing_ok=True)
+        try:
+            self.dir.rmdir()
+        except OSError:
+            pass
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        if not self._f.closed:
+            self.close()
+        return False

@@ -1,0 +1,183 @@
+"""Finished scenes -> one labelled ``xarray.Dataset`` -> netCDF (netCDF4 engine, atomic write).
+
+Dimensions are the study's axes, in file order.  Fixed numeric scene parameters become scalar
+coordinates.  Units, long names and equation labels come from ``sweep.meta`` only.
+"""
+from __future__ import annotations
+
+import datetime as _dt
+import json
+import os
+import subprocess
+from importlib import metadata as _md
+from pathlib import Path
+
+import numpy as np
+import xarray as xr
+
+from . import meta
+from .checkpoint import fsync_dir
+
+FLOAT_FILL = np.nan
+INT_FILL = -1
+
+
+def package_version() -> str:
+    try:
+        return _md.version("gelsweep")
+    except _md.PackageNotFoundError:
+        return "unknown"
+
+
+def git_commit() -> str:
+    root = Path(__file__).resolve().parent.parent
+    try:
+        out = subprocess.run(["git", "-C", str(root), "describe", "--always", "--dirty", "--abbrev=40"],
+                             capture_output=True, text=True, timeout=10)
+    except (OSError, subprocess.SubprocessError):
+        return "unknown"
+    return out.stdout.strip() if out.returncode == 0 and out.stdout.strip() else "unknown"
+
+
+def provenance() -> dict:
+    import numba
+
+    return {"package_version": package_version(), "git_commit": git_commit(), "numba_version": numba.__version__}
+
+
+def _col(study, records, key, dtype, fill):
+    shape = study.shape
+    n = int(np.prod(shape))
+    if dtype == "str":
+        arr = np.array([str(records[i].get(key) or "") for i in range(n)], dtype=object)
+    else:
+        arr = np.full(n, fill, dtype=dtype)
+        for i in range(n):
+            v = records[i].get(key)
+            if v is not None:
+                arr[i] = v
+    return arr.reshape(shape)
+
+
+def build_dataset(study, records: dict, info: dict) -> xr.Dataset:
+    """``records``: flat index -> run_scene dict, complete.  ``info``: history, executor, provenance."""
+    n = int(np.prod(study.shape))
+    missing = [i for i in range(n) if i not in records]
+    if missing:
+        raise ValueError(f"{len(missing)} of {n} scenes have no result (first: {missing[0]})")
+    dims = list(study.axes)
+    coords = {}
+    for name, values in study.axes.items():
+        dt = meta.PARAMETERS[name].dtype
+        arr = np.array(values, dtype=object if dt == "str" else dt)
+        coords[name] = (name, arr, meta.attrs_of(name))
+    for name, v in study.fixed.items():
+        if name in ("times", "method", "grid") or v is None:
+            continue
+        coords[name] = ((), np.array(v, dtype=meta.PARAMETERS[name].dtype), meta.attrs_of(name))
+    times = tuple(study.fixed.get("times") or ())
+    if times:
+        coords["time"] = ("time", np.array(times, dtype="f8"), meta.attrs_of("time"))
+
+    data = {}
+    for name in study.observables:
+        if name == "a_at":
+            arr = np.full(study.shape + (len(times),), FLOAT_FILL)
+            flat = arr.reshape(n, len(times))
+            for i in range(n):
+                a = records[i].get("a_at")
+                if a is not None and len(a) == len(times):
+                    flat[i] = [np.nan if x is None else x for x in a]
+            data[name] = (dims + ["time"], arr, meta.attrs_of(name))
+        else:
+            dt = meta.OBSERVABLES[name].dtype
+            data[name] = (dims, _col(study, records, name, dt, FLOAT_FILL if dt == "f8" else INT_FILL),
+                          meta.attrs_of(name))
+    for key in ("status_code", "message", "wall_s", "steps", "rejected", "rhs_evals", "cells", "method", "grid"):
+        name = meta.RENAMED.get(key, key)
+        v = meta.BOOKKEEPING[name]
+        fill = FLOAT_FILL if v.dtype == "f8" else INT_FILL
+        data[name] = (dims, _col(study, records, key, v.dtype, fill), meta.attrs_of(name))
+    words = dict(meta.STATUS_WORDS)
+    for i in range(n):
+        c, w = records[i].get("status_code"), records[i].get("status")
+        if c is not None and w:
+            words.setdefault(int(c), str(w).replace(" ", "_"))
+    st = data["status"][2]
+    st["flag_values"] = np.array(sorted(words), dtype="i8")
+    st["flag_meanings"] = " ".join(words[k] for k in sorted(words))
+    ds = xr.Dataset(data, coords=coords)
+
+    if study.scales is not None:
+        sc = study.scales
+        w = ds["omega_ratio"]
+        stress = (sc["kB"] * sc["T"] / sc["Omega_f"]) * w
+        tau = sc["eta"] * sc["a_d"] ** 2 * (sc["Omega_f"] / w) / (sc["k0"] * sc["kB"] * sc["T"])
+        ds["stress_scale"] = stress.reset_coords(drop=True).assign_attrs(meta.attrs_of("stress_scale"))
+        ds["tau"] = tau.reset_coords(drop=True).assign_attrs(meta.attrs_of("tau"))
+        factor = {"stress": ds["stress_scale"], "time": ds["tau"], "length": sc["a_d"],
+                  "flux": sc["a_d"] / ds["tau"]}
+        for name in study.observables:
+            kind = meta.OBSERVABLES[name].twin
+            if kind is None:
+                continue
+            suffix, _ = meta.TWIN[kind]
+            twin = (ds[name] * factor[kind]).transpose(*ds[name].dims)
+            ds[name + suffix] = twin.assign_attrs(meta.attrs_of(name + suffix))
+
+    now = _dt.datetime.now(_dt.timezone.utc).replace(microsecond=0).isoformat()
+    fixed_plain = {k: (list(v) if isinstance(v, tuple) else v) for k, v in study.fixed.items()}
+    cells_attr = study.fixed.get("cells")
+    if "cells" in study.axes:
+        cells_attr = ", ".join(str(c) for c in study.axes["cells"]) + (" (refinement pair)" if study.refine else "")
+    attrs = {
+        "title": study.title,
+        "Conventions": "CF-1.8",
+        "source": "gelsweep: Bertrand et al. (2016) poromechanical gel-sphere model, sweep.scene.run_scene",
+        "history": f"{now} {info.get('command', 'sweep run')}",
+        "references": meta.PAPER + ("\n" + meta.GONG if study.fracture else ""),
+        "comment": study.description,
+        "study_file": study.path,
+        "study_hash": study.hash,
+        "study_toml": study.text,
+        "plot_kind": study.kind,
+        "method": str(study.fixed.get("method", "axis")),
+        "grid": str(study.fixed.get("grid", "axis")),
+        "tolerance": study.fixed["rtol"] if "rtol" in study.fixed else "axis",
+        "cells": "auto (chosen from rtol)" if cells_attr is None else cells_attr,
+        "refine": int(study.refine),
+        "scene_fixed": json.dumps(fixed_plain, allow_nan=True),
+        "creation_time": now,
+        "executor": info.get("executor", ""),
+        "scenes": n,
+        "failed_scenes": int((ds["status"] != 0).sum()),
+    }
+    attrs.update(provenance())
+    if study.scales is not None:
+        for k, v in study.scales.items():
+            attrs[f"scale_{k}"] = v
+    if study.fracture is not None:
+        attrs["fracture_stresses_pa"] = np.array(study.fracture["stresses_pa"], dtype="f8")
+        attrs["fracture_source"] = study.fracture["source"]
+    ds.attrs = attrs
+    return ds
+
+
+def write_atomic(ds: xr.Dataset, out) -> None:
+    """Write ``out`` as temp file + fsync + ``os.replace``: readers see the old file or the new one."""
+    out = Path(out)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    tmp = out.with_name(f".{out.name}.tmp{os.getpid()}")
+    try:
+        ds.to_netcdf(tmp, engine="netcdf4")
+        fd = os.open(tmp, os.O_RDONLY)
+        try:
+            os.fsync(fd)
+        finally:
+            os.close(fd)
+        os.replace(tmp, out)
+        fsync_dir(out.parent)
+    finally:
+        if tmp.exists():
+            tmp.unlink()
+

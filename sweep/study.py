@@ -1,0 +1,330 @@
+"""Declarative studies: a TOML file -> a validated grid of ``Scene`` objects.
+
+Layout of a study file (every key is checked; unknown keys are errors)::
+
+    [study]       title, kind ("fracture_map" | "max_stress_curve" | "grid"), description,
+                  observables (list, default all), batch (scenes per task)
+    [scene]       fixed physical parameters: mu0, mu, fd_star, beta, omega_ratio, alpha, chi, times
+    [tolerance]   rtol, cells, method, grid, refine (true: also run cells*2, adds a `cells` axis)
+    [axes]        NAME = [v1, v2, ...]                      explicit values
+                  NAME = {start, stop, num, spacing}        spacing "linear" (default) or "log"
+                  NAME = {start, stop, per_decade}          log-spaced on the lattice 10**(k/per_decade)
+                  any table form may add  extra = [values]  (e.g. extra = [inf] for free drying)
+    [scales]      a_d [m], k0 [m^2], eta [Pa s], T [K], Omega_f [m^3], kB [J/K, optional], source
+    [fracture]    stresses_pa = [...], source
+
+Every grid point is built as a ``Scene`` before anything runs, so an invalid point is refused
+up front with a message naming the study key.
+"""
+from __future__ import annotations
+
+import difflib
+import hashlib
+import itertools
+import json
+import math
+import tomllib
+from dataclasses import dataclass, field, fields
+from pathlib import Path
+
+import numpy as np
+
+from . import meta
+from .scene import Scene, SceneError
+
+SCENE_FIELDS = tuple(f.name for f in fields(Scene))
+PHYSICAL = ("mu0", "mu", "fd_star", "beta", "omega_ratio", "alpha", "chi", "times")
+NUMERICAL = ("rtol", "cells", "method", "grid")
+AXIS_PARAMS = tuple(p for p in SCENE_FIELDS if p != "times")
+KINDS = ("fracture_map", "max_stress_curve", "grid")
+SECTIONS = {
+    "study": ("title", "kind", "description", "observables", "batch"),
+    "scene": PHYSICAL,
+    "tolerance": NUMERICAL + ("refine",),
+    "axes": AXIS_PARAMS,
+    "scales": ("a_d", "k0", "eta", "T", "Omega_f", "kB", "source"),
+    "fracture": ("stresses_pa", "source"),
+}
+AXIS_KEYS = ("start", "stop", "num", "per_decade", "spacing", "extra", "values")
+SCALE_UNITS = {"a_d": "m", "k0": "m^2", "eta": "Pa s", "T": "K", "Omega_f": "m^3", "kB": "J/K"}
+DEFAULT_BATCH = 16
+
+
+class StudyError(ValueError):
+    """Invalid study file; the message names the offending key."""
+
+
+@dataclass
+class Study:
+    path: str
+    text: str
+    title: str
+    kind: str
+    description: str
+    fixed: dict                     # every Scene field not swept -> value
+    axes: dict                      # name -> tuple of values, in file order (dims of the result)
+    observables: tuple
+    batch: int
+    scales: dict | None
+    fracture: dict | None
+    refine: bool
+    scenes: list = field(repr=False)   # flat, C order over the axes
+
+    @property
+    def shape(self):
+        return tuple(len(v) for v in self.axes.values())
+
+    def normalised(self) -> dict:
+        """Everything that defines the study, fully resolved (defaults filled in, axes expanded)."""
+        return {
+            "title": self.title, "kind": self.kind, "fixed": _plain(self.fixed),
+            "axes": {k: _plain(list(v)) for k, v in self.axes.items()},
+            "observables": list(self.observables), "scales": self.scales, "fracture": self.fracture,
+            "refine": self.refine,
+        }
+
+    @property
+    def hash(self) -> str:
+        blob = json.dumps(self.normalised(), sort_keys=True, allow_nan=True, separators=(",", ":"))
+        return hashlib.sha256(blob.encode()).hexdigest()[:16]
+
+
+def _plain(x):
+    if isinstance(x, dict):
+        return {k: _plain(v) for k, v in x.items()}
+    if isinstance(x, (list, tuple)):
+        return [_plain(v) for v in x]
+    if isinstance(x, (np.floating, np.integer)):
+        return x.item()
+    return x
+
+
+def _unknown(where: str, keys, allowed):
+    for k in keys:
+        if k not in allowed:
+            near = difflib.get_close_matches(k, allowed, n=1)
+            hint = f" (did you mean {near[0]!r}?)" if near else ""
+            raise StudyError(f"unknown key {where}{k!r}{hint}; allowed: {', '.join(allowed)}")
+
+
+def _number(key, v, integer=False):
+    if isinstance(v, bool) or not isinstance(v, (int, float)):
+        raise StudyError(f"{key} must be a number, got {v!r}")
+    if isinstance(v, float) and math.isnan(v):
+        raise StudyError(f"{key} must be a number, got nan")
+    if integer:
+        if v != int(v) or math.isinf(v):
+            raise StudyError(f"{key} must be a whole number, got {v!r}")
+        return int(v)
+    return float(v)
+
+
+def expand_axis(name: str, spec) -> tuple:
+    key = f"axes.{name}"
+    if isinstance(spec, list):
+        values = list(spec)
+    elif isinstance(spec, dict):
+        _unknown(key + ".", spec, AXIS_KEYS)
+        extra = spec.get("extra", [])
+        if not isinstance(extra, list):
+            raise StudyError(f"{key}.extra must be a list, got {extra!r}")
+        if "values" in spec:
+            if set(spec) - {"values", "extra"}:
+                raise StudyError(f"{key}: 'values' cannot be combined with {sorted(set(spec) - {'values', 'extra'})}")
+            values = list(spec["values"]) if isinstance(spec["values"], list) else None
+            if values is None:
+                raise StudyError(f"{key}.values must be a list, got {spec['values']!r}")
+        else:
+            for k in ("start", "stop"):
+                if k not in spec:
+                    raise StudyError(f"{key} needs '{k}' (or give a list of values)")
+            start = _number(f"{key}.start", spec["start"])
+            stop = _number(f"{key}.stop", spec["stop"])
+            if "per_decade" in spec:
+                if "num" in spec or spec.get("spacing", "log") != "log":
+                    raise StudyError(f"{key}: per_decade means log spacing; do not combine it with num or spacing")
+                pd = _number(f"{key}.per_decade", spec["per_decade"], integer=True)
+                if pd < 1:
+                    raise StudyError(f"{key}.per_decade must be >= 1, got {pd}")
+                if not (start > 0 and stop > 0 and math.isfinite(start) and math.isfinite(stop)):
+                    raise StudyError(f"{key}: log spacing needs 0 < start, stop < inf, got {start!r}, {stop!r}")
+                ks = []
+                for k, v in (("start", start), ("stop", stop)):
+                    x = math.log10(v) * pd
+                    if abs(x - round(x)) > 1e-9:
+                        raise StudyError(f"{key}.{k} = {v!r} is not on the lattice 10**(k/{pd}); "
+                                         "use start/stop/num with spacing = \"log\" instead")
+                    ks.append(round(x))
+                if ks[1] < ks[0]:
+                    raise StudyError(f"{key}: stop must be >= start")
+                # Integer exponents k/pd give exact decades (10.0**3 == 1000.0).
+                values = [10.0 ** (k // pd) if k % pd == 0 else 10.0 ** (k / pd) for k in range(ks[0], ks[1] + 1)]
+            else:
+                if "num" not in spec:
+                    raise StudyError(f"{key} needs 'num' or 'per_decade'")
+                num = _number(f"{key}.num", spec["num"], integer=True)
+                if num < 1:
+                    raise StudyError(f"{key}.num must be >= 1, got {num}")
+                spacing = spec.get("spacing", "linear")
+                if spacing == "linear":
+                    values = list(np.linspace(start, stop, num))
+                elif spacing == "log":
+                    if not (start > 0 and stop > 0):
+                        raise StudyError(f"{key}: log spacing needs start, stop > 0, got {start!r}, {stop!r}")
+                    values = list(np.geomspace(start, stop, num))
+                else:
+                    raise StudyError(f"{key}.spacing must be \"linear\" or \"log\", got {spacing!r}")
+                values = [float(v) for v in values]
+        values = values + list(extra)
+    else:
+        raise StudyError(f"{key} must be a list of values or a table (start/stop/num...), got {spec!r}")
+    if not values:
+        raise StudyError(f"{key} is empty: an axis needs at least one value")
+    out = []
+    for i, v in enumerate(values):
+        if name in ("method", "grid"):
+            if not isinstance(v, str):
+                raise StudyError(f"{key}[{i}] must be a string, got {v!r}")
+            out.append(v)
+        else:
+            out.append(_number(f"{key}[{i}]", v, integer=(name == "cells")))
+    if len(set(out)) != len(out):
+        dup = sorted({v for v in out if out.count(v) > 1}, key=str)
+        raise StudyError(f"{key} has repeated values {dup}: coordinates must be unique")
+    if name not in ("method", "grid"):
+        out.sort()
+    return tuple(out)
+
+
+def load_study(path) -> Study:
+    path = Path(path)
+    try:
+        text = path.read_text()
+    except OSError as e:
+        raise StudyError(f"cannot read study file {str(path)!r}: {e.strerror}") from None
+    try:
+        doc = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as e:
+        raise StudyError(f"{path}: not valid TOML: {e}") from None
+    return parse_study(doc, text=text, path=str(path))
+
+
+def parse_study(doc: dict, text: str = "", path: str = "<string>") -> Study:
+    _unknown("", doc, tuple(SECTIONS))
+    for sec, allowed in SECTIONS.items():
+        if sec in doc:
+            if not isinstance(doc[sec], dict):
+                raise StudyError(f"{sec!r} must be a table [{sec}]")
+            _unknown(f"{sec}.", doc[sec], allowed)
+    st = doc.get("study", {})
+    if "title" not in st or not isinstance(st["title"], str):
+        raise StudyError("study.title is required (a string)")
+    kind = st.get("kind", "grid")
+    if kind not in KINDS:
+        raise StudyError(f"study.kind = {kind!r} is not one of {', '.join(KINDS)}")
+    batch = _number("study.batch", st.get("batch", DEFAULT_BATCH), integer=True)
+    if not 1 <= batch <= 1024:
+        raise StudyError(f"study.batch = {batch} is outside the allowed range [1, 1024]")
+    all_obs = tuple(meta.OBSERVABLES)
+    obs = st.get("observables", [o for o in all_obs if o != "a_at"])
+    if not isinstance(obs, list) or not obs:
+        raise StudyError("study.observables must be a non-empty list of names")
+    for o in obs:
+        if o not in all_obs:
+            near = difflib.get_close_matches(str(o), all_obs, n=1)
+            hint = f" (did you mean {near[0]!r}?)" if near else ""
+            raise StudyError(f"study.observables: unknown observable {o!r}{hint}; known: {', '.join(all_obs)}")
+
+    axes_doc = doc.get("axes", {})
+    if not axes_doc:
+        raise StudyError("[axes] is required and needs at least one axis")
+    scene_doc = dict(doc.get("scene", {}))
+    tol = dict(doc.get("tolerance", {}))
+    refine = tol.pop("refine", False)
+    if not isinstance(refine, bool):
+        raise StudyError(f"tolerance.refine must be true or false, got {refine!r}")
+    for sec, d in (("scene", scene_doc), ("tolerance", tol)):
+        for k in d:
+            if k in axes_doc:
+                raise StudyError(f"{sec}.{k} is also an axis (axes.{k}): give it in one place only")
+    axes = {name: expand_axis(name, spec) for name, spec in axes_doc.items()}
+
+    defaults = Scene()
+    fixed = {f: getattr(defaults, f) for f in SCENE_FIELDS if f not in axes}
+    for sec, d in (("scene", scene_doc), ("tolerance", tol)):
+        for k, v in d.items():
+            if k == "times":
+                if not isinstance(v, list):
+                    raise StudyError(f"scene.times must be a list of numbers, got {v!r}")
+                v = tuple(_number(f"scene.times[{i}]", t) for i, t in enumerate(v))
+            elif k in ("method", "grid"):
+                if not isinstance(v, str):
+                    raise StudyError(f"{sec}.{k} must be a string, got {v!r}")
+            else:
+                v = _number(f"{sec}.{k}", v, integer=(k == "cells"))
+            fixed[k] = v
+    if refine:
+        if "cells" in axes:
+            raise StudyError("tolerance.refine needs a fixed tolerance.cells, but cells is an axis")
+        if fixed.get("cells") is None:
+            raise StudyError("tolerance.refine = true needs tolerance.cells (the pair runs cells and 2*cells)")
+        axes["cells"] = (fixed["cells"], 2 * fixed["cells"])
+        del fixed["cells"]
+    if "a_at" in obs and not fixed.get("times"):
+        raise StudyError("study.observables lists a_at but scene.times is empty")
+
+    # Fixed parameters alone, then each axis value alone: errors name the study key.
+    try:
+        base = Scene(**fixed, **{k: v[0] for k, v in axes.items()})
+    except SceneError as e:
+        raise StudyError(f"[scene]/[tolerance]: {e}") from None
+    for name, values in axes.items():
+        for i, v in enumerate(values):
+            try:
+                base.replace(**{name: v})
+            except SceneError as e:
+                raise StudyError(f"axes.{name}[{i}] = {v!r}: {e}") from None
+    scenes = []
+    names = list(axes)
+    for point in itertools.product(*axes.values()):
+        kw = dict(zip(names, point))
+        try:
+            scenes.append(Scene(**fixed, **kw))
+        except SceneError as e:
+            where = ", ".join(f"{k}={v!r}" for k, v in kw.items())
+            raise StudyError(f"grid point ({where}) of [axes]: {e}") from None
+
+    scales = None
+    if "scales" in doc:
+        sd = dict(doc["scales"])
+        src = sd.pop("source", "")
+        scales = {}
+        for k in ("a_d", "k0", "eta", "T", "Omega_f"):
+            if k not in sd:
+                raise StudyError(f"scales.{k} is required when [scales] is given ({SCALE_UNITS[k]})")
+        for k, v in sd.items():
+            v = _number(f"scales.{k}", v)
+            if not (v > 0 and math.isfinite(v)):
+                raise StudyError(f"scales.{k} = {v!r} must be finite and > 0 ({SCALE_UNITS[k]})")
+            scales[k] = v
+        scales.setdefault("kB", meta.BOLTZMANN)
+        scales["source"] = str(src)
+    fracture = None
+    if "fracture" in doc:
+        fd = doc["fracture"]
+        s = fd.get("stresses_pa")
+        if not isinstance(s, list) or not s:
+            raise StudyError("fracture.stresses_pa must be a non-empty list of stresses in Pa")
+        vals = [_number(f"fracture.stresses_pa[{i}]", v) for i, v in enumerate(s)]
+        if any(not (v > 0 and math.isfinite(v)) for v in vals):
+            raise StudyError(f"fracture.stresses_pa must be finite and > 0, got {vals}")
+        if scales is None:
+            raise StudyError("[fracture] stresses are in Pa: the study needs [scales] too")
+        fracture = {"stresses_pa": sorted(vals), "source": str(fd.get("source", ""))}
+    if kind == "fracture_map" and not {"fd_star", "beta"} <= set(axes):
+        raise StudyError("study.kind = \"fracture_map\" needs axes fd_star and beta")
+    if kind == "max_stress_curve" and "fd_star" not in axes:
+        raise StudyError("study.kind = \"max_stress_curve\" needs an fd_star axis")
+    return Study(path=path, text=text, title=st["title"], kind=kind, description=str(st.get("description", "")),
+                 fixed=fixed, axes=axes, observables=tuple(obs), batch=batch, scales=scales,
+                 fracture=fracture, refine=refine, scenes=scenes)
