@@ -1,0 +1,268 @@
+"""Reference path: the same compiled RHS (kernels.fv.rhs) integrated by SciPy's BDF.
+
+Plain Python around ``scipy.integrate.BDF`` (the class behind ``solve_ivp(method="BDF")``),
+stepped one accepted step at a time exactly as ``solve_ivp`` does with events, with the
+tridiagonal Jacobian *structure* given as ``jac_sparsity`` (SciPy then builds the Jacobian by
+grouped finite differences: 3 RHS calls, like kernels/jacobian.py).  Two uses:
+
+* the error yardstick ("tight reference": rtol ~1e-9 on a fine grid), and
+* the peer a researcher would otherwise write ("tuned peer": the loosest rtol that meets 1e-3).
+
+Observables are those of ``kernels.solve.solve_scene`` / ``sweep.scene.run_scene``, taken from
+the accepted steps and the solver's dense output:
+
+* ``max_s_theta``: max over accepted steps of max(surface s_t, max cell s_t) (as ``_observe``),
+  then refined by a bounded scalar maximisation on the dense output over the two steps either
+  side of the best step.
+* ``t_crossover``: event F_free(y(t)) - F_d* = 0 (downward; surf[0] of the RHS is F_free),
+  located by Brent's method on the dense output; the integrator is then restarted on the event
+  (the RHS has a kink there), unless ``restart_at_crossover`` is False.
+* ``t50/t90/t99``: events a(t) = a0 + f (a_eq - a0); ``a_at``: dense output at ``times``.
+* stops when settled by the rule of kernels.solve (``_settled``), after the crossover, the
+  fractions and the last requested time.
+
+States with some J <= 1 (rhs status 1) get a NaN derivative: the Newton iteration then fails to
+converge and BDF shrinks the step.
+"""
+from __future__ import annotations
+
+import math
+import time
+
+import numpy as np
+import scipy.sparse as sp
+from scipy.integrate import BDF
+from scipy.optimize import brentq, minimize_scalar
+
+from . import grid as grid_mod
+from .fv import rhs
+from .laws import a_eq as a_eq_fn
+from .observe import max_cell_stress, surface_state
+from .solve import _settled
+
+STATUS_WORDS = {0: "ok", 1: "domain", 2: "max_steps", 3: "t_max", 4: "step_underflow", 6: "budget"}
+
+
+def tridiagonal_sparsity(n: int):
+    """n x n sparse 0/1 matrix of the tridiagonal Jacobian structure of kernels.fv.rhs."""
+    return sp.diags([np.ones(n - 1), np.ones(n), np.ones(n - 1)], [-1, 0, 1], format="csc")
+
+
+class _Model:
+    """The compiled RHS with its scratch arrays, and the observables of one state."""
+
+    def __init__(self, dvref, Rc, w, alpha, chi, beta, mu_star, fd_star):
+        self.n = dvref.shape[0]
+        self.args = (dvref, Rc, w, alpha, chi, beta, mu_star, fd_star)
+        self.p = (w, alpha, chi, beta, mu_star, fd_star)
+        self.work = np.zeros((8, self.n))
+        self.surf = np.zeros(8)
+        self.surf[2] = 2.0
+        self.tmp = np.zeros(2)
+        self.nfev = 0
+
+    def f(self, t, y):
+        out = np.empty(self.n)
+        y = np.ascontiguousarray(y, dtype=float)
+        self.nfev += 1
+        if rhs(y, *self.args, self.work, self.surf, out) != 0:
+            out[:] = np.nan
+        return out
+
+    def state(self, y):
+        """(ok, a, capped, F_free, fd, s_t at surface, max cell s_t, r of that cell) at y."""
+        out = np.empty(self.n)
+        y = np.ascontiguousarray(y, dtype=float)
+        self.nfev += 1
+        if rhs(y, *self.args, self.work, self.surf, out) != 0:
+            return None
+        w, al, ch, be, mu, fd = self.p
+        a = self.surf[3]
+        capped = self.surf[1]
+        F_free = self.surf[0]
+        Js, _ = surface_state(a, capped, self.surf[2], mu, fd, self.work, w, al, ch, be, self.tmp)
+        st_surf = (a * a - 1.0) / Js
+        st_cell, ic = max_cell_stress(self.work)
+        return a, capped, F_free, -out[-1] / (a * a), st_surf, st_cell, self.work[1, ic]
+
+
+def _stress(model, y):
+    s = model.state(y)
+    if s is None:
+        return -math.inf, 0.0, False
+    a, _, _, _, st_surf, st_cell, r_cell = s
+    if st_cell > st_surf:
+        return st_cell, r_cell, False
+    return st_surf, a, True
+
+
+def solve_reference(scene, cells: int = 400, rtol: float = 1e-9, atol: float | None = None,
+                    grid: str | None = None, settle: float = 1e-5, t_max: float = 1e6,
+                    first_step: float = 1e-14, max_steps: int = 2_000_000, max_wall: float = math.inf,
+                    restart_at_crossover: bool = True) -> dict:
+    """Integrate one scene with SciPy BDF; returns run_scene's keys (method = "scipy-bdf").
+
+    ``scene`` is any object with the attributes of sweep.scene.Scene (mu0, mu, fd_star, beta,
+    omega_ratio, alpha, chi, times, grid).  ``atol`` defaults to rtol * 1e-3 (state v = r^3/3 is
+    O(0.01..70)).  ``max_wall`` (s) aborts with status "budget".
+    """
+    w, al, ch, be = scene.omega_ratio, scene.alpha, scene.chi, scene.beta
+    mu, fd = scene.mu, scene.fd_star
+    kind = grid or scene.grid
+    a0 = a_eq_fn(scene.mu0, w, al, ch)
+    aeq = a_eq_fn(mu, w, al, ch)
+    R_f = grid_mod.reference_faces(cells, kind)
+    dvref, Rc = grid_mod.geometry(R_f)
+    y0 = grid_mod.uniform_state(R_f, a0 ** 3)
+    n = cells
+    model = _Model(dvref, Rc, w, al, ch, be, mu, fd)
+    atol = rtol * 1e-3 if atol is None else atol
+    sparsity = tridiagonal_sparsity(n)
+    times = np.asarray(scene.times, dtype=float)
+    order = np.argsort(times, kind="stable")
+    ts = times[order]
+    a_at = np.full(ts.shape, np.nan)
+    fracs = (0.5, 0.9, 0.99)
+    t_frac = [math.nan] * 3
+    nfr = 0
+    it_times = 0
+    while it_times < ts.size and ts[it_times] <= 0.0:
+        a_at[it_times] = a0
+        it_times += 1
+    t_need = ts[-1] if ts.size else 0.0
+
+    wall0 = time.perf_counter()
+    st0 = model.state(y0)
+    if st0 is None:
+        raise ValueError("initial state outside the model's domain")
+    a, capped, F_free, fd0, st_surf, st_cell, r_cell = st0
+    best = (max(st_surf, st_cell), 0.0, a if st_surf >= st_cell else r_cell, st_surf >= st_cell)
+    best_k = 0  # index into step_t of the step end holding the best value
+    fd_max = fd0
+    ever_capped = capped > 0.5
+    t_cross = math.nan
+
+    def make_solver(t0, y, h):
+        return BDF(model.f, t0, y, t_max, rtol=rtol, atol=atol, jac_sparsity=sparsity, first_step=h)
+
+    solver = make_solver(0.0, y0, first_step)
+    step_t = [0.0]
+    step_sol = [None]  # dense output of the step ending at step_t[k]
+    steps = 0
+    status = 0
+    t = 0.0
+    y = y0.copy()
+    while True:
+        if steps >= max_steps:
+            status = 2
+            break
+        if time.perf_counter() - wall0 > max_wall:
+            status = 6
+            break
+        msg = solver.step()
+        if solver.status == "failed":
+            status = 4 if "step size" in (msg or "") else 1
+            break
+        t_new = solver.t
+        y_new = solver.y.copy()
+        sol = solver.dense_output()
+        s = model.state(y_new)
+        if s is None:  # cannot happen for a converged step unless at the very edge
+            status = 1
+            break
+        a_new, capped_new, F_free_new, fd_new, st_surf, st_cell, r_cell = s
+        restart = False
+        if capped > 0.5 and capped_new < 0.5 and math.isfinite(fd):
+            g = lambda tt: model.state(sol(tt))[2] - fd  # noqa: E731
+            t_cross = brentq(g, t, t_new, xtol=1e-15 * t_new, rtol=4 * np.finfo(float).eps)
+            if restart_at_crossover:
+                t_new = t_cross
+                y_new = sol(t_cross)
+                s = model.state(y_new)
+                a_new, capped_new, F_free_new, fd_new, st_surf, st_cell, r_cell = s
+                capped_new = 0.0  # the state on the event is taken as released (as solve_scene)
+                restart = True
+        steps += 1
+        # a(t) at requested times and the fractions, on this step's dense output
+        while it_times < ts.size and ts[it_times] <= t_new:
+            a_at[it_times] = (3.0 * sol(ts[it_times])[-1]) ** (1.0 / 3.0)
+            it_times += 1
+        while nfr < 3:
+            target = a0 + fracs[nfr] * (aeq - a0)
+            if (a_new - target) * (aeq - a0) >= 0.0:
+                ga = lambda tt: (3.0 * sol(tt)[-1]) ** (1.0 / 3.0) - target  # noqa: E731
+                t_frac[nfr] = brentq(ga, t, t_new, xtol=1e-15 * t_new, rtol=4 * np.finfo(float).eps) \
+                    if ga(t) * ga(t_new) < 0.0 else t_new
+                nfr += 1
+            else:
+                break
+        step_t.append(t_new)
+        step_sol.append(sol)
+        m = max(st_surf, st_cell)
+        if m > best[0]:
+            best = (m, t_new, a_new if st_surf >= st_cell else r_cell, st_surf >= st_cell)
+            best_k = len(step_t) - 1
+        fd_max = max(fd_max, fd_new)
+        t, y, a, capped = t_new, y_new, a_new, capped_new
+        if capped > 0.5:
+            ever_capped = True
+        if restart:
+            solver = make_solver(t, y, max(solver.step_size or first_step, 1e-14 * max(t, 1e-300)))
+        if capped < 0.5 and t >= t_need and nfr == 3 and _settled(y, dvref, a, a0, aeq, settle):
+            break
+        if t >= t_max:
+            status = 3
+            break
+
+    # refine the maximum on the dense output of the steps either side of the best step end
+    m0, tb, rb, at_surf = best
+    for k in (best_k, best_k + 1):
+        if 1 <= k < len(step_t) and step_sol[k] is not None:
+            lo_t, hi_t = step_t[k - 1], step_t[k]
+            if hi_t <= lo_t:
+                continue
+            solk = step_sol[k]
+            res = minimize_scalar(lambda tt: -_stress(model, solk(tt))[0], bounds=(lo_t, hi_t),
+                                  method="bounded", options={"xatol": 1e-12 * hi_t})
+            val = -res.fun
+            if val > m0:
+                _, rr, su = _stress(model, solk(res.x))
+                m0, tb, rb, at_surf = val, float(res.x), rr, su
+    wall = time.perf_counter() - wall0
+
+    a_at_out = np.empty_like(a_at)
+    a_at_out[order] = a_at
+    nan2none = lambda x: None if not np.isfinite(x) else float(x)  # noqa: E731
+    return {
+        "a0": float(a0),
+        "a_eq": float(aeq),
+        "a_final": float(a),
+        "t_final": float(t),
+        "max_s_theta": float(m0),
+        "t_max_s_theta": float(tb),
+        "r_max_s_theta": float(rb),
+        "max_at_surface": bool(at_surf),
+        "t_crossover": nan2none(t_cross),
+        "t50": nan2none(t_frac[0]),
+        "t90": nan2none(t_frac[1]),
+        "t99": nan2none(t_frac[2]),
+        "a_at": [nan2none(x) for x in a_at_out],
+        "fd_initial": float(fd0),
+        "fd_max": float(fd_max),
+        "steps": int(steps),
+        "rejected": 0,  # not exposed by scipy's BDF
+        "rhs_evals": int(model.nfev),
+        "wall_s": wall,
+        "method": "scipy-bdf",
+        "cells": int(cells),
+        "grid": kind,
+        "status": STATUS_WORDS.get(status, "error"),
+        "status_code": int(status),
+        "message": {0: "settled at equilibrium", 1: "a state left the model's domain",
+                    2: "step budget exhausted", 3: "did not settle before t_max",
+                    4: "step size underflow", 6: "wall-time budget exhausted"}.get(status, ""),
+        "rtol": float(rtol),
+        "atol": float(atol),
+        "ever_capped": bool(ever_capped),
+        "jac_evals": int(getattr(solver, "njev", 0)),
+    }
