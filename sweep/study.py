@@ -273,17 +273,24 @@ def parse_study(doc: dict, text: str = "", path: str = "<string>") -> Study:
     if "a_at" in obs and not fixed.get("times"):
         raise StudyError("study.observables lists a_at but scene.times is empty")
 
-    # Fixed parameters alone, then each axis value alone: errors name the study key.
+    # Fixed parameters alone, then each axis value alone (other axes at the Scene defaults),
+    # then every grid point: each error names the study key it comes from.
+    def lead(e):  # the parameter a SceneError message starts with, if any
+        w = str(e).split(" ", 1)[0]
+        return w if w in SCENE_FIELDS else None
+
     try:
-        base = Scene(**fixed, **{k: v[0] for k, v in axes.items()})
+        Scene(**fixed)
     except SceneError as e:
-        raise StudyError(f"[scene]/[tolerance]: {e}") from None
+        if lead(e) not in axes:
+            raise StudyError(f"[scene]/[tolerance]: {e}") from None
     for name, values in axes.items():
         for i, v in enumerate(values):
             try:
-                base.replace(**{name: v})
+                Scene(**fixed, **{name: v})
             except SceneError as e:
-                raise StudyError(f"axes.{name}[{i}] = {v!r}: {e}") from None
+                if lead(e) == name or lead(e) not in axes:
+                    raise StudyError(f"axes.{name}[{i}] = {v!r}: {e}") from None
     scenes = []
     names = list(axes)
     for point in itertools.product(*axes.values()):
