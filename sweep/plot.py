@@ -98,6 +98,21 @@ def fracture_map(ds, out):
     plt.close(fig)
 
 
+def free_drying_limit(smax):
+    """The curve's upper limit from the run itself: the fd_star = inf value, else the largest fd_star's."""
+    fd = smax["fd_star"].values
+    v = smax.values
+    inf = ~np.isfinite(fd)
+    if inf.any() and np.isfinite(v[inf]).any():
+        free = float(v[inf][0])
+        return free, f"free drying (fd_star = inf run): {free:.4g}"
+    ok = np.isfinite(v) & np.isfinite(fd)
+    if not ok.any():
+        raise PlotError("no successful scene to take the free-drying limit from")
+    k = np.flatnonzero(ok)[-1]
+    return float(v[k]), f"largest fd_star run ({fd[k]:g}): {float(v[k]):.4g}"
+
+
 def max_stress_curve(ds, out):
     plt = _mpl()
     if "max_s_theta" not in ds:
@@ -121,12 +136,7 @@ def max_stress_curve(ds, out):
     finite = np.isfinite(fd)
     if finite.sum() < 2:
         raise PlotError("a max-stress curve needs at least two finite fd_star values")
-    if (~finite).any() and np.isfinite(smax.values[~finite]).any():
-        free = float(smax.values[~finite][0])
-        free_label = f"free drying (fd_star = inf run): {free:.4g}"
-    else:
-        free = float(smax.values[finite][-1])
-        free_label = f"largest fd_star run ({fd[finite][-1]:g}): {free:.4g}"
+    free, free_label = free_drying_limit(smax)
     fig, ax = plt.subplots(figsize=(7.5, 5), constrained_layout=True)
     y = smax.values[finite]
     yerr = err.values[finite] if err is not None else None

@@ -1,0 +1,265 @@
+"""`python -m sweep run`: executors agree, checkpoint survives SIGKILL, result format, plots."""
+import json
+import math
+import os
+import signal
+import subprocess
+import time
+
+import numpy as np
+import pytest
+import xarray as xr
+
+from sweep import cli, meta
+from sweep import scene as scene_mod
+from sweep.checkpoint import Checkpoint, partial_dir
+from sweep.execute import run_chunk
+from sweep.plot import free_drying_limit
+from sweep.result import build_dataset, write_atomic
+from sweep.study import load_study
+from sweep.testing import REPO, comparable, dask_processes, open_result, sweep_cmd, wait_for_lines, write_study
+
+SLOW_AXES = "fd_star = [1e5, inf]\nbeta = [1.5, 1.6, 1.7, 1.85]"   # 8 scenes of ~0.1-0.5 s at 96 cells
+
+
+def run(argv, capsys=None):
+    rc = cli.main([str(a) for a in argv])
+    err = capsys.readouterr().err if capsys is not None else ""
+    return rc, err
+
+
+@pytest.fixture(scope="module")
+def work(tmp_path_factory):
+    return tmp_path_factory.mktemp("run")
+
+
+@pytest.fixture(scope="module")
+def small(work):
+    """6-scene study and its in-process result."""
+    study = write_study(work / "small.toml")
+    out = work / "small_inproc.nc"
+    assert cli.main(["run", str(study), "--out", str(out), "--workers", "0", "--quiet"]) == 0
+    return study, open_result(out)
+
+
+@pytest.fixture(scope="module")
+def slow(work):
+    """8 slower scenes (one per task) and their uninterrupted in-process result."""
+    study = write_study(work / "slow.toml", axes=SLOW_AXES, batch=1, cells=96, rtol=1e-3)
+    out = work / "slow_ref.nc"
+    assert cli.main(["run", str(study), "--out", str(out), "--workers", "0", "--quiet"]) == 0
+    return study, open_result(out)
+
+
+def test_inprocess_equals_local_cluster(small, work):
+    study, ref = small
+    out = work / "small_cluster.nc"
+    assert cli.main(["run", str(study), "--out", str(out), "--workers", "2", "--quiet"]) == 0
+    ds = open_result(out)
+    assert "LocalCluster" in ds.attrs["executor"] and ref.attrs["executor"] == "in-process"
+    assert (ds.status == 0).all()
+    xr.testing.assert_identical(comparable(ds), comparable(ref))
+
+
+def test_external_scheduler_same_numbers(small, work):
+    study, ref = small
+    out = work / "small_external.nc"
+    with dask_processes(2, log_dir=work) as (address, _):
+        rc = cli.main(["run", str(study), "--out", str(out), "--scheduler", address, "--quiet"])
+    assert rc == 0
+    ds = open_result(out)
+    assert address in ds.attrs["executor"]
+    xr.testing.assert_identical(comparable(ds), comparable(ref))
+
+
+def test_worker_killed_mid_study_loses_nothing(slow, work):
+    study, ref = slow
+    out = work / "slow_killed_worker.nc"
+    with dask_processes(2, nanny=False, log_dir=work) as (address, workers):
+        p = subprocess.Popen(sweep_cmd("run", study, "--out", out, "--scheduler", address), cwd=REPO,
+                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+        try:
+            n = wait_for_lines(partial_dir(out) / "results.jsonl", 1, p)
+            assert p.poll() is None and n < 8, "study finished before a worker could be killed"
+            assert workers[0].poll() is None
+            workers[0].send_signal(signal.SIGKILL)
+            _, err = p.communicate(timeout=180)
+        finally:
+            if p.poll() is None:
+                p.kill()
+                p.wait()
+    assert p.returncode == 0, err
+    ds = open_result(out)
+    assert (ds.status == 0).all()
+    xr.testing.assert_identical(comparable(ds), comparable(ref))
+
+
+def test_sigkill_then_resume_equals_uninterrupted(slow, work):
+    study, ref = slow
+    out = work / "slow_sigkill.nc"
+    p = subprocess.Popen(sweep_cmd("run", study, "--out", out, "--workers", "0"), cwd=REPO,
+                         stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True)
+    try:
+        n = wait_for_lines(partial_dir(out) / "results.jsonl", 2, p)
+        assert p.poll() is None and n < 8, "study finished before it could be killed"
+        os.killpg(p.pid, signal.SIGKILL)      # the whole process group, at an arbitrary moment
+        p.wait(30)
+    finally:
+        if p.poll() is None:
+            os.killpg(p.pid, signal.SIGKILL)
+            p.wait()
+    assert not out.exists()
+    saved = (partial_dir(out) / "results.jsonl").read_bytes().count(b"\n")
+    assert saved >= 2
+    r = subprocess.run(sweep_cmd("run", study, "--out", out, "--workers", "0", "--resume"), cwd=REPO,
+                       capture_output=True, text=True, timeout=180)
+    assert r.returncode == 0, r.stderr
+    line = next(x for x in r.stderr.splitlines() if x.startswith("reused"))
+    k, m = int(line.split()[1]), int(line.split()[3])
+    assert m == 8 and 0 < k < m and k >= saved
+    assert not partial_dir(out).exists()
+    xr.testing.assert_identical(comparable(open_result(out)), comparable(ref))
+
+
+def test_sigint_stops_cleanly_and_keeps_work(slow, work):
+    study, _ = slow
+    out = work / "slow_sigint.nc"
+    p = subprocess.Popen(sweep_cmd("run", study, "--out", out, "--workers", "0"), cwd=REPO,
+                         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    n = wait_for_lines(partial_dir(out) / "results.jsonl", 1, p)
+    assert p.poll() is None and n < 8
+    p.send_signal(signal.SIGINT)
+    _, err = p.communicate(timeout=60)
+    assert p.returncode == 130
+    assert "Traceback" not in err and "--resume" in err
+    assert not out.exists() and (partial_dir(out) / "results.jsonl").read_bytes().count(b"\n") >= 1
+
+
+def test_checkpoint_of_another_study_is_refused(work, capsys):
+    study = write_study(work / "guard.toml")
+    out = work / "guard.nc"
+    ck = Checkpoint(out, {"study_hash": "0123456789abcdef", "study_file": "old.toml"}, resume=False, restart=False)
+    ck.append([(0, {"max_s_theta": 1.0})])
+    ck.close()
+    rc, err = run(["run", study, "--out", out, "--workers", "0", "--resume"], capsys)
+    assert rc == 2 and "different study" in err and "0123456789abcdef" in err
+    rc, err = run(["run", study, "--out", out, "--workers", "0"], capsys)
+    assert rc == 2 and "--resume" in err and "1 finished" in err
+    assert not out.exists()
+    rc, err = run(["run", study, "--out", out, "--workers", "0", "--restart", "--quiet"], capsys)
+    assert rc == 0 and out.exists() and not partial_dir(out).exists()
+
+
+def test_torn_last_line_is_dropped(work):
+    study = load_study(write_study(work / "torn.toml"))
+    out = work / "torn.nc"
+    hdr = {"study_hash": study.hash}
+    ck = Checkpoint(out, hdr, resume=False, restart=False)
+    ck.append([(0, {"max_s_theta": 0.1 + 0.2, "t_crossover": None, "x": math.inf})])
+    ck.close()
+    with open(partial_dir(out) / "results.jsonl", "ab") as f:
+        f.write(b'{"i": 1, "r": {"max_s')          # SIGKILL in the middle of a write
+    ck = Checkpoint(out, hdr, resume=True, restart=False)
+    assert set(ck.records) == {0}
+    assert ck.records[0]["max_s_theta"] == 0.1 + 0.2 and math.isinf(ck.records[0]["x"])
+    ck.append([(1, {"max_s_theta": 2.0})])
+    ck.close()
+    ck = Checkpoint(out, hdr, resume=True, restart=False)
+    assert set(ck.records) == {0, 1}
+    ck.close()
+    ck.remove()
+
+
+def test_result_format_and_bit_exact_round_trip(work):
+    study = load_study(write_study(work / "fmt.toml", tolerance_extra="", axes="fd_star = [1e4, inf]\nbeta = [1.5]"))
+    pairs = run_chunk(list(enumerate(study.scenes)))
+    ds = build_dataset(study, dict(pairs), {"command": "test", "executor": "test"})
+    out = work / "fmt.nc"
+    write_atomic(ds, out)
+    back = xr.open_dataset(out, engine="netcdf4")       # plain xarray
+    back.load()
+    xr.testing.assert_identical(back, ds)               # every number and attribute, bit for bit
+    assert list(back.max_s_theta.dims) == ["fd_star", "beta"]
+    assert math.isinf(back.fd_star.values[-1])
+    for name, v in list(back.data_vars.items()) + list(back.coords.items()):
+        assert "units" in v.attrs and "long_name" in v.attrs, name
+    for name in ("max_s_theta", "t_max_s_theta", "r_max_s_theta", "t_crossover", "t99", "a_final", "status",
+                 "wall_s", "max_s_theta_pa", "t_crossover_s", "message"):
+        assert name in back, name
+    assert back.max_s_theta_pa.attrs["units"] == "Pa" and back.t99_s.attrs["units"] == "s"
+    assert "eq:sigprime" in back.max_s_theta.attrs["paper_equation"]
+    # dimensional twins: stress scale kB T w/Omega_f, tau = eta a_d^2 Omega_p/(k0 kB T)
+    s = 1.38e-23 * 295.0 * 1.28e-4 / 2.99e-29
+    tau = 1e-3 * 0.76e-3 ** 2 * (2.99e-29 / 1.28e-4) / (8.0e-20 * 1.38e-23 * 295.0)
+    np.testing.assert_allclose(back.max_s_theta_pa, back.max_s_theta * s, rtol=1e-14)
+    np.testing.assert_allclose(back.t99_s, back.t99 * tau, rtol=1e-14)
+    assert np.isnan(back.t_crossover.sel(fd_star=math.inf)).all()      # free drying: never limited
+    assert np.isfinite(back.t_crossover.sel(fd_star=1e4)).all()
+    for key in ("title", "source", "history", "references", "study_file", "package_version", "git_commit",
+                "numba_version", "method", "tolerance", "cells", "creation_time"):
+        assert key in back.attrs, key
+    back.close()
+
+
+def test_scene_failure_is_recorded_not_fatal(work, capsys, monkeypatch):
+    real = scene_mod.run_scene
+
+    def flaky(scene):
+        if scene.beta == 1.85 and scene.fd_star == 1e5:
+            raise FloatingPointError("synthetic failure")
+        return real(scene)
+    monkeypatch.setattr(scene_mod, "run_scene", flaky)
+    study = write_study(work / "flaky.toml")
+    out = work / "flaky.nc"
+    rc, err = run(["run", study, "--out", out, "--workers", "0", "--quiet"], capsys)
+    assert rc == 0 and "1 failed" in err
+    ds = open_result(out)
+    bad = ds.sel(fd_star=1e5, beta=1.85)
+    assert int(bad.status) == meta.STATUS_EXCEPTION and "synthetic failure" in str(bad.message.values)
+    assert np.isnan(bad.max_s_theta)
+    others = ds.status.where(~((ds.fd_star == 1e5) & (ds.beta == 1.85)), 0)
+    assert (others == 0).all() and int((ds.status != 0).sum()) == 1
+
+
+def test_map_equals_scene_json(small):
+    _, ds = small
+    r = subprocess.run(sweep_cmd("scene", "--json", "--fd-star", "1e5", "--beta", "1.85", "--mu0", "0",
+                                 "--mu", "-5e3", "--cells", "24", "--rtol", "1e-2"),
+                       cwd=REPO, capture_output=True, text=True, timeout=120)
+    assert r.returncode == 0, r.stderr
+    one = cli.from_jsonable(json.loads(r.stdout))
+    point = ds.sel(fd_star=1e5, beta=1.85)
+    compared = 0
+    for name in ("a0", "a_eq", "a_final", "t_final", "max_s_theta", "t_max_s_theta", "r_max_s_theta",
+                 "t_crossover", "t50", "t90", "t99", "fd_initial", "fd_max"):
+        v = float(point[name])
+        want = math.nan if one[name] is None else one[name]
+        assert (v == want) or (math.isnan(v) and math.isnan(want)), (name, v, want)
+        compared += 1
+    assert int(point.steps) == one["steps"] and int(point.rhs_evals) == one["rhs_evals"]
+    # the neighbouring point differs: the comparison is not vacuous
+    assert float(ds.max_s_theta.sel(fd_star=1e5, beta=1.5)) != one["max_s_theta"]
+    assert compared == 13
+
+
+def test_plots(small, work, capsys):
+    study, ds = small
+    src = work / "small_inproc.nc"
+    png = work / "map.png"
+    rc, err = run(["plot", src, "--out", png], capsys)
+    assert rc == 0, err
+    assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    curve = write_study(work / "curve.toml", kind="max_stress_curve", axes="fd_star = [1e4, 1e5, inf]",
+                        tolerance_extra="refine = true")
+    out = work / "curve.nc"
+    assert cli.main(["run", str(curve), "--out", str(out), "--workers", "0", "--quiet"]) == 0
+    cds = open_result(out)
+    assert list(cds.cells.values) == [24, 48]
+    free, label = free_drying_limit(cds.max_s_theta.isel(cells=-1))
+    assert free == float(cds.max_s_theta.sel(fd_star=math.inf).isel(cells=-1)) and "inf" in label
+    png2 = work / "curve.png"
+    rc, err = run(["plot", out, "--out", png2], capsys)
+    assert rc == 0, err
+    assert png2.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    rc, err = run(["plot", work / "missing.nc"], capsys)
+    assert rc == 2 and "no such file" in err
