@@ -51,6 +51,13 @@ def slow(work):
     return study, open_result(out)
 
 
+@pytest.fixture(scope="module")
+def external(work):
+    """A real scheduler and two worker processes (no nanny, so a killed worker stays dead)."""
+    with dask_processes(2, nanny=False, log_dir=work) as (address, workers):
+        yield address, workers
+
+
 def test_inprocess_equals_local_cluster(small, work):
     study, ref = small
     out = work / "small_cluster.nc"
@@ -61,33 +68,34 @@ def test_inprocess_equals_local_cluster(small, work):
     xr.testing.assert_identical(comparable(ds), comparable(ref))
 
 
-def test_external_scheduler_same_numbers(small, work):
+def test_external_scheduler_same_numbers(small, work, external):
     study, ref = small
+    address, _ = external
     out = work / "small_external.nc"
-    with dask_processes(2, log_dir=work) as (address, _):
-        rc = cli.main(["run", str(study), "--out", str(out), "--scheduler", address, "--quiet"])
+    rc = cli.main(["run", str(study), "--out", str(out), "--scheduler", address, "--quiet"])
     assert rc == 0
     ds = open_result(out)
     assert address in ds.attrs["executor"]
     xr.testing.assert_identical(comparable(ds), comparable(ref))
 
 
-def test_worker_killed_mid_study_loses_nothing(slow, work):
+def test_worker_killed_mid_study_loses_nothing(slow, work, external):
+    # Kills one of the module's external workers: keep this test after the others using it.
     study, ref = slow
+    address, workers = external
     out = work / "slow_killed_worker.nc"
-    with dask_processes(2, nanny=False, log_dir=work) as (address, workers):
-        p = subprocess.Popen(sweep_cmd("run", study, "--out", out, "--scheduler", address), cwd=REPO,
-                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-        try:
-            n = wait_for_lines(partial_dir(out) / "results.jsonl", 1, p)
-            assert p.poll() is None and n < 8, "study finished before a worker could be killed"
-            assert workers[0].poll() is None
-            workers[0].send_signal(signal.SIGKILL)
-            _, err = p.communicate(timeout=180)
-        finally:
-            if p.poll() is None:
-                p.kill()
-                p.wait()
+    p = subprocess.Popen(sweep_cmd("run", study, "--out", out, "--scheduler", address), cwd=REPO,
+                         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        n = wait_for_lines(partial_dir(out) / "results.jsonl", 1, p)
+        assert p.poll() is None and n < 8, "study finished before a worker could be killed"
+        assert workers[0].poll() is None
+        workers[0].send_signal(signal.SIGKILL)
+        _, err = p.communicate(timeout=180)
+    finally:
+        if p.poll() is None:
+            p.kill()
+            p.wait()
     assert p.returncode == 0, err
     ds = open_result(out)
     assert (ds.status == 0).all()
