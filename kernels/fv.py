@@ -77,13 +77,21 @@ def interior_fluxes(v, rc, lnr, m, g, k, Q):
         Q[i] = -rf2 * kf * dmu / (rc[i + 1] - rc[i])
 
 
-@njit(cache=True)
-def rhs(v, dvref, Rc, w, alpha, chi, beta, mu_star, fd_star, work, surf, dvdt):
-    """dv/dt = -Q with the evaporation limit F_d <= F_d*   (eq:phi_law; appendix Evaporation-limited drying).
+# surface modes of rhs_mode
+FREE = 0      # the surface sees mu_star
+CAPPED = 1    # the outflow is held at a^2 F_d* (the surface sees mu_d(t) > mu_star)
+AUTO = 2      # whichever gives the smaller outflow: min(Q(mu_star), a^2 F_d*)
 
-    The surface sees max(mu_star, mu_d(t)); the outflow a^2 F_d is then min(Q(mu_star), a^2 F_d*).
-    work: (8, N) scratch; surf: [F_free, capped, J_s(free), a] (surf[2] is also the Newton guess).
-    Returns 0, or 1 if the state is outside the domain (some J <= 1).
+
+@njit(cache=True)
+def rhs_mode(v, dvref, Rc, w, alpha, chi, beta, mu_star, fd_star, mode, work, surf, dvdt):
+    """dv/dt = -Q with the surface in a given mode   (eq:phi_law; appendix Evaporation-limited drying).
+
+    The surface sees max(mu_star, mu_d(t)), i.e. the outflow is min(Q(mu_star), a^2 F_d*).  The
+    driver integrates each mode with its own smooth right-hand side and switches at located
+    events (FREE/CAPPED), which avoids chattering at the kink; AUTO takes the min pointwise.
+    surf: [F_free = Q(mu_star)/a^2, capped (0/1), J_s of the free state (also the Newton guess),
+    a, scratch...].  work: (8, N) cell-state scratch.  Returns 0, or 1 if some J <= 1.
     """
     n = v.shape[0]
     J = work[0]
@@ -104,8 +112,9 @@ def rhs(v, dvref, Rc, w, alpha, chi, beta, mu_star, fd_star, work, surf, dvdt):
     surf[2] = tmp[0]
     surf[0] = Qs / (a * a)
     surf[3] = a
-    if Qs > a * a * fd_star:
-        Qs = a * a * fd_star
+    cap = a * a * fd_star
+    if mode == CAPPED or (mode == AUTO and Qs > cap):
+        Qs = cap
         surf[1] = 1.0
     else:
         surf[1] = 0.0
@@ -113,6 +122,12 @@ def rhs(v, dvref, Rc, w, alpha, chi, beta, mu_star, fd_star, work, surf, dvdt):
     for i in range(n):
         dvdt[i] = -Q[i]
     return 0
+
+
+@njit(cache=True)
+def rhs(v, dvref, Rc, w, alpha, chi, beta, mu_star, fd_star, work, surf, dvdt):
+    """dv/dt with the evaporation limit applied pointwise, F_d = min(F_free, F_d*)   (rhs_mode AUTO)."""
+    return rhs_mode(v, dvref, Rc, w, alpha, chi, beta, mu_star, fd_star, AUTO, work, surf, dvdt)
 
 
 @njit(cache=True)

@@ -1,11 +1,11 @@
 """Tridiagonal Jacobian of kernels.fv.rhs by finite differences with three colours (3 RHS calls)."""
 from numba import njit
 
-from .fv import rhs
+from .fv import rhs_mode
 
 
 @njit(cache=True)
-def fd_jacobian(v, f0, dvref, Rc, w, alpha, chi, beta, mu_star, fd_star, work, surf,
+def fd_jacobian(v, f0, dvref, Rc, w, alpha, chi, beta, mu_star, fd_star, mode, work, surf,
                 delta, vp, fp, lo, di, up):
     """lo/di/up of d(dv/dt)/dv at v (f0 = rhs(v), whose call left the cell J in work[0]).
 
@@ -29,7 +29,7 @@ def fd_jacobian(v, f0, dvref, Rc, w, alpha, chi, beta, mu_star, fd_star, work, s
         for j in range(colour, n, 3):
             vp[j] = v[j] + delta[j]
         surf[2] = guess
-        st = rhs(vp, dvref, Rc, w, alpha, chi, beta, mu_star, fd_star, work, surf, fp)
+        st = rhs_mode(vp, dvref, Rc, w, alpha, chi, beta, mu_star, fd_star, mode, work, surf, fp)
         if st != 0:
             surf[2] = guess
             return st

@@ -10,7 +10,7 @@ import math
 import numpy as np
 from numba import njit
 
-from .fv import rhs
+from .fv import CAPPED, FREE, rhs_mode
 from .jacobian import fd_jacobian
 from .observe import hermite, hermite_crossing, max_cell_stress, surface_state
 from .steppers import error_norm, heun_step, ros2_step
@@ -33,6 +33,7 @@ O_A_FINAL, O_T_FINAL, O_MAX_ST, O_T_MAX, O_R_MAX, O_T_CROSS, O_T50, O_T90, O_T99
 O_STEPS, O_RHS, O_REJECT, O_CAPPED, O_MAX_SURF, O_MAX_CELLS, O_JACS, O_FD0, O_FD_MAX, O_NTRACE = (
     9, 10, 11, 12, 13, 14, 15, 16, 17, 18)
 O_MAX_AT_SURFACE = 19
+O_EVENTS = 20
 NOBS = 24
 
 # trace columns
@@ -98,29 +99,57 @@ def _settled(v, dvref, a, a0, a_eq, settle):
 
 
 @njit(cache=True)
-def solve_scene(method, v, dvref, Rc, w, alpha, chi, beta, mu_star, fd_star, a0, a_eq,
-                tol, h0, t_max, max_steps, settle, times, a_at, trace, obs, work, vec, surf, tmp):
-    """Integrate one scene from the state v (overwritten with the final state) until it settles.
-
-    times (sorted) -> a_at; trace (rows, 7) filled while rows last; obs (NOBS,) observables.
-    work (8, N), vec (NVEC, N), surf (8,), tmp (2,) are scratch.  Returns a status code.
-    """
-    n = v.shape[0]
-    f0 = vec[0]
+def _trial(method, mode, h, v, f0, lo, di, up, dvref, Rc, w, alpha, chi, beta, mu_star, fd_star, tol,
+           work, surf, surf_guess, vec, vnew, fnew):
+    """One trial step of length h in a fixed surface mode; on success fnew = rhs(vnew) and
+    work/surf describe vnew.  Returns (status, error norm, rhs calls); error inf on failure."""
     k1 = vec[1]
     k2 = vec[2]
     y2 = vec[3]
-    vnew = vec[4]
-    fnew = vec[5]
     errv = vec[6]
-    lo = vec[7]
-    di = vec[8]
-    up = vec[9]
     mlo = vec[10]
     mdi = vec[11]
     mup = vec[12]
     c = vec[13]
     d = vec[14]
+    surf[2] = surf_guess
+    if method == M_ROS2:
+        st = ros2_step(v, f0, h, lo, di, up, dvref, Rc, w, alpha, chi, beta, mu_star, fd_star, mode, work,
+                       surf, mlo, mdi, mup, c, d, k1, k2, y2, vnew, errv)
+    else:
+        st = heun_step(v, f0, h, dvref, Rc, w, alpha, chi, beta, mu_star, fd_star, mode, work, surf,
+                       y2, k2, vnew, errv)
+    if st == S_LINEAR:
+        return S_LINEAR, math.inf, 1
+    if st != 0:
+        return S_DOMAIN, math.inf, 1
+    err = error_norm(errv, vnew, dvref, tol)
+    if not (err <= 1.0):
+        return 0, err, 1
+    surf[2] = surf_guess
+    if rhs_mode(vnew, dvref, Rc, w, alpha, chi, beta, mu_star, fd_star, mode, work, surf, fnew) != 0:
+        return S_DOMAIN, math.inf, 2
+    return 0, err, 2
+
+
+@njit(cache=True)
+def solve_scene(method, v, dvref, Rc, w, alpha, chi, beta, mu_star, fd_star, a0, a_eq,
+                tol, h0, t_max, max_steps, settle, times, a_at, trace, obs, work, vec, surf, tmp):
+    """Integrate one scene from the state v (overwritten with the final state) until it settles.
+
+    The surface is in one of two modes, FREE (mu_star) or CAPPED (outflow a^2 F_d*), each with a
+    smooth right-hand side; a switch is an event located by regula falsi on the step length
+    (c = F_free - F_d* crossing zero), and t_crossover is the last CAPPED -> FREE event.
+    times (sorted) -> a_at; trace (rows, 7) filled while rows last; obs (NOBS,) observables.
+    work (8, N), vec (NVEC, N), surf (8,), tmp (2,) are scratch.  Returns a status code.
+    """
+    n = v.shape[0]
+    f0 = vec[0]
+    vnew = vec[4]
+    fnew = vec[5]
+    lo = vec[7]
+    di = vec[8]
+    up = vec[9]
     delta = vec[15]
     vp = vec[16]
     fp = vec[17]
@@ -144,25 +173,30 @@ def solve_scene(method, v, dvref, Rc, w, alpha, chi, beta, mu_star, fd_star, a0,
         a_at[it_times] = a0
         it_times += 1
     t_need = times[times.shape[0] - 1] if times.shape[0] > 0 else 0.0
+    # A switch needs |c| = |F_free - F_d*| beyond tol F_d*: F_free carries the integration error, and
+    # on fine grids it grazes F_d* right after release; without this margin the mode chatters (seen
+    # at F_d* = 1e5 on 400-800 cells: step-size underflow at t_c).
+    hyst = tol * fd_star
     surf[2] = 2.0
-    nrhs = 0
-    if rhs(v, dvref, Rc, w, alpha, chi, beta, mu_star, fd_star, work, surf, f0) != 0:
+    nrhs = 1
+    if rhs_mode(v, dvref, Rc, w, alpha, chi, beta, mu_star, fd_star, FREE, work, surf, f0) != 0:
         return S_DOMAIN
-    nrhs += 1
+    mode = FREE
+    if surf[0] > fd_star:
+        mode = CAPPED
+        obs[O_CAPPED] = 1.0
+        nrhs += 1
+        rhs_mode(v, dvref, Rc, w, alpha, chi, beta, mu_star, fd_star, mode, work, surf, f0)
     t = 0.0
     a = surf[3]
-    capped = surf[1]
     c_old = surf[0] - fd_star
-    if capped > 0.5:
-        obs[O_CAPPED] = 1.0
-    _observe(t, v, f0, a, capped, surf, mu_star, fd_star, work, w, alpha, chi, beta, tmp, obs, trace)
+    _observe(t, v, f0, a, float(mode), surf, mu_star, fd_star, work, w, alpha, chi, beta, tmp, obs, trace)
     obs[O_FD0] = -f0[n - 1] / (a * a)
     h = h0
     steps = 0
     rejects = 0
     njac = 0
     status = S_OK
-    need_jac = True
     surf_guess = surf[2]
     while True:
         if steps >= max_steps:
@@ -174,72 +208,59 @@ def solve_scene(method, v, dvref, Rc, w, alpha, chi, beta, mu_star, fd_star, a0,
         if h < 1e-300 or h < 1e-14 * t:
             status = S_HMIN
             break
-        # ---- Jacobian (ROS2 every step; Heun for its stability limit)
-        if need_jac:
-            st = fd_jacobian(v, f0, dvref, Rc, w, alpha, chi, beta, mu_star, fd_star, work, surf,
-                             delta, vp, fp, lo, di, up)
-            nrhs += 3
-            njac += 1
-            if st != 0:
-                status = S_DOMAIN
-                break
-            need_jac = False
-        if method == M_HEUN:
-            h_stab = 0.9 * 2.0 / gershgorin_radius(lo, di, up)
-            if h > h_stab:
-                h = h_stab
-        if t + h > t_max:
-            h = t_max - t
-        # ---- trial step
+        # ---- Jacobian at the accepted state (ROS2 every step; Heun for its stability limit)
         surf[2] = surf_guess
-        if method == M_ROS2:
-            st = ros2_step(v, f0, h, lo, di, up, dvref, Rc, w, alpha, chi, beta, mu_star, fd_star, work,
-                           surf, mlo, mdi, mup, c, d, k1, k2, y2, vnew, errv)
-        else:
-            st = heun_step(v, f0, h, dvref, Rc, w, alpha, chi, beta, mu_star, fd_star, work, surf,
-                           y2, k2, vnew, errv)
-        nrhs += 1
+        st = fd_jacobian(v, f0, dvref, Rc, w, alpha, chi, beta, mu_star, fd_star, mode, work, surf,
+                         delta, vp, fp, lo, di, up)
+        nrhs += 3
+        njac += 1
+        if st != 0:
+            status = S_DOMAIN
+            break
+        while True:
+            if method == M_HEUN:
+                h_stab = 0.9 * 2.0 / gershgorin_radius(lo, di, up)
+                if h > h_stab:
+                    h = h_stab
+            if t + h > t_max:
+                h = t_max - t
+            st, err, nc = _trial(method, mode, h, v, f0, lo, di, up, dvref, Rc, w, alpha, chi, beta, mu_star,
+                                 fd_star, tol, work, surf, surf_guess, vec, vnew, fnew)
+            nrhs += nc
+            if st == S_LINEAR or (err <= 1.0) or h < 1e-300 or h < 1e-14 * t:
+                break
+            rejects += 1
+            h *= 0.25 if err == math.inf else max(0.2, 0.9 / math.sqrt(err))
         if st == S_LINEAR:
             status = S_LINEAR
             break
-        err = math.inf
-        if st == 0:
-            err = error_norm(errv, vnew, dvref, tol)
-        if err <= 1.0:
-            surf[2] = surf_guess
-            st = rhs(vnew, dvref, Rc, w, alpha, chi, beta, mu_star, fd_star, work, surf, fnew)
-            nrhs += 1
-            if st != 0:
-                err = math.inf
         if not (err <= 1.0):
-            rejects += 1
-            h *= 0.25 if err == math.inf else max(0.2, 0.9 / math.sqrt(err))
-            continue
+            status = S_HMIN
+            break
         h_used = h
         c_new = surf[0] - fd_star
-        # ---- event: the evaporation limit stops binding inside this step
-        if capped > 0.5 and surf[1] < 0.5:
+        # ---- event: the surface mode switches inside this step
+        new_mode = mode
+        if mode == CAPPED and c_new < -hyst:
+            new_mode = FREE
+        elif mode == FREE and c_new > hyst:
+            new_mode = CAPPED
+        if new_mode == FREE and mode == CAPPED:
+            # the release defines t_crossover: land a step on it
             hlo = 0.0
             hhi = h
             clo = c_old
             chi_ = c_new
             side = 0
             for _ in range(40):
-                he = (hlo * chi_ - hhi * clo) / (chi_ - clo)
-                surf[2] = surf_guess
-                if method == M_ROS2:
-                    st = ros2_step(v, f0, he, lo, di, up, dvref, Rc, w, alpha, chi, beta, mu_star, fd_star,
-                                   work, surf, mlo, mdi, mup, c, d, k1, k2, y2, vbest, errv)
-                else:
-                    st = heun_step(v, f0, he, dvref, Rc, w, alpha, chi, beta, mu_star, fd_star, work, surf,
-                                   y2, k2, vbest, errv)
-                nrhs += 1
-                if st != 0:
+                if abs(c_new) <= 1e-10 * fd_star or (hhi - hlo) <= 1e-10 * h or clo <= 0.0:
                     break
-                surf[2] = surf_guess
-                st = rhs(vbest, dvref, Rc, w, alpha, chi, beta, mu_star, fd_star, work, surf, fbest)
-                nrhs += 1
-                if st != 0:
+                he = (hlo * chi_ - hhi * clo) / (chi_ - clo)
+                st, e2, nc = _trial(method, mode, he, v, f0, lo, di, up, dvref, Rc, w, alpha, chi, beta,
+                                    mu_star, fd_star, tol, work, surf, surf_guess, vec, vbest, fbest)
+                nrhs += nc
+                if st != 0 or not (e2 <= 1.0):
+                    st = 0  # keep the best bracketing step found so far
                     break
                 ce = surf[0] - fd_star
                 h_used = he
@@ -247,9 +268,7 @@ def solve_scene(method, v, dvref, Rc, w, alpha, chi, beta, mu_star, fd_star, a0,
                     vnew[i] = vbest[i]
                     fnew[i] = fbest[i]
                 c_new = ce
-                if abs(ce) <= 1e-10 * fd_star or (hhi - hlo) <= 1e-10 * h:
-                    break
-                if ce > 0.0:
+                if (ce > 0.0) == (c_old > 0.0):
                     hlo = he
                     clo = ce
                     if side == 1:
@@ -261,11 +280,18 @@ def solve_scene(method, v, dvref, Rc, w, alpha, chi, beta, mu_star, fd_star, a0,
                     if side == -1:
                         clo *= 0.5
                     side = -1
-            if st != 0:
-                status = S_DOMAIN
-                break
-            obs[O_T_CROSS] = t + h_used
-            surf[1] = 0.0  # the state on the event is taken as released
+        if new_mode != mode:
+            # a re-engagement of the limit switches at the end of the step (first order in time;
+            # the overshoot of F_free is within the tolerance)
+            mode = new_mode
+            obs[O_EVENTS] += 1.0
+            surf[2] = surf_guess
+            rhs_mode(vnew, dvref, Rc, w, alpha, chi, beta, mu_star, fd_star, mode, work, surf, fnew)
+            nrhs += 1
+            if mode == FREE:
+                obs[O_T_CROSS] = t + h_used
+            else:
+                obs[O_CAPPED] = 1.0
         # ---- accept
         a_new = surf[3]
         t_new = t + h_used
@@ -286,16 +312,12 @@ def solve_scene(method, v, dvref, Rc, w, alpha, chi, beta, mu_star, fd_star, a0,
             f0[i] = fnew[i]
         t = t_new
         a = a_new
-        capped = surf[1]
-        if capped > 0.5:
-            obs[O_CAPPED] = 1.0
         c_old = c_new
         surf_guess = surf[2]
         steps += 1
-        _observe(t, v, f0, a, capped, surf, mu_star, fd_star, work, w, alpha, chi, beta, tmp, obs, trace)
+        _observe(t, v, f0, a, float(mode), surf, mu_star, fd_star, work, w, alpha, chi, beta, tmp, obs, trace)
         surf[2] = surf_guess
-        need_jac = True
-        if capped < 0.5 and t >= t_need and nfr == 3 and _settled(v, dvref, a, a0, a_eq, settle):
+        if mode == FREE and t >= t_need and nfr == 3 and _settled(v, dvref, a, a0, a_eq, settle):
             break
         fac = 4.0 if err == 0.0 else min(4.0, max(0.2, 0.9 / math.sqrt(err)))
         h = h_used * fac if h_used < h else h * fac

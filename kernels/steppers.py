@@ -11,14 +11,14 @@ import math
 
 from numba import njit
 
-from .fv import rhs
+from .fv import rhs_mode
 from .tridiag import thomas_factor, thomas_solve
 
 GAMMA_ROS2 = 1.0 + 1.0 / math.sqrt(2.0)
 
 
 @njit(cache=True)
-def ros2_step(v, f0, h, lo, di, up, dvref, Rc, w, alpha, chi, beta, mu_star, fd_star, work, surf,
+def ros2_step(v, f0, h, lo, di, up, dvref, Rc, w, alpha, chi, beta, mu_star, fd_star, mode, work, surf,
               mlo, mdi, mup, c, d, k1, k2, y2, vnew, errv):
     """ROS2: (I - g h A) k1 = f(y); (I - g h A) k2 = f(y + h k1) - 2 k1; y+ = y + h(3 k1 + k2)/2.
 
@@ -35,7 +35,7 @@ def ros2_step(v, f0, h, lo, di, up, dvref, Rc, w, alpha, chi, beta, mu_star, fd_
     thomas_solve(mlo, c, d, f0, k1)
     for i in range(n):
         y2[i] = v[i] + h * k1[i]
-    if rhs(y2, dvref, Rc, w, alpha, chi, beta, mu_star, fd_star, work, surf, k2) != 0:
+    if rhs_mode(y2, dvref, Rc, w, alpha, chi, beta, mu_star, fd_star, mode, work, surf, k2) != 0:
         return 1
     for i in range(n):
         k2[i] -= 2.0 * k1[i]
@@ -47,12 +47,12 @@ def ros2_step(v, f0, h, lo, di, up, dvref, Rc, w, alpha, chi, beta, mu_star, fd_
 
 
 @njit(cache=True)
-def heun_step(v, f0, h, dvref, Rc, w, alpha, chi, beta, mu_star, fd_star, work, surf, y2, f2, vnew, errv):
+def heun_step(v, f0, h, dvref, Rc, w, alpha, chi, beta, mu_star, fd_star, mode, work, surf, y2, f2, vnew, errv):
     """Heun: y+ = y + h (f(y) + f(y + h f(y)))/2; errv = y+ - (y + h f(y)).  Returns 0 or 1."""
     n = v.shape[0]
     for i in range(n):
         y2[i] = v[i] + h * f0[i]
-    if rhs(y2, dvref, Rc, w, alpha, chi, beta, mu_star, fd_star, work, surf, f2) != 0:
+    if rhs_mode(y2, dvref, Rc, w, alpha, chi, beta, mu_star, fd_star, mode, work, surf, f2) != 0:
         return 1
     for i in range(n):
         vnew[i] = v[i] + 0.5 * h * (f0[i] + f2[i])
