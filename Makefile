@@ -20,11 +20,11 @@ bench: $(STAMP)
 	$(PY) -m bench.run
 
 fracture-map: $(STAMP)
-	$(PY) -m sweep run studies/fracture_map.toml --out results/fracture_map.nc
+	$(PY) -m sweep run studies/fracture_map.toml --out results/fracture_map.nc --resume
 	$(PY) -m sweep plot results/fracture_map.nc --out results/fracture_map.png
 
 max-stress-curve: $(STAMP)
-	$(PY) -m sweep run studies/max_stress_curve.toml --out results/max_stress_curve.nc
+	$(PY) -m sweep run studies/max_stress_curve.toml --out results/max_stress_curve.nc --resume
 	$(PY) -m sweep plot results/max_stress_curve.nc --out results/max_stress_curve.png
 
 # Drops the numba caches too: edits in one kernel file can leave a stale cached caller.

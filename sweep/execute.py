@@ -156,8 +156,11 @@ class Dask:
 
         self.cluster = None
         if address is None:
+            # Everything on 127.0.0.1: scheduler, workers, and the scheduler's HTTP endpoint
+            # (/health, /metrics; it stays up without the dashboard) on a free port, not *:8787.
             self.cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
                                         host="127.0.0.1", dashboard_address=None,
+                                        scheduler_kwargs={"dashboard": False, "dashboard_address": "127.0.0.1:0"},
                                         worker_dashboard_address=None, silence_logs=40)
             self.client = Client(self.cluster)
             self.name = f"dask LocalCluster ({workers} worker processes)"

@@ -137,7 +137,7 @@ def max_stress_curve(ds, out):
     if finite.sum() < 2:
         raise PlotError("a max-stress curve needs at least two finite fd_star values")
     free, free_label = free_drying_limit(smax)
-    fig, ax = plt.subplots(figsize=(7.5, 5), constrained_layout=True)
+    fig, ax = plt.subplots(figsize=(7.5, 5.8), constrained_layout=True)
     y = smax.values[finite]
     yerr = err.values[finite] if err is not None else None
     ax.errorbar(fd[finite], y, yerr=yerr, fmt="o-", ms=3, lw=1, capsize=2, color="C0",
@@ -156,9 +156,9 @@ def max_stress_curve(ds, out):
         ax2.set_ylabel("crossover time t_c (units of tau)", color="C3")
         h1, l1 = ax.get_legend_handles_labels()
         h2, l2 = ax2.get_legend_handles_labels()
-        ax.legend(h1 + h2, l1 + l2, fontsize=8, loc="upper left")
+        ax.legend(h1 + h2, l1 + l2, fontsize=8, loc="upper center", bbox_to_anchor=(0.5, -0.13), ncol=2)
     else:
-        ax.legend(fontsize=8, loc="upper left")
+        ax.legend(fontsize=8, loc="upper center", bbox_to_anchor=(0.5, -0.13), ncol=2)
     ax.set_title(ds.attrs.get("title", "") + (f"  [{', '.join(note)}]" if note else ""), fontsize=10)
     fig.savefig(out, dpi=120)
     plt.close(fig)

@@ -271,3 +271,24 @@ def test_plots(small, work, capsys):
     assert png2.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     rc, err = run(["plot", work / "missing.nc"], capsys)
     assert rc == 2 and "no such file" in err
+
+
+def test_local_cluster_listens_on_localhost_only():
+    psutil = pytest.importorskip("psutil")
+    from sweep.execute import Dask
+
+    d = Dask(workers=1)
+    try:
+        me = psutil.Process()
+        listening = []
+        for proc in [me] + me.children(recursive=True):
+            try:
+                conns = getattr(proc, "net_connections", proc.connections)(kind="inet")
+            except (psutil.NoSuchProcess, psutil.AccessDenied):
+                continue
+            listening += [c.laddr for c in conns if c.status == psutil.CONN_LISTEN]
+        assert len(listening) >= 3, listening          # scheduler, its HTTP endpoint, the worker
+        assert all(a.ip == "127.0.0.1" for a in listening), listening
+        assert 8787 not in {a.port for a in listening}
+    finally:
+        d.close()
