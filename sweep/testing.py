@@ -58,9 +58,12 @@ def write_study(path, axes='fd_star = [1e4, 1e5, inf]\nbeta = [1.5, 1.85]', *, k
 
 
 def comparable(ds: xr.Dataset) -> xr.Dataset:
-    """The dataset without what legitimately differs between runs (wall time, history, executor)."""
+    """The dataset without what legitimately differs between runs (wall time, history, executor).
+
+    ``git_commit`` is dropped too: it gains "-dirty" when someone edits the tree mid-test.
+    """
     out = ds.drop_vars([v for v in meta.VOLATILE_VARS if v in ds.variables])
-    out.attrs = {k: v for k, v in ds.attrs.items() if k not in meta.VOLATILE_ATTRS}
+    out.attrs = {k: v for k, v in ds.attrs.items() if k not in meta.VOLATILE_ATTRS + ("git_commit",)}
     return out
 
 
@@ -108,13 +111,14 @@ def dask_processes(n_workers=2, nanny=True, log_dir=None):
     procs = []
     try:
         sched = subprocess.Popen(
-            dask_cmd("scheduler", "--host", "127.0.0.1", "--port", str(port), "--no-dashboard"),
+            dask_cmd("scheduler", "--host", "127.0.0.1", "--port", str(port), "--no-dashboard",
+                     "--dashboard-address", "127.0.0.1:0"),  # its HTTP endpoint stays up: keep it local
             stdout=subprocess.DEVNULL, stderr=open(log_dir / "scheduler.log", "w"), cwd=REPO, env=env)
         procs.append(sched)
         workers = []
         for k in range(n_workers):
             args = ["worker", address, "--nthreads", "1", "--no-dashboard", "--host", "127.0.0.1",
-                    "--name", f"w{k}"]
+                    "--dashboard-address", "127.0.0.1:0", "--name", f"w{k}"]
             if not nanny:
                 args.append("--no-nanny")
             w = subprocess.Popen(dask_cmd(*args), stdout=subprocess.DEVNULL,

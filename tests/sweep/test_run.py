@@ -277,11 +277,12 @@ def test_local_cluster_listens_on_localhost_only():
     psutil = pytest.importorskip("psutil")
     from sweep.execute import Dask
 
+    me = psutil.Process()
+    before = {c.pid for c in me.children(recursive=True)}     # e.g. the module's external cluster
     d = Dask(workers=1)
     try:
-        me = psutil.Process()
         listening = []
-        for proc in [me] + me.children(recursive=True):
+        for proc in [me] + [c for c in me.children(recursive=True) if c.pid not in before]:
             try:
                 conns = getattr(proc, "net_connections", proc.connections)(kind="inet")
             except (psutil.NoSuchProcess, psutil.AccessDenied):
