@@ -13,7 +13,6 @@ from __future__ import annotations
 import argparse
 import json
 import math
-import os
 import shlex
 import signal
 import sys
@@ -202,7 +201,11 @@ def cmd_run(args) -> int:
         if todo:
             warm([study.scenes[i] for i in todo])
             if args.scheduler:
-                executor = Dask(address=args.scheduler)
+                try:
+                    executor = Dask(address=args.scheduler)
+                except (OSError, TimeoutError, ValueError) as e:
+                    raise InputError(f"--scheduler {args.scheduler}: cannot connect ({type(e).__name__}: {e}); "
+                                     f"finished scenes so far are kept in {ckpt.dir}") from None
             elif args.workers == 0:
                 executor = InProcess()
             else:

@@ -165,7 +165,7 @@ class Dask:
             self.client = Client(self.cluster)
             self.name = f"dask LocalCluster ({workers} worker processes)"
         else:
-            self.client = Client(address, timeout=30)
+            self.client = Client(address, timeout=15)
             self.name = f"dask scheduler {address}"
         nthreads = sum(self.client.nthreads().values()) or 1
         self.window = window or max(4, 3 * nthreads)
