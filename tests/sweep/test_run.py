@@ -292,3 +292,31 @@ def test_local_cluster_listens_on_localhost_only():
         assert 8787 not in {a.port for a in listening}
     finally:
         d.close()
+
+
+def test_requested_times_become_a_time_dimension(work):
+    path = write_study(work / "times.toml", axes="fd_star = [1e4, inf]", kind="grid")
+    text = path.read_text().replace("mu = -5e3\n", "mu = -5e3\ntimes = [1e-5, 1e-4]\n")
+    text = text.replace('batch = 2\n', 'batch = 2\nobservables = ["max_s_theta", "a_at"]\n')
+    path.write_text(text)
+    study = load_study(path)
+    ds = build_dataset(study, dict(run_chunk(list(enumerate(study.scenes)))), {})
+    assert ds.a_at.dims == ("fd_star", "time") and list(ds.time.values) == [1e-5, 1e-4]
+    assert ds.a_at_m.attrs["units"] == "m" and "t99" not in ds
+    direct = scene_mod.run_scene(study.scenes[0])
+    assert list(ds.a_at.isel(fd_star=0).values) == direct["a_at"]
+    assert ds.a_at.isel(fd_star=1, time=0) > ds.a_at.isel(fd_star=1, time=1)    # drying: a shrinks
+
+
+def test_progress_line():
+    import io
+
+    from sweep.execute import Progress
+
+    buf = io.StringIO()
+    p = Progress(10, done=2, stream=buf)
+    p.update(3)
+    p.update(5)
+    lines = buf.getvalue().splitlines()
+    assert lines[0].startswith("[") and "5/10 scenes" in lines[0] and "scenes/s" in lines[0] and "left" in lines[0]
+    assert "10/10 scenes" in lines[-1]
