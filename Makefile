@@ -30,4 +30,4 @@ max-stress-curve: $(STAMP)
 # Drops the numba caches too: edits in one kernel file can leave a stale cached caller.
 clean:
 	find . -path ./.venv -prune -o -name __pycache__ -type d -print | xargs rm -rf
-	rm -rf results .pytest_cache
+	rm -rf results .pytest_cache .numba-cache

@@ -20,7 +20,7 @@ from .laws import osmotic_pressure, permeability_J, surface_J
 THIRD = 1.0 / 3.0
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def cell_states(v, dvref, Rc, w, alpha, chi, beta, J, rc, lnr, m, g, k, st):
     """Cell J, centre radius, s_r - Pi, s_r - s_t, k and s_t   (eq:J_to_u, eq:sigprime, eq:PiMix_nondim).
 
@@ -49,7 +49,7 @@ def cell_states(v, dvref, Rc, w, alpha, chi, beta, J, rc, lnr, m, g, k, st):
     return 0
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def surface_flux(mu_s, a, J_N, rc_N, lnr_N, m_N, g_N, k_N, w, alpha, chi, beta, Js_guess, out):
     """Outward flux Q through r = a for surface chemical potential mu_s   (eq:sigrstar, eq:mustar).
 
@@ -66,7 +66,7 @@ def surface_flux(mu_s, a, J_N, rc_N, lnr_N, m_N, g_N, k_N, w, alpha, chi, beta, 
     return -a * a * kf * dmu / (a - rc_N)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def interior_fluxes(v, rc, lnr, m, g, k, Q):
     """Q[i] through face i between cells i and i+1 (i = 0..N-2)   (eq:equilibrium, eq:darcy)."""
     n = v.shape[0]
@@ -83,7 +83,7 @@ CAPPED = 1    # the outflow is held at a^2 F_d* (the surface sees mu_d(t) > mu_s
 AUTO = 2      # whichever gives the smaller outflow: min(Q(mu_star), a^2 F_d*)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def rhs_mode(v, dvref, Rc, w, alpha, chi, beta, mu_star, fd_star, mode, work, surf, dvdt):
     """dv/dt = -Q with the surface in a given mode   (eq:phi_law; appendix Evaporation-limited drying).
 
@@ -124,13 +124,13 @@ def rhs_mode(v, dvref, Rc, w, alpha, chi, beta, mu_star, fd_star, mode, work, su
     return 0
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def rhs(v, dvref, Rc, w, alpha, chi, beta, mu_star, fd_star, work, surf, dvdt):
     """dv/dt with the evaporation limit applied pointwise, F_d = min(F_free, F_d*)   (rhs_mode AUTO)."""
     return rhs_mode(v, dvref, Rc, w, alpha, chi, beta, mu_star, fd_star, AUTO, work, surf, dvdt)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def capped_surface_mu(a, fd_star, mu_star, J_N, rc_N, lnr_N, m_N, g_N, k_N, w, alpha, chi, beta, Js_guess, out):
     """mu_d > mu_star at which the outflow equals a^2 F_d*   (appendix Evaporation-limited drying).
 

@@ -4,7 +4,7 @@ from numba import njit
 from .fv import rhs_mode
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def fd_jacobian(v, f0, dvref, Rc, w, alpha, chi, beta, mu_star, fd_star, mode, work, surf,
                 delta, vp, fp, lo, di, up):
     """lo/di/up of d(dv/dt)/dv at v (f0 = rhs(v), whose call left the cell J in work[0]).

@@ -7,96 +7,105 @@ import math
 from numba import njit
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def osmotic_pressure(J, w, alpha, chi):
     """Pi(J) = -(1/w) [1/J + ln(1 - 1/J) - 1/(alpha J) + chi/J^2]   (eq:PiMix_nondim)."""
     x = 1.0 / J
     return -(x + math.log1p(-x) - x / alpha + chi * x * x) / w
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def osmotic_stiffness(J, w, alpha, chi):
     """-dPi/dJ = (1/(w J^2)) [1/(J-1) + 1/alpha - 2 chi/J]   (derivative of eq:PiMix_nondim)."""
     return (1.0 / (J - 1.0) + 1.0 / alpha - 2.0 * chi / J) / (w * J * J)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def s_r(lam_r, J):
     """Radial effective stress (lam_r^2 - 1)/J   (eq:sigprime)."""
     return (lam_r * lam_r - 1.0) / J
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def s_t(lam_t, J):
     """Azimuthal effective stress (lam_t^2 - 1)/J   (eq:sigprime)."""
     return (lam_t * lam_t - 1.0) / J
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def permeability(phi, beta):
     """k(phi) = phi / (1 - phi)^beta   (eq:permeability)."""
     return phi / (1.0 - phi) ** beta
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def permeability_J(J, beta):
     """k as a function of J: phi = 1 - 1/J, so k = (1 - 1/J) J^beta   (eq:permeability, eq:J_to_phi)."""
     return (1.0 - 1.0 / J) * J ** beta
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def surface_residual(J, a, mu_s, w, alpha, chi):
     """s_r(J, lam_t=a) - Pi(J) - mu_s with lam_r = J/a^2   (eq:sigrstar + eq:mustar)."""
     lam_r = J / (a * a)
     return s_r(lam_r, J) - osmotic_pressure(J, w, alpha, chi) - mu_s
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
+def _surface_residual_x(x, a, mu_s, w, alpha, chi):
+    """surface_residual in x = J - 1 > 0, with ln(1 - 1/J) = ln x - ln(1 + x) exact near dry."""
+    J = 1.0 + x
+    iJ = 1.0 / J
+    Pi = -(iJ + (math.log(x) - math.log1p(x)) - iJ / alpha + chi * iJ * iJ) / w
+    return J / (a * a * a * a) - iJ - Pi - mu_s
+
+
+@njit(cache=True, error_model="numpy")
 def surface_J(a, mu_s, w, alpha, chi, J_guess):
     """Surface Jacobian J_s solving s_r(J_s, a) - Pi(J_s) = mu_s   (eq:sigrstar, eq:mustar).
 
     The residual is strictly increasing in J for chi below the Flory-Huggins critical value
     (validated in ``sweep``), from -inf at J = 1+ to +inf, so the root is unique.  Safeguarded
-    Newton in the variable z = ln(J - 1), which keeps every iterate at J > 1.
+    Newton in z = ln(J - 1) (every iterate has J > 1), bisection when Newton leaves the bracket.
     """
-    # bracket in z
-    J = J_guess if J_guess > 1.0 else 2.0
-    z = math.log(J - 1.0)
-    zlo = -745.0
-    zhi = 745.0
-    for _ in range(200):
-        J = 1.0 + math.exp(z)
-        f = surface_residual(J, a, mu_s, w, alpha, chi)
+    x = J_guess - 1.0
+    if not (x > 0.0 and x < 1e300):
+        x = 1.0
+    z = math.log(x)
+    zlo = -700.0
+    zhi = 700.0
+    dz_old = zhi - zlo
+    for _ in range(300):
+        x = math.exp(z)
+        f = _surface_residual_x(x, a, mu_s, w, alpha, chi)
+        if f == 0.0:
+            break
         if f > 0.0:
             zhi = z
         else:
             zlo = z
-        # d f/dz = (J - 1) * d f/dJ ;  d s_r/dJ with lam_r = J/a^2: 1/a^4 + 1/J^2
-        dfdJ = 1.0 / (a * a * a * a) + 1.0 / (J * J) + osmotic_stiffness(J, w, alpha, chi)
-        dz = -f / ((J - 1.0) * dfdJ)
-        znew = z + dz
-        if not (znew > zlo and znew < zhi):
-            if zlo > -745.0 and zhi < 745.0:
-                znew = 0.5 * (zlo + zhi)
-            elif zlo <= -745.0:
-                znew = z - 2.0
-            else:
-                znew = z + 2.0
-        if abs(znew - z) < 1e-15 * (1.0 + abs(z)):
-            z = znew
+        J = 1.0 + x
+        # d f/dz = x d f/dJ, d f/dJ = 1/a^4 + 1/J^2 + (1/(w J^2)) (1/x + 1/alpha - 2 chi/J)
+        dfdz = x * (1.0 / (a * a * a * a) + 1.0 / (J * J)) + (1.0 + x / alpha - 2.0 * chi * x / J) / (w * J * J)
+        dz = -f / dfdz
+        # rtsafe: bisect when Newton leaves the bracket or does not halve the step
+        if not (zlo < z + dz < zhi) or abs(2.0 * dz) > abs(dz_old):
+            dz = 0.5 * (zlo + zhi) - z
+        dz_old = dz
+        z += dz
+        if abs(dz) < 1e-14 * (1.0 + abs(z)) or zhi - zlo < 1e-14 * (1.0 + abs(z)):
             break
-        z = znew
     return 1.0 + math.exp(z)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def equilibrium_residual(a, mu_star, w, alpha, chi):
     """(a^2 - 1)/a^3 - Pi(a^3) - mu_star   (eq. 29: s_r(a_eq) = Pi(a_eq^3) + mu_star)."""
     J = a * a * a
     return (a * a - 1.0) / J - osmotic_pressure(J, w, alpha, chi) - mu_star
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def a_eq(mu_star, w, alpha, chi):
     """Equilibrium radius: uniform, isotropic J = a^3 with the surface condition   (eq. 29).
 
@@ -118,19 +127,19 @@ def a_eq(mu_star, w, alpha, chi):
     return (1.0 + math.exp(0.5 * (zlo + zhi))) ** (1.0 / 3.0)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def mu_from_rh(rh, w):
     """Ambient chemical potential of humid air: mu_star = (1/w) ln(RH)   (Sec. swelling model)."""
     return math.log(rh) / w
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def rh_from_mu(mu_star, w):
     """Relative humidity in equilibrium with mu_star: RH = exp(w mu_star)."""
     return math.exp(w * mu_star)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def count_equilibria(mu_star, w, alpha, chi):
     """Sign changes of the equilibrium residual (eq. 29) on a fine log grid of J - 1 in [1e-12, 1e9].
 

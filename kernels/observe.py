@@ -6,7 +6,7 @@ from numba import njit
 from .fv import capped_surface_mu
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def hermite(t0, t1, y0, y1, d0, d1, t):
     """Cubic Hermite interpolant of y on [t0, t1] from values and slopes at both ends."""
     h = t1 - t0
@@ -18,7 +18,7 @@ def hermite(t0, t1, y0, y1, d0, d1, t):
     return h00 * y0 + h10 * h * d0 + h01 * y1 + h11 * h * d1
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def hermite_crossing(t0, t1, y0, y1, d0, d1, target):
     """First time in [t0, t1] where the Hermite interpolant reaches target (y0, y1 bracket it)."""
     lo = t0
@@ -34,7 +34,7 @@ def hermite_crossing(t0, t1, y0, y1, d0, d1, target):
     return 0.5 * (lo + hi)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def surface_state(a, capped, Js_free, mu_star, fd_star, work, w, alpha, chi, beta, tmp):
     """(J_s, mu_s) at the surface: the free state, or the evaporation-limited one with mu_d.
 
@@ -48,7 +48,7 @@ def surface_state(a, capped, Js_free, mu_star, fd_star, work, w, alpha, chi, bet
     return tmp[0], mu_d
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def max_cell_stress(work):
     """(max_i s_t, index) over cell centres (work[6] = s_t)."""
     st = work[6]

@@ -34,6 +34,7 @@ O_STEPS, O_RHS, O_REJECT, O_CAPPED, O_MAX_SURF, O_MAX_CELLS, O_JACS, O_FD0, O_FD
     9, 10, 11, 12, 13, 14, 15, 16, 17, 18)
 O_MAX_AT_SURFACE = 19
 O_EVENTS = 20
+O_MIN_J = 21      # smallest cell J over every accepted state (must stay > 1)
 NOBS = 24
 
 # trace columns
@@ -43,7 +44,7 @@ NTRACE_COLS = 7
 NVEC = 20
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _observe(t, v, f, a, capped, surf, mu_star, fd_star, work, w, alpha, chi, beta, tmp, obs, trace):
     """Update running observables at an accepted state (work/surf from rhs at this state)."""
     n = v.shape[0]
@@ -69,6 +70,10 @@ def _observe(t, v, f, a, capped, surf, mu_star, fd_star, work, w, alpha, chi, be
         obs[O_MAX_AT_SURFACE] = at_surface
     if fd > obs[O_FD_MAX]:
         obs[O_FD_MAX] = fd
+    J = work[0]
+    for i in range(n):
+        if J[i] < obs[O_MIN_J]:
+            obs[O_MIN_J] = J[i]
     k = int(obs[O_NTRACE])
     if k < trace.shape[0]:
         trace[k, T_T] = t
@@ -81,7 +86,7 @@ def _observe(t, v, f, a, capped, surf, mu_star, fd_star, work, w, alpha, chi, be
         obs[O_NTRACE] = k + 1
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _settled(v, dvref, a, a0, a_eq, settle):
     """|a - a_eq| and max |J - J_eq| within settle of their initial distances."""
     if abs(a - a_eq) > settle * abs(a0 - a_eq):
@@ -98,7 +103,7 @@ def _settled(v, dvref, a, a0, a_eq, settle):
     return True
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _trial(method, mode, h, v, f0, lo, di, up, dvref, Rc, w, alpha, chi, beta, mu_star, fd_star, tol,
            work, surf, surf_guess, vec, vnew, fnew):
     """One trial step of length h in a fixed surface mode; on success fnew = rhs(vnew) and
@@ -132,7 +137,7 @@ def _trial(method, mode, h, v, f0, lo, di, up, dvref, Rc, w, alpha, chi, beta, m
     return 0, err, 2
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def solve_scene(method, v, dvref, Rc, w, alpha, chi, beta, mu_star, fd_star, a0, a_eq,
                 tol, h0, t_max, max_steps, settle, times, a_at, trace, obs, work, vec, surf, tmp):
     """Integrate one scene from the state v (overwritten with the final state) until it settles.
@@ -162,6 +167,7 @@ def solve_scene(method, v, dvref, Rc, w, alpha, chi, beta, mu_star, fd_star, a0,
     obs[O_MAX_SURF] = -math.inf
     obs[O_MAX_CELLS] = -math.inf
     obs[O_FD_MAX] = -math.inf
+    obs[O_MIN_J] = math.inf
     obs[O_T_CROSS] = math.nan
     obs[O_T50] = math.nan
     obs[O_T90] = math.nan

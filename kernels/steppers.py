@@ -17,7 +17,7 @@ from .tridiag import thomas_factor, thomas_solve
 GAMMA_ROS2 = 1.0 + 1.0 / math.sqrt(2.0)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def ros2_step(v, f0, h, lo, di, up, dvref, Rc, w, alpha, chi, beta, mu_star, fd_star, mode, work, surf,
               mlo, mdi, mup, c, d, k1, k2, y2, vnew, errv):
     """ROS2: (I - g h A) k1 = f(y); (I - g h A) k2 = f(y + h k1) - 2 k1; y+ = y + h(3 k1 + k2)/2.
@@ -46,7 +46,7 @@ def ros2_step(v, f0, h, lo, di, up, dvref, Rc, w, alpha, chi, beta, mu_star, fd_
     return 0
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def heun_step(v, f0, h, dvref, Rc, w, alpha, chi, beta, mu_star, fd_star, mode, work, surf, y2, f2, vnew, errv):
     """Heun: y+ = y + h (f(y) + f(y + h f(y)))/2; errv = y+ - (y + h f(y)).  Returns 0 or 1."""
     n = v.shape[0]
@@ -60,7 +60,7 @@ def heun_step(v, f0, h, dvref, Rc, w, alpha, chi, beta, mu_star, fd_star, mode, 
     return 0
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def error_norm(errv, vnew, dvref, tol):
     """Max over cells of |error of J| / (tol (J - 1)), and of the radius a relative to tol.
 

@@ -3,7 +3,7 @@ is diagonally dominant for the diffusive operator)."""
 from numba import njit
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def thomas_factor(lo, di, up, c, d):
     """LU of the tridiagonal matrix (lo: sub, di: diag, up: super).  c, d: factors for thomas_solve.
 
@@ -24,7 +24,7 @@ def thomas_factor(lo, di, up, c, d):
     return 0
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def thomas_solve(lo, c, d, b, x):
     """Solve with the factors of thomas_factor; b and x may be the same array."""
     n = b.shape[0]
@@ -35,7 +35,7 @@ def thomas_solve(lo, c, d, b, x):
         x[i] -= c[i] * x[i + 1]
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def gershgorin_radius(lo, di, up):
     """Upper bound on the spectral radius of a tridiagonal matrix (Gershgorin discs)."""
     n = di.shape[0]

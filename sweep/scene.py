@@ -200,6 +200,8 @@ def run_scene(scene: Scene, trace_rows: int = 0) -> dict:
         "t99": nan2none(obs[solve.O_T99]),
         "a_at": [nan2none(x) for x in a_at_out],
         "fd_initial": float(obs[solve.O_FD0]),
+        "min_J": float(obs[solve.O_MIN_J]),
+        "events": int(obs[solve.O_EVENTS]),
         "fd_max": float(obs[solve.O_FD_MAX]),
         "steps": int(obs[solve.O_STEPS]),
         "rejected": int(obs[solve.O_REJECT]),

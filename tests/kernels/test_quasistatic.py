@@ -1,0 +1,44 @@
+"""Quasi-static limit (appendix Quasi-static model): tiny F_d* keeps the sphere uniform."""
+import math
+
+import numpy as np
+import pytest
+
+from kernels.quasistatic import quasistatic_scene
+from sweep.scene import Scene, run_scene
+
+QS_MAX = 2.0 / (3.0 * math.sqrt(3.0))
+
+
+def qs(scene, a0, aeq):
+    out = np.zeros(7)
+    quasistatic_scene(a0, aeq, scene.fd_star, out)
+    return out
+
+
+def test_closed_form_maximum_is_2_over_3_sqrt3_at_sqrt3():
+    out = np.zeros(7)
+    quasistatic_scene(5.99444, 1.067191, 1.0, out)
+    assert out[0] == pytest.approx(QS_MAX, rel=1e-14)
+    assert out[2] == pytest.approx(math.sqrt(3.0))
+    assert out[1] == pytest.approx(5.99444 - math.sqrt(3.0))
+
+
+def test_full_model_at_fd_star_1_is_quasi_static():
+    sc = Scene(fd_star=1.0, cells=40)
+    r = run_scene(sc)
+    assert r["status"] == "ok"
+    assert r["max_s_theta"] == pytest.approx(0.3850, abs=1e-3)
+    out = qs(sc, r["a0"], r["a_eq"])
+    assert r["max_s_theta"] == pytest.approx(out[0], rel=1e-3)
+    assert r["t_crossover"] == pytest.approx(out[3], rel=2e-3)
+    assert r["t99"] == pytest.approx(out[6], rel=2e-3)
+    assert r["t_max_s_theta"] == pytest.approx(out[1], rel=1e-2)
+
+
+def test_quasi_static_model_fails_far_from_its_limit():
+    """At F_d* = 1e4 the sphere is far from uniform: the closed form must be visibly wrong."""
+    sc = Scene(fd_star=1e4, cells=40)
+    r = run_scene(sc)
+    out = qs(sc, r["a0"], r["a_eq"])
+    assert r["max_s_theta"] > 5 * out[0]

@@ -1,0 +1,147 @@
+"""The finite-volume scene solver: exact limits, conservation, anchors and convergence."""
+import math
+
+import numpy as np
+import pytest
+
+from kernels import grid, solve
+from kernels.fv import FREE, rhs_mode
+from kernels.laws import a_eq, surface_J
+from sweep.scene import Scene, run_scene
+
+W, ALPHA, CHI, BETA = 1.28e-4, 250.0, 0.4, 1.5
+
+
+def state(cells, J0, kind="clustered"):
+    R_f = grid.reference_faces(cells, kind)
+    dvref, Rc = grid.geometry(R_f)
+    return grid.uniform_state(R_f, J0), dvref, Rc
+
+
+def test_uniform_equilibrium_is_a_fixed_point_of_the_discrete_model():
+    for mu in (0.0, -5e3):
+        a = a_eq(mu, W, ALPHA, CHI)
+        v, dvref, Rc = state(50, a**3)
+        work, surf, f = np.zeros((8, 50)), np.zeros(8), np.zeros(50)
+        assert rhs_mode(v, dvref, Rc, W, ALPHA, CHI, BETA, mu, math.inf, FREE, work, surf, f) == 0
+        # |dv/dt| relative to the fluxes the same state sees out of equilibrium
+        f_off = np.zeros(50)
+        rhs_mode(v, dvref, Rc, W, ALPHA, CHI, BETA, mu - 100.0, math.inf, FREE, work, surf, f_off)
+        assert np.max(np.abs(f)) < 1e-9 * np.max(np.abs(f_off))
+
+
+def test_scene_started_at_equilibrium_stays_there():
+    a = a_eq(-5e3, W, ALPHA, CHI)
+    cells = 30
+    v, dvref, Rc = state(cells, a**3)
+    v0 = v.copy()
+    obs = np.zeros(solve.NOBS)
+    times = np.array([1e-3, 1.0])
+    a_at = np.zeros(2)
+    st = solve.solve_scene(solve.M_ROS2, v, dvref, Rc, W, ALPHA, CHI, BETA, -5e3, math.inf, a, a + 1e-3,
+                           1e-3, 1e-6, 10.0, 10000, 1e-5, times, a_at, np.zeros((0, 7)), obs,
+                           np.zeros((8, cells)), np.zeros((solve.NVEC, cells)), np.zeros(8), np.zeros(2))
+    # a_eq passed as a + 1e-3 so the loop cannot 'settle': it must run to t_max and stay put
+    assert st == solve.S_TMAX
+    assert np.max(np.abs(v - v0) / v0) < 1e-10
+    assert np.allclose(a_at, a, rtol=1e-10)
+
+
+def test_free_drying_conserves_solid_and_keeps_J_above_one():
+    r = run_scene(Scene(cells=60), trace_rows=0)
+    assert r["status"] == "ok" and r["min_J"] > 1.0
+    # solid volume from the final state: sum of (1 - phi) over current cell volumes
+    R_f = grid.reference_faces(60, "clustered")
+    dvref, Rc = grid.geometry(R_f)
+    # rerun through the kernel to get the final state
+    aeq = a_eq(-5e3, W, ALPHA, CHI)
+    a0 = a_eq(0.0, W, ALPHA, CHI)
+    v = grid.uniform_state(R_f, a0**3)
+    obs = np.zeros(solve.NOBS)
+    st = solve.solve_scene(solve.M_ROS2, v, dvref, Rc, W, ALPHA, CHI, BETA, -5e3, math.inf, a0, aeq, 1e-3,
+                           1e-14, 1e6, 10**6, 1e-5, np.zeros(0), np.zeros(0), np.zeros((0, 7)), obs,
+                           np.zeros((8, 60)), np.zeros((solve.NVEC, 60)), np.zeros(8), np.zeros(2))
+    assert st == solve.S_OK
+    r3 = np.concatenate(([0.0], 3.0 * v))          # r^3 at faces
+    cell_vol = (r3[1:] - r3[:-1]) / 3.0            # current volume / 4 pi
+    J = cell_vol / dvref
+    phi = 1.0 - 1.0 / J
+    solid = np.sum((1.0 - phi) * cell_vol)
+    assert solid == pytest.approx(1.0 / 3.0, rel=1e-12)
+    # and the fluid actually left: the sphere settled at a_eq to the settle tolerance 1e-5
+    assert abs((3 * v[-1]) ** (1 / 3) - aeq) <= 1e-5 * (a0 - aeq)
+
+
+def test_free_drying_maximum_is_at_the_surface_at_t0():
+    r = run_scene(Scene(cells=40))
+    a0 = r["a0"]
+    Js = surface_J(a0, -5e3, W, ALPHA, CHI, 2.0)
+    assert r["max_s_theta"] == pytest.approx((a0**2 - 1) / Js, rel=1e-12)
+    assert r["max_s_theta"] == pytest.approx(28.7407, abs=1e-4)
+    assert r["t_max_s_theta"] == 0.0 and r["r_max_s_theta"] == pytest.approx(a0)
+    assert r["t_crossover"] is None
+
+
+def test_fd_star_1e4_anchor_at_default_settings():
+    r = run_scene(Scene(fd_star=1e4))
+    assert r["status"] == "ok"
+    assert r["max_s_theta"] == pytest.approx(2.93005, rel=1e-3)
+    assert r["t_crossover"] == pytest.approx(4.58767e-4, rel=1e-3)
+
+
+def test_fd_star_1e4_converges_under_grid_refinement_with_order_near_two():
+    vals = [run_scene(Scene(fd_star=1e4, cells=c, rtol=1e-4)) for c in (50, 100, 200)]
+    m = [r["max_s_theta"] for r in vals]
+    tc = [r["t_crossover"] for r in vals]
+    p_m = math.log2((m[1] - m[0]) / (m[2] - m[1]))
+    p_t = math.log2((tc[1] - tc[0]) / (tc[2] - tc[1]))
+    assert 1.6 < p_m < 2.4, (m, p_m)
+    assert 1.5 < p_t < 2.5, (tc, p_t)
+    # errors shrink toward the converged values
+    assert abs(m[2] - 2.93005) < abs(m[1] - 2.93005) < abs(m[0] - 2.93005)
+    # Richardson extrapolation of the two finest lands on the converged value
+    rich = m[2] + (m[2] - m[1]) / (2**p_m - 1)
+    assert rich == pytest.approx(2.93005, rel=1e-4)
+
+
+def test_time_step_refinement_converges():
+    """Halving the tolerance ladder moves max_s_theta less and less (fixed grid)."""
+    m = [run_scene(Scene(fd_star=1e4, cells=50, rtol=r))["max_s_theta"] for r in (3e-2, 3e-3, 3e-4, 3e-5)]
+    d = np.abs(np.diff(m))
+    assert d[1] < d[0] and d[2] < d[1]
+    assert d[2] < 1e-4 * m[-1]
+
+
+def test_small_deformations_are_mirror_images():
+    """Appendix 'Time-reversibility of small deformations': swelling and drying times nearly equal."""
+    sw = run_scene(Scene(mu0=-5e3, mu=-4.3e3, cells=40))
+    dr = run_scene(Scene(mu0=-4.3e3, mu=-5e3, cells=40))
+    assert sw["status"] == dr["status"] == "ok"
+    assert sw["t90"] == pytest.approx(dr["t90"], rel=0.05)
+    # while for the large change they are not: free drying is much faster than swelling
+    big_sw = run_scene(Scene(mu0=-5e3, mu=0.0, cells=40))
+    big_dr = run_scene(Scene(cells=40))
+    assert big_dr["t90"] < 0.2 * big_sw["t90"]
+
+
+def test_requested_times_report_a_and_are_consistent_with_t50():
+    r = run_scene(Scene(fd_star=1e3, cells=40, times=(0.0, 1e-3, 2e-3)))
+    r2 = run_scene(Scene(fd_star=1e3, cells=40, times=(2e-3, 0.0, 1e-3)))  # order preserved
+    assert r["a_at"][0] == pytest.approx(r["a0"])
+    assert r2["a_at"] == [r["a_at"][2], r["a_at"][0], r["a_at"][1]]
+    # capped phase: a decays linearly at F_d* (the flux plateau), to the integration tolerance
+    assert r["a_at"][1] == pytest.approx(r["a0"] - 1e3 * 1e-3, rel=1e-4)
+    tight = run_scene(Scene(fd_star=1e3, cells=40, rtol=1e-6, times=(1e-3,)))
+    assert tight["a_at"][0] == pytest.approx(r["a0"] - 1e3 * 1e-3, rel=1e-7)
+    half = run_scene(Scene(fd_star=1e3, cells=40, times=(r["t50"],)))["a_at"][0]
+    assert half == pytest.approx(0.5 * (r["a0"] + r["a_eq"]), rel=1e-6)
+
+
+def test_explicit_baseline_agrees_with_rosenbrock_on_a_small_problem():
+    kw = dict(mu0=-5e3, mu=-4.3e3, cells=12, rtol=1e-4)
+    ex = run_scene(Scene(method="explicit", **kw))
+    im = run_scene(Scene(method="rosenbrock", **kw))
+    assert ex["status"] == im["status"] == "ok"
+    assert ex["t90"] == pytest.approx(im["t90"], rel=2e-3)
+    assert ex["max_s_theta"] == pytest.approx(im["max_s_theta"], rel=1e-3)
+    assert ex["steps"] > 3 * im["steps"]  # the explicit step is held at its stability limit
