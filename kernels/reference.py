@@ -15,8 +15,10 @@ the accepted steps and the solver's dense output:
   then refined by a bounded scalar maximisation on the dense output over the two steps either
   side of the best step.
 * ``t_crossover``: event F_free(y(t)) - F_d* = 0 (downward; surf[0] of the RHS is F_free),
-  located by Brent's method on the dense output; the integrator is then restarted on the event
-  (the RHS has a kink there), unless ``restart_at_crossover`` is False.
+  located by Brent's method on the dense output.  With ``modes=True`` (default) each phase is
+  integrated with its own smooth RHS (kernels.fv.rhs_mode CAPPED, then FREE) and BDF is
+  restarted on the event, as kernels.solve does; ``modes=False`` integrates the pointwise
+  min(F_free, F_d*) (rhs_mode AUTO, a kink at t_c) and only locates the event.
 * ``t50/t90/t99``: events a(t) = a0 + f (a_eq - a0); ``a_at``: dense output at ``times``.
 * stops when settled by the rule of kernels.solve (``_settled``), after the crossover, the
   fractions and the last requested time.
@@ -35,7 +37,7 @@ from scipy.integrate import BDF
 from scipy.optimize import brentq, minimize_scalar
 
 from . import grid as grid_mod
-from .fv import rhs
+from .fv import AUTO, CAPPED, FREE, rhs_mode
 from .laws import a_eq as a_eq_fn
 from .observe import max_cell_stress, surface_state
 from .solve import _settled
@@ -60,12 +62,13 @@ class _Model:
         self.surf[2] = 2.0
         self.tmp = np.zeros(2)
         self.nfev = 0
+        self.mode = AUTO
 
     def f(self, t, y):
         out = np.empty(self.n)
         y = np.ascontiguousarray(y, dtype=float)
         self.nfev += 1
-        if rhs(y, *self.args, self.work, self.surf, out) != 0:
+        if rhs_mode(y, *self.args, self.mode, self.work, self.surf, out) != 0:
             out[:] = np.nan
         return out
 
@@ -74,7 +77,7 @@ class _Model:
         out = np.empty(self.n)
         y = np.ascontiguousarray(y, dtype=float)
         self.nfev += 1
-        if rhs(y, *self.args, self.work, self.surf, out) != 0:
+        if rhs_mode(y, *self.args, self.mode, self.work, self.surf, out) != 0:
             return None
         w, al, ch, be, mu, fd = self.p
         a = self.surf[3]
@@ -99,7 +102,7 @@ def _stress(model, y):
 def solve_reference(scene, cells: int = 400, rtol: float = 1e-9, atol: float | None = None,
                     grid: str | None = None, settle: float = 1e-5, t_max: float = 1e6,
                     first_step: float = 1e-14, max_steps: int = 2_000_000, max_wall: float = math.inf,
-                    restart_at_crossover: bool = True) -> dict:
+                    modes: bool = True) -> dict:
     """Integrate one scene with SciPy BDF; returns run_scene's keys (method = "scipy-bdf").
 
     ``scene`` is any object with the attributes of sweep.scene.Scene (mu0, mu, fd_star, beta,
@@ -136,11 +139,15 @@ def solve_reference(scene, cells: int = 400, rtol: float = 1e-9, atol: float | N
     if st0 is None:
         raise ValueError("initial state outside the model's domain")
     a, capped, F_free, fd0, st_surf, st_cell, r_cell = st0
+    if modes:
+        model.mode = CAPPED if capped > 0.5 else FREE
     best = (max(st_surf, st_cell), 0.0, a if st_surf >= st_cell else r_cell, st_surf >= st_cell)
     best_k = 0  # index into step_t of the step end holding the best value
     fd_max = fd0
     ever_capped = capped > 0.5
     t_cross = math.nan
+    events = 0
+    min_J = float(model.work[0].min())
 
     def make_solver(t0, y, h):
         return BDF(model.f, t0, y, t_max, rtol=rtol, atol=atol, jac_sparsity=sparsity, first_step=h)
@@ -171,17 +178,32 @@ def solve_reference(scene, cells: int = 400, rtol: float = 1e-9, atol: float | N
             status = 1
             break
         a_new, capped_new, F_free_new, fd_new, st_surf, st_cell, r_cell = s
+        min_J = min(min_J, float(model.work[0].min()))
         restart = False
-        if capped > 0.5 and capped_new < 0.5 and math.isfinite(fd):
+        mode_step = model.mode  # the RHS this step integrated
+        switch = math.isfinite(fd) and ((capped > 0.5 and F_free_new <= fd) if modes else
+                                        (capped > 0.5 and capped_new < 0.5))
+        into_capped = modes and math.isfinite(fd) and capped < 0.5 and F_free_new > fd
+        if switch or into_capped:
             g = lambda tt: model.state(sol(tt))[2] - fd  # noqa: E731
-            t_cross = brentq(g, t, t_new, xtol=1e-15 * t_new, rtol=4 * np.finfo(float).eps)
-            if restart_at_crossover:
-                t_new = t_cross
-                y_new = sol(t_cross)
-                s = model.state(y_new)
-                a_new, capped_new, F_free_new, fd_new, st_surf, st_cell, r_cell = s
-                capped_new = 0.0  # the state on the event is taken as released (as solve_scene)
+            g_lo, g_hi = g(t), g(t_new)
+            if g_lo * g_hi < 0.0:
+                t_ev = brentq(g, t, t_new, xtol=1e-15 * t_new, rtol=4 * np.finfo(float).eps)
+            else:  # the end values straddle zero only to round-off
+                t_ev = t if (g_lo <= 0.0) == switch else t_new
+            if switch:
+                t_cross = t_ev
+            events += 1
+            if modes:
+                t_new = t_ev
+                y_new = sol(t_ev)
+                model.mode = FREE if switch else CAPPED
                 restart = True
+                s = model.state(y_new)
+                if s is None:
+                    status = 1
+                    break
+                a_new, capped_new, F_free_new, fd_new, st_surf, st_cell, r_cell = s
         steps += 1
         # a(t) at requested times and the fractions, on this step's dense output
         while it_times < ts.size and ts[it_times] <= t_new:
@@ -197,7 +219,7 @@ def solve_reference(scene, cells: int = 400, rtol: float = 1e-9, atol: float | N
             else:
                 break
         step_t.append(t_new)
-        step_sol.append(sol)
+        step_sol.append((sol, mode_step))
         m = max(st_surf, st_cell)
         if m > best[0]:
             best = (m, t_new, a_new if st_surf >= st_cell else r_cell, st_surf >= st_cell)
@@ -206,7 +228,7 @@ def solve_reference(scene, cells: int = 400, rtol: float = 1e-9, atol: float | N
         t, y, a, capped = t_new, y_new, a_new, capped_new
         if capped > 0.5:
             ever_capped = True
-        if restart:
+        if restart and t < t_max:
             solver = make_solver(t, y, max(solver.step_size or first_step, 1e-14 * max(t, 1e-300)))
         if capped < 0.5 and t >= t_need and nfr == 3 and _settled(y, dvref, a, a0, aeq, settle):
             break
@@ -221,7 +243,7 @@ def solve_reference(scene, cells: int = 400, rtol: float = 1e-9, atol: float | N
             lo_t, hi_t = step_t[k - 1], step_t[k]
             if hi_t <= lo_t:
                 continue
-            solk = step_sol[k]
+            solk, model.mode = step_sol[k]
             res = minimize_scalar(lambda tt: -_stress(model, solk(tt))[0], bounds=(lo_t, hi_t),
                                   method="bounded", options={"xatol": 1e-12 * hi_t})
             val = -res.fun
@@ -263,6 +285,8 @@ def solve_reference(scene, cells: int = 400, rtol: float = 1e-9, atol: float | N
                     4: "step size underflow", 6: "wall-time budget exhausted"}.get(status, ""),
         "rtol": float(rtol),
         "atol": float(atol),
+        "events": int(events),
+        "min_J": float(min_J),
         "ever_capped": bool(ever_capped),
         "jac_evals": int(getattr(solver, "njev", 0)),
     }

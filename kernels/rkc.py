@@ -24,14 +24,14 @@ s-th stage's RHS evaluation of a new step would need it anyway) and returns it i
 driver reuses it as F_0 of the next step: s + 1 RHS calls per attempted step, s per accepted step
 net of that reuse.  The estimate is O(h^3) per step: control h with exponent 1/3.
 
-One recursion kernel (``_rkc2_core``) serves the model RHS (``kernels.fv.rhs``, problem 0) and a
+One recursion kernel (``_rkc2_core``) serves the model RHS (``kernels.fv.rhs_mode``, problem 0) and a
 linear tridiagonal test operator F(y) = A y (problem 1, ``rkc2_step_tridiag``) for the tests.
 """
 import math
 
 from numba import njit
 
-from .fv import rhs
+from .fv import rhs_mode
 
 EPS_DAMP = 2.0 / 13.0
 S_MAX = 1000
@@ -91,10 +91,10 @@ def rkc2_h_max(rho, s):
 
 
 @njit(cache=True)
-def _f(problem, y, lo, di, up, dvref, Rc, w, alpha, chi, beta, mu_star, fd_star, work, surf, out):
+def _f(problem, y, lo, di, up, dvref, Rc, w, alpha, chi, beta, mu_star, fd_star, mode, work, surf, out):
     """F(y) for the chosen problem; returns the RHS status (0 ok)."""
     if problem == P_MODEL:
-        return rhs(y, dvref, Rc, w, alpha, chi, beta, mu_star, fd_star, work, surf, out)
+        return rhs_mode(y, dvref, Rc, w, alpha, chi, beta, mu_star, fd_star, mode, work, surf, out)
     n = y.shape[0]
     for i in range(n):
         acc = di[i] * y[i]
@@ -107,7 +107,7 @@ def _f(problem, y, lo, di, up, dvref, Rc, w, alpha, chi, beta, mu_star, fd_star,
 
 
 @njit(cache=True)
-def _rkc2_core(problem, v, f0, h, s, lo, di, up, dvref, Rc, w, alpha, chi, beta, mu_star, fd_star,
+def _rkc2_core(problem, v, f0, h, s, lo, di, up, dvref, Rc, w, alpha, chi, beta, mu_star, fd_star, mode,
                work, surf, yjm1, yjm2, fy, vnew, fnew, errv):
     """The Chebyshev recursion (module docstring) with s >= 2 stages; see ``rkc2_step``."""
     n = v.shape[0]
@@ -147,7 +147,7 @@ def _rkc2_core(problem, v, f0, h, s, lo, di, up, dvref, Rc, w, alpha, chi, beta,
         nu = -b_j / b_jm2
         mt = 2.0 * w1 * b_j / b_jm1
         gt = -a_jm1 * mt
-        st = _f(problem, yjm1, lo, di, up, dvref, Rc, w, alpha, chi, beta, mu_star, fd_star, work, surf, fy)
+        st = _f(problem, yjm1, lo, di, up, dvref, Rc, w, alpha, chi, beta, mu_star, fd_star, mode, work, surf, fy)
         if st != 0:
             return 1
         c0 = 1.0 - mu - nu
@@ -168,7 +168,7 @@ def _rkc2_core(problem, v, f0, h, s, lo, di, up, dvref, Rc, w, alpha, chi, beta,
     if which != 2:
         for i in range(n):
             vnew[i] = yjm1[i]
-    st = _f(problem, vnew, lo, di, up, dvref, Rc, w, alpha, chi, beta, mu_star, fd_star, work, surf, fnew)
+    st = _f(problem, vnew, lo, di, up, dvref, Rc, w, alpha, chi, beta, mu_star, fd_star, mode, work, surf, fnew)
     if st != 0:
         return 1
     for i in range(n):
@@ -177,16 +177,16 @@ def _rkc2_core(problem, v, f0, h, s, lo, di, up, dvref, Rc, w, alpha, chi, beta,
 
 
 @njit(cache=True)
-def rkc2_step(v, f0, h, s, dvref, Rc, w, alpha, chi, beta, mu_star, fd_star, work, surf,
+def rkc2_step(v, f0, h, s, dvref, Rc, w, alpha, chi, beta, mu_star, fd_star, mode, work, surf,
               yjm1, yjm2, fy, vnew, fnew, errv):
-    """One RKC2 step of dv/dt = kernels.fv.rhs(v) with s stages (s >= 2; s from ``rkc2_stages``).
+    """One RKC2 step of dv/dt = kernels.fv.rhs_mode(v, ..., mode) with s stages (s >= 2; from ``rkc2_stages``).
 
-    f0 = rhs(v) (given).  Scratch: yjm1, yjm2, fy (N each).  Outputs: vnew = y_{n+1},
-    fnew = rhs(vnew) (so work/surf hold the state of vnew on return), errv = the SSV98 estimate
+    f0 = rhs_mode(v) in the same mode (given).  mode: kernels.fv FREE, CAPPED or AUTO.  Scratch: yjm1, yjm2, fy (N each).  Outputs: vnew = y_{n+1},
+    fnew = rhs_mode(vnew) (so work/surf hold the state of vnew on return), errv = the SSV98 estimate
     0.8 (v - vnew) + 0.4 h (f0 + fnew).  RHS calls: s (s - 1 stages + fnew).  Returns 0, or 1 if
     a stage or vnew leaves the model's domain (rhs returned nonzero).
     """
-    return _rkc2_core(P_MODEL, v, f0, h, s, f0, f0, f0, dvref, Rc, w, alpha, chi, beta, mu_star, fd_star,
+    return _rkc2_core(P_MODEL, v, f0, h, s, f0, f0, f0, dvref, Rc, w, alpha, chi, beta, mu_star, fd_star, mode,
                       work, surf, yjm1, yjm2, fy, vnew, fnew, errv)
 
 
@@ -197,5 +197,5 @@ def rkc2_step_tridiag(v, f0, h, s, lo, di, up, work, surf, yjm1, yjm2, fy, vnew,
     For tests (linear diffusion with a known solution).  work (any 2-D float array) and surf
     are unused placeholders that keep one compiled recursion for both problems.
     """
-    return _rkc2_core(P_TRIDIAG, v, f0, h, s, lo, di, up, lo, lo, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0,
+    return _rkc2_core(P_TRIDIAG, v, f0, h, s, lo, di, up, lo, lo, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0,
                       work, surf, yjm1, yjm2, fy, vnew, fnew, errv)

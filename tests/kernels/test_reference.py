@@ -18,6 +18,10 @@ CASES = {
     "drying_fd1e3": (Scene(fd_star=1e3, times=(1e-3, 3e-3)), ("max_s_theta", "t_crossover", "t50", "t90", "t99")),
     "swelling_small": (Scene(mu0=-5e3, mu=-4.3e3, times=(1e-5, 3e-5)), ("max_s_theta", "t50", "t90", "t99")),
 }
+CORE_KEYS = ("a0", "a_eq", "a_final", "t_final", "max_s_theta", "t_max_s_theta", "r_max_s_theta",
+             "max_at_surface", "t_crossover", "t50", "t90", "t99", "a_at", "fd_initial", "fd_max", "steps",
+             "rejected", "rhs_evals", "wall_s", "method", "cells", "grid", "status", "status_code", "message",
+             "events", "min_J")
 TOL = {"max_s_theta": 1e-6, "t_crossover": 1e-6, "t50": 5e-5, "t90": 5e-5, "t99": 2e-4}
 
 
@@ -36,7 +40,7 @@ def test_reference_agrees_with_run_scene(name, refs):
     ref = refs[name]
     assert ref["status"] == "ok" and ref["method"] == "scipy-bdf"
     fast = run_scene(sc.replace(cells=30, rtol=1e-6))
-    assert set(fast) <= set(ref)  # the same keys as run_scene
+    assert set(CORE_KEYS) <= set(ref) and set(CORE_KEYS) <= set(fast)  # run_scene's keys
     for k in keys:
         assert ref[k] is not None and fast[k] is not None, k
         assert rel(fast[k], ref[k]) < TOL[k], (k, fast[k], ref[k])

@@ -152,7 +152,7 @@ def test_model_rhs_step_agrees_with_fine_heun():
     4x the step), the SSV98 estimate within a factor 10 of it, fnew = rhs(vnew) with work/surf left there.
     """
     from kernels import grid
-    from kernels.fv import rhs
+    from kernels.fv import AUTO, rhs
     from kernels.jacobian import fd_jacobian
     from kernels.laws import a_eq
     from kernels.steppers import heun_step
@@ -174,18 +174,18 @@ def test_model_rhs_step_agrees_with_fine_heun():
         assert rhs(y, dvref, Rc, w, al, ch, be, mu, fd, work, surf, out) == 0
 
     def heun(y, f, h):
-        assert heun_step(y, f, h, dvref, Rc, w, al, ch, be, mu, fd, work, surf, y2, f2, yn, e) == 0
+        assert heun_step(y, f, h, dvref, Rc, w, al, ch, be, mu, fd, AUTO, work, surf, y2, f2, yn, e) == 0
         y[:] = yn
         f_of(y, f)
 
     f_of(v, f0)
-    assert fd_jacobian(v, f0, dvref, Rc, w, al, ch, be, mu, fd, work, surf, delta, vp, fp, lo, di, up) == 0
+    assert fd_jacobian(v, f0, dvref, Rc, w, al, ch, be, mu, fd, AUTO, work, surf, delta, vp, fp, lo, di, up) == 0
     rho = gershgorin_radius(lo, di, up)
     t = 0.0
     while t < 1e-5:  # leave the initial layer (the surface jump at t = 0+)
         heun(v, f0, 0.5 / rho)
         t += 0.5 / rho
-    assert fd_jacobian(v, f0, dvref, Rc, w, al, ch, be, mu, fd, work, surf, delta, vp, fp, lo, di, up) == 0
+    assert fd_jacobian(v, f0, dvref, Rc, w, al, ch, be, mu, fd, AUTO, work, surf, delta, vp, fp, lo, di, up) == 0
     rho = gershgorin_radius(lo, di, up)
     ym1, ym2, fy, vnew, fnew, errv, fchk = (np.zeros(n) for _ in range(7))
     errs = []
@@ -193,7 +193,7 @@ def test_model_rhs_step_agrees_with_fine_heun():
         h = hr / rho
         s = rkc2_stages(h, rho, S_MAX)
         assert s >= 9  # really beyond the explicit limit
-        assert rkc2_step(v, f0, h, s, dvref, Rc, w, al, ch, be, mu, fd, work, surf,
+        assert rkc2_step(v, f0, h, s, dvref, Rc, w, al, ch, be, mu, fd, AUTO, work, surf,
                          ym1, ym2, fy, vnew, fnew, errv) == 0
         a_new = surf[3]
         f_of(vnew, fchk)
