@@ -13,12 +13,13 @@ from numba import njit
 from .fv import CAPPED, FREE, rhs_mode
 from .jacobian import fd_jacobian
 from .observe import hermite, hermite_crossing, max_cell_stress, surface_state
-from .steppers import error_norm, heun_step, ros2_step
+from .steppers import error_norm, heun_step, ros2_step, ros34pw2_step
 from .tridiag import gershgorin_radius
 
 # methods
 M_ROS2 = 0
 M_HEUN = 1
+M_ROS34 = 2
 
 # status codes
 S_OK = 0
@@ -35,34 +36,56 @@ O_STEPS, O_RHS, O_REJECT, O_CAPPED, O_MAX_SURF, O_MAX_CELLS, O_JACS, O_FD0, O_FD
 O_MAX_AT_SURFACE = 19
 O_EVENTS = 20
 O_MIN_J = 21      # smallest cell J over every accepted state (must stay > 1)
+O_REJ_DOMAIN = 22  # rejections because a stage or the new state left the domain (J <= 1)
+O_ZOOMS = 23
 NOBS = 24
 
 # trace columns
 T_T, T_A, T_FD, T_PHI_S, T_MAX_ST, T_MU_S, T_CAPPED = 0, 1, 2, 3, 4, 5, 6
 NTRACE_COLS = 7
 
-NVEC = 20
+NVEC = 27
 
 
 @njit(cache=True, error_model="numpy")
-def _observe(t, v, f, a, capped, surf, mu_star, fd_star, work, w, alpha, chi, beta, tmp, obs, trace):
-    """Update running observables at an accepted state (work/surf from rhs at this state)."""
-    n = v.shape[0]
+def _vertex(t0, t1, t2, y0, y1, y2):
+    """Vertex (t, y) of the parabola through three points; (nan, nan) if not a proper maximum."""
+    d01 = (y1 - y0) / (t1 - t0)
+    d12 = (y2 - y1) / (t2 - t1)
+    c2 = (d12 - d01) / (t2 - t0)
+    if not (c2 < 0.0):
+        return math.nan, math.nan
+    c1 = d01 - c2 * (t0 + t1)
+    tv = -c1 / (2.0 * c2)
+    if not (t0 <= tv <= t2):
+        return math.nan, math.nan
+    yv = y1 + d01 * (tv - t1) + c2 * (tv - t0) * (tv - t1)
+    return tv, yv
+
+
+@njit(cache=True, error_model="numpy")
+def _stress_at(a, capped, surf, mu_star, fd_star, work, w, alpha, chi, beta, tmp):
+    """(max_r s_t including the surface, its radius, at-surface flag, s_t at the surface, J_s, mu_s)
+    of the state that the last rhs call described (work/surf)."""
     Js, mu_s = surface_state(a, capped, surf[2], mu_star, fd_star, work, w, alpha, chi, beta, tmp)
     st_surf = (a * a - 1.0) / Js
     st_cell, ic = max_cell_stress(work)
+    if st_cell > st_surf:
+        return st_cell, work[1, ic], 0.0, st_surf, st_cell, Js, mu_s
+    return st_surf, a, 1.0, st_surf, st_cell, Js, mu_s
+
+
+@njit(cache=True, error_model="numpy")
+def _observe(t, v, f, a, capped, event, surf, mu_star, fd_star, work, w, alpha, chi, beta, tmp, obs, trace):
+    """Update running observables at an accepted state (work/surf from rhs at this state)."""
+    n = v.shape[0]
+    m, r, at_surface, st_surf, st_cell, Js, mu_s = _stress_at(a, capped, surf, mu_star, fd_star, work,
+                                                              w, alpha, chi, beta, tmp)
     fd = -f[n - 1] / (a * a)
     if st_surf > obs[O_MAX_SURF]:
         obs[O_MAX_SURF] = st_surf
     if st_cell > obs[O_MAX_CELLS]:
         obs[O_MAX_CELLS] = st_cell
-    m = st_surf
-    r = a
-    at_surface = 1.0
-    if st_cell > st_surf:
-        m = st_cell
-        r = work[1, ic]
-        at_surface = 0.0
     if m > obs[O_MAX_ST]:
         obs[O_MAX_ST] = m
         obs[O_T_MAX] = t
@@ -84,6 +107,40 @@ def _observe(t, v, f, a, capped, surf, mu_star, fd_star, work, w, alpha, chi, be
         trace[k, T_MU_S] = mu_s
         trace[k, T_CAPPED] = capped
         obs[O_NTRACE] = k + 1
+    return m
+
+
+@njit(cache=True, error_model="numpy")
+def _sample(t_from, v_from, f_from, hz, method, mode, dvref, Rc, w, alpha, chi, beta, mu_star, fd_star, tol,
+            work, surf, surf_guess, vec, tmp, obs):
+    """Integrate one step of length hz from a stored accepted state and fold the stress there into
+    the running maximum.  Returns the sampled max_r s_t (nan if the step failed) and rhs calls."""
+    lo = vec[7]
+    di = vec[8]
+    up = vec[9]
+    surf[2] = surf_guess
+    st = fd_jacobian(v_from, f_from, dvref, Rc, w, alpha, chi, beta, mu_star, fd_star, mode, work, surf,
+                     vec[15], vec[16], vec[17], lo, di, up)
+    if st != 0:
+        return math.nan, 3
+    st, err, nc = _trial(method, mode, hz, v_from, f_from, lo, di, up, dvref, Rc, w, alpha, chi, beta,
+                         mu_star, fd_star, tol, work, surf, surf_guess, vec, vec[18], vec[19])
+    if st != 0 or not (err <= 1.0):
+        return math.nan, 3 + nc
+    a = surf[3]
+    m, r, at_surface, st_surf, st_cell, Js, mu_s = _stress_at(a, float(mode), surf, mu_star, fd_star, work,
+                                                              w, alpha, chi, beta, tmp)
+    if m > obs[O_MAX_ST]:
+        obs[O_MAX_ST] = m
+        obs[O_T_MAX] = t_from + hz
+        obs[O_R_MAX] = r
+        obs[O_MAX_AT_SURFACE] = at_surface
+    if st_surf > obs[O_MAX_SURF]:
+        obs[O_MAX_SURF] = st_surf
+    if st_cell > obs[O_MAX_CELLS]:
+        obs[O_MAX_CELLS] = st_cell
+    obs[O_ZOOMS] += 1.0
+    return m, 3 + nc
 
 
 @njit(cache=True, error_model="numpy")
@@ -118,7 +175,10 @@ def _trial(method, mode, h, v, f0, lo, di, up, dvref, Rc, w, alpha, chi, beta, m
     c = vec[13]
     d = vec[14]
     surf[2] = surf_guess
-    if method == M_ROS2:
+    if method == M_ROS34:
+        st = ros34pw2_step(v, f0, h, lo, di, up, dvref, Rc, w, alpha, chi, beta, mu_star, fd_star, mode, work,
+                           surf, mlo, mdi, mup, c, d, k1, k2, vec[20], vec[21], y2, vec[22], vnew, errv)
+    elif method == M_ROS2:
         st = ros2_step(v, f0, h, lo, di, up, dvref, Rc, w, alpha, chi, beta, mu_star, fd_star, mode, work,
                        surf, mlo, mdi, mup, c, d, k1, k2, y2, vnew, errv)
     else:
@@ -179,9 +239,10 @@ def solve_scene(method, v, dvref, Rc, w, alpha, chi, beta, mu_star, fd_star, a0,
         a_at[it_times] = a0
         it_times += 1
     t_need = times[times.shape[0] - 1] if times.shape[0] > 0 else 0.0
-    # A switch needs |c| = |F_free - F_d*| beyond tol F_d*: F_free carries the integration error, and
-    # on fine grids it grazes F_d* right after release; without this margin the mode chatters (seen
-    # at F_d* = 1e5 on 400-800 cells: step-size underflow at t_c).
+    # The release (CAPPED -> FREE at c = F_free - F_d* = 0) is located exactly; re-engaging the limit
+    # needs c > tol F_d*: F_free carries the integration error and on fine grids grazes F_d* right
+    # after release, and without this margin the mode chatters (seen at F_d* = 1e5 on 400-800 cells:
+    # step-size underflow at t_c).
     hyst = tol * fd_star
     surf[2] = 2.0
     nrhs = 1
@@ -196,7 +257,23 @@ def solve_scene(method, v, dvref, Rc, w, alpha, chi, beta, mu_star, fd_star, a0,
     t = 0.0
     a = surf[3]
     c_old = surf[0] - fd_star
-    _observe(t, v, f0, a, float(mode), surf, mu_star, fd_star, work, w, alpha, chi, beta, tmp, obs, trace)
+    m_cur = _observe(t, v, f0, a, float(mode), 1.0, surf, mu_star, fd_star, work, w, alpha, chi, beta, tmp,
+                     obs, trace)
+    # the last two accepted states (A older, B newer) for zooming in on a maximum between steps
+    vA = vec[23]
+    fA = vec[24]
+    vB = vec[25]
+    fB = vec[26]
+    tA = 0.0
+    mA = 0.0
+    evA = 1.0
+    tB = t
+    mB = m_cur
+    evB = 1.0
+    nhist = 1
+    for i in range(n):
+        vB[i] = v[i]
+        fB[i] = f0[i]
     obs[O_FD0] = -f0[n - 1] / (a * a)
     h = h0
     steps = 0
@@ -204,6 +281,7 @@ def solve_scene(method, v, dvref, Rc, w, alpha, chi, beta, mu_star, fd_star, a0,
     njac = 0
     status = S_OK
     surf_guess = surf[2]
+    expo = 1.0 / 3.0 if method == M_ROS34 else 0.5  # 1/(order of the embedded estimate + 1)
     while True:
         if steps >= max_steps:
             status = S_MAXSTEPS
@@ -236,7 +314,9 @@ def solve_scene(method, v, dvref, Rc, w, alpha, chi, beta, mu_star, fd_star, a0,
             if st == S_LINEAR or (err <= 1.0) or h < 1e-300 or h < 1e-14 * t:
                 break
             rejects += 1
-            h *= 0.25 if err == math.inf else max(0.2, 0.9 / math.sqrt(err))
+            if err == math.inf:
+                obs[O_REJ_DOMAIN] += 1.0
+            h *= 0.25 if err == math.inf else max(0.2, 0.9 * err ** -expo)
         if st == S_LINEAR:
             status = S_LINEAR
             break
@@ -247,7 +327,8 @@ def solve_scene(method, v, dvref, Rc, w, alpha, chi, beta, mu_star, fd_star, a0,
         c_new = surf[0] - fd_star
         # ---- event: the surface mode switches inside this step
         new_mode = mode
-        if mode == CAPPED and c_new < -hyst:
+        event = 0.0
+        if mode == CAPPED and c_new < 0.0:
             new_mode = FREE
         elif mode == FREE and c_new > hyst:
             new_mode = CAPPED
@@ -290,6 +371,7 @@ def solve_scene(method, v, dvref, Rc, w, alpha, chi, beta, mu_star, fd_star, a0,
             # a re-engagement of the limit switches at the end of the step (first order in time;
             # the overshoot of F_free is within the tolerance)
             mode = new_mode
+            event = 1.0
             obs[O_EVENTS] += 1.0
             surf[2] = surf_guess
             rhs_mode(vnew, dvref, Rc, w, alpha, chi, beta, mu_star, fd_star, mode, work, surf, fnew)
@@ -321,11 +403,67 @@ def solve_scene(method, v, dvref, Rc, w, alpha, chi, beta, mu_star, fd_star, a0,
         c_old = c_new
         surf_guess = surf[2]
         steps += 1
-        _observe(t, v, f0, a, float(mode), surf, mu_star, fd_star, work, w, alpha, chi, beta, tmp, obs, trace)
+        m_cur = _observe(t, v, f0, a, float(mode), event, surf, mu_star, fd_star, work, w, alpha, chi, beta,
+                         tmp, obs, trace)
+        # ---- a maximum of max_r s_t between accepted states: sample at the vertex of the parabola
+        # through the last three (twice), integrating from the stored state just before it.  The
+        # samples are true states of the scheme, so this can only raise the maximum toward the peak.
+        if (nhist >= 2 and evB < 0.5 and event < 0.5 and mB >= mA and mB >= m_cur
+                and mB >= (1.0 - 10.0 * tol) * obs[O_MAX_ST]):
+            t0 = tA
+            m0 = mA
+            t1 = tB
+            m1 = mB
+            t2 = t
+            m2 = m_cur
+            for _ in range(2):
+                tv, yv = _vertex(t0, t1, t2, m0, m1, m2)
+                if not (tv > tA and tv < t) or tv == tB:
+                    break
+                if tv < tB:
+                    mz, nc = _sample(tA, vA, fA, tv - tA, method, mode, dvref, Rc, w, alpha, chi, beta,
+                                     mu_star, fd_star, tol, work, surf, surf_guess, vec, tmp, obs)
+                else:
+                    mz, nc = _sample(tB, vB, fB, tv - tB, method, mode, dvref, Rc, w, alpha, chi, beta,
+                                     mu_star, fd_star, tol, work, surf, surf_guess, vec, tmp, obs)
+                nrhs += nc
+                if not (mz == mz):
+                    break
+                # keep the best sample and its two neighbours in time
+                if tv < t1:
+                    if mz >= m1:
+                        t2 = t1
+                        m2 = m1
+                        t1 = tv
+                        m1 = mz
+                    else:
+                        t0 = tv
+                        m0 = mz
+                else:
+                    if mz >= m1:
+                        t0 = t1
+                        m0 = m1
+                        t1 = tv
+                        m1 = mz
+                    else:
+                        t2 = tv
+                        m2 = mz
+        for i in range(n):
+            vA[i] = vB[i]
+            fA[i] = fB[i]
+            vB[i] = v[i]
+            fB[i] = f0[i]
+        tA = tB
+        mA = mB
+        evA = evB
+        tB = t
+        mB = m_cur
+        evB = event
+        nhist += 1
         surf[2] = surf_guess
         if mode == FREE and t >= t_need and nfr == 3 and _settled(v, dvref, a, a0, a_eq, settle):
             break
-        fac = 4.0 if err == 0.0 else min(4.0, max(0.2, 0.9 / math.sqrt(err)))
+        fac = 4.0 if err == 0.0 else min(4.0, max(0.2, 0.9 * err ** -expo))
         h = h_used * fac if h_used < h else h * fac
     obs[O_A_FINAL] = a
     obs[O_T_FINAL] = t

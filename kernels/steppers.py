@@ -4,6 +4,10 @@
   Hundsdorfer, SIAM J. Sci. Comput. 20, 1999), gamma = 1 + 1/sqrt(2), with a first-order
   embedded solution for the error estimate.  Order 2 holds for any approximation of the
   Jacobian (W-method property), so the finite-difference tridiagonal Jacobian is enough.
+* ``ros34pw2_step``: ROS34PW2 (Rang & Angermann, BIT 45, 2005): four stages, order 3 with an
+  embedded order-2 solution, stiffly accurate, L-stable, and a W-method (order 3 with any
+  Jacobian approximation: checked in tests/kernels/test_steppers.py).  Form (Hairer-Wanner):
+  (I - g h A) k_i = h f(y + sum_j a_ij k_j) + h A sum_j g_ij k_j;  y+ = y + sum_i b_i k_i.
 * ``heun_step``: explicit Heun (RK2) with embedded Euler: the baseline, run at its stability
   limit h <= 2/rho (rho: Gershgorin bound of the tridiagonal Jacobian).
 """
@@ -12,7 +16,7 @@ import math
 from numba import njit
 
 from .fv import rhs_mode
-from .tridiag import thomas_factor, thomas_solve
+from .tridiag import thomas_factor, thomas_solve, tridiag_matvec
 
 GAMMA_ROS2 = 1.0 + 1.0 / math.sqrt(2.0)
 
@@ -87,3 +91,82 @@ def error_norm(errv, vnew, dvref, tol):
     if mx != mx:
         return math.inf
     return mx
+
+
+# ROS34PW2 coefficients (Rang & Angermann 2005, Table 4.2), Hairer-Wanner (alpha, gamma) form
+R34_G = 4.3586652150845900e-1
+R34_A21 = 8.7173304301691801e-1
+R34_A31 = 8.4457060015369423e-1
+R34_A32 = -1.1299064236484185e-1
+# a41 = a42 = 0, a43 = 1
+R34_G21 = -8.7173304301691801e-1
+R34_G31 = -9.0338057013044082e-1
+R34_G32 = 5.4180672388095326e-2
+R34_G41 = 2.4212380706095346e-1
+R34_G42 = -1.2232505839045147
+R34_G43 = 5.4526025533510214e-1
+R34_B1 = 2.4212380706095346e-1
+R34_B2 = -1.2232505839045147
+R34_B3 = 1.5452602553351020
+R34_B4 = 4.3586652150845900e-1
+R34_BH1 = 3.7810903145819369e-1
+R34_BH2 = -9.6042292212423178e-2
+R34_BH3 = 0.5
+R34_BH4 = 2.1793326075422950e-1
+
+
+@njit(cache=True, error_model="numpy")
+def ros34pw2_step(v, f0, h, lo, di, up, dvref, Rc, w, alpha, chi, beta, mu_star, fd_star, mode, work, surf,
+                  mlo, mdi, mup, c, d, k1, k2, k3, k4, y2, tmp, vnew, errv):
+    """One ROS34PW2 step; errv = y+ - y^ (order-2 embedded).  Returns 0, 1 (stage outside the
+    domain) or 5 (singular matrix).  Scratch: k1..k4, y2, tmp (N each)."""
+    n = v.shape[0]
+    gh = R34_G * h
+    for i in range(n):
+        mlo[i] = -gh * lo[i]
+        mdi[i] = 1.0 - gh * di[i]
+        mup[i] = -gh * up[i]
+    if thomas_factor(mlo, mdi, mup, c, d) != 0:
+        return 5
+    # stage 1
+    for i in range(n):
+        k1[i] = h * f0[i]
+    thomas_solve(mlo, c, d, k1, k1)
+    # stage 2
+    for i in range(n):
+        y2[i] = v[i] + R34_A21 * k1[i]
+    if rhs_mode(y2, dvref, Rc, w, alpha, chi, beta, mu_star, fd_star, mode, work, surf, k2) != 0:
+        return 1
+    for i in range(n):
+        y2[i] = R34_G21 * k1[i]
+    tridiag_matvec(lo, di, up, y2, tmp)
+    for i in range(n):
+        k2[i] = h * (k2[i] + tmp[i])
+    thomas_solve(mlo, c, d, k2, k2)
+    # stage 3
+    for i in range(n):
+        y2[i] = v[i] + R34_A31 * k1[i] + R34_A32 * k2[i]
+    if rhs_mode(y2, dvref, Rc, w, alpha, chi, beta, mu_star, fd_star, mode, work, surf, k3) != 0:
+        return 1
+    for i in range(n):
+        y2[i] = R34_G31 * k1[i] + R34_G32 * k2[i]
+    tridiag_matvec(lo, di, up, y2, tmp)
+    for i in range(n):
+        k3[i] = h * (k3[i] + tmp[i])
+    thomas_solve(mlo, c, d, k3, k3)
+    # stage 4
+    for i in range(n):
+        y2[i] = v[i] + k3[i]
+    if rhs_mode(y2, dvref, Rc, w, alpha, chi, beta, mu_star, fd_star, mode, work, surf, k4) != 0:
+        return 1
+    for i in range(n):
+        y2[i] = R34_G41 * k1[i] + R34_G42 * k2[i] + R34_G43 * k3[i]
+    tridiag_matvec(lo, di, up, y2, tmp)
+    for i in range(n):
+        k4[i] = h * (k4[i] + tmp[i])
+    thomas_solve(mlo, c, d, k4, k4)
+    for i in range(n):
+        vnew[i] = v[i] + R34_B1 * k1[i] + R34_B2 * k2[i] + R34_B3 * k3[i] + R34_B4 * k4[i]
+        errv[i] = ((R34_B1 - R34_BH1) * k1[i] + (R34_B2 - R34_BH2) * k2[i] + (R34_B3 - R34_BH3) * k3[i]
+                   + (R34_B4 - R34_BH4) * k4[i])
+    return 0

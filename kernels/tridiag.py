@@ -49,3 +49,16 @@ def gershgorin_radius(lo, di, up):
         if s > rho:
             rho = s
     return rho
+
+
+@njit(cache=True, error_model="numpy")
+def tridiag_matvec(lo, di, up, x, out):
+    """out = T x for the tridiagonal T (lo: sub, di: diag, up: super)."""
+    n = di.shape[0]
+    for i in range(n):
+        s = di[i] * x[i]
+        if i > 0:
+            s += lo[i] * x[i - 1]
+        if i < n - 1:
+            s += up[i] * x[i + 1]
+        out[i] = s

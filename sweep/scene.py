@@ -18,7 +18,7 @@ ALPHA_RANGE = (1.0, 1e6)          # alpha > 0; >= 1 (a polymer is at least one s
 MU_RANGE = (-1e6, 0.0)            # mu <= 0: no wetter than pure water (RH <= 1)
 CELLS_RANGE = (8, 20000)
 RTOL_RANGE = (1e-10, 1e-1)
-METHODS = ("auto", "rosenbrock", "explicit")
+METHODS = ("auto", "rosenbrock", "ros2", "explicit")
 GRIDS = ("clustered", "uniform")
 
 
@@ -144,10 +144,10 @@ MAX_STEPS = 2_000_000
 
 def resolve(scene: Scene):
     """(method code, cells, internal tolerance) for a scene."""
-    from kernels.solve import M_HEUN, M_ROS2
+    from kernels.solve import M_HEUN, M_ROS2, M_ROS34
 
     method = "rosenbrock" if scene.method == "auto" else scene.method
-    code = {"rosenbrock": M_ROS2, "explicit": M_HEUN}[method]
+    code = {"rosenbrock": M_ROS34, "ros2": M_ROS2, "explicit": M_HEUN}[method]
     cells = scene.cells or DEFAULT_CELLS
     return method, code, cells, scene.rtol * TOL_FACTOR
 
@@ -202,6 +202,7 @@ def run_scene(scene: Scene, trace_rows: int = 0) -> dict:
         "fd_initial": float(obs[solve.O_FD0]),
         "min_J": float(obs[solve.O_MIN_J]),
         "events": int(obs[solve.O_EVENTS]),
+        "zooms": int(obs[solve.O_ZOOMS]),
         "fd_max": float(obs[solve.O_FD_MAX]),
         "steps": int(obs[solve.O_STEPS]),
         "rejected": int(obs[solve.O_REJECT]),

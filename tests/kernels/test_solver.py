@@ -104,12 +104,21 @@ def test_fd_star_1e4_converges_under_grid_refinement_with_order_near_two():
     assert rich == pytest.approx(2.93005, rel=1e-4)
 
 
-def test_time_step_refinement_converges():
-    """Halving the tolerance ladder moves max_s_theta less and less (fixed grid)."""
-    m = [run_scene(Scene(fd_star=1e4, cells=50, rtol=r))["max_s_theta"] for r in (3e-2, 3e-3, 3e-4, 3e-5)]
-    d = np.abs(np.diff(m))
-    assert d[1] < d[0] and d[2] < d[1]
-    assert d[2] < 1e-4 * m[-1]
+@pytest.mark.parametrize("method", ["rosenbrock", "ros2"])
+def test_time_step_refinement_converges_and_error_follows_the_tolerance(method):
+    """On a fixed grid the error against a tight-tolerance run falls with the tolerance and stays
+    below it (tolerance proportionality), for max_s_theta and t_crossover."""
+    tight = run_scene(Scene(fd_star=1e4, cells=50, rtol=1e-7, method=method))
+    ladder = [run_scene(Scene(fd_star=1e4, cells=50, rtol=r, method=method)) for r in (1e-2, 1e-3, 1e-4)]
+    em = [abs(r["max_s_theta"] / tight["max_s_theta"] - 1) for r in ladder]
+    et = [abs(r["t_crossover"] / tight["t_crossover"] - 1) for r in ladder]
+    for e, tol in zip(em, (1e-2, 1e-3, 1e-4)):
+        assert e < tol
+    for e, tol in zip(et, (1e-2, 1e-3, 1e-4)):
+        assert e < tol
+    assert em[2] < em[0] and et[2] < et[1] < et[0]
+    # and the steps grow as the tolerance tightens
+    assert ladder[0]["steps"] < ladder[1]["steps"] < ladder[2]["steps"]
 
 
 def test_small_deformations_are_mirror_images():
