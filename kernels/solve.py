@@ -282,6 +282,7 @@ def solve_scene(method, v, dvref, Rc, w, alpha, chi, beta, mu_star, fd_star, a0,
     status = S_OK
     surf_guess = surf[2]
     expo = 1.0 / 3.0 if method == M_ROS34 else 0.5  # 1/(order of the embedded estimate + 1)
+    err_prev = 1.0
     while True:
         if steps >= max_steps:
             status = S_MAXSTEPS
@@ -301,6 +302,7 @@ def solve_scene(method, v, dvref, Rc, w, alpha, chi, beta, mu_star, fd_star, a0,
         if st != 0:
             status = S_DOMAIN
             break
+        rejected_here = False
         while True:
             if method == M_HEUN:
                 h_stab = 0.9 * 2.0 / gershgorin_radius(lo, di, up)
@@ -314,6 +316,7 @@ def solve_scene(method, v, dvref, Rc, w, alpha, chi, beta, mu_star, fd_star, a0,
             if st == S_LINEAR or (err <= 1.0) or h < 1e-300 or h < 1e-14 * t:
                 break
             rejects += 1
+            rejected_here = True
             if err == math.inf:
                 obs[O_REJ_DOMAIN] += 1.0
             h *= 0.25 if err == math.inf else max(0.2, 0.9 * err ** -expo)
@@ -463,7 +466,13 @@ def solve_scene(method, v, dvref, Rc, w, alpha, chi, beta, mu_star, fd_star, a0,
         surf[2] = surf_guess
         if mode == FREE and t >= t_need and nfr == 3 and _settled(v, dvref, a, a0, a_eq, settle):
             break
-        fac = 4.0 if err == 0.0 else min(4.0, max(0.2, 0.9 * err ** -expo))
+        # elementary controller with PI memory (Gustafsson): growth damped by the previous error,
+        # and no growth right after a rejection
+        fac = 4.0 if err == 0.0 else 0.9 * err ** (-0.7 * expo) * (err_prev / err) ** (0.4 * expo)
+        fac = min(4.0, max(0.2, fac))
+        if rejected_here and fac > 1.0:
+            fac = 1.0
+        err_prev = max(err, 1e-4)
         h = h_used * fac if h_used < h else h * fac
     obs[O_A_FINAL] = a
     obs[O_T_FINAL] = t
