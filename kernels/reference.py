@@ -42,7 +42,8 @@ from .laws import a_eq as a_eq_fn
 from .observe import max_cell_stress, surface_state
 from .solve import _settled
 
-STATUS_WORDS = {0: "ok", 1: "domain", 2: "max_steps", 3: "t_max", 4: "step_underflow", 6: "budget"}
+STATUS_WORDS = {0: "ok", 1: "domain", 2: "max_steps", 3: "t_max", 4: "step_underflow", 5: "linear_solve",
+                6: "budget"}
 
 
 def tridiagonal_sparsity(n: int):
@@ -166,7 +167,11 @@ def solve_reference(scene, cells: int = 400, rtol: float = 1e-9, atol: float | N
         if time.perf_counter() - wall0 > max_wall:
             status = 6
             break
-        msg = solver.step()
+        try:
+            msg = solver.step()
+        except (RuntimeError, ValueError, np.linalg.LinAlgError):  # e.g. splu: "Factor is exactly singular"
+            status = 5
+            break
         if solver.status == "failed":
             status = 4 if "step size" in (msg or "") else 1
             break
@@ -282,7 +287,8 @@ def solve_reference(scene, cells: int = 400, rtol: float = 1e-9, atol: float | N
         "status_code": int(status),
         "message": {0: "settled at equilibrium", 1: "a state left the model's domain",
                     2: "step budget exhausted", 3: "did not settle before t_max",
-                    4: "step size underflow", 6: "wall-time budget exhausted"}.get(status, ""),
+                    4: "step size underflow", 5: "SciPy's sparse LU failed (singular iteration matrix)",
+                    6: "wall-time budget exhausted"}.get(status, ""),
         "rtol": float(rtol),
         "atol": float(atol),
         "events": int(events),

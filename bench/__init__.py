@@ -1,0 +1,1 @@
+"""Work-precision benchmark of the scene solvers (``python -m bench.run``; ``make bench``)."""
