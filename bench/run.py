@@ -59,6 +59,7 @@ CELLS = (50, 100, 200, 400)
 LADDERS = {  # methods of sweep.scene.METHODS without a ladder here get DEFAULT_LADDER
     "rosenbrock": [(c, t) for c in CELLS for t in (1e-2, 1e-3, 1e-4, 1e-5)],
     "rkc": [(c, t) for c in CELLS for t in (1e-2, 1e-3, 1e-4, 1e-5)],
+    "ros2": [(c, t) for c in CELLS for t in (1e-2, 1e-3, 1e-4)],
     "explicit": [(c, 1e-3) for c in (25, 50, 100)],
     "scipy-bdf": [(c, t) for c in CELLS for t in (1e-3, 1e-4, 1e-5, 1e-6)],
 }

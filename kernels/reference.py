@@ -24,7 +24,8 @@ the accepted steps and the solver's dense output:
   fractions and the last requested time.
 
 States with some J <= 1 (rhs status 1) get a NaN derivative: the Newton iteration then fails to
-converge and BDF shrinks the step.
+converge and BDF shrinks the step.  If the NaN reaches SciPy's sparse LU ("Factor is exactly
+singular"), BDF is restarted from the last accepted state with a 10x smaller step (``lu_restarts``).
 """
 from __future__ import annotations
 
@@ -103,7 +104,7 @@ def _stress(model, y):
 def solve_reference(scene, cells: int = 400, rtol: float = 1e-9, atol: float | None = None,
                     grid: str | None = None, settle: float = 1e-5, t_max: float = 1e6,
                     first_step: float = 1e-14, max_steps: int = 2_000_000, max_wall: float = math.inf,
-                    modes: bool = True) -> dict:
+                    modes: bool = True, max_restarts: int = 20) -> dict:
     """Integrate one scene with SciPy BDF; returns run_scene's keys (method = "scipy-bdf").
 
     ``scene`` is any object with the attributes of sweep.scene.Scene (mu0, mu, fd_star, beta,
@@ -148,6 +149,7 @@ def solve_reference(scene, cells: int = 400, rtol: float = 1e-9, atol: float | N
     ever_capped = capped > 0.5
     t_cross = math.nan
     events = 0
+    restarts = 0
     min_J = float(model.work[0].min())
 
     def make_solver(t0, y, h):
@@ -170,8 +172,15 @@ def solve_reference(scene, cells: int = 400, rtol: float = 1e-9, atol: float | N
         try:
             msg = solver.step()
         except (RuntimeError, ValueError, np.linalg.LinAlgError):  # e.g. splu: "Factor is exactly singular"
-            status = 5
-            break
+            # a trial state left the domain (NaN derivative) and poisoned the Jacobian: restart BDF from
+            # the last accepted state with a 10x smaller first step, at most max_restarts times
+            if restarts >= max_restarts:
+                status = 5
+                break
+            restarts += 1
+            h_last = solver.step_size if solver.step_size and math.isfinite(solver.step_size) else first_step
+            solver = make_solver(t, y, max(0.1 * h_last, 1e-14 * max(t, 1e-300), 1e-300))
+            continue
         if solver.status == "failed":
             status = 4 if "step size" in (msg or "") else 1
             break
@@ -292,6 +301,7 @@ def solve_reference(scene, cells: int = 400, rtol: float = 1e-9, atol: float | N
         "rtol": float(rtol),
         "atol": float(atol),
         "events": int(events),
+        "lu_restarts": int(restarts),
         "min_J": float(min_J),
         "ever_capped": bool(ever_capped),
         "jac_evals": int(getattr(solver, "njev", 0)),
