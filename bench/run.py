@@ -386,9 +386,9 @@ def write_report(rows, refs, methods, comp, meta, md_path, png_path, scenes):
             cells_.append("none meets 1e-3" if b is None else
                           f"({b['cells']}, {b['tol']:g}): {1e3 * b['wall_s']:.1f} ms, {_fmt_e(b['err']['target'])}")
             if mm != "scipy-bdf":
-                ratios.append("-" if (b is None or peer is None) else f"{peer['wall_s'] / b['wall_s']:.1f}x")
+                ratios.append("-" if (b is None or peer is None) else f"{peer['wall_s'] / b['wall_s']:.2g}x")
                 ba = best_at(rows, name, mm, key="all")
-                ratios_all.append("-" if (ba is None or peer_all is None) else f"{peer_all['wall_s'] / ba['wall_s']:.1f}x")
+                ratios_all.append("-" if (ba is None or peer_all is None) else f"{peer_all['wall_s'] / ba['wall_s']:.2g}x")
         L.append(f"| {name} | " + " | ".join(cells_) + " | " + " | ".join(ratios) + " | " + " | ".join(ratios_all) + " |")
     L.append("")
     L.append("## Work-precision table\n")
@@ -405,6 +405,8 @@ def write_report(rows, refs, methods, comp, meta, md_path, png_path, scenes):
     if skipped:
         L.append(f"{len(skipped)} runs did not finish normally (budget or failure): listed above with their status.\n")
     L.append(f"![work-precision]({png_path.name})\n")
+    L.append("The plot shows the largest relative error of the four observables (max_s_theta, t_crossover, t99, "
+             "a(t)); the headline table uses max_s_theta and t_crossover (the issue's target) and, separately, all four.\n")
     md_path.write_text("\n".join(L) + "\n")
 
 
@@ -422,9 +424,9 @@ def plot(rows, methods, scenes, png_path):
     for ax, name in zip(axes.flat, scenes):
         for mm in methods:
             for c in sorted({r["cells"] for r in rows if r["method"] == mm}):
-                pts = sorted((r["wall_s"], max(r["err"]["target"], 1e-9)) for r in rows
+                pts = sorted((r["wall_s"], max(r["err"]["all"], 1e-9)) for r in rows
                              if r["scene"] == name and r["method"] == mm and r["cells"] == c and r["status"] == "ok"
-                             and math.isfinite(r["err"]["target"]))
+                             and math.isfinite(r["err"]["all"]))
                 if pts:
                     x, y = zip(*pts)
                     ax.plot(x, y, marker=markers.get(c, "x"), color=colours.get(mm, "k"), ms=4, lw=0.8,
@@ -434,13 +436,19 @@ def plot(rows, methods, scenes, png_path):
         ax.set_yscale("log")
         ax.set_title(name, fontsize=9)
         ax.set_xlabel("wall time [s] (median)", fontsize=8)
-        ax.set_ylabel("target error (max_s_theta, t_c)", fontsize=8)
+        ax.set_ylabel("max error of max_s_theta, t_c, t99, a(t)", fontsize=8)
         ax.tick_params(labelsize=7)
     for ax in list(axes.flat)[len(scenes):]:
         ax.axis("off")
-    h, lab = axes.flat[0].get_legend_handles_labels()
+    h, lab = [], []
+    for ax in axes.flat:
+        for hh, ll in zip(*ax.get_legend_handles_labels()):
+            if ll not in lab:
+                h.append(hh)
+                lab.append(ll)
     fig.legend(h, lab, loc="lower center", ncol=min(8, max(1, len(lab))), fontsize=7)
-    fig.suptitle("Work-precision: error vs wall time (markers: cells; lines: tolerance ladder)", fontsize=10)
+    fig.suptitle("Work-precision: largest error of the four observables vs wall time "
+                 "(markers: cells; lines: tolerance ladder; floor 1e-9)", fontsize=10)
     fig.tight_layout(rect=(0, 0.08, 1, 0.96))
     fig.savefig(png_path, dpi=110)
     plt.close(fig)
