@@ -357,7 +357,9 @@ def write_report(rows, refs, methods, comp, meta, md_path, png_path, scenes):
                  f"{f(r['t99'])} | {g(r['t99_unc'])} |")
     L.append("")
     L.append("## Compile and cache load\n")
-    for label in ("cold", "warm"):
+    if not comp:
+        L.append("- not measured in this run (`--no-compile`).")
+    for label in ("cold", "warm") if comp else ():
         c = comp.get(label, {})
         if "error" in c:
             L.append(f"- {label}: failed: `{c['error'][-300:]}`")
