@@ -124,7 +124,8 @@ class Scene:
         return Scene(**kw)
 
 
-STATUS_WORDS = {0: "ok", 1: "domain", 2: "max_steps", 3: "t_max", 4: "step_underflow", 5: "linear_solve"}
+STATUS_WORDS = {0: "ok", 1: "domain", 2: "max_steps", 3: "t_max", 4: "step_underflow", 5: "linear_solve",
+                6: "unresolved"}
 STATUS_MESSAGES = {
     0: "settled at equilibrium",
     1: "a state left the model's domain (J <= 1) and no smaller step helped",
@@ -132,36 +133,43 @@ STATUS_MESSAGES = {
     3: "did not settle before t_max",
     4: "step size underflow",
     5: "singular linear system in the implicit step",
+    6: "the grid ladder reached its finest grid with the error estimate above rtol",
 }
 
-# Defaults measured in docs/numerics.md: cells and internal tolerance that deliver scene.rtol.
-DEFAULT_CELLS = 100
-TOL_FACTOR = 1.0
+# Resolution policy (measured: docs/numerics.md "Grid convergence").  With cells=None a scene is
+# solved on a ladder of grids N0, 2 N0, 4 N0, ... and the observables that converge smoothly are
+# Richardson-extrapolated (order 2, the measured asymptotic order) from the two finest grids.
+# The ladder stops when the error estimate of every target observable is below rtol:
+#   two levels: |x_2N - x_N| / 3 (the estimated error of the fine grid, an upper bound for the
+#               extrapolated value in the asymptotic range);
+#   three+:     the change of the extrapolated value between the last two levels.
+# The time-integration tolerance is rtol * TIME_TOL_FACTOR so that grid differences dominate.
+BASE_CELLS = 50
+MAX_CELLS = 800
+TIME_TOL_FACTOR = 0.25
 SETTLE = 1e-5
 T_MAX = 1e6
 MAX_STEPS = 2_000_000
+TARGETS = ("max_s_theta", "t_crossover")          # the accuracy target of a scene
+EXTRAPOLATED = ("max_s_theta", "t_crossover", "t50", "t90", "t99")
 
 
 def resolve(scene: Scene):
-    """(method code, cells, internal tolerance) for a scene."""
+    """(method name, method code, time-integration tolerance) for a scene."""
     from kernels.solve import M_HEUN, M_ROS2, M_ROS34
 
     method = "rosenbrock" if scene.method == "auto" else scene.method
     code = {"rosenbrock": M_ROS34, "ros2": M_ROS2, "explicit": M_HEUN}[method]
-    cells = scene.cells or DEFAULT_CELLS
-    return method, code, cells, scene.rtol * TOL_FACTOR
+    tol = scene.rtol if scene.cells is not None else scene.rtol * TIME_TOL_FACTOR
+    return method, code, tol
 
 
-def run_scene(scene: Scene, trace_rows: int = 0) -> dict:
-    """Solve one scene; returns the observables as a flat dict (the ``--json`` keys).
-
-    ``trace_rows`` > 0 also returns ``trace``: per accepted step t, a, F_d, phi_s, max_r s_t,
-    mu_s, capped (at most that many rows).  No fields are stored otherwise.
-    """
+def solve_on_grid(scene: Scene, cells: int, tol: float, trace_rows: int = 0) -> dict:
+    """One solve of the scene on one grid of ``cells`` cells (no extrapolation)."""
     from kernels import grid, solve
     from kernels.laws import a_eq as a_eq_fn
 
-    method, code, cells, tol = resolve(scene)
+    method, code, _ = resolve(scene)
     w, al, ch = scene.omega_ratio, scene.alpha, scene.chi
     a0 = a_eq_fn(scene.mu0, w, al, ch)
     aeq = a_eq_fn(scene.mu, w, al, ch)
@@ -217,6 +225,83 @@ def run_scene(scene: Scene, trace_rows: int = 0) -> dict:
     }
     if trace_rows:
         out["trace"] = trace[: int(obs[solve.O_NTRACE])].copy()
+    return out
+
+
+def _extrapolate(coarse: dict, fine: dict, key: str):
+    """Richardson value (order 2) of one observable from grids N and 2N; None if missing."""
+    xc, xf = coarse.get(key), fine.get(key)
+    if xc is None or xf is None:
+        return None
+    return xf + (xf - xc) / 3.0
+
+
+def run_scene(scene: Scene, trace_rows: int = 0) -> dict:
+    """Solve one scene; returns the observables as a flat dict (the ``--json`` keys).
+
+    With ``scene.cells`` given: one grid, as asked.  With ``cells=None`` (the default): the
+    grid ladder of the resolution policy above; the result carries the extrapolated values, their
+    error estimates ``<key>_err``, the finest grid's other observables and ``cells`` = the finest
+    grid; ``levels`` lists the grids, ``wall_s``/``steps``/``rhs_evals`` add up all of them.
+    ``trace_rows`` > 0 also returns ``trace`` (of the finest grid): per accepted step t, a, F_d,
+    phi_s, max_r s_t, mu_s, capped.  No fields are stored otherwise.
+    """
+    _, _, tol = resolve(scene)
+    if scene.cells is not None:
+        out = solve_on_grid(scene, scene.cells, tol, trace_rows)
+        out["levels"] = [scene.cells]
+        for k in TARGETS:
+            out[k + "_err"] = None
+        out["extrapolated"] = False
+        return out
+    levels = []
+    cells = BASE_CELLS
+    extrap_prev = None
+    while True:
+        r = solve_on_grid(scene, cells, tol, trace_rows if cells * 2 > MAX_CELLS else 0)
+        levels.append(r)
+        if r["status_code"] != 0 or len(levels) < 2:
+            if r["status_code"] != 0:
+                break
+            cells *= 2
+            continue
+        coarse, fine = levels[-2], levels[-1]
+        extrap = {k: _extrapolate(coarse, fine, k) for k in EXTRAPOLATED}
+        errs = {}
+        for k in TARGETS:
+            x = extrap[k]
+            if x is None:
+                errs[k] = None
+            elif extrap_prev is not None and extrap_prev.get(k) is not None:
+                errs[k] = abs(x - extrap_prev[k])
+            else:
+                errs[k] = abs(fine[k] - coarse[k]) / 3.0
+        done = all(e is None or e <= scene.rtol * abs(extrap[k]) for k, e in errs.items())
+        if done or cells * 2 > MAX_CELLS:
+            break
+        extrap_prev = extrap
+        cells *= 2
+    out = dict(levels[-1])
+    if len(levels) >= 2 and out["status_code"] == 0:
+        for k in EXTRAPOLATED:
+            out[k] = extrap[k]
+        for k in TARGETS:
+            out[k + "_err"] = errs[k]
+        out["extrapolated"] = True
+        if not done:
+            out["status"] = "unresolved"
+            out["status_code"] = 6
+            out["message"] = (f"error estimate above rtol = {scene.rtol:g} at the finest grid ({cells} cells): "
+                              + ", ".join(f"{k} ~ {e:.2g}" for k, e in errs.items() if e is not None))
+    else:
+        for k in TARGETS:
+            out[k + "_err"] = None
+        out["extrapolated"] = False
+    out["levels"] = [lv["cells"] for lv in levels]
+    for k in ("wall_s", "steps", "rhs_evals", "rejected"):
+        out[k] = sum(lv[k] for lv in levels)
+    if trace_rows and "trace" not in out:
+        out["trace"] = solve_on_grid(scene, out["cells"], tol, trace_rows)["trace"]
     return out
 
 

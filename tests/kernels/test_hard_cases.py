@@ -23,7 +23,12 @@ HARD = {
 @pytest.mark.parametrize("name", list(HARD))
 def test_hard_case_settles_cleanly(name):
     r = run_scene(Scene(**HARD[name]))
-    assert r["status"] == "ok", r["message"]
+    # 'unresolved': settled, but the grid ladder's error estimate is still above rtol at its
+    # finest grid (F_d* >= ~3e6: the skin at the time of the maximum is thinner than 800 cells
+    # resolve); the estimate must then be reported
+    assert r["status"] in ("ok", "unresolved"), r["message"]
+    if r["status"] == "unresolved":
+        assert r["max_s_theta_err"] is not None and 0 < r["max_s_theta_err"] < 0.05 * r["max_s_theta"]
     assert r["min_J"] > 1.0
     for key in ("a_final", "t_final", "max_s_theta", "t_max_s_theta", "r_max_s_theta", "t50", "t90", "t99"):
         assert r[key] is not None and math.isfinite(r[key]), key
