@@ -13,6 +13,7 @@ from numba import njit
 from .fv import CAPPED, FREE, rhs_mode
 from .jacobian import fd_jacobian
 from .observe import hermite, hermite_crossing, max_cell_stress, surface_state
+from .rkc import S_MAX as RKC_S_MAX, rkc2_h_max, rkc2_stages, rkc2_step
 from .steppers import error_norm, heun_step, ros2_step, ros34pw2_step
 from .tridiag import gershgorin_radius
 
@@ -20,6 +21,7 @@ from .tridiag import gershgorin_radius
 M_ROS2 = 0
 M_HEUN = 1
 M_ROS34 = 2
+M_RKC2 = 3
 
 # status codes
 S_OK = 0
@@ -163,6 +165,7 @@ def _settled(v, dvref, a, a0, a_eq, settle):
 @njit(cache=True, error_model="numpy")
 def _trial(method, mode, h, v, f0, lo, di, up, dvref, Rc, w, alpha, chi, beta, mu_star, fd_star, tol,
            work, surf, surf_guess, vec, vnew, fnew):
+    # (rho, for RKC2, is recomputed from lo/di/up here: the Gershgorin bound, 20 % margin)
     """One trial step of length h in a fixed surface mode; on success fnew = rhs(vnew) and
     work/surf describe vnew.  Returns (status, error norm, rhs calls); error inf on failure."""
     k1 = vec[1]
@@ -178,6 +181,15 @@ def _trial(method, mode, h, v, f0, lo, di, up, dvref, Rc, w, alpha, chi, beta, m
     if method == M_ROS34:
         st = ros34pw2_step(v, f0, h, lo, di, up, dvref, Rc, w, alpha, chi, beta, mu_star, fd_star, mode, work,
                            surf, mlo, mdi, mup, c, d, k1, k2, vec[20], vec[21], y2, vec[22], vnew, errv)
+    elif method == M_RKC2:
+        rho = 1.2 * gershgorin_radius(lo, di, up)
+        ns = rkc2_stages(h, rho, RKC_S_MAX)
+        st = rkc2_step(v, f0, h, ns, dvref, Rc, w, alpha, chi, beta, mu_star, fd_star, mode, work, surf,
+                       k1, k2, y2, vnew, fnew, errv)
+        if st != 0:
+            return S_DOMAIN, math.inf, ns
+        err = error_norm(errv, vnew, dvref, tol, surf[7], surf[6])
+        return 0, err, ns
     elif method == M_ROS2:
         st = ros2_step(v, f0, h, lo, di, up, dvref, Rc, w, alpha, chi, beta, mu_star, fd_star, mode, work,
                        surf, mlo, mdi, mup, c, d, k1, k2, y2, vnew, errv)
@@ -188,7 +200,7 @@ def _trial(method, mode, h, v, f0, lo, di, up, dvref, Rc, w, alpha, chi, beta, m
         return S_LINEAR, math.inf, 1
     if st != 0:
         return S_DOMAIN, math.inf, 1
-    err = error_norm(errv, vnew, dvref, tol)
+    err = error_norm(errv, vnew, dvref, tol, surf[7], surf[6])
     if not (err <= 1.0):
         return 0, err, 1
     surf[2] = surf_guess
@@ -245,6 +257,8 @@ def solve_scene(method, v, dvref, Rc, w, alpha, chi, beta, mu_star, fd_star, a0,
     # step-size underflow at t_c).
     hyst = tol * fd_star
     surf[2] = 2.0
+    surf[7] = abs(a0 * a0 * a0 - a_eq * a_eq * a_eq)  # scales of the scene's change for error_norm
+    surf[6] = abs(a0 - a_eq)
     nrhs = 1
     if rhs_mode(v, dvref, Rc, w, alpha, chi, beta, mu_star, fd_star, FREE, work, surf, f0) != 0:
         return S_DOMAIN
@@ -281,7 +295,7 @@ def solve_scene(method, v, dvref, Rc, w, alpha, chi, beta, mu_star, fd_star, a0,
     njac = 0
     status = S_OK
     surf_guess = surf[2]
-    expo = 1.0 / 3.0 if method == M_ROS34 else 0.5  # 1/(order of the embedded estimate + 1)
+    expo = 1.0 / 3.0 if (method == M_ROS34 or method == M_RKC2) else 0.5  # 1/(estimate order + 1)
     err_prev = 1.0
     while True:
         if steps >= max_steps:
@@ -306,6 +320,10 @@ def solve_scene(method, v, dvref, Rc, w, alpha, chi, beta, mu_star, fd_star, a0,
         while True:
             if method == M_HEUN:
                 h_stab = 0.9 * 2.0 / gershgorin_radius(lo, di, up)
+                if h > h_stab:
+                    h = h_stab
+            elif method == M_RKC2:
+                h_stab = rkc2_h_max(1.2 * gershgorin_radius(lo, di, up), RKC_S_MAX)
                 if h > h_stab:
                     h = h_stab
             if t + h > t_max:

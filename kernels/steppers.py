@@ -65,11 +65,14 @@ def heun_step(v, f0, h, dvref, Rc, w, alpha, chi, beta, mu_star, fd_star, mode, 
 
 
 @njit(cache=True, error_model="numpy")
-def error_norm(errv, vnew, dvref, tol):
-    """Max over cells of |error of J| / (tol (J - 1)), and of the radius a relative to tol.
+def error_norm(errv, vnew, dvref, tol, dJ, da):
+    """Max over cells of |error of J| / (tol min(J - 1, dJ)), and of the radius a.
 
-    J-differences of the face volumes: the error that matters for the stresses and for phi.
-    Returns inf if the new state leaves the domain (some J <= 1).
+    J-differences of the face volumes: the error that matters for the stresses and for phi,
+    measured against the fluid content J - 1 or, when smaller, against the scene's whole change
+    dJ = |J0 - J_eq| (small deformations would otherwise be resolved to only ~1 % of their change).
+    a is measured against min(a, da), da = |a0 - a_eq|, likewise.  Returns inf if the new state leaves the
+    domain (some J <= 1).
     """
     n = vnew.shape[0]
     e_prev = 0.0
@@ -80,12 +83,13 @@ def error_norm(errv, vnew, dvref, tol):
         if not (Jn > 1.0):
             return math.inf
         eJ = abs(errv[i] - e_prev) / dvref[i]
-        r = eJ / (tol * (Jn - 1.0))
+        r = eJ / (tol * min(Jn - 1.0, dJ))
         if r > mx:
             mx = r
         e_prev = errv[i]
         v_prev = vnew[i]
-    ea = abs(errv[n - 1]) / (3.0 * tol * vnew[n - 1])  # relative error of a = (3v)^(1/3)
+    a = (3.0 * vnew[n - 1]) ** (1.0 / 3.0)
+    ea = abs(errv[n - 1]) / (a * a) / (tol * min(a, da))  # error of a = (3 v)^(1/3): dv / a^2
     if ea > mx:
         mx = ea
     if mx != mx:

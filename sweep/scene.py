@@ -18,7 +18,7 @@ ALPHA_RANGE = (1.0, 1e6)          # alpha > 0; >= 1 (a polymer is at least one s
 MU_RANGE = (-1e6, 0.0)            # mu <= 0: no wetter than pure water (RH <= 1)
 CELLS_RANGE = (8, 20000)
 RTOL_RANGE = (1e-10, 1e-1)
-METHODS = ("auto", "rosenbrock", "ros2", "explicit")
+METHODS = ("auto", "rosenbrock", "ros2", "rkc", "explicit")
 GRIDS = ("clustered", "uniform")
 
 
@@ -156,10 +156,10 @@ EXTRAPOLATED = ("max_s_theta", "t_crossover", "t50", "t90", "t99")
 
 def resolve(scene: Scene):
     """(method name, method code, time-integration tolerance) for a scene."""
-    from kernels.solve import M_HEUN, M_ROS2, M_ROS34
+    from kernels.solve import M_HEUN, M_RKC2, M_ROS2, M_ROS34
 
     method = "rosenbrock" if scene.method == "auto" else scene.method
-    code = {"rosenbrock": M_ROS34, "ros2": M_ROS2, "explicit": M_HEUN}[method]
+    code = {"rosenbrock": M_ROS34, "ros2": M_ROS2, "rkc": M_RKC2, "explicit": M_HEUN}[method]
     tol = scene.rtol if scene.cells is not None else scene.rtol * TIME_TOL_FACTOR
     return method, code, tol
 
