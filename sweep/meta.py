@@ -70,6 +70,14 @@ OBSERVABLES: dict[str, Var] = {
                       "for free drying, where F_d ~ t**-0.5)", "app:drying_constrained", twin="flux"),
     "fd_max": Var("1", "maximum drying flux F_d over the run (units of a_d/tau)", "app:drying_constrained",
                   twin="flux"),
+    "max_s_theta_err": Var("1", "error estimate of max_s_theta from the grid ladder (Richardson; NaN on a "
+                           "single requested grid)", "eq:sigprime; docs/numerics.md", twin="stress"),
+    "t_crossover_err": Var("1", "error estimate of t_crossover from the grid ladder (units of tau)",
+                           "app:drying_constrained; docs/numerics.md", twin="time"),
+    "resolved": Var("1", "1: the grid ladder met rtol; 0: it stopped at its finest grid above rtol "
+                    "(see the *_err estimates); -1: single requested grid, no estimate", "docs/numerics.md",
+                    dtype="i8"),
+    "min_J": Var("1", "smallest cell Jacobian J over every accepted state (> 1 by construction)", "eq:J_to_phi"),
 }
 
 # Bookkeeping, always written.  run_scene key -> dataset name where they differ.

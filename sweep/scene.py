@@ -124,8 +124,7 @@ class Scene:
         return Scene(**kw)
 
 
-STATUS_WORDS = {0: "ok", 1: "domain", 2: "max_steps", 3: "t_max", 4: "step_underflow", 5: "linear_solve",
-                6: "unresolved"}
+STATUS_WORDS = {0: "ok", 1: "domain", 2: "max_steps", 3: "t_max", 4: "step_underflow", 5: "linear_solve"}
 STATUS_MESSAGES = {
     0: "settled at equilibrium",
     1: "a state left the model's domain (J <= 1) and no smaller step helped",
@@ -133,13 +132,13 @@ STATUS_MESSAGES = {
     3: "did not settle before t_max",
     4: "step size underflow",
     5: "singular linear system in the implicit step",
-    6: "the grid ladder reached its finest grid with the error estimate above rtol",
 }
 
 # Resolution policy (measured: docs/numerics.md "Grid convergence").  With cells=None a scene is
 # solved on a ladder of grids N0, 2 N0, 4 N0, ... and the observables that converge smoothly are
 # Richardson-extrapolated (order 2, the measured asymptotic order) from the two finest grids.
-# The ladder stops when the error estimate of every target observable is below rtol:
+# The ladder stops when the error estimate of every target observable is below rtol, or at
+# MAX_CELLS with resolved = 0 (the values and their error estimates are still reported):
 #   two levels: |x_2N - x_N| / 3 (the estimated error of the fine grid, an upper bound for the
 #               extrapolated value in the asymptotic range);
 #   three+:     the change of the extrapolated value between the last two levels.
@@ -253,6 +252,7 @@ def run_scene(scene: Scene, trace_rows: int = 0) -> dict:
         for k in TARGETS:
             out[k + "_err"] = None
         out["extrapolated"] = False
+        out["resolved"] = -1  # one grid as asked: no error estimate
         return out
     levels = []
     cells = BASE_CELLS
@@ -288,15 +288,17 @@ def run_scene(scene: Scene, trace_rows: int = 0) -> dict:
         for k in TARGETS:
             out[k + "_err"] = errs[k]
         out["extrapolated"] = True
+        out["resolved"] = 1 if done else 0
         if not done:
-            out["status"] = "unresolved"
-            out["status_code"] = 6
-            out["message"] = (f"error estimate above rtol = {scene.rtol:g} at the finest grid ({cells} cells): "
-                              + ", ".join(f"{k} ~ {e:.2g}" for k, e in errs.items() if e is not None))
+            out["message"] = (f"settled; the error estimate is above rtol = {scene.rtol:g} at the finest grid "
+                              f"({cells} cells): " + ", ".join(
+                                  f"{k} ~ {e / abs(extrap[k]):.2g} relative" for k, e in errs.items()
+                                  if e is not None and extrap[k]))
     else:
         for k in TARGETS:
             out[k + "_err"] = None
         out["extrapolated"] = False
+        out["resolved"] = -1
     out["levels"] = [lv["cells"] for lv in levels]
     for k in ("wall_s", "steps", "rhs_evals", "rejected"):
         out[k] = sum(lv[k] for lv in levels)
