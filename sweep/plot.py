@@ -121,7 +121,12 @@ def max_stress_curve(ds, out):
     smax = ds["max_s_theta"].where(ok)
     tcv = ds["t_crossover"].where(ok) if "t_crossover" in ds else None
     err = None
-    if "cells" in ds.dims and ds.sizes["cells"] >= 2:
+    bars = ""
+    if "max_s_theta_err" in ds and "cells" not in ds.dims:
+        err = ds["max_s_theta_err"].where(ok)
+        bars = " (bars: grid-ladder error estimate)"
+    elif "cells" in ds.dims and ds.sizes["cells"] >= 2:
+        bars = " (bars: |N - 2N cells|)"
         coarse, fine = smax.isel(cells=0), smax.isel(cells=-1)
         err = np.abs(fine - coarse)
         smax = fine
@@ -141,7 +146,7 @@ def max_stress_curve(ds, out):
     y = smax.values[finite]
     yerr = err.values[finite] if err is not None else None
     ax.errorbar(fd[finite], y, yerr=yerr, fmt="o-", ms=3, lw=1, capsize=2, color="C0",
-                label="overall max s_theta" + (" (bars: |N - 2N cells|)" if err is not None else ""))
+                label="overall max s_theta" + bars)
     ax.axhline(meta.QUASI_STATIC_MAX, ls="-.", color="k", lw=1,
                label=f"quasi-static limit 2/(3 sqrt 3) = {meta.QUASI_STATIC_MAX:.4f}")
     ax.axhline(free, ls=":", color="k", lw=1, label=free_label)
