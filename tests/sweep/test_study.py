@@ -121,7 +121,9 @@ def test_shipped_small_studies():
     fd = msc.axes["fd_star"]
     assert min(fd) == 1e0 and 1e7 in fd and math.inf in fd
     assert sum(1e0 <= x < 1e1 for x in fd) >= 6
-    assert msc.axes["cells"] == (msc.axes["cells"][0], 2 * msc.axes["cells"][0])
+    # converged curve: the solver's grid ladder chooses the cells and carries the error bars
+    assert "cells" not in msc.axes and msc.fixed.get("cells") is None
+    assert "max_s_theta_err" in msc.observables
     for s in (smoke, fm, msc):
         assert s.scales is not None and s.fracture is not None
 
