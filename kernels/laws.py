@@ -157,3 +157,11 @@ def count_equilibria(mu_star, w, alpha, chi):
             count += 1
         prev = h
     return count
+
+
+@njit(cache=True, error_model="numpy")
+def effective_diffusivity(J, w, alpha, chi, beta):
+    """D(J) = (1 - phi) k(phi) (1/w) [1/(J-1) + 1/alpha - 2 chi/J]: the rate at which internal
+    transport evens out the fluid content (MODEL.md, 'Why this is numerically hard')."""
+    phi = 1.0 - 1.0 / J
+    return (1.0 - phi) * permeability(phi, beta) * (1.0 / (J - 1.0) + 1.0 / alpha - 2.0 * chi / J) / w

@@ -235,6 +235,65 @@ def _extrapolate(coarse: dict, fine: dict, key: str):
     return xf + (xf - xc) / 3.0
 
 
+# Quasi-static shortcut (appendix Quasi-static model).  Its error on max_s_theta is linear in F_d*
+# and, across materials, QS_C * F_d* / D(J*) with D the effective diffusivity at the state of the
+# quasi-static maximum J* = 3 sqrt 3 (a = sqrt 3): QS_C = 0.345 +- 2 % measured for beta 1..2.5,
+# w 5e-5..5e-4, chi 0..0.4, mu -5e3..-2e4 (tests/kernels/test_quasistatic.py re-measures it).
+# It is used, for method "auto" with cells=None, when twice that estimate is below rtol.
+QS_C = 0.345
+QS_SAFETY = 2.0
+
+
+def quasi_static_error(scene: Scene):
+    """Estimated relative error of the closed-form max_s_theta, or None where it does not apply
+    (swelling; a quasi-static maximum not at a = sqrt 3 inside the path; free drying)."""
+    import math as _m
+
+    from kernels.laws import a_eq as a_eq_fn
+    from kernels.laws import effective_diffusivity
+
+    if not scene.drying or not _m.isfinite(scene.fd_star):
+        return None
+    w, al, ch = scene.omega_ratio, scene.alpha, scene.chi
+    a0 = a_eq_fn(scene.mu0, w, al, ch)
+    aeq = a_eq_fn(scene.mu, w, al, ch)
+    if not (aeq < _m.sqrt(3.0) < a0):
+        return None
+    D = effective_diffusivity(3.0 * _m.sqrt(3.0), w, al, ch, scene.beta)
+    return QS_C * scene.fd_star / D
+
+
+def run_quasi_static(scene: Scene) -> dict:
+    """The closed-form quasi-static model with the run_scene keys (method 'quasi-static')."""
+    from kernels.laws import a_eq as a_eq_fn
+    from kernels.quasistatic import quasistatic_scene
+
+    t0 = time.perf_counter()
+    w, al, ch = scene.omega_ratio, scene.alpha, scene.chi
+    a0 = a_eq_fn(scene.mu0, w, al, ch)
+    aeq = a_eq_fn(scene.mu, w, al, ch)
+    o = np.zeros(7)
+    quasistatic_scene(a0, aeq, scene.fd_star, o)
+    err = quasi_static_error(scene)
+    t_eq = o[3]
+    a_at = [float(max(aeq, a0 - scene.fd_star * t)) for t in scene.times]
+    return {
+        "a0": float(a0), "a_eq": float(aeq), "a_final": float(aeq), "t_final": float(t_eq),
+        "max_s_theta": float(o[0]), "t_max_s_theta": float(o[1]), "r_max_s_theta": float(o[2]),
+        "max_at_surface": True,  # uniform: the surface carries the maximum too
+        "t_crossover": float(t_eq), "t50": float(o[4]), "t90": float(o[5]), "t99": float(o[6]),
+        "a_at": a_at, "fd_initial": float(scene.fd_star), "min_J": float(aeq ** 3), "events": 1,
+        "zooms": 0, "fd_max": float(scene.fd_star), "steps": 0, "rejected": 0, "rhs_evals": 0,
+        "wall_s": time.perf_counter() - t0, "method": "quasi-static", "cells": 0, "grid": scene.grid,
+        "status": "ok", "status_code": 0,
+        "message": f"closed-form quasi-static model (estimated error {err:.2g} < rtol/{QS_SAFETY:g})",
+        "max_s_theta_err": float(err * o[0]),
+        # measured: the quasi-static t_c is ~100x closer to the full model than its max stress
+        "t_crossover_err": float(0.1 * err * t_eq),
+        "extrapolated": False, "resolved": 1, "levels": [],
+    }
+
+
 def run_scene(scene: Scene, trace_rows: int = 0) -> dict:
     """Solve one scene; returns the observables as a flat dict (the ``--json`` keys).
 
@@ -246,6 +305,10 @@ def run_scene(scene: Scene, trace_rows: int = 0) -> dict:
     phi_s, max_r s_t, mu_s, capped.  No fields are stored otherwise.
     """
     _, _, tol = resolve(scene)
+    if scene.method == "auto" and scene.cells is None and not trace_rows:
+        e = quasi_static_error(scene)
+        if e is not None and QS_SAFETY * e <= scene.rtol:
+            return run_quasi_static(scene)
     if scene.cells is not None:
         out = solve_on_grid(scene, scene.cells, tol, trace_rows)
         out["levels"] = [scene.cells]

@@ -42,3 +42,34 @@ def test_quasi_static_model_fails_far_from_its_limit():
     r = run_scene(sc)
     out = qs(sc, r["a0"], r["a_eq"])
     assert r["max_s_theta"] > 5 * out[0]
+
+
+MATERIALS = [dict(), dict(beta=2.5), dict(beta=1.0), dict(omega_ratio=5e-4), dict(chi=0.0), dict(mu=-2e4)]
+
+
+@pytest.mark.parametrize("kw", MATERIALS, ids=lambda kw: ",".join(f"{k}={v}" for k, v in kw.items()) or "default")
+def test_quasi_static_error_model_predicts_the_measured_error(kw):
+    """The shortcut's criterion rests on err = QS_C F_d*/D(J*): check it against the full model."""
+    from sweep.scene import quasi_static_error
+
+    sc = Scene(fd_star=3.0, rtol=1e-5, method="rosenbrock", **kw)
+    full = run_scene(sc)
+    measured = abs(qs(sc, full["a0"], full["a_eq"])[0] / full["max_s_theta"] - 1)
+    predicted = quasi_static_error(sc)
+    assert 0.5 * predicted < measured < 1.5 * predicted
+
+
+@pytest.mark.parametrize("kw", MATERIALS, ids=lambda kw: ",".join(f"{k}={v}" for k, v in kw.items()) or "default")
+def test_quasi_static_shortcut_is_used_only_within_tolerance(kw):
+    from sweep.scene import QS_SAFETY, quasi_static_error
+
+    probe = Scene(fd_star=1.0, **kw)
+    fd_edge = probe.rtol / (QS_SAFETY * quasi_static_error(probe))  # largest F_d* the shortcut takes
+    inside = Scene(fd_star=0.99 * fd_edge, **kw)
+    r = run_scene(inside)
+    assert r["method"] == "quasi-static"
+    full = run_scene(inside.replace(method="rosenbrock", rtol=1e-5))
+    for key in ("max_s_theta", "t_crossover", "t99"):
+        assert r[key] == pytest.approx(full[key], rel=inside.rtol), key
+    outside = run_scene(Scene(fd_star=1.5 * fd_edge, **kw))
+    assert outside["method"] == "rosenbrock"
