@@ -1,7 +1,14 @@
 """Input checks that need the constitutive laws (compiled in kernels.laws)."""
 import math
+from functools import lru_cache
 
 from kernels.laws import count_equilibria
+
+
+@lru_cache(maxsize=65536)
+def _n_equilibria(mu, w, alpha, chi):
+    # a study validates every grid point up front: thousands of scenes share these four numbers
+    return int(count_equilibria(mu, w, alpha, chi))
 
 
 def check_unique_equilibrium(scene):
@@ -9,7 +16,7 @@ def check_unique_equilibrium(scene):
 
     for name in ("mu0", "mu"):
         m = getattr(scene, name)
-        n = count_equilibria(m, scene.omega_ratio, scene.alpha, scene.chi)
+        n = _n_equilibria(m, scene.omega_ratio, scene.alpha, scene.chi)
         if n == 0:
             raise SceneError(
                 f"{name} = {m:g} with omega_ratio = {scene.omega_ratio:g} puts the equilibrium at J - 1 < 1e-12 "

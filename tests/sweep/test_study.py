@@ -129,14 +129,14 @@ def test_shipped_small_studies():
 
 
 def test_cluster_large_has_10000_scenes():
-    # Axis expansion only; building all 10,000 Scenes takes ~40 s (see the slow test below).
+    # Axis expansion; the test below builds and validates all 10,000 Scenes (< 1 s: the
+    # equilibrium-uniqueness check is cached per material).
     doc = tomllib.loads((STUDIES / "cluster_large.toml").read_text())
     n = math.prod(len(expand_axis(k, v)) for k, v in doc["axes"].items())
     assert n >= 10_000
     assert set(doc["axes"]) == {"fd_star", "beta", "omega_ratio", "chi"}
 
 
-@pytest.mark.slow
 def test_cluster_large_validates():
     s = load_study(STUDIES / "cluster_large.toml")
     assert len(s.scenes) >= 10_000
