@@ -12,6 +12,12 @@ the settings and a hash of the kernel sources that define the model; recomputed 
 
     python -m bench.run            # full run (~15-20 min on the 2-core machine, reference included)
     python -m bench.run --quick    # subset, writes docs/benchmarks_quick.md and *_quick.png
+
+Methods: the compiled ones at fixed (cells, rtol) ladders, the SciPy BDF peer, and "auto" = the DEFAULT
+`Scene(..., rtol=R)` (cells=None: grid ladder with Richardson extrapolation) for R in AUTO_RTOLS, whose
+own error estimates are compared with the true error.  Also: fracture-map throughput (in-process on
+one core, and `python -m sweep run studies/fracture_map.toml` on 2 workers), and an extra reference
+level for the scenes in CHECKS (docs/bench_reference_check.json).
 """
 from __future__ import annotations
 
@@ -56,9 +62,16 @@ QUICK_REF_SETTINGS = dict(levels=(100, 200, 400), rtol=1e-9, atol_over_rtol=1e-3
 REF_SOURCES = ("kernels/fv.py", "kernels/laws.py", "kernels/grid.py", "kernels/observe.py", "kernels/reference.py")
 
 CELLS = (50, 100, 200, 400)
+AUTO_RTOLS = (1e-2, 1e-3, 1e-4)
 LADDERS = {  # methods of sweep.scene.METHODS without a ladder here get DEFAULT_LADDER
     "rosenbrock": [(c, t) for c in CELLS for t in (1e-2, 1e-3, 1e-4, 1e-5)],
-    "rkc": [(c, t) for c in CELLS for t in (1e-2, 1e-3, 1e-4, 1e-5)],
+    # RKC2 costs ~N^2 (stages ~ sqrt(rho) ~ N): at 400 cells one run takes 1-50 s (measured: dry_1e1 50 s,
+    # dry_1e6 20 s, dry_inf 19 s at rtol 1e-2) against 0.01-0.5 s for rosenbrock on the same grid with the
+    # same spatial error, and rtol 1e-5 adds 3x more; those entries are dominated and not run.
+    # rtol 1e-4 only shrinks a time error already below the grid error at these cells: dominated, not run.
+    "rkc": [(c, t) for c in (50, 100, 200) for t in (1e-2, 1e-3)],
+    # the DEFAULT Scene(rtol=R): cells=None (grid ladder + Richardson), method auto, solver's own step budget
+    "auto": [(None, t) for t in AUTO_RTOLS],
     "ros2": [(c, t) for c in CELLS for t in (1e-2, 1e-3, 1e-4)],
     "explicit": [(c, 1e-3) for c in (25, 50, 100)],
     "scipy-bdf": [(c, t) for c in CELLS for t in (1e-3, 1e-4, 1e-5, 1e-6)],
@@ -67,7 +80,8 @@ DEFAULT_LADDER = [(c, t) for c in CELLS for t in (1e-2, 1e-3, 1e-4, 1e-5)]
 QUICK_DEFAULT_LADDER = [(c, t) for c in (50, 100) for t in (1e-2, 1e-3, 1e-4)]
 QUICK_LADDERS = {
     "rosenbrock": [(c, t) for c in (50, 100) for t in (1e-2, 1e-3, 1e-4)],
-    "rkc": [(c, t) for c in (50, 100) for t in (1e-2, 1e-3, 1e-4)],
+    "rkc": [(c, t) for c in (50, 100) for t in (1e-2, 1e-3)],
+    "auto": [(None, t) for t in (1e-2, 1e-3)],
     "explicit": [(50, 1e-3)],
     "scipy-bdf": [(c, t) for c in (50, 100) for t in (1e-4, 1e-5)],
 }
@@ -232,14 +246,167 @@ def errors(r, ref):
     return e
 
 
+def estimates(r):
+    """The grid ladder's own error estimates (absolute in the result) as relative errors."""
+    out = {}
+    for k in ("max_s_theta", "t_crossover"):
+        e, x = r.get(k + "_err"), r.get(k)
+        out[k] = None if (e is None or x is None or x == 0.0) else abs(e) / abs(x)
+    return out
+
+
+# ----------------------------------------------------------------------------- fracture-map throughput
+FM_FD = dict(start=1e2, stop=1e6, per_decade=6)
+FM_BETA = (1.5, 1.75, 1.85)
+STUDY_TIMEOUT = 900.0
+
+
+def fracture_map_in_process(log, quick=False):
+    """The fracture-map workload (fd_star 1e2..1e6, 6 per decade, x beta) at the DEFAULT settings,
+    one process, one core, scenes one after the other (sweep.scene.run_batch)."""
+    import collections
+
+    from sweep.scene import Scene, run_batch, run_scene
+    from sweep.study import expand_axis
+
+    fds = expand_axis("fd_star", FM_FD)
+    if quick:
+        fds = fds[::6]
+    scenes = [Scene(fd_star=f, beta=b) for f in fds for b in FM_BETA]
+    run_scene(Scene(mu0=-5e3, mu=-4.3e3, cells=20))  # compile outside the timing
+    per = []
+    t0 = time.perf_counter()
+    for sc in scenes:
+        t1 = time.perf_counter()
+        r = run_batch([sc])[0]
+        per.append(dict(fd_star=sc.fd_star, beta=sc.beta, wall_s=time.perf_counter() - t1,
+                        status=r["status"] + (" unresolved" if r.get("resolved") == 0 else ""),
+                        finest=r["levels"][-1] if r.get("levels") else r.get("method")))
+    wall = time.perf_counter() - t0
+    by_decade = collections.defaultdict(float)
+    for p in per:
+        by_decade[int(math.floor(math.log10(p["fd_star"]) + 1e-9))] += p["wall_s"]
+    out = dict(scenes=len(scenes), wall_s=wall, scenes_per_s=len(scenes) / wall,
+               status=dict(collections.Counter(p["status"] for p in per)),
+               finest=dict(collections.Counter(str(p["finest"]) for p in per)),
+               wall_by_decade={f"1e{k}": v for k, v in sorted(by_decade.items())},
+               slowest=sorted(per, key=lambda p: -p["wall_s"])[:5])
+    log(f"fracture map in-process: {len(scenes)} scenes in {wall:.1f} s = {out['scenes_per_s']:.2f} scenes/s; "
+        f"status {out['status']}; finest grid {out['finest']}")
+    return out
+
+
+def fracture_map_study(log, workers=2, study=ROOT / "studies" / "fracture_map.toml"):
+    """`python -m sweep run studies/fracture_map.toml` on a LocalCluster of 2 workers, timed from outside."""
+    with tempfile.TemporaryDirectory(prefix="bench_study_") as d:
+        out = Path(d) / "fracture_map.nc"
+        cmd = [sys.executable, "-m", "sweep", "run", str(study), "--out", str(out), "--workers", str(workers),
+               "--quiet"]
+        t0 = time.perf_counter()
+        try:
+            p = subprocess.run(cmd, cwd=ROOT, capture_output=True, text=True, timeout=STUDY_TIMEOUT)
+            rc, tail = p.returncode, (p.stdout + p.stderr)[-1500:]
+        except subprocess.TimeoutExpired as exc:
+            rc, tail = "timeout", str(exc)[-500:]
+        wall = time.perf_counter() - t0
+        n, status = None, {}
+        if out.exists():
+            try:
+                import collections
+
+                import xarray as xr
+
+                ds = xr.open_dataset(out)
+                if "status" in ds:
+                    st = ds["status"]
+                    words = dict(zip((int(v) for v in np.atleast_1d(st.attrs.get("flag_values", []))),
+                                     str(st.attrs.get("flag_meanings", "")).split()))
+                    codes = np.asarray(st).ravel()
+                    n = int(codes.size)
+                    status = dict(collections.Counter(words.get(int(v), str(int(v))) for v in codes))
+                ds.close()
+            except Exception as exc:  # the timing stands without the status counts
+                tail += f"\n(reading the result: {type(exc).__name__}: {exc})"
+    from sweep.study import load_study
+
+    total = len(load_study(study).scenes)
+    res = dict(command=f"python -m sweep run {study.relative_to(ROOT)} --workers {workers}", rc=rc, wall_s=wall,
+               scenes=total, scenes_per_s=(total / wall if (total and rc == 0) else None), status=status,
+               tail=tail if rc != 0 else "")
+    log(f"fracture map study on {workers} workers: rc {rc}, {total} scenes in {wall:.1f} s "
+        f"({res['scenes_per_s'] and round(res['scenes_per_s'], 2)} scenes/s); status {status}")
+    return res
+
+
+# ----------------------------------------------------------------------------- reference checks
+CHECK_PATH = DOCS / "bench_reference_check.json"
+CHECKS = {"dry_1e6": 1600}  # scenes whose reference levels were not yet in the asymptotic range
+
+
+def reference_checks(refs, scenes, log, compute=True):
+    """One more reference level (SciPy BDF, same settings, twice the finest cells) for the scenes in
+    CHECKS: tests whether the cached reference is converged to well below the 1e-3 target."""
+    from kernels.reference import solve_reference
+
+    try:
+        cache = json.loads(CHECK_PATH.read_text())
+    except (OSError, json.JSONDecodeError):
+        cache = {}
+    out, changed = {}, False
+    s = REF_SETTINGS
+    for name, cells in CHECKS.items():
+        if name not in scenes:
+            continue
+        key = json.dumps(s, sort_keys=True) + f"|{cells}|" + source_hash() + "|" + repr(SCENES[name])
+        ent = cache.get(name)
+        if not (ent and ent.get("key") == key):
+            if not compute:
+                continue
+            t0 = time.perf_counter()
+            r = solve_reference(make_scene(name), cells=cells, rtol=s["rtol"], atol=s["rtol"] * s["atol_over_rtol"],
+                                grid=s["grid"], settle=s["settle"])
+            ent = dict(key=key, cells=cells, compute_s=time.perf_counter() - t0, status=r["status"], **_obs(r))
+            cache[name] = ent
+            changed = True
+        ref = refs[name]
+        c = {"cells": ent["cells"], "compute_s": ent["compute_s"]}
+        for k in ("max_s_theta", "t_crossover"):
+            vals = [lv[k] for lv in ref["levels"]] + [ent[k]]
+            if any(v is None for v in vals):
+                continue
+            d1, d2 = vals[-2] - vals[-3], vals[-1] - vals[-2]
+            p = math.log2(d1 / d2) if d1 * d2 > 0 else None
+            ext2 = vals[-1] + d2 / 3.0
+            extp = vals[-1] + d2 / (2.0 ** p - 1.0) if p and p > 0.5 else None
+            c[k] = dict(levels=vals, p_obs=p, fine=vals[-1], ext_p2=ext2, ext_pobs=extp, cached=ref[k],
+                        cached_vs_ext=max(abs(ref[k] - e) / abs(e) for e in (ext2, extp) if e is not None))
+        out[name] = c
+        log(f"reference check {name}: {json.dumps(c, default=float)[:300]}")
+    if changed:
+        CHECK_PATH.write_text(json.dumps(cache, indent=1, default=float) + "\n")
+    return out
+
+
 # ----------------------------------------------------------------------------- runs
 def available_methods():
     from sweep.scene import METHODS
 
-    return [m for m in METHODS if m != "auto"] + ["scipy-bdf"]
+    return [m for m in METHODS if m != "auto"] + ["scipy-bdf", "auto"]
+
+
+SOLVER_MAX_STEPS = None  # sweep.scene.MAX_STEPS before the benchmark's budget (set in main)
 
 
 def one_run(method, name, cells, tol):
+    if method == "auto":  # the DEFAULT settings: Scene(..., rtol=tol), cells=None, the solver's own budget
+        import sweep.scene as scene_mod
+
+        saved = scene_mod.MAX_STEPS
+        scene_mod.MAX_STEPS = SOLVER_MAX_STEPS or saved
+        try:
+            return scene_mod.run_scene(make_scene(name, rtol=tol))
+        finally:
+            scene_mod.MAX_STEPS = saved
     if method == "scipy-bdf":
         from kernels.reference import solve_reference
 
@@ -255,7 +422,7 @@ def timed(method, name, cells, tol):
     t0 = time.perf_counter()
     r = one_run(method, name, cells, tol)
     walls = [time.perf_counter() - t0]
-    if r["status"] == "ok":
+    if r["status"] in ("ok", "unresolved"):
         reps = 5 if walls[0] < 1.0 else (3 if walls[0] < 5.0 else 1)
         for _ in range(reps - 1):
             t0 = time.perf_counter()
@@ -268,6 +435,8 @@ def warm_up(methods):
     from sweep.scene import run_scene
 
     for m in methods:
+        if m == "auto":
+            continue
         if m == "scipy-bdf":
             one_run(m, "small_swell", 20, 1e-3)
         else:
@@ -276,7 +445,7 @@ def warm_up(methods):
 
 def compile_times(methods):
     """Cold start (empty NUMBA_CACHE_DIR) and warm-cache load, each in a fresh subprocess."""
-    compiled = [m for m in methods if m != "scipy-bdf"]
+    compiled = [m for m in methods if m not in ("scipy-bdf", "auto")]
     code = (
         "import time, json; t0 = time.perf_counter()\n"
         "from sweep.scene import Scene, run_scene\n"
@@ -318,7 +487,183 @@ def best_at(rows, scene, method, key="target", target=TARGET):
     return min(ok, key=lambda r: r["wall_s"]) if ok else None
 
 
-def write_report(rows, refs, methods, comp, meta, md_path, png_path, scenes):
+def _bound(est, err):
+    """Is the ladder's estimate an upper bound of the true error?"""
+    if err is None:
+        return "-"
+    if est is None:
+        return "no estimate"
+    if err <= est or err == 0.0:
+        return "yes"
+    return f"no ({err / est:.2g}x)" if est > 0 else "no (est 0)"
+
+
+def _grids(r):
+    if r.get("used") == "quasi-static":
+        return "quasi-static"
+    return "/".join(map(str, r.get("levels") or []))
+
+
+def _status(r):
+    return r["status"] + (" (unresolved)" if r.get("resolved") == 0 else "")
+
+
+def _cells_label(r):
+    if r.get("used") == "quasi-static":
+        return "auto: quasi-static"
+    if r["method"] == "auto":
+        return "auto " + "/".join(map(str, r.get("levels") or [])) if r.get("levels") else "auto"
+    return str(r["cells"])
+
+
+def _ratio(peer, b):
+    return "-" if (peer is None or b is None or not b["wall_s"] > 0) else f"{peer['wall_s'] / b['wall_s']:.2g}x"
+
+
+def _peer_cell(peer):
+    return "none in ladder" if peer is None else \
+        f"{1e3 * peer['wall_s']:.1f} ms ({peer['cells']}, {peer['tol']:g}; err {_fmt_e(peer['err']['target'])})"
+
+
+def default_section(rows, refs, scenes, checks):
+    """The headline for the DEFAULT settings (auto at rtol 1e-3) and the grid ladder's error estimates."""
+    L = []
+    auto = {r["scene"]: r for r in rows if r["method"] == "auto" and r["tol"] == TARGET}
+    if not auto:
+        return L
+    L.append(f"### Default settings: `Scene(fd_star=..., rtol=1e-3)` (cells=None, method auto)\n")
+    L.append("The default scene: the grid ladder 50, 100, 200, ... (max 800 cells) with Richardson extrapolation, "
+             "ROS34PW2 at time tolerance rtol/4, the solver's own step budget; `wall` is the whole ladder. "
+             "`est` is the ladder's own error estimate (`<key>_err` / |value|), `bound` says whether it is at least "
+             "the true error. `peer @1e-3` is the fastest SciPy-BDF ladder entry whose target error is <= 1e-3; "
+             "`peer @same` the fastest one at least as accurate as the default run (error floor 1e-8).\n")
+    L.append("| scene | status | grids | wall ms | err max_s_theta | est | bound | err t_c | est | bound | err t99 | "
+             "err a(t) | target <= 1e-3 | peer @1e-3 | vs peer @1e-3 | peer @same | vs peer @same |")
+    L.append("|" + "---|" * 17)
+    met, missed, ratios = [], [], {}
+    for name in scenes:
+        r = auto.get(name)
+        if r is None:
+            continue
+        e, est = r["err"], r.get("est", {})
+        ok = r["status"] == "ok" and e["target"] is not None and e["target"] <= TARGET  # an unresolved run counts
+        (met if ok else missed).append(name)
+        peer = best_at(rows, name, "scipy-bdf")
+        same = best_at(rows, name, "scipy-bdf", target=max(e["target"] or 0.0, 1e-8)) if ok else None
+        ratios[name] = (peer["wall_s"] / r["wall_s"]) if (peer and ok) else None
+        L.append(f"| {name} | {_status(r)} | {_grids(r)} | {1e3 * r['wall_s']:.1f} | "
+                 f"{_fmt_e(e['max_s_theta'])} | {_fmt_e(est.get('max_s_theta'))} | "
+                 f"{_bound(est.get('max_s_theta'), e['max_s_theta'])} | {_fmt_e(e['t_crossover'])} | "
+                 f"{_fmt_e(est.get('t_crossover'))} | {_bound(est.get('t_crossover'), e['t_crossover'])} | "
+                 f"{_fmt_e(e['t99'])} | {_fmt_e(e['a_at'])} | {'yes' if ok else 'NO'} | {_peer_cell(peer)} | "
+                 f"{_ratio(peer, r) if ok else '-'} | {_peer_cell(same) if ok else '-'} | {_ratio(same, r) if ok else '-'} |")
+    L.append("")
+    L.append(f"- The default settings meet the 1e-3 target (max_s_theta and t_crossover vs the reference) on "
+             f"**{len(met)} of {len(met) + len(missed)}** benchmark scenes"
+             + (f"; missed: {', '.join(missed)}." if missed else "."))
+    worst = max((auto[n] for n in met), key=lambda r: r["err"]["target"], default=None)
+    if worst:
+        L.append(f"- Worst achieved target error among them: {_fmt_e(worst['err']['target'])} ({worst['scene']}); "
+                 f"worst over all four observables (incl. t99, a(t)): "
+                 f"{_fmt_e(max(auto[n]['err']['all'] for n in met))}.")
+    mid = [n for n in ("dry_1e3", "dry_1e4", "dry_1e5") if n in auto]
+    if mid:
+        L.append("- Wall of the default run vs the tuned peer at 1e-3, F_d* 1e3..1e5 (issue target >= 10x, aim 30x): "
+                 + ", ".join(f"{n} {ratios[n]:.2g}x" if ratios.get(n) else f"{n} -" for n in mid) + ".")
+    all_r = [v for v in ratios.values() if v]
+    if all_r:
+        L.append(f"- Over all scenes where the peer reaches 1e-3: {min(all_r):.2g}x .. {max(all_r):.2g}x.")
+    for name, c in (checks or {}).items():
+        if name in auto and "t_crossover" in c:
+            L.append(f"- {name}: the cached reference itself is uncertain by up to "
+                     f"{max(c[k]['cached_vs_ext'] for k in ('max_s_theta', 't_crossover') if k in c):.1g} (relative; "
+                     "see *Reference check* below), so an error below ~1e-3 there is agreement with the reference, "
+                     "not a verified error.")
+    L.append("")
+    L.append("### Error estimates of the grid ladder (default settings at three rtol)\n")
+    L.append("| scene | rtol | status | grids | wall ms | err max_s_theta | est | bound | err t_c | est | bound | "
+             "err t99 | err a(t) |")
+    L.append("|" + "---|" * 13)
+    verdict = {}
+    for name in scenes:
+        for r in sorted((r for r in rows if r["method"] == "auto" and r["scene"] == name), key=lambda r: -r["tol"]):
+            e, est = r["err"], r.get("est", {})
+            b1, b2 = _bound(est.get("max_s_theta"), e["max_s_theta"]), _bound(est.get("t_crossover"), e["t_crossover"])
+            verdict.setdefault(name, []).extend(
+                [(r["tol"], k, b) for k, b in (("max_s_theta", b1), ("t_crossover", b2)) if b not in ("-",)])
+            L.append(f"| {name} | {r['tol']:g} | {_status(r)} | {_grids(r)} | "
+                     f"{1e3 * r['wall_s']:.1f} | {_fmt_e(e['max_s_theta'])} | {_fmt_e(est.get('max_s_theta'))} | {b1} | "
+                     f"{_fmt_e(e['t_crossover'])} | {_fmt_e(est.get('t_crossover'))} | {b2} | {_fmt_e(e['t99'])} | "
+                     f"{_fmt_e(e['a_at'])} |")
+    L.append("")
+    L.append("Is the estimate an upper bound of the true error? Per scene (over the rtol above):\n")
+    for name in scenes:
+        v = verdict.get(name, [])
+        if not v:
+            continue
+        bad = [f"{k} at rtol {t:g}: {b}" for t, k, b in v if b != "yes"]
+        L.append(f"- {name}: " + ("yes, at every rtol and observable." if not bad else "not always; " + "; ".join(bad)
+                                   + "."))
+    L.append("")
+    return L
+
+
+def throughput_section(thr):
+    L = []
+    if not thr:
+        return L
+    L.append("## Fracture-map throughput (default settings)\n")
+    ip = thr.get("in_process")
+    if ip:
+        L.append(f"- **In-process, 1 core**: the fracture-map workload (fd_star 1e2..1e6, 6 per decade, x beta "
+                 f"{{1.5, 1.75, 1.85}}: {ip['scenes']} scenes, `Scene(fd_star=..., beta=...)` defaults, rtol 1e-3, "
+                 f"`sweep.scene.run_batch`) took {ip['wall_s']:.1f} s: **{ip['scenes_per_s']:.2f} scenes/s** "
+                 f"(~{2 * ip['scenes_per_s']:.1f} scenes/s on two cores if it scaled perfectly; issue target >= 20 "
+                 f"on two cores). Status {ip['status']}; finest grid of the ladder {ip['finest']}.")
+        L.append("- Wall by decade of fd_star (s): " + ", ".join(f"{k}: {v:.1f}" for k, v in ip["wall_by_decade"].items())
+                 + "; slowest: " + ", ".join(f"fd {p['fd_star']:.3g}/beta {p['beta']}: {p['wall_s']:.1f} s "
+                                             f"({p['finest']} cells)" for p in ip["slowest"][:3]) + ".")
+    st = thr.get("study")
+    if st:
+        if st.get("scenes_per_s"):
+            L.append(f"- **`{st['command']}`** (the larger study file: fd_star 1e1..1e7 + inf x 3 beta = "
+                     f"{st['scenes']} scenes, LocalCluster of 2 worker processes, wall from process start incl. "
+                     f"cluster start-up, compile-cache load and writing the NetCDF): {st['wall_s']:.1f} s = "
+                     f"**{st['scenes_per_s']:.2f} scenes/s**; status {st['status']}.")
+        else:
+            L.append(f"- `{st['command']}`: did not finish normally (rc {st['rc']}) after {st['wall_s']:.0f} s "
+                     f"(timeout {STUDY_TIMEOUT:.0f} s): `{st.get('tail', '')[-300:]}`")
+    L.append("")
+    return L
+
+
+def check_section(checks):
+    L = []
+    if not checks:
+        return L
+    L.append("## Reference check\n")
+    for name, c in checks.items():
+        L.append(f"{name}: one more SciPy-BDF level at {c['cells']} cells (same settings, {c['compute_s']:.0f} s).\n")
+        L.append("| observable | levels 200/400/800/" + str(c["cells"]) + " | p_obs (last three) | "
+                 "extrapolated p=2 | extrapolated p_obs | cached reference | cached vs extrapolations |")
+        L.append("|---|---|---|---|---|---|---|")
+        for k in ("max_s_theta", "t_crossover"):
+            if k not in c:
+                continue
+            x = c[k]
+            lv = ", ".join(f"{v:.7g}" for v in x["levels"])
+            po = "-" if x["p_obs"] is None else f"{x['p_obs']:.2f}"
+            ep = "-" if x["ext_pobs"] is None else f"{x['ext_pobs']:.7g}"
+            L.append(f"| {k} | {lv} | {po} | {x['ext_p2']:.7g} | {ep} | {x['cached']:.7g} | "
+                     f"up to {x['cached_vs_ext']:.1e} |")
+        L.append("")
+        L.append("The observed order falls with refinement (not yet asymptotic), so the cached reference for this "
+                 "scene is uncertain at the level in the last column; errors below that cannot be verified here.\n")
+    return L
+
+
+def write_report(rows, refs, methods, comp, meta, md_path, png_path, scenes, thr=None, checks=None):
+    fixed = [m for m in methods if m != "auto"]
     L = []
     L.append("# Work-precision benchmark of the scene solvers\n")
     L.append(f"Generated by `python -m bench.run{' --quick' if meta['quick'] else ''}` on {meta['date']} "
@@ -368,22 +713,24 @@ def write_report(rows, refs, methods, comp, meta, md_path, png_path, scenes):
         L.append(f"- {label} ({'empty' if label == 'cold' else 'filled'} NUMBA_CACHE_DIR): import {c['import_s']:.2f} s; "
                  f"first 20-cell scene per method: {parts}; whole process {c['process_s']:.2f} s.")
     L.append("")
-    L.append(f"## Headline: fastest run with target error <= {TARGET:g}, and ratio to the peer\n")
+    L.append("## Headline\n")
+    L.extend(default_section(rows, refs, scenes, checks))
+    L.append(f"### Tuned fixed grid: fastest ladder entry with target error <= {TARGET:g}, and ratio to the peer\n")
     L.append("Per scene and method, the fastest ladder entry whose target error (max_s_theta and t_crossover) is "
              "at most 1e-3; `vs peer` = peer's wall / method's wall at that matched accuracy. The last columns do the "
              "same with all four observables (max_s_theta, t_crossover, t99, a(t)) within 1e-3.\n")
-    hdr = "| scene | " + " | ".join(f"{mm} (cells, tol): wall, error" for mm in methods) + " | " + \
-        " | ".join(f"{mm} vs peer" for mm in methods if mm != "scipy-bdf") + " | all-4 " + \
-        " | ".join(f"{mm} vs peer" for mm in methods if mm != "scipy-bdf") + " |"
+    hdr = "| scene | " + " | ".join(f"{mm} (cells, tol): wall, error" for mm in fixed) + " | " + \
+        " | ".join(f"{mm} vs peer" for mm in fixed if mm != "scipy-bdf") + " | all-4 " + \
+        " | ".join(f"{mm} vs peer" for mm in fixed if mm != "scipy-bdf") + " |"
     L.append(hdr)
-    L.append("|" + "---|" * (1 + len(methods) + 2 * (len(methods) - 1)))
+    L.append("|" + "---|" * (1 + len(fixed) + 2 * (len(fixed) - 1)))
     for name in scenes:
         cells_ = []
         ratios = []
         ratios_all = []
         peer = best_at(rows, name, "scipy-bdf")
         peer_all = best_at(rows, name, "scipy-bdf", key="all")
-        for mm in methods:
+        for mm in fixed:
             b = best_at(rows, name, mm)
             cells_.append("none meets 1e-3" if b is None else
                           f"({b['cells']}, {b['tol']:g}): {1e3 * b['wall_s']:.1f} ms, {_fmt_e(b['err']['target'])}")
@@ -393,13 +740,23 @@ def write_report(rows, refs, methods, comp, meta, md_path, png_path, scenes):
                 ratios_all.append("-" if (ba is None or peer_all is None) else f"{peer_all['wall_s'] / ba['wall_s']:.2g}x")
         L.append(f"| {name} | " + " | ".join(cells_) + " | " + " | ".join(ratios) + " | " + " | ".join(ratios_all) + " |")
     L.append("")
+    for mm in [m for m in fixed if m != "scipy-bdf"]:
+        parts = []
+        for name in [n for n in ("dry_1e3", "dry_1e4", "dry_1e5") if n in scenes]:
+            b, peer = best_at(rows, name, mm), best_at(rows, name, "scipy-bdf")
+            parts.append(f"{name} {_ratio(peer, b)}")
+        if parts:
+            L.append(f"- {mm} on its best fixed grid vs the peer at 1e-3, F_d* 1e3..1e5: " + ", ".join(parts) + ".")
+    L.append("")
+    L.extend(throughput_section(thr))
+    L.extend(check_section(checks))
     L.append("## Work-precision table\n")
     L.append("Every run of the ladder; the achieved error is printed next to every timing.\n")
     L.append("| scene | method | cells | tol | status | wall ms | n | err max_s_theta | err t_c | err t99 | err a(t) | target | steps | RHS |")
     L.append("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|")
     for r in rows:
         e = r["err"]
-        L.append(f"| {r['scene']} | {r['method']} | {r['cells']} | {r['tol']:g} | {r['status']} | "
+        L.append(f"| {r['scene']} | {r['method']} | {_cells_label(r)} | {r['tol']:g} | {r['status']} | "
                  f"{1e3 * r['wall_s']:.2f} | {r['reps']} | {_fmt_e(e['max_s_theta'])} | {_fmt_e(e['t_crossover'])} | "
                  f"{_fmt_e(e['t99'])} | {_fmt_e(e['a_at'])} | {_fmt_e(e['target'])} | {r['steps']} | {r['rhs_evals']} |")
     skipped = [r for r in rows if r["status"] != "ok"]
@@ -421,18 +778,19 @@ def plot(rows, methods, scenes, png_path):
     ncol = min(5, len(scenes))
     nrow = math.ceil(len(scenes) / ncol)
     fig, axes = plt.subplots(nrow, ncol, figsize=(3.6 * ncol, 3.2 * nrow), squeeze=False)
-    colours = {"rosenbrock": "C0", "rkc": "C2", "explicit": "C3", "scipy-bdf": "C1", "ros2": "C4"}
-    markers = {25: "v", 50: "o", 100: "s", 200: "^", 400: "D"}
+    colours = {"rosenbrock": "C0", "rkc": "C2", "explicit": "C3", "scipy-bdf": "C1", "ros2": "C4", "auto": "k"}
+    markers = {25: "v", 50: "o", 100: "s", 200: "^", 400: "D", None: "*"}
     for ax, name in zip(axes.flat, scenes):
         for mm in methods:
-            for c in sorted({r["cells"] for r in rows if r["method"] == mm}):
+            for c in sorted({r["cells"] for r in rows if r["method"] == mm}, key=lambda c: -1 if c is None else c):
                 pts = sorted((r["wall_s"], max(r["err"]["all"], 1e-9)) for r in rows
-                             if r["scene"] == name and r["method"] == mm and r["cells"] == c and r["status"] == "ok"
+                             if r["scene"] == name and r["method"] == mm and r["cells"] == c and r["status"] in ("ok", "unresolved")
                              and math.isfinite(r["err"]["all"]))
                 if pts:
                     x, y = zip(*pts)
-                    ax.plot(x, y, marker=markers.get(c, "x"), color=colours.get(mm, "k"), ms=4, lw=0.8,
-                            label=f"{mm} {c}")
+                    ax.plot(x, y, marker=markers.get(c, "x"), color=colours.get(mm, "k"),
+                            ms=7 if c is None else 4, lw=1.4 if c is None else 0.8,
+                            label=f"{mm} (default, rtol ladder)" if c is None else f"{mm} {c}")
         ax.axhline(TARGET, color="0.6", ls="--", lw=0.8)
         ax.set_xscale("log")
         ax.set_yscale("log")
@@ -463,6 +821,9 @@ def main(argv=None):
     ap.add_argument("--recompute-reference", action="store_true", help="ignore the cached reference")
     ap.add_argument("--scenes", nargs="*", help="restrict to these scene names")
     ap.add_argument("--no-compile", action="store_true", help="skip the cold/warm compile measurement")
+    ap.add_argument("--no-throughput", action="store_true", help="skip the fracture-map throughput runs")
+    ap.add_argument("--no-study", dest="study", action="store_false",
+                    help="skip `python -m sweep run studies/fracture_map.toml` on 2 workers")
     args = ap.parse_args(argv)
     T0 = time.perf_counter()
     log = lambda s: print(s, flush=True)  # noqa: E731
@@ -493,6 +854,8 @@ def main(argv=None):
         log(f"compile: {json.dumps(comp)[:400]}")
     warm_up(methods)
     old_budget = scene_mod.MAX_STEPS
+    global SOLVER_MAX_STEPS
+    SOLVER_MAX_STEPS = old_budget
     scene_mod.MAX_STEPS = STEP_BUDGET
     rows = []
     try:
@@ -505,19 +868,39 @@ def main(argv=None):
                         log(f"{name} {mm} {cells} {tol:g}: {type(exc).__name__}: {exc}")
                         r = {k: None for k in ("max_s_theta", "t_crossover", "t99")}
                         r.update(a_at=[None] * len(SCENES[name][1]), status=f"error: {type(exc).__name__}",
-                                 steps=0, rhs_evals=0)
+                                 steps=0, rhs_evals=0, levels=[])
                         wall, reps = math.nan, 0
                     if mm != "scipy-bdf" and r["status"] == "max_steps":
                         r["status"] = "budget"  # the benchmark's step budget, not the solver's default
                     err = errors(r, refs[name])
                     row = dict(scene=name, method=mm, cells=cells, tol=tol, status=r["status"], wall_s=wall,
                                reps=reps, err=err, steps=r["steps"], rhs_evals=r["rhs_evals"])
+                    if mm == "auto":
+                        row.update(levels=list(r.get("levels") or []), extrapolated=bool(r.get("extrapolated")),
+                                   est=estimates(r), resolved=r.get("resolved"), used=r.get("method"))
                     rows.append(row)
-                    log(f"{name:12s} {mm:11s} {cells:4d} {tol:7.0e} {r['status']:9s} {1e3 * wall:9.2f} ms (n={reps}) "
+                    cl = "-".join(map(str, row.get("levels", []))) if mm == "auto" else f"{cells:4d}"
+                    log(f"{name:12s} {mm:11s} {cl:>4s} {tol:7.0e} {r['status']:9s} {1e3 * wall:9.2f} ms (n={reps}) "
                         f"err max {_fmt_e(err['max_s_theta'])} tc {_fmt_e(err['t_crossover'])} "
-                        f"t99 {_fmt_e(err['t99'])} a {_fmt_e(err['a_at'])}")
+                        f"t99 {_fmt_e(err['t99'])} a {_fmt_e(err['a_at'])}"
+                        + (f" est max {_fmt_e(row['est']['max_s_theta'])} tc {_fmt_e(row['est']['t_crossover'])}"
+                           if mm == "auto" else ""))
     finally:
         scene_mod.MAX_STEPS = old_budget
+    thr = {}
+    if not args.no_throughput:
+        try:
+            thr["in_process"] = fracture_map_in_process(log, quick=args.quick)
+            if args.study and not args.quick:
+                thr["study"] = fracture_map_study(log)
+        except Exception as exc:  # the benchmark's other results stand
+            log(f"throughput: {type(exc).__name__}: {exc}")
+            thr["error"] = f"{type(exc).__name__}: {exc}"
+    try:
+        checks = reference_checks(refs, scenes, log, compute=not args.quick)
+    except Exception as exc:
+        log(f"reference check: {type(exc).__name__}: {exc}")
+        checks = {}
     meta = dict(quick=args.quick, date=_dt.datetime.now(_dt.timezone.utc).strftime("%Y-%m-%d %H:%M UTC"),
                 commit=git_commit(), machine=machine(), versions=versions(), ref_settings=settings,
                 total_s=time.perf_counter() - T0)
@@ -526,8 +909,9 @@ def main(argv=None):
     md = DOCS / f"benchmarks{suffix}.md"
     png = DOCS / f"work_precision{suffix}.png"
     plot(rows, methods, scenes, png)
-    write_report(rows, refs, methods, comp, meta, md, png, scenes)
-    (DOCS / f"bench_runs{suffix}.json").write_text(json.dumps(dict(meta=meta, rows=rows), indent=1, default=float))
+    write_report(rows, refs, methods, comp, meta, md, png, scenes, thr, checks)
+    (DOCS / f"bench_runs{suffix}.json").write_text(json.dumps(dict(meta=meta, rows=rows, throughput=thr),
+                                                              indent=1, default=float))
     log(f"wrote {md.relative_to(ROOT)}, {png.relative_to(ROOT)} in {meta['total_s']:.0f} s")
 
 
