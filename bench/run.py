@@ -620,7 +620,7 @@ def throughput_section(thr):
                  f"`sweep.scene.run_batch`) took {ip['wall_s']:.1f} s: **{ip['scenes_per_s']:.2f} scenes/s** "
                  f"(~{2 * ip['scenes_per_s']:.1f} scenes/s on two cores if it scaled perfectly; issue target >= 20 "
                  f"on two cores). Status {ip['status']}; finest grid of the ladder {ip['finest']}.")
-        L.append("- Wall by decade of fd_star (s): " + ", ".join(f"{k}: {v:.1f}" for k, v in ip["wall_by_decade"].items())
+        L.append("- Wall by decade of fd_star, [10^k, 10^(k+1)) (s): " + ", ".join(f"{k}: {v:.1f}" for k, v in ip["wall_by_decade"].items())
                  + "; slowest: " + ", ".join(f"fd {p['fd_star']:.3g}/beta {p['beta']}: {p['wall_s']:.1f} s "
                                              f"({p['finest']} cells)" for p in ip["slowest"][:3]) + ".")
     st = thr.get("study")
