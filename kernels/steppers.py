@@ -66,13 +66,16 @@ def heun_step(v, f0, h, dvref, Rc, w, alpha, chi, beta, mu_star, fd_star, mode, 
 
 @njit(cache=True, error_model="numpy")
 def error_norm(errv, vnew, dvref, tol, dJ, da):
-    """Max over cells of |error of J| / (tol min(J - 1, dJ)), and of the radius a.
+    """RMS over cells of |error of J| / (tol min(J - 1, dJ)), or the error of the radius a
+    against 0.1 tol min(a, da), whichever is larger.
 
     J-differences of the face volumes: the error that matters for the stresses and for phi,
     measured against the fluid content J - 1 or, when smaller, against the scene's whole change
     dJ = |J0 - J_eq| (small deformations would otherwise be resolved to only ~1 % of their change).
-    a is measured against min(a, da), da = |a0 - a_eq|, likewise.  Returns inf if the new state leaves the
-    domain (some J <= 1).
+    RMS, not max: with the max norm the front crossing each thin skin cell set the step, which
+    cost 2.8x the steps at F_d* = 1e6 for the same observables (docs/numerics.md); the radius
+    carries the times t50..t99, so its error is held 10x tighter (swelling t99 to 1e-3).
+    Returns inf if the new state leaves the domain (some J <= 1).
     """
     n = vnew.shape[0]
     e_prev = 0.0
@@ -84,12 +87,12 @@ def error_norm(errv, vnew, dvref, tol, dJ, da):
             return math.inf
         eJ = abs(errv[i] - e_prev) / dvref[i]
         r = eJ / (tol * min(Jn - 1.0, dJ))
-        if r > mx:
-            mx = r
+        mx += r * r
         e_prev = errv[i]
         v_prev = vnew[i]
+    mx = math.sqrt(mx / n)
     a = (3.0 * vnew[n - 1]) ** (1.0 / 3.0)
-    ea = abs(errv[n - 1]) / (a * a) / (tol * min(a, da))  # error of a = (3 v)^(1/3): dv / a^2
+    ea = abs(errv[n - 1]) / (a * a) / (0.1 * tol * min(a, da))  # error of a = (3 v)^(1/3): dv / a^2
     if ea > mx:
         mx = ea
     if mx != mx:

@@ -143,7 +143,11 @@ STATUS_MESSAGES = {
 #               extrapolated value in the asymptotic range);
 #   three+:     the change of the extrapolated value between the last two levels.
 # The time-integration tolerance is rtol * TIME_TOL_FACTOR so that grid differences dominate.
+# The first grid grows with F_d* (the skin that carries the maximum thins as F_d* grows): measured
+# 50-cell errors of max_s_theta are 3e-4, 3e-3, 1e-2, 1.4e-2 at F_d* = 1e3..1e6, so starting at
+# BASE_CELLS (F_d*/1e4)**0.3 skips grids that could never meet 1e-3 (benchmark: docs/benchmarks.md).
 BASE_CELLS = 50
+MIN_CELLS = 24
 MAX_CELLS = 800
 TIME_TOL_FACTOR = 0.25
 SETTLE = 1e-5
@@ -225,6 +229,16 @@ def solve_on_grid(scene: Scene, cells: int, tol: float, trace_rows: int = 0) -> 
     if trace_rows:
         out["trace"] = trace[: int(obs[solve.O_NTRACE])].copy()
     return out
+
+
+def first_grid(scene: Scene) -> int:
+    """First grid of the ladder: BASE_CELLS (F_d*/1e4)**0.3, a multiple of 8 in [MIN_CELLS, MAX_CELLS/2]."""
+    import math as _m
+
+    fd = scene.fd_star if (scene.drying and _m.isfinite(scene.fd_star)) else 1e4
+    n = BASE_CELLS * (fd / 1e4) ** 0.3
+    n = int(round(n / 8.0)) * 8
+    return max(MIN_CELLS, min(MAX_CELLS // 2, n))
 
 
 def _extrapolate(coarse: dict, fine: dict, key: str):
@@ -318,7 +332,7 @@ def run_scene(scene: Scene, trace_rows: int = 0) -> dict:
         out["resolved"] = -1  # one grid as asked: no error estimate
         return out
     levels = []
-    cells = BASE_CELLS
+    cells = first_grid(scene)
     extrap_prev = None
     while True:
         r = solve_on_grid(scene, cells, tol, trace_rows if cells * 2 > MAX_CELLS else 0)
