@@ -188,6 +188,11 @@ def capped_surface_J(y, fd_star, mu_star, xf, xc, w, alpha, chi, beta, work, Js_
 
     Needs work from an rhs call at y.  Illinois regula falsi on the bracket (Q(mu_star) > cap,
     Q(m_in + ...) <= cap found by expansion).  Returns mu_d; out[0] = J_s.
+
+    Q(mu_s) is NOT monotone on this grid: k(phi_s) grows as the surface wets.  Measured at t = 0,
+    300 cells: Q/a^2 = 1.189e5 at mu_star = -5e3, a maximum 1.249e5 near mu_s = -3e3, then falling.
+    So for F_d* just below the grid's F_d(0+) the root mu_d lies beyond the maximum, far from
+    mu_star: the surface stress at t = 0+ jumps (21.4 at 0.999 F_d(0+), 28.74 above it).
     """
     n = y.shape[0] - 1
     a = y[n]
