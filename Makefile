@@ -25,7 +25,9 @@ fracture-map: $(STAMP)
 
 max-stress-curve: $(STAMP)
 	$(PY) -m sweep run studies/max_stress_curve.toml --out results/max_stress_curve.nc --resume
-	$(PY) -m sweep plot results/max_stress_curve.nc --out results/max_stress_curve.png
+	$(PY) -m sweep run studies/max_stress_curve_paper.toml --out results/max_stress_curve_paper.nc --resume
+	$(PY) -m sweep plot results/max_stress_curve.nc --compare results/max_stress_curve_paper.nc \
+		--out results/max_stress_curve.png
 
 # Drops the numba caches too: edits in one kernel file can leave a stale cached caller.
 clean:

@@ -247,8 +247,12 @@ def cmd_plot(args) -> int:
     if not src.exists():
         raise InputError(f"{src}: no such file")
     out = Path(args.out) if args.out else src.with_suffix(".png")
+    compare = [Path(c) for c in (args.compare or [])]
+    for c in compare:
+        if not c.exists():
+            raise InputError(f"--compare {c}: no such file")
     try:
-        plot_result(src, out)
+        plot_result(src, out, compare=compare)
     except PlotError as e:
         raise InputError(f"{src}: {e}") from None
     print(f"wrote {out}", file=sys.stderr)
@@ -281,6 +285,8 @@ def build_parser() -> argparse.ArgumentParser:
     q = sub.add_parser("plot", help="plot a result (kind chosen from its attributes)")
     q.add_argument("result", metavar="RESULT.nc")
     q.add_argument("--out", metavar="PNG")
+    q.add_argument("--compare", action="append", metavar="OTHER.nc",
+                   help="overlay another max-stress-curve result (e.g. the paper's grid); repeatable")
     q.set_defaults(func=cmd_plot)
     return p
 

@@ -113,7 +113,22 @@ def free_drying_limit(smax):
     return float(v[k]), f"largest fd_star run ({fd[k]:g}): {float(v[k]):.4g}"
 
 
-def max_stress_curve(ds, out):
+def _overlay(ax, other):
+    """Curves of another max-stress-curve result, one per value of its `cells` axis (if any)."""
+    fd = other["fd_star"].values
+    finite = np.isfinite(fd)
+    sm = other["max_s_theta"].where(other["status"] == 0)
+    grid = str(other.attrs.get("grid", "")) or "other"
+    cells_list = list(other["cells"].values) if "cells" in other.dims else [None]
+    styles = ["--", ":", "-."]
+    for i, c in enumerate(cells_list):
+        y = sm.sel(cells=c) if c is not None else sm
+        y, _ = _squeeze_to(y, ("fd_star",))
+        label = f"{grid} grid" + (f", {int(c)} cells" if c is not None else "")
+        ax.plot(fd[finite], y.values[finite], styles[i % 3], lw=1.2, color=("C2", "C4", "C5")[i % 3], label=label)
+
+
+def max_stress_curve(ds, out, others=()):
     plt = _mpl()
     if "max_s_theta" not in ds:
         raise PlotError("a max-stress curve needs variable 'max_s_theta'")
@@ -147,6 +162,8 @@ def max_stress_curve(ds, out):
     yerr = err.values[finite] if err is not None else None
     ax.errorbar(fd[finite], y, yerr=yerr, fmt="o-", ms=3, lw=1, capsize=2, color="C0",
                 label="overall max s_theta" + bars)
+    for other in others:
+        _overlay(ax, other)
     ax.axhline(meta.QUASI_STATIC_MAX, ls="-.", color="k", lw=1,
                label=f"quasi-static limit 2/(3 sqrt 3) = {meta.QUASI_STATIC_MAX:.4f}")
     ax.axhline(free, ls=":", color="k", lw=1, label=free_label)
@@ -169,13 +186,19 @@ def max_stress_curve(ds, out):
     plt.close(fig)
 
 
-def plot_result(path, out) -> None:
+def plot_result(path, out, compare=()) -> None:
     with xr.open_dataset(path) as ds:
         ds = ds.load()
+    others = []
+    for c in compare:
+        with xr.open_dataset(c) as o:
+            others.append(o.load())
     kind = ds.attrs.get("plot_kind")
     if kind == "fracture_map":
+        if others:
+            raise PlotError("--compare applies to max-stress curves")
         fracture_map(ds, out)
     elif kind == "max_stress_curve":
-        max_stress_curve(ds, out)
+        max_stress_curve(ds, out, others)
     else:
         raise PlotError(f"no plot for plot_kind = {kind!r} (plots exist for fracture_map, max_stress_curve)")

@@ -19,7 +19,8 @@ MU_RANGE = (-1e6, 0.0)            # mu <= 0: no wetter than pure water (RH <= 1)
 CELLS_RANGE = (8, 20000)
 RTOL_RANGE = (1e-10, 1e-1)
 METHODS = ("auto", "rosenbrock", "ros2", "rkc", "explicit")
-GRIDS = ("clustered", "uniform")
+GRIDS = ("clustered", "uniform", "paper")  # paper: the paper's Eulerian scheme (kernels/paper_grid.py)
+PAPER_GRID_CELLS = 100
 
 
 class SceneError(ValueError):
@@ -319,6 +320,18 @@ def run_scene(scene: Scene, trace_rows: int = 0) -> dict:
     phi_s, max_r s_t, mu_s, capped.  No fields are stored otherwise.
     """
     _, _, tol = resolve(scene)
+    if scene.grid == "paper":
+        # the paper's uniformly stretched Eulerian grid, for comparison with its figures: one grid,
+        # no extrapolation (its values depend on the grid; docs/numerics.md)
+        from kernels.paper_grid import solve_paper_grid
+
+        out = solve_paper_grid(scene, scene.cells or PAPER_GRID_CELLS, rtol=scene.rtol)
+        out.setdefault("levels", [out["cells"]])
+        for k in TARGETS:
+            out.setdefault(k + "_err", None)
+        out.setdefault("extrapolated", False)
+        out.setdefault("resolved", -1)
+        return out
     if scene.method == "auto" and scene.cells is None and not trace_rows:
         e = quasi_static_error(scene)
         if e is not None and QS_SAFETY * e <= scene.rtol:

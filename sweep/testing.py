@@ -28,7 +28,7 @@ mu = -5e3
 
 [tolerance]
 rtol = {rtol}
-cells = {cells}
+{cells_line}
 {tolerance_extra}
 
 [axes]
@@ -51,8 +51,10 @@ source = "test"
 
 def write_study(path, axes='fd_star = [1e4, 1e5, inf]\nbeta = [1.5, 1.85]', *, kind="fracture_map", batch=2,
                 rtol=1e-2, cells=24, tolerance_extra="") -> Path:
+    """A small study file; cells=None leaves the grid to the solver (or to an axis)."""
     path = Path(path)
-    path.write_text(SMALL_STUDY.format(axes=axes, kind=kind, batch=batch, rtol=rtol, cells=cells,
+    cells_line = "" if cells is None else f"cells = {cells}"
+    path.write_text(SMALL_STUDY.format(axes=axes, kind=kind, batch=batch, rtol=rtol, cells_line=cells_line,
                                        tolerance_extra=tolerance_extra))
     return path
 

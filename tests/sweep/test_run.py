@@ -320,3 +320,32 @@ def test_progress_line():
     lines = buf.getvalue().splitlines()
     assert lines[0].startswith("[") and "5/10 scenes" in lines[0] and "scenes/s" in lines[0] and "left" in lines[0]
     assert "10/10 scenes" in lines[-1]
+
+
+def test_paper_grid_comparison_curve(work, capsys):
+    """The paper's Eulerian grid as a study axis (grid = "paper"), overlaid on a converged curve.
+
+    On that grid the free-drying flux at t = 0+ is finite, ~396 N: an F_d* above it never binds,
+    so the maximum jumps to the free-drying plateau, and where it does so moves with N."""
+    paper = write_study(work / "paper.toml", kind="max_stress_curve", cells=None, rtol=1e-3,
+                        axes="fd_star = [1e4, 2.5e4, inf]\ncells = [20, 40]", tolerance_extra='grid = "paper"')
+    pout = work / "paper.nc"
+    assert cli.main(["run", str(paper), "--out", str(pout), "--workers", "0", "--quiet"]) == 0
+    pds = open_result(pout)
+    assert set(pds.grid_used.values.ravel()) == {"paper"}
+    free = float(pds.max_s_theta.sel(fd_star=math.inf, cells=40))
+    assert free == pytest.approx(28.7407, abs=1e-4)
+    # 1e4 lies above the 20-cell grid's F_d(0+) ~ 8e3 (never limited: the plateau) but below the
+    # 40-cell grid's ~1.6e4 (limited: far below the plateau)
+    assert float(pds.max_s_theta.sel(fd_star=1e4, cells=20)) == pytest.approx(free, rel=1e-9)
+    assert float(pds.max_s_theta.sel(fd_star=1e4, cells=40)) < 0.9 * free
+    conv = write_study(work / "conv.toml", kind="max_stress_curve", axes="fd_star = [1e4, 2.5e4, inf]",
+                       cells=None, rtol=1e-2)
+    cout = work / "conv.nc"
+    assert cli.main(["run", str(conv), "--out", str(cout), "--workers", "0", "--quiet"]) == 0
+    png = work / "compare.png"
+    rc, err = run(["plot", cout, "--compare", pout, "--out", png], capsys)
+    assert rc == 0, err
+    assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    rc, err = run(["plot", cout, "--compare", work / "nope.nc"], capsys)
+    assert rc == 2 and "no such file" in err
