@@ -146,9 +146,22 @@ def _fmt(v):
     return "-" if v is None else str(v)
 
 
+TRACE_HEADER = "t,a,F_d,phi_surface,max_r_s_theta,mu_surface,capped"
+
+
 def cmd_scene(args) -> int:
     scene = scene_from_args(args)
-    result = _scene.run_scene(scene)
+    trace_path = Path(args.trace) if args.trace else None
+    if trace_path is not None and not trace_path.parent.exists():
+        raise InputError(f"--trace {trace_path}: directory {trace_path.parent} does not exist")
+    result = _scene.run_scene(scene, trace_rows=args.trace_rows if trace_path else 0)
+    trace = result.pop("trace", None)
+    if trace_path is not None:
+        import numpy as np
+
+        # per accepted step of the (finest) grid: the time series of the paper's Figs. 4-6
+        np.savetxt(trace_path, trace, delimiter=",", header=TRACE_HEADER, comments="", fmt="%.17g")
+        print(f"wrote {trace_path} ({len(trace)} steps)", file=sys.stderr)
     if args.json:
         print(json.dumps(jsonable(result), allow_nan=False))
     else:
@@ -268,6 +281,9 @@ def build_parser() -> argparse.ArgumentParser:
         meta_ = "X|inf" if name == "fd_star" else "T1,T2,..." if name == "times" else name.upper()
         s.add_argument(opt(name), dest=name, metavar=meta_, help=f"allowed: {allowed(name)}")
     s.add_argument("--json", action="store_true", help="print one JSON object (inf/nan as strings, None as null)")
+    s.add_argument("--trace", metavar="FILE.csv",
+                   help=f"also write the time series per accepted step as CSV ({TRACE_HEADER})")
+    s.add_argument("--trace-rows", type=int, default=200000, metavar="N", help="at most N trace rows (default 200000)")
     s.set_defaults(func=cmd_scene)
 
     r = sub.add_parser("run", help="run a study file into a netCDF result")

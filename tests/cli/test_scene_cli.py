@@ -110,3 +110,24 @@ def test_bad_input_subprocess_has_no_traceback():
     assert "Traceback" not in p.stderr
     p = subprocess.run(sweep_cmd("scene", "--no-such-option"), capture_output=True, text=True, cwd=REPO, timeout=120)
     assert p.returncode == 2 and "Traceback" not in p.stderr
+
+
+def test_trace_csv_is_the_time_series_of_the_scene(capsys, tmp_path):
+    import numpy as np
+
+    path = tmp_path / "trace.csv"
+    rc, out, err = run_main(capsys, ["scene", "--fd-star", "1e3", "--cells", "24", "--trace", str(path), "--json"])
+    assert rc == 0, err
+    r = strict_json(out)
+    tr = np.loadtxt(path, delimiter=",", skiprows=1)
+    assert path.read_text().splitlines()[0] == cli.TRACE_HEADER
+    t, a, fd, phi_s, smax, mu_s, capped = tr.T
+    assert len(tr) == r["steps"] + 1 and t[0] == 0.0 and np.all(np.diff(t) > 0)
+    assert a[0] == pytest.approx(r["a0"]) and a[-1] == pytest.approx(r["a_final"])
+    assert np.all(np.diff(a) < 0)                        # drying: the radius only shrinks
+    assert np.all((phi_s > 0) & (phi_s < 1))
+    lim = capped > 0.5
+    assert lim[0] and not lim[-1]                        # limited first, free at the end
+    assert np.allclose(fd[lim], 1e3, rtol=1e-9)          # the plateau of the flux at F_d*
+    assert t[lim][-1] <= r["t_crossover"] <= t[~lim][0]
+    assert smax.max() <= r["max_s_theta"] * (1 + 1e-12)  # the overall max includes between-step samples
