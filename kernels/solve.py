@@ -40,7 +40,9 @@ O_EVENTS = 20
 O_MIN_J = 21      # smallest cell J over every accepted state (must stay > 1)
 O_REJ_DOMAIN = 22  # rejections because a stage or the new state left the domain (J <= 1)
 O_ZOOMS = 23
-NOBS = 24
+O_T_CROSS_LAST = 24  # the last release (equals O_T_CROSS unless the limit re-engaged)
+O_RECAPS = 25        # re-engagements of the limit after the first release
+NOBS = 26
 
 # trace columns
 T_T, T_A, T_FD, T_PHI_S, T_MAX_ST, T_MU_S, T_CAPPED = 0, 1, 2, 3, 4, 5, 6
@@ -241,6 +243,7 @@ def solve_scene(method, v, dvref, Rc, w, alpha, chi, beta, mu_star, fd_star, a0,
     obs[O_FD_MAX] = -math.inf
     obs[O_MIN_J] = math.inf
     obs[O_T_CROSS] = math.nan
+    obs[O_T_CROSS_LAST] = math.nan
     obs[O_T50] = math.nan
     obs[O_T90] = math.nan
     obs[O_T99] = math.nan
@@ -398,9 +401,17 @@ def solve_scene(method, v, dvref, Rc, w, alpha, chi, beta, mu_star, fd_star, a0,
             rhs_mode(vnew, dvref, Rc, w, alpha, chi, beta, mu_star, fd_star, mode, work, surf, fnew)
             nrhs += 1
             if mode == FREE:
-                obs[O_T_CROSS] = t + h_used
+                # t_crossover is the FIRST release: the change from transport-away-limited to
+                # transport-within-limited drying.  Converged runs never re-engage (recaps = 0 in
+                # every test and benchmark scene at default settings); loose-tolerance runs can,
+                # on integration noise, and a 'last release' would then land arbitrarily late.
+                if obs[O_T_CROSS] != obs[O_T_CROSS]:
+                    obs[O_T_CROSS] = t + h_used
+                obs[O_T_CROSS_LAST] = t + h_used
             else:
                 obs[O_CAPPED] = 1.0
+                if obs[O_T_CROSS] == obs[O_T_CROSS]:
+                    obs[O_RECAPS] += 1.0
         # ---- accept
         a_new = surf[3]
         t_new = t + h_used

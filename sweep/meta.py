@@ -77,6 +77,10 @@ OBSERVABLES: dict[str, Var] = {
     "resolved": Var("1", "1: the grid ladder met rtol; 0: it stopped at its finest grid above rtol "
                     "(see the *_err estimates); -1: single requested grid, no estimate", "docs/numerics.md",
                     dtype="i8"),
+    "t_crossover_last": Var("1", "last release of the evaporation limit (equals t_crossover unless it re-engaged; "
+                            "units of tau)", "app:drying_constrained", twin="time"),
+    "recaps": Var("1", "re-engagements of the evaporation limit after its first release", "app:drying_constrained",
+                  dtype="i8"),
     "min_J": Var("1", "smallest cell Jacobian J over every accepted state (> 1 by construction)", "eq:J_to_phi"),
 }
 

@@ -214,6 +214,8 @@ def solve_on_grid(scene: Scene, cells: int, tol: float, trace_rows: int = 0) -> 
         "fd_initial": float(obs[solve.O_FD0]),
         "min_J": float(obs[solve.O_MIN_J]),
         "events": int(obs[solve.O_EVENTS]),
+        "t_crossover_last": nan2none(obs[solve.O_T_CROSS_LAST]),
+        "recaps": int(obs[solve.O_RECAPS]),
         "zooms": int(obs[solve.O_ZOOMS]),
         "fd_max": float(obs[solve.O_FD_MAX]),
         "steps": int(obs[solve.O_STEPS]),
@@ -298,6 +300,7 @@ def run_quasi_static(scene: Scene) -> dict:
         "max_at_surface": True,  # uniform: the surface carries the maximum too
         "t_crossover": float(t_eq), "t50": float(o[4]), "t90": float(o[5]), "t99": float(o[6]),
         "a_at": a_at, "fd_initial": float(scene.fd_star), "min_J": float(aeq ** 3), "events": 1,
+        "t_crossover_last": float(t_eq), "recaps": 0,
         "zooms": 0, "fd_max": float(scene.fd_star), "steps": 0, "rejected": 0, "rhs_evals": 0,
         "wall_s": time.perf_counter() - t0, "method": "quasi-static", "cells": 0, "grid": scene.grid,
         "status": "ok", "status_code": 0,

@@ -34,6 +34,10 @@ def test_hard_case_settles_cleanly(name):
         assert r[key] is not None and math.isfinite(r[key]), key
     assert abs(r["a_final"] - r["a_eq"]) <= SETTLE * abs(r["a0"] - r["a_eq"]) * (1 + 1e-9)
     assert r["t50"] < r["t90"] < r["t99"] <= r["t_final"]
+    # the evaporation limit, once released, never re-engages in a converged run
+    assert r["recaps"] == 0
+    if r["t_crossover"] is not None and not r["extrapolated"]:
+        assert r["t_crossover_last"] == r["t_crossover"]
     assert 0.0 <= r["r_max_s_theta"] <= max(r["a0"], r["a_eq"]) * (1 + 1e-12)
 
 
