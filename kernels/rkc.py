@@ -32,6 +32,7 @@ import math
 from numba import njit
 
 from .fv import rhs_mode
+from .tridiag import tridiag_matvec
 
 EPS_DAMP = 2.0 / 13.0
 S_MAX = 1000
@@ -95,14 +96,7 @@ def _f(problem, y, lo, di, up, dvref, Rc, w, alpha, chi, beta, mu_star, fd_star,
     """F(y) for the chosen problem; returns the RHS status (0 ok)."""
     if problem == P_MODEL:
         return rhs_mode(y, dvref, Rc, w, alpha, chi, beta, mu_star, fd_star, mode, work, surf, out)
-    n = y.shape[0]
-    for i in range(n):
-        acc = di[i] * y[i]
-        if i > 0:
-            acc += lo[i] * y[i - 1]
-        if i < n - 1:
-            acc += up[i] * y[i + 1]
-        out[i] = acc
+    tridiag_matvec(lo, di, up, y, out)
     return 0
 
 

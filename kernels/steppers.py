@@ -16,7 +16,7 @@ import math
 from numba import njit
 
 from .fv import rhs_mode
-from .tridiag import thomas_factor, thomas_solve, tridiag_matvec
+from .tridiag import factor_shifted, thomas_solve, tridiag_matvec
 
 GAMMA_ROS2 = 1.0 + 1.0 / math.sqrt(2.0)
 
@@ -29,12 +29,7 @@ def ros2_step(v, f0, h, lo, di, up, dvref, Rc, w, alpha, chi, beta, mu_star, fd_
     errv = y+ - (y + h k1).  Returns 0, 1 (stage outside the domain) or 5 (singular matrix).
     """
     n = v.shape[0]
-    gh = GAMMA_ROS2 * h
-    for i in range(n):
-        mlo[i] = -gh * lo[i]
-        mdi[i] = 1.0 - gh * di[i]
-        mup[i] = -gh * up[i]
-    if thomas_factor(mlo, mdi, mup, c, d) != 0:
+    if factor_shifted(lo, di, up, GAMMA_ROS2 * h, mlo, mdi, mup, c, d) != 0:
         return 5
     thomas_solve(mlo, c, d, f0, k1)
     for i in range(n):
@@ -128,12 +123,7 @@ def ros34pw2_step(v, f0, h, lo, di, up, dvref, Rc, w, alpha, chi, beta, mu_star,
     """One ROS34PW2 step; errv = y+ - y^ (order-2 embedded).  Returns 0, 1 (stage outside the
     domain) or 5 (singular matrix).  Scratch: k1..k4, y2, tmp (N each)."""
     n = v.shape[0]
-    gh = R34_G * h
-    for i in range(n):
-        mlo[i] = -gh * lo[i]
-        mdi[i] = 1.0 - gh * di[i]
-        mup[i] = -gh * up[i]
-    if thomas_factor(mlo, mdi, mup, c, d) != 0:
+    if factor_shifted(lo, di, up, R34_G * h, mlo, mdi, mup, c, d) != 0:
         return 5
     # stage 1
     for i in range(n):

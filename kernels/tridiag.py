@@ -62,3 +62,17 @@ def tridiag_matvec(lo, di, up, x, out):
         if i < n - 1:
             s += up[i] * x[i + 1]
         out[i] = s
+
+
+@njit(cache=True, error_model="numpy")
+def factor_shifted(lo, di, up, gh, mlo, mdi, mup, c, d):
+    """Form M = I - gh T (T tridiagonal) in mlo/mdi/mup and factor it for thomas_solve.
+
+    The one matrix of every Rosenbrock stage.  Returns 0, or 1 on a zero pivot.
+    """
+    n = di.shape[0]
+    for i in range(n):
+        mlo[i] = -gh * lo[i]
+        mdi[i] = 1.0 - gh * di[i]
+        mup[i] = -gh * up[i]
+    return thomas_factor(mlo, mdi, mup, c, d)
