@@ -49,9 +49,11 @@ T_T, T_A, T_FD, T_PHI_S, T_MAX_ST, T_MU_S, T_CAPPED = 0, 1, 2, 3, 4, 5, 6
 NTRACE_COLS = 7
 
 NVEC = 27
-# Rosenbrock steps reuse the Jacobian for up to JAC_MAX_AGE accepted steps (ROS34PW2 and ROS2 are
-# W-methods: their order holds for any Jacobian); a rejection with a stale one recomputes it.
-JAC_MAX_AGE = 3
+# Rosenbrock steps may reuse the Jacobian for up to JAC_MAX_AGE accepted steps (ROS34PW2 and ROS2
+# are W-methods: their order holds for any Jacobian; a rejection with a stale one recomputes it).
+# Measured in one benchmark run: age 3 saved ~25 % at F_d* = 1e6 but cost 30-60 % at 1e4-1e5
+# (more steps and rejections), so every step gets a fresh Jacobian.
+JAC_MAX_AGE = 1
 
 
 @njit(cache=True, error_model="numpy")
