@@ -49,11 +49,6 @@ T_T, T_A, T_FD, T_PHI_S, T_MAX_ST, T_MU_S, T_CAPPED = 0, 1, 2, 3, 4, 5, 6
 NTRACE_COLS = 7
 
 NVEC = 27
-# Rosenbrock steps may reuse the Jacobian for up to JAC_MAX_AGE accepted steps (ROS34PW2 and ROS2
-# are W-methods: their order holds for any Jacobian; a rejection with a stale one recomputes it).
-# Measured in one benchmark run: age 3 saved ~25 % at F_d* = 1e6 but cost 30-60 % at 1e4-1e5
-# (more steps and rejections), so every step gets a fresh Jacobian.
-JAC_MAX_AGE = 1
 
 
 @njit(cache=True, error_model="numpy")
@@ -304,8 +299,6 @@ def solve_scene(method, v, dvref, Rc, w, alpha, chi, beta, mu_star, fd_star, a0,
     status = S_OK
     surf_guess = surf[2]
     expo = 1.0 / 3.0 if (method == M_ROS34 or method == M_RKC2) else 0.5  # 1/(estimate order + 1)
-    jac_max_age = JAC_MAX_AGE if (method == M_ROS34 or method == M_ROS2) else 1
-    jac_age = jac_max_age
     err_prev = 1.0
     while True:
         if steps >= max_steps:
@@ -317,17 +310,18 @@ def solve_scene(method, v, dvref, Rc, w, alpha, chi, beta, mu_star, fd_star, a0,
         if h < 1e-300 or h < 1e-14 * t:
             status = S_HMIN
             break
-        # ---- Jacobian at the accepted state (explicit methods: every step, for their stability limit)
-        if jac_age >= jac_max_age:
-            surf[2] = surf_guess
-            st = fd_jacobian(v, f0, dvref, Rc, w, alpha, chi, beta, mu_star, fd_star, mode, work, surf,
-                             delta, vp, fp, lo, di, up)
-            nrhs += 3
-            njac += 1
-            jac_age = 0
-            if st != 0:
-                status = S_DOMAIN
-                break
+        # ---- Jacobian at the accepted state, fresh every step (Rosenbrock: the stage matrix;
+        # explicit methods: their stability limit).  Reusing it for 3 steps, which the W-method
+        # property of ROS34PW2/ROS2 allows, was measured and removed: ~25 % faster at F_d* = 1e6,
+        # 30-60 % slower at 1e4-1e5 (more steps and rejections).
+        surf[2] = surf_guess
+        st = fd_jacobian(v, f0, dvref, Rc, w, alpha, chi, beta, mu_star, fd_star, mode, work, surf,
+                         delta, vp, fp, lo, di, up)
+        nrhs += 3
+        njac += 1
+        if st != 0:
+            status = S_DOMAIN
+            break
         rejected_here = False
         while True:
             if method == M_HEUN:
@@ -347,16 +341,6 @@ def solve_scene(method, v, dvref, Rc, w, alpha, chi, beta, mu_star, fd_star, a0,
                 break
             rejects += 1
             rejected_here = True
-            if jac_age > 0:
-                # rejected with a stale Jacobian: refresh it before shrinking further
-                surf[2] = surf_guess
-                st = fd_jacobian(v, f0, dvref, Rc, w, alpha, chi, beta, mu_star, fd_star, mode, work, surf,
-                                 delta, vp, fp, lo, di, up)
-                nrhs += 3
-                njac += 1
-                jac_age = 0
-                if st != 0:
-                    break
             if err == math.inf:
                 obs[O_REJ_DOMAIN] += 1.0
             h *= 0.25 if err == math.inf else max(0.2, 0.9 * err ** -expo)
@@ -416,7 +400,6 @@ def solve_scene(method, v, dvref, Rc, w, alpha, chi, beta, mu_star, fd_star, a0,
             mode = new_mode
             event = 1.0
             obs[O_EVENTS] += 1.0
-            jac_age = jac_max_age  # the surface row changes with the mode
             surf[2] = surf_guess
             rhs_mode(vnew, dvref, Rc, w, alpha, chi, beta, mu_star, fd_star, mode, work, surf, fnew)
             nrhs += 1
@@ -455,7 +438,6 @@ def solve_scene(method, v, dvref, Rc, w, alpha, chi, beta, mu_star, fd_star, a0,
         c_old = c_new
         surf_guess = surf[2]
         steps += 1
-        jac_age += 1
         m_cur = _observe(t, v, f0, a, float(mode), event, surf, mu_star, fd_star, work, w, alpha, chi, beta,
                          tmp, obs, trace)
         # ---- a maximum of max_r s_t between accepted states: sample at the vertex of the parabola
@@ -480,7 +462,6 @@ def solve_scene(method, v, dvref, Rc, w, alpha, chi, beta, mu_star, fd_star, a0,
                     mz, nc = _sample(tB, vB, fB, tv - tB, method, mode, dvref, Rc, w, alpha, chi, beta,
                                      mu_star, fd_star, tol, work, surf, surf_guess, vec, tmp, obs)
                 nrhs += nc
-                jac_age = jac_max_age  # _sample overwrote the Jacobian
                 if not (mz == mz):
                     break
                 # keep the best sample and its two neighbours in time
