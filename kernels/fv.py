@@ -16,6 +16,7 @@ import math
 from numba import njit
 
 from .laws import osmotic_pressure, permeability_J, surface_J
+from .roots import illinois_update
 
 THIRD = 1.0 / 3.0
 
@@ -159,16 +160,5 @@ def capped_surface_mu(a, fd_star, mu_star, J_N, rc_N, lnr_N, m_N, g_N, k_N, w, a
         fx = surface_flux(x, a, J_N, rc_N, lnr_N, m_N, g_N, k_N, w, alpha, chi, beta, out[0], out) - target
         if abs(fx) <= 1e-13 * target or abs(hi - lo) <= 1e-15 * (abs(lo) + abs(hi)):
             break
-        if fx > 0.0:
-            lo = x
-            flo = fx
-            if side == 1:
-                fhi *= 0.5
-            side = 1
-        else:
-            hi = x
-            fhi = fx
-            if side == -1:
-                flo *= 0.5
-            side = -1
+        lo, hi, flo, fhi, side = illinois_update(x, fx, lo, hi, flo, fhi, side)
     return x

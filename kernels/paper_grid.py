@@ -54,6 +54,7 @@ from numba import njit
 from .laws import a_eq as _a_eq
 from .laws import osmotic_pressure, permeability, surface_J
 from .rkc import EPS_DAMP, S_MAX, _cheb, rkc2_h_max, rkc2_stages
+from .roots import illinois_update
 
 FREE = 0
 CAPPED = 1
@@ -222,18 +223,7 @@ def capped_surface_J(y, fd_star, mu_star, xf, xc, w, alpha, chi, beta, work, Js_
         fx = surface_flux(x, a, m_in, g_in, rc_in, w, alpha, chi, beta, out[0], out) - target
         if abs(fx) <= 1e-12 * target or abs(hi - lo) <= 1e-15 * (abs(lo) + abs(hi)):
             break
-        if fx > 0.0:
-            lo = x
-            flo = fx
-            if side == 1:
-                fhi *= 0.5
-            side = 1
-        else:
-            hi = x
-            fhi = fx
-            if side == -1:
-                flo *= 0.5
-            side = -1
+        lo, hi, flo, fhi, side = illinois_update(x, fx, lo, hi, flo, fhi, side)
     return x
 
 
