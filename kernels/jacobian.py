@@ -1,7 +1,12 @@
-"""Tridiagonal Jacobian of kernels.fv.rhs by finite differences with three colours (3 RHS calls)."""
+"""Tridiagonal Jacobian of kernels.fv.rhs_mode: by finite differences with three colours (3 RHS
+calls, ``fd_jacobian``) or exactly by the chain rule from the cell states of one RHS call
+(``analytic_jacobian``)."""
+import math
+
 from numba import njit
 
-from .fv import rhs_mode
+from .fv import AUTO, CAPPED, THIRD, rhs_mode
+from .laws import osmotic_stiffness, permeability_J, permeability_J_slope, surface_J_slope
 
 
 @njit(cache=True, error_model="numpy")
@@ -41,4 +46,131 @@ def fd_jacobian(v, f0, dvref, Rc, w, alpha, chi, beta, mu_star, fd_star, mode, w
             if j < n - 1:
                 lo[j + 1] = (fp[j + 1] - f0[j + 1]) * inv
     surf[2] = guess
+    return 0
+
+
+@njit(cache=True, error_model="numpy")
+def _cell_partials(J, r_c, k, Rc, w, alpha, chi, beta):
+    """d/dJ and d/dr_c of m = s_r - Pi, g = s_r - s_t and k(J) of one cell   (eq:sigprime, eq:PiMix_nondim).
+
+    lam_t = r_c/Rc, lam_r = J/lam_t^2: s_r = J Rc^4/r_c^4 - 1/J, s_t = (lam_t^2 - 1)/J;
+    k = permeability_J(J) is the cell's.  Returns (m_J, m_r, g_J, g_r, k_J).
+    """
+    lt2 = (r_c / Rc) * (r_c / Rc)
+    lam_r = J / lt2
+    lr2 = lam_r * lam_r
+    iJ = 1.0 / J
+    sr_J = (lr2 + 1.0) * iJ * iJ
+    sr_r = -4.0 * lr2 * iJ / r_c
+    st_J = -(lt2 - 1.0) * iJ * iJ
+    st_r = 2.0 * lt2 * iJ / r_c
+    return (sr_J + osmotic_stiffness(J, w, alpha, chi), sr_r, sr_J - st_J, sr_r - st_r,
+            permeability_J_slope(J, k, beta))
+
+
+@njit(cache=True, error_model="numpy")
+def analytic_jacobian(v, f0, dvref, Rc, w, alpha, chi, beta, mu_star, fd_star, mode, work, surf, lo, di, up):
+    """lo/di/up of d(dv/dt)/dv at v by the chain rule through rhs_mode   (eq:darcy, eq:mustar).
+
+    Precondition: rhs_mode(v, ..., mode, work, surf, f0) was the last call, so work[0..7] hold
+    J, rc, lnr, m, g, k, st, Q and surf[2], surf[3] the free surface J_s and a; work and surf
+    are only read (f0 is unused: the signature is fd_jacobian's).
+    Cell i moves with v[i-1], v[i]: dJ/dv = -+1/dvref, dr_c/dv = 1/(2 r_c^2).
+    Face i < N-1: Q = -C dmu, C = r_f^2 k_f/(r_c[i+1] - r_c[i]), so dQ = Q dlnC - C d(dmu).
+    Surface, FREE: as surface_flux, with da/dv = 1/a^2 and dJ_s/da from surface_J_slope;
+    CAPPED (AUTO while surf[1] = 1): Q = a^2 F_d*, dQ/dv[N-1] = 2 F_d*/a.
+    lo[i] = df_i/dv_{i-1}, di[i] = df_i/dv_i, up[i] = df_i/dv_{i+1} (lo[0] = up[N-1] = 0).
+    Returns 0, or 1 if some J is not > 1.
+    """
+    n = v.shape[0]
+    J = work[0]
+    rc = work[1]
+    lnr = work[2]
+    m = work[3]
+    g = work[4]
+    k = work[5]
+    # cell A = i (its derivatives w.r.t. its lower face v[i-1] (L) and upper face v[i] (R))
+    JA = J[0]
+    if not (JA > 1.0 and JA < 1e300):
+        return 1
+    rA = rc[0]
+    mJ, mr, gJ, gr, kJ = _cell_partials(JA, rA, k[0], Rc[0], w, alpha, chi, beta)
+    iv = 1.0 / dvref[0]
+    qA = 0.5 / (rA * rA)
+    mAL = -mJ * iv + mr * qA
+    mAR = mJ * iv + mr * qA
+    gAL = -gJ * iv + gr * qA
+    gAR = gJ * iv + gr * qA
+    kAL = -kJ * iv
+    kAR = kJ * iv
+    lo[0] = 0.0
+    for i in range(n - 1):
+        b = i + 1
+        JB = J[b]
+        if not (JB > 1.0 and JB < 1e300):
+            return 1
+        rB = rc[b]
+        mJ, mr, gJ, gr, kJ = _cell_partials(JB, rB, k[b], Rc[b], w, alpha, chi, beta)
+        iv = 1.0 / dvref[b]
+        qB = 0.5 / (rB * rB)
+        mBL = -mJ * iv + mr * qB
+        mBR = mJ * iv + mr * qB
+        gBL = -gJ * iv + gr * qB
+        gBR = gJ * iv + gr * qB
+        kBL = -kJ * iv
+        kBR = kJ * iv
+        # the face flux of interior_fluxes and its derivatives
+        G = g[i] + g[b]
+        L = lnr[b] - lnr[i]
+        dmu = m[b] - m[i] + G * L
+        rf2 = (3.0 * v[i]) ** (2.0 * THIRD)
+        kf = 0.5 * (k[i] + k[b])
+        iD = 1.0 / (rB - rA)
+        C = rf2 * kf * iD
+        Q = -C * dmu
+        ikf = 0.5 / kf
+        lA = qA / rA  # d ln r_c / dv of cell A (either face)
+        lB = qB / rB
+        if i > 0:
+            lo[i] = C * (-mAL + gAL * L - G * lA) - Q * (kAL * ikf + qA * iD)
+        di[i] = (C * (mBL - mAR + (gAR + gBL) * L + G * (lB - lA))
+                 - Q * (2.0 / (3.0 * v[i]) + (kAR + kBL) * ikf - (qB - qA) * iD))
+        up[i] = C * (mBR + gBR * L + G * lB) - Q * (kBR * ikf - qB * iD)
+        rA = rB
+        qA = qB
+        mAL = mBL
+        mAR = mBR
+        gAL = gBL
+        gAR = gBR
+        kAL = kBL
+        kAR = kBR
+    # the surface face (cell A = N-1)
+    i = n - 1
+    up[i] = 0.0
+    a = surf[3]
+    if mode == CAPPED or (mode == AUTO and surf[1] > 0.5):
+        if i > 0:
+            lo[i] = 0.0
+        di[i] = -2.0 * fd_star / a
+        return 0
+    Js = surf[2]
+    p = 1.0 / (a * a)  # da/dv[N-1]
+    dJs = surface_J_slope(Js, a, w, alpha, chi) * p  # dJ_s/dv[N-1] at fixed mu_star
+    a4 = a * a * a * a
+    gs = Js / a4 - a * a / Js
+    dgs = (1.0 / a4 + a * a / (Js * Js)) * dJs - (4.0 * Js / (a4 * a) + 2.0 * a / Js) * p
+    G = g[i] + gs
+    L = math.log(a) - lnr[i]
+    dmu = mu_star - m[i] + G * L
+    ks = permeability_J(Js, beta)
+    kf = 0.5 * (k[i] + ks)
+    iD = 1.0 / (a - rA)
+    C = a * a * kf * iD
+    Q = -C * dmu
+    ikf = 0.5 / kf
+    lA = qA / rA
+    if i > 0:
+        lo[i] = C * (-mAL + gAL * L - G * lA) - Q * (kAL * ikf + qA * iD)
+    di[i] = (C * (-mAR + (gAR + dgs) * L + G * (p / a - lA))
+             - Q * (2.0 * p / a + (kAR + permeability_J_slope(Js, ks, beta) * dJs) * ikf - (p - qA) * iD))
     return 0

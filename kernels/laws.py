@@ -45,6 +45,12 @@ def permeability_J(J, beta):
 
 
 @njit(cache=True, error_model="numpy")
+def permeability_J_slope(J, k, beta):
+    """dk/dJ = k (1/(J - 1) + (beta - 1)/J), given k = permeability_J(J, beta)   (derivative of permeability_J)."""
+    return k * (1.0 / (J - 1.0) + (beta - 1.0) / J)
+
+
+@njit(cache=True, error_model="numpy")
 def surface_residual(J, a, mu_s, w, alpha, chi):
     """s_r(J, lam_t=a) - Pi(J) - mu_s with lam_r = J/a^2   (eq:sigrstar + eq:mustar)."""
     lam_r = J / (a * a)
@@ -96,6 +102,13 @@ def surface_J(a, mu_s, w, alpha, chi, J_guess):
         if abs(dz) < 1e-14 * (1.0 + abs(z)) or zhi - zlo < 1e-14 * (1.0 + abs(z)):
             break
     return 1.0 + math.exp(z)
+
+
+@njit(cache=True, error_model="numpy")
+def surface_J_slope(Js, a, w, alpha, chi):
+    """dJ_s/da at fixed mu_s: -R_a/R_J = (4 J_s/a^5) / (1/a^4 + 1/J_s^2 - dPi/dJ)   (IFT on surface_residual)."""
+    a4 = a * a * a * a
+    return 4.0 * Js / (a4 * a) / (1.0 / a4 + 1.0 / (Js * Js) + osmotic_stiffness(Js, w, alpha, chi))
 
 
 @njit(cache=True, error_model="numpy")
