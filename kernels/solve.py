@@ -11,7 +11,7 @@ import numpy as np
 from numba import njit
 
 from .fv import CAPPED, FREE, rhs_mode
-from .jacobian import fd_jacobian
+from .jacobian import analytic_jacobian
 from .observe import hermite, hermite_crossing, max_cell_stress, surface_state
 from .rkc import S_MAX as RKC_S_MAX, rkc2_h_max, rkc2_stages, rkc2_step
 from .steppers import error_norm, heun_step, ros2_step, ros34pw2_step
@@ -42,7 +42,8 @@ O_REJ_DOMAIN = 22  # rejections because a stage or the new state left the domain
 O_ZOOMS = 23
 O_T_CROSS_LAST = 24  # the last release (equals O_T_CROSS unless the limit re-engaged)
 O_RECAPS = 25        # re-engagements of the limit after the first release
-NOBS = 26
+O_STOP = 26          # why the loop ended: 0 settled (or a failure status), 1 peak final (peak_drop > 0)
+NOBS = 27
 
 # trace columns
 T_T, T_A, T_FD, T_PHI_S, T_MAX_ST, T_MU_S, T_CAPPED = 0, 1, 2, 3, 4, 5, 6
@@ -123,14 +124,16 @@ def _sample(t_from, v_from, f_from, hz, method, mode, dvref, Rc, w, alpha, chi, 
     di = vec[8]
     up = vec[9]
     surf[2] = surf_guess
-    st = fd_jacobian(v_from, f_from, dvref, Rc, w, alpha, chi, beta, mu_star, fd_star, mode, work, surf,
-                     vec[15], vec[16], vec[17], lo, di, up)
+    if rhs_mode(v_from, dvref, Rc, w, alpha, chi, beta, mu_star, fd_star, mode, work, surf, vec[17]) != 0:
+        return math.nan, 1
+    st = analytic_jacobian(v_from, f_from, dvref, Rc, w, alpha, chi, beta, mu_star, fd_star, mode, work, surf,
+                           lo, di, up)
     if st != 0:
-        return math.nan, 3
+        return math.nan, 1
     st, err, nc = _trial(method, mode, hz, v_from, f_from, lo, di, up, dvref, Rc, w, alpha, chi, beta,
                          mu_star, fd_star, tol, work, surf, surf_guess, vec, vec[18], vec[19])
     if st != 0 or not (err <= 1.0):
-        return math.nan, 3 + nc
+        return math.nan, 1 + nc
     a = surf[3]
     m, r, at_surface, st_surf, st_cell, Js, mu_s = _stress_at(a, float(mode), surf, mu_star, fd_star, work,
                                                               w, alpha, chi, beta, tmp)
@@ -144,7 +147,27 @@ def _sample(t_from, v_from, f_from, hz, method, mode, dvref, Rc, w, alpha, chi, 
     if st_cell > obs[O_MAX_CELLS]:
         obs[O_MAX_CELLS] = st_cell
     obs[O_ZOOMS] += 1.0
-    return m, 3 + nc
+    return m, 1 + nc
+
+
+# The stop rule of peak-only drying scenes (solve_scene with peak_drop > 0).  Not a theorem: a
+# rule checked on every scene of tests/kernels/test_peak_stop.py (F_d* 1e2..1e7 and free drying,
+# beta 1..2.5, chi 0/0.4, w 5e-5..5e-4, mu* -5e3/-2e4, several grids and tolerances), where the
+# stopped run's max_s_theta and t_crossover equal the full run's bit for bit.
+PEAK_FD_MARGIN = 0.1  # the outflow must be this far below the limit (no re-engagement in sight)
+
+
+@njit(cache=True, error_model="numpy")
+def _peak_final(mode, obs, fd, fd_star, m_cur, m_prev, peak_drop):
+    """Drying: the first release has happened (or the limit never bound), the outflow is well
+    below the limit, and max_r s_t is falling and peak_drop below its running maximum."""
+    if mode != FREE:
+        return False
+    if obs[O_CAPPED] > 0.5 and not (obs[O_T_CROSS] == obs[O_T_CROSS]):
+        return False
+    if not (fd <= (1.0 - PEAK_FD_MARGIN) * fd_star):
+        return False
+    return m_cur <= m_prev and m_cur <= (1.0 - peak_drop) * obs[O_MAX_ST]
 
 
 @njit(cache=True, error_model="numpy")
@@ -213,7 +236,8 @@ def _trial(method, mode, h, v, f0, lo, di, up, dvref, Rc, w, alpha, chi, beta, m
 
 @njit(cache=True, error_model="numpy")
 def solve_scene(method, v, dvref, Rc, w, alpha, chi, beta, mu_star, fd_star, a0, a_eq,
-                tol, h0, t_max, max_steps, settle, times, a_at, trace, obs, work, vec, surf, tmp):
+                tol, h0, t_max, max_steps, settle, times, a_at, trace, obs, work, vec, surf, tmp,
+                peak_drop=0.0):
     """Integrate one scene from the state v (overwritten with the final state) until it settles.
 
     The surface is in one of two modes, FREE (mu_star) or CAPPED (outflow a^2 F_d*), each with a
@@ -221,6 +245,8 @@ def solve_scene(method, v, dvref, Rc, w, alpha, chi, beta, mu_star, fd_star, a0,
     (c = F_free - F_d* crossing zero), and t_crossover is the last CAPPED -> FREE event.
     times (sorted) -> a_at; trace (rows, 7) filled while rows last; obs (NOBS,) observables.
     work (8, N), vec (NVEC, N), surf (8,), tmp (2,) are scratch.  Returns a status code.
+    peak_drop > 0 (drying only): stop as soon as the stress peak and t_crossover are final by the
+    rule of _peak_final (obs[O_STOP] = 1); the time-course observables are then incomplete.
     """
     n = v.shape[0]
     f0 = vec[0]
@@ -229,8 +255,6 @@ def solve_scene(method, v, dvref, Rc, w, alpha, chi, beta, mu_star, fd_star, a0,
     lo = vec[7]
     di = vec[8]
     up = vec[9]
-    delta = vec[15]
-    vp = vec[16]
     fp = vec[17]
     vbest = vec[18]
     fbest = vec[19]
@@ -300,6 +324,7 @@ def solve_scene(method, v, dvref, Rc, w, alpha, chi, beta, mu_star, fd_star, a0,
     surf_guess = surf[2]
     expo = 1.0 / 3.0 if (method == M_ROS34 or method == M_RKC2) else 0.5  # 1/(estimate order + 1)
     err_prev = 1.0
+    stale = False  # True when work/surf no longer describe (v, mode)
     while True:
         if steps >= max_steps:
             status = S_MAXSTEPS
@@ -311,13 +336,21 @@ def solve_scene(method, v, dvref, Rc, w, alpha, chi, beta, mu_star, fd_star, a0,
             status = S_HMIN
             break
         # ---- Jacobian at the accepted state, fresh every step (Rosenbrock: the stage matrix;
-        # explicit methods: their stability limit).  Reusing it for 3 steps, which the W-method
-        # property of ROS34PW2/ROS2 allows, was measured and removed: ~25 % faster at F_d* = 1e6,
-        # 30-60 % slower at 1e4-1e5 (more steps and rejections).
+        # explicit methods: their stability limit); analytic, from the cell states that the last
+        # rhs call at v left in work (refreshed when an event search or a zoom sample ran since).
+        # Reusing it for 3 steps, which the W-method property of ROS34PW2/ROS2 allows, was measured
+        # with the finite-difference Jacobian and removed: ~25 % faster at F_d* = 1e6, 30-60 %
+        # slower at 1e4-1e5 (more steps and rejections).
         surf[2] = surf_guess
-        st = fd_jacobian(v, f0, dvref, Rc, w, alpha, chi, beta, mu_star, fd_star, mode, work, surf,
-                         delta, vp, fp, lo, di, up)
-        nrhs += 3
+        if stale:
+            if rhs_mode(v, dvref, Rc, w, alpha, chi, beta, mu_star, fd_star, mode, work, surf, fp) != 0:
+                status = S_DOMAIN
+                break
+            nrhs += 1
+            stale = False
+        st = analytic_jacobian(v, f0, dvref, Rc, w, alpha, chi, beta, mu_star, fd_star, mode, work, surf,
+                               lo, di, up)
+        surf[2] = surf_guess
         njac += 1
         if st != 0:
             status = S_DOMAIN
@@ -366,6 +399,7 @@ def solve_scene(method, v, dvref, Rc, w, alpha, chi, beta, mu_star, fd_star, a0,
             clo = c_old
             chi_ = c_new
             side = 0
+            stale = True
             for _ in range(40):
                 if abs(c_new) <= 1e-10 * fd_star or (hhi - hlo) <= 1e-10 * h or clo <= 0.0:
                     break
@@ -403,6 +437,7 @@ def solve_scene(method, v, dvref, Rc, w, alpha, chi, beta, mu_star, fd_star, a0,
             surf[2] = surf_guess
             rhs_mode(vnew, dvref, Rc, w, alpha, chi, beta, mu_star, fd_star, mode, work, surf, fnew)
             nrhs += 1
+            stale = False
             if mode == FREE:
                 # t_crossover is the FIRST release: the change from transport-away-limited to
                 # transport-within-limited drying.  Converged runs never re-engage (recaps = 0 in
@@ -455,6 +490,7 @@ def solve_scene(method, v, dvref, Rc, w, alpha, chi, beta, mu_star, fd_star, a0,
                 tv, yv = _vertex(t0, t1, t2, m0, m1, m2)
                 if not (tv > tA and tv < t) or tv == tB:
                     break
+                stale = True
                 if tv < tB:
                     mz, nc = _sample(tA, vA, fA, tv - tA, method, mode, dvref, Rc, w, alpha, chi, beta,
                                      mu_star, fd_star, tol, work, surf, surf_guess, vec, tmp, obs)
@@ -497,6 +533,10 @@ def solve_scene(method, v, dvref, Rc, w, alpha, chi, beta, mu_star, fd_star, a0,
         nhist += 1
         surf[2] = surf_guess
         if mode == FREE and t >= t_need and nfr == 3 and _settled(v, dvref, a, a0, a_eq, settle):
+            break
+        if peak_drop > 0.0 and a_eq < a0 and t >= t_need and _peak_final(
+                mode, obs, -f0[n - 1] / (a * a), fd_star, m_cur, mA, peak_drop):
+            obs[O_STOP] = 1.0
             break
         # elementary controller with PI memory (Gustafsson): growth damped by the previous error,
         # and no growth right after a rejection

@@ -140,22 +140,32 @@ STATUS_MESSAGES = {
 # Richardson-extrapolated (order 2, the measured asymptotic order) from the two finest grids.
 # The ladder stops when the error estimate of every target observable is below rtol, or at
 # MAX_CELLS with resolved = 0 (the values and their error estimates are still reported):
-#   two levels: |x_2N - x_N| / 3 (the estimated error of the fine grid, an upper bound for the
-#               extrapolated value in the asymptotic range);
-#   three+:     the change of the extrapolated value between the last two levels.
+#   |x_2N - x_N| / 3 of the last pair (the estimated error of the fine grid, an upper bound for
+#   the extrapolated value in the asymptotic range), or, from three levels on, the change of the
+#   extrapolated value between the last two pairs when that is smaller (an estimate of the error
+#   of the previous extrapolation, so again an upper bound of the last one's when converging).
 # The time-integration tolerance is rtol * TIME_TOL_FACTOR so that grid differences dominate.
-# The first grid grows with F_d* (the skin that carries the maximum thins as F_d* grows): measured
-# 50-cell errors of max_s_theta are 3e-4, 3e-3, 1e-2, 1.4e-2 at F_d* = 1e3..1e6, so starting at
-# BASE_CELLS (F_d*/1e4)**0.3 skips grids that could never meet 1e-3 (benchmark: docs/benchmarks.md).
-BASE_CELLS = 50
+# The first grid grows with the drying Peclet number Pe = F_d* / D(J_eq) (D: effective diffusivity
+# at the equilibrium state, i.e. in the dry skin that carries the maximum) and with 1/sqrt(rtol):
+# N0 = GRID_C Pe**GRID_Q (rtol / 1e-3)**-0.5.  Calibrated on 108 drying scenes (F_d* 1e2..1e6 x
+# beta 1..2.5, chi 0/0.4, w 5e-5..5e-4, mu* -5e3/-2e4): the smallest N whose pair (N, 2N) meets
+# 1e-3 on both targets fits 39 Pe**0.40 (log residual std 0.21); GRID_C = 45 is 1.15x that, so most
+# scenes stop after two levels.  Too coarse a start costs a third level (~4x); too fine ~N^2 (the
+# drying front crosses every cell, so steps grow like N).  Free drying and swelling use
+# BASE_CELLS (the free-drying maximum sits at the surface at t = 0+ and needs no skin resolution).
+BASE_CELLS = 48
+GRID_C = 45.0
+GRID_Q = 0.4
 MIN_CELLS = 24
-MAX_CELLS = 800
+MAX_CELLS = 1600
 TIME_TOL_FACTOR = 0.25
 SETTLE = 1e-5
 T_MAX = 1e6
 MAX_STEPS = 2_000_000
 TARGETS = ("max_s_theta", "t_crossover")          # the accuracy target of a scene
 EXTRAPOLATED = ("max_s_theta", "t_crossover", "t50", "t90", "t99")
+PEAK_DROP = 0.05   # peak-only runs stop once max_r s_t is falling and 5 % below its maximum
+TIME_COURSE = ("t50", "t90", "t99", "a_final", "t_final")   # (and a_at): need the run to equilibrium
 
 
 def resolve(scene: Scene):
@@ -168,8 +178,13 @@ def resolve(scene: Scene):
     return method, code, tol
 
 
-def solve_on_grid(scene: Scene, cells: int, tol: float, trace_rows: int = 0) -> dict:
-    """One solve of the scene on one grid of ``cells`` cells (no extrapolation)."""
+def solve_on_grid(scene: Scene, cells: int, tol: float, trace_rows: int = 0, peak_drop: float = 0.0,
+                  times=None) -> dict:
+    """One solve of the scene on one grid of ``cells`` cells (no extrapolation).
+
+    peak_drop > 0 (drying): stop once the stress peak and t_crossover are final (kernels.solve
+    _peak_final); the time-course keys (t50..t99, a_at, a_final, t_final) are then None.
+    ``times`` overrides scene.times (the a(t) report times)."""
     from kernels import grid, solve
     from kernels.laws import a_eq as a_eq_fn
 
@@ -180,8 +195,9 @@ def solve_on_grid(scene: Scene, cells: int, tol: float, trace_rows: int = 0) -> 
     R_f = grid.reference_faces(cells, scene.grid)
     dvref, Rc = grid.geometry(R_f)
     v = grid.uniform_state(R_f, a0 ** 3)
-    order = np.argsort(np.asarray(scene.times, dtype=float), kind="stable")
-    times = np.asarray(scene.times, dtype=float)[order]
+    times = np.asarray(scene.times if times is None else times, dtype=float)
+    order = np.argsort(times, kind="stable")
+    times = times[order]
     a_at = np.full(times.shape, np.nan)
     trace = np.zeros((trace_rows, solve.NTRACE_COLS))
     obs = np.zeros(solve.NOBS)
@@ -192,7 +208,8 @@ def solve_on_grid(scene: Scene, cells: int, tol: float, trace_rows: int = 0) -> 
     h0 = 1e-14
     t0 = time.perf_counter()
     status = solve.solve_scene(code, v, dvref, Rc, w, al, ch, scene.beta, scene.mu, scene.fd_star, a0, aeq,
-                               tol, h0, T_MAX, MAX_STEPS, SETTLE, times, a_at, trace, obs, work, vec, surf, tmp)
+                               tol, h0, T_MAX, MAX_STEPS, SETTLE, times, a_at, trace, obs, work, vec, surf, tmp,
+                               peak_drop)
     wall = time.perf_counter() - t0
     a_at_out = np.empty_like(a_at)
     a_at_out[order] = a_at
@@ -228,19 +245,40 @@ def solve_on_grid(scene: Scene, cells: int, tol: float, trace_rows: int = 0) -> 
         "status": STATUS_WORDS.get(int(status), "error"),
         "status_code": int(status),
         "message": STATUS_MESSAGES.get(int(status), f"status {status}"),
+        "stopped": "peak" if obs[solve.O_STOP] > 0.5 else "settled",
     }
+    if out["stopped"] == "peak":
+        out["message"] = "stopped once the stress peak and t_crossover were final"
+        for k in TIME_COURSE:
+            out[k] = None
+        out["a_at"] = [None] * len(out["a_at"])
     if trace_rows:
         out["trace"] = trace[: int(obs[solve.O_NTRACE])].copy()
     return out
 
 
-def first_grid(scene: Scene) -> int:
-    """First grid of the ladder: BASE_CELLS (F_d*/1e4)**0.3, a multiple of 8 in [MIN_CELLS, MAX_CELLS/2]."""
+def drying_peclet(scene: Scene):
+    """Pe = F_d* / D(J_eq) of a drying scene with a finite limit, else None."""
     import math as _m
 
-    fd = scene.fd_star if (scene.drying and _m.isfinite(scene.fd_star)) else 1e4
-    n = BASE_CELLS * (fd / 1e4) ** 0.3
-    n = int(round(n / 8.0)) * 8
+    from kernels.laws import a_eq as a_eq_fn
+    from kernels.laws import effective_diffusivity
+
+    if not (scene.drying and _m.isfinite(scene.fd_star)):
+        return None
+    w, al, ch = scene.omega_ratio, scene.alpha, scene.chi
+    J_eq = a_eq_fn(scene.mu, w, al, ch) ** 3
+    return scene.fd_star / effective_diffusivity(J_eq, w, al, ch, scene.beta)
+
+
+def first_grid(scene: Scene) -> int:
+    """First grid of the ladder: GRID_C Pe**GRID_Q (rtol/1e-3)**-0.5 (BASE_CELLS without a finite
+    drying limit), rounded up to a multiple of 8 in [MIN_CELLS, MAX_CELLS/2]."""
+    import math as _m
+
+    pe = drying_peclet(scene)
+    n = BASE_CELLS if pe is None else GRID_C * pe ** GRID_Q * (scene.rtol / 1e-3) ** -0.5
+    n = int(_m.ceil(n / 8.0 - 1e-9)) * 8
     return max(MIN_CELLS, min(MAX_CELLS // 2, n))
 
 
@@ -347,11 +385,38 @@ def run_scene(scene: Scene, trace_rows: int = 0) -> dict:
         out["extrapolated"] = False
         out["resolved"] = -1  # one grid as asked: no error estimate
         return out
+    if scene.drying and not trace_rows and (drying_peclet(scene) or 0.0) >= PE_SPLIT:
+        return _run_split(scene, tol)
+    lad = _ladder(scene, tol, first_grid(scene), TARGETS, trace_rows=trace_rows)
+    out = _ladder_result(scene, lad, TARGETS)
+    if trace_rows and "trace" not in out:
+        out["trace"] = solve_on_grid(scene, out["cells"], tol, trace_rows)["trace"]
+    return out
+
+
+# Fast drying (Pe >= PE_SPLIT): each group of observables gets the resolution it needs.  The stress
+# peak and t_crossover need fine grids but only the start of the run (the peak-stop rule), the
+# time course (t50..t99, a(t), a_final) the whole run but coarse grids (its error is set by the bulk,
+# not the skin).  Two ladders: peak runs stopped at the peak (kernels.solve._peak_final, tested in
+# tests/kernels/test_peak_stop.py) from first_grid, and full runs from TIME_FIRST_GRID with their
+# own error estimates on t50, t90, t99.  Below PE_SPLIT one ladder of full runs serves both.
+PE_SPLIT = 30.0
+TIME_FIRST_GRID = 48
+TIME_TARGETS = ("t99",)            # the drying time; t50, t90 get estimates but no criterion
+TIME_REPORTED = ("t50", "t90", "t99")
+
+
+def _ladder(scene: Scene, tol: float, cells: int, targets, trace_rows: int = 0, peak_drop: float = 0.0,
+            times=None, done_keys=None) -> dict:
+    """Solve on N, 2N, 4N, ... until the error estimate of every one of done_keys (default: the
+    targets; estimates are made for all targets) is below rtol, or MAX_CELLS."""
+    done_keys = targets if done_keys is None else done_keys
     levels = []
-    cells = first_grid(scene)
     extrap_prev = None
+    extrap, errs, done = {}, {}, False
     while True:
-        r = solve_on_grid(scene, cells, tol, trace_rows if cells * 2 > MAX_CELLS else 0)
+        r = solve_on_grid(scene, cells, tol, trace_rows if cells * 2 > MAX_CELLS else 0, peak_drop=peak_drop,
+                          times=times)
         levels.append(r)
         if r["status_code"] != 0 or len(levels) < 2:
             if r["status_code"] != 0:
@@ -361,42 +426,78 @@ def run_scene(scene: Scene, trace_rows: int = 0) -> dict:
         coarse, fine = levels[-2], levels[-1]
         extrap = {k: _extrapolate(coarse, fine, k) for k in EXTRAPOLATED}
         errs = {}
-        for k in TARGETS:
+        for k in targets:
             x = extrap[k]
             if x is None:
                 errs[k] = None
-            elif extrap_prev is not None and extrap_prev.get(k) is not None:
-                errs[k] = abs(x - extrap_prev[k])
-            else:
-                errs[k] = abs(fine[k] - coarse[k]) / 3.0
-        done = all(e is None or e <= scene.rtol * abs(extrap[k]) for k, e in errs.items())
+                continue
+            errs[k] = abs(fine[k] - coarse[k]) / 3.0
+            if extrap_prev is not None and extrap_prev.get(k) is not None:
+                errs[k] = min(errs[k], abs(x - extrap_prev[k]))
+        done = all(errs[k] is None or errs[k] <= scene.rtol * abs(extrap[k]) for k in done_keys)
         if done or cells * 2 > MAX_CELLS:
             break
         extrap_prev = extrap
         cells *= 2
+    return dict(levels=levels, extrap=extrap, errs=errs, done=done, cells=cells)
+
+
+def _ladder_result(scene: Scene, lad: dict, targets, done_keys=None) -> dict:
+    """The finest level's dict with the extrapolated values, estimates and the ladder's totals."""
+    levels, extrap, errs, done = lad["levels"], lad["extrap"], lad["errs"], lad["done"]
     out = dict(levels[-1])
     if len(levels) >= 2 and out["status_code"] == 0:
         for k in EXTRAPOLATED:
             out[k] = extrap[k]
-        for k in TARGETS:
+        for k in targets:
             out[k + "_err"] = errs[k]
         out["extrapolated"] = True
         out["resolved"] = 1 if done else 0
         if not done:
-            out["message"] = (f"settled; the error estimate is above rtol = {scene.rtol:g} at the finest grid "
-                              f"({cells} cells): " + ", ".join(
-                                  f"{k} ~ {e / abs(extrap[k]):.2g} relative" for k, e in errs.items()
-                                  if e is not None and extrap[k]))
+            out["message"] = (f"{out['message']}; the error estimate is above rtol = {scene.rtol:g} at the finest grid "
+                              f"({lad['cells']} cells): " + ", ".join(
+                                  f"{k} ~ {errs[k] / abs(extrap[k]):.2g} relative" for k in (done_keys or targets)
+                                  if errs[k] is not None and extrap[k]))
     else:
-        for k in TARGETS:
+        for k in targets:
             out[k + "_err"] = None
         out["extrapolated"] = False
         out["resolved"] = -1
     out["levels"] = [lv["cells"] for lv in levels]
     for k in ("wall_s", "steps", "rhs_evals", "rejected"):
         out[k] = sum(lv[k] for lv in levels)
-    if trace_rows and "trace" not in out:
-        out["trace"] = solve_on_grid(scene, out["cells"], tol, trace_rows)["trace"]
+    return out
+
+
+def _run_split(scene: Scene, tol: float) -> dict:
+    """Fast drying: the peak ladder (runs stopped at the peak) plus the time-course ladder."""
+    peak = _ladder_result(scene, _ladder(scene, tol, first_grid(scene), TARGETS, peak_drop=PEAK_DROP, times=()),
+                          TARGETS)
+    timec = _ladder_result(scene, _ladder(scene, tol, TIME_FIRST_GRID, TIME_REPORTED, done_keys=TIME_TARGETS),
+                           TIME_REPORTED,
+                           done_keys=TIME_TARGETS)
+    out = dict(peak)
+    for k in TIME_COURSE + ("a_at", "min_J", "t_crossover_last", "recaps"):
+        if k in ("min_J",):
+            out[k] = min(peak[k], timec[k])
+        elif k in ("t_crossover_last", "recaps") and peak.get("stopped") != "peak":
+            continue
+        else:
+            out[k] = timec[k]
+    for k in TIME_REPORTED:
+        out[k + "_err"] = timec.get(k + "_err")
+    out["time_levels"] = timec["levels"]
+    out["time_resolved"] = timec["resolved"]
+    for k in ("wall_s", "steps", "rhs_evals", "rejected"):
+        out[k] = peak[k] + timec[k]
+    if timec["status_code"] != 0 and out["status_code"] == 0:
+        out["status"], out["status_code"], out["message"] = timec["status"], timec["status_code"], timec["message"]
+    elif out["status_code"] == 0:
+        out["message"] = ("stress peak and t_crossover from runs stopped once final; time course from runs to "
+                          "equilibrium" + ("" if timec["resolved"] == 1 else
+                                           f" (its error estimate is above rtol: {timec['message']})"))
+        if peak["resolved"] != 1:
+            out["message"] = peak["message"] + "; " + out["message"]
     return out
 
 
