@@ -296,6 +296,43 @@ def fracture_map_in_process(log, quick=False):
     return out
 
 
+def fracture_map_two_workers(log, workers=2, repeats=3):
+    """The same workload on a LocalCluster of 2 worker processes (sweep.execute.Dask, run_study,
+    batches of 4, longest first), timed from the first submit to the last result with the
+    workers started and warm; median of ``repeats`` passes."""
+    import statistics
+
+    from sweep.execute import Dask, run_study, warm
+    from sweep.scene import Scene
+    from sweep.study import expand_axis
+
+    fds = expand_axis("fd_star", FM_FD)
+    scenes = [Scene(fd_star=f, beta=b) for f in fds for b in FM_BETA]
+    ex = Dask(workers=workers)
+    try:
+        ex.client.run(warm, scenes[:1])  # load the compile cache in every worker
+        walls, status = [], {}
+        for _ in range(repeats):
+            got = []
+            t0 = time.perf_counter()
+            lost = run_study(scenes, list(range(len(scenes))), 4, ex, got.extend)
+            walls.append(time.perf_counter() - t0)
+            status = {}
+            for _, r in got:
+                key = r.get("status", "?") + (" unresolved" if r.get("resolved") == 0 else "")
+                status[key] = status.get(key, 0) + 1
+            if lost:
+                status["lost"] = len(lost)
+    finally:
+        ex.close()
+    wall = statistics.median(walls)
+    out = dict(scenes=len(scenes), workers=workers, walls_s=walls, wall_s=wall, scenes_per_s=len(scenes) / wall,
+               status=status)
+    log(f"fracture map on {workers} workers: {len(scenes)} scenes, median {wall:.2f} s of {repeats} = "
+        f"{out['scenes_per_s']:.2f} scenes/s; status {status}")
+    return out
+
+
 def fracture_map_study(log, workers=2, study=ROOT / "studies" / "fracture_map.toml"):
     """`python -m sweep run studies/fracture_map.toml` on a LocalCluster of 2 workers, timed from outside."""
     with tempfile.TemporaryDirectory(prefix="bench_study_") as d:
@@ -623,6 +660,13 @@ def throughput_section(thr):
         L.append("- Wall by decade of fd_star, [10^k, 10^(k+1)) (s): " + ", ".join(f"{k}: {v:.1f}" for k, v in ip["wall_by_decade"].items())
                  + "; slowest: " + ", ".join(f"fd {p['fd_star']:.3g}/beta {p['beta']}: {p['wall_s']:.1f} s "
                                              f"({p['finest']} cells)" for p in ip["slowest"][:3]) + ".")
+    tw = thr.get("two_workers")
+    if tw:
+        L.append(f"- **Two cores** (the issue's measure): the same {tw['scenes']} scenes on a LocalCluster of "
+                 f"{tw['workers']} worker processes (`sweep.execute.Dask` + `run_study`, 4 scenes per task, longest "
+                 f"first; workers started and warm, timed from the first submit to the last result, median of "
+                 f"{len(tw['walls_s'])}: " + ", ".join(f"{w:.2f}" for w in tw["walls_s"]) + f" s): "
+                 f"**{tw['scenes_per_s']:.1f} scenes/s** (issue target >= 20); status {tw['status']}.")
     st = thr.get("study")
     if st:
         if st.get("scenes_per_s"):
@@ -891,6 +935,8 @@ def main(argv=None):
     if not args.no_throughput:
         try:
             thr["in_process"] = fracture_map_in_process(log, quick=args.quick)
+            if not args.quick:
+                thr["two_workers"] = fracture_map_two_workers(log)
             if args.study and not args.quick:
                 thr["study"] = fracture_map_study(log)
         except Exception as exc:  # the benchmark's other results stand

@@ -225,6 +225,8 @@ def run_study(scenes, todo, batch, executor, on_results, progress=None):
         print(f"\nwarning: a task of {len(chunk)} scenes was lost after {TASK_RETRIES} retries "
               f"({type(exc).__name__}: {exc}); rerun with --resume to compute them", file=sys.stderr)
 
-    work = ((i, scenes[i]) for i in todo)
+    # longest first (LPT): the expensive fast-drying scenes start at once instead of forming the tail
+    order = sorted(todo, key=lambda i: -_scene.cost_hint(scenes[i]))
+    work = ((i, scenes[i]) for i in order)
     executor.map(chunks_of(work, batch), got, gone)
     return lost

@@ -144,7 +144,12 @@ STATUS_MESSAGES = {
 #   the extrapolated value in the asymptotic range), or, from three levels on, the change of the
 #   extrapolated value between the last two pairs when that is smaller (an estimate of the error
 #   of the previous extrapolation, so again an upper bound of the last one's when converging).
-# The time-integration tolerance is rtol * TIME_TOL_FACTOR so that grid differences dominate.
+# The time-integration tolerance is rtol * TIME_TOL_FACTOR so that grid differences dominate, and
+# rtol itself for fast drying (Pe >= PE_LOOSE_TIME): there the steps are set by the drying front
+# crossing the cells more than by the tolerance, and the time error measured at tol = rtol on the
+# fracture-map workload (F_d* 6.8e4..1e6 x 3 beta) is <= 1.1e-5 on max_s_theta and t_crossover and
+# <= 1.3e-4 on t99, for 25 % fewer steps; below, slow near-uniform drying makes the maximum
+# sensitive to the time error (6e-4 at tol = rtol, F_d* ~ 2e2).
 # The first grid grows with the drying Peclet number Pe = F_d* / D(J_eq) (D: effective diffusivity
 # at the equilibrium state, i.e. in the dry skin that carries the maximum) and with 1/sqrt(rtol):
 # N0 = GRID_C Pe**GRID_Q (rtol / 1e-3)**-0.5.  Calibrated on 108 drying scenes (F_d* 1e2..1e6 x
@@ -159,6 +164,7 @@ GRID_Q = 0.4
 MIN_CELLS = 24
 MAX_CELLS = 1600
 TIME_TOL_FACTOR = 0.25
+PE_LOOSE_TIME = 10.0
 SETTLE = 1e-5
 T_MAX = 1e6
 MAX_STEPS = 2_000_000
@@ -174,8 +180,9 @@ def resolve(scene: Scene):
 
     method = "rosenbrock" if scene.method == "auto" else scene.method
     code = {"rosenbrock": M_ROS34, "ros2": M_ROS2, "rkc": M_RKC2, "explicit": M_HEUN}[method]
-    tol = scene.rtol if scene.cells is not None else scene.rtol * TIME_TOL_FACTOR
-    return method, code, tol
+    if scene.cells is not None or (drying_peclet(scene) or 0.0) >= PE_LOOSE_TIME:
+        return method, code, scene.rtol
+    return method, code, scene.rtol * TIME_TOL_FACTOR
 
 
 def solve_on_grid(scene: Scene, cells: int, tol: float, trace_rows: int = 0, peak_drop: float = 0.0,
@@ -280,6 +287,14 @@ def first_grid(scene: Scene) -> int:
     n = BASE_CELLS if pe is None else GRID_C * pe ** GRID_Q * (scene.rtol / 1e-3) ** -0.5
     n = int(_m.ceil(n / 8.0 - 1e-9)) * 8
     return max(MIN_CELLS, min(MAX_CELLS // 2, n))
+
+
+def cost_hint(scene: Scene) -> float:
+    """Relative cost of a scene for scheduling (longest first): the finest grid of a two-level
+    ladder, squared (the drying front crosses every cell, and each step costs N)."""
+    if scene.cells is not None:
+        return float(scene.cells) ** 2
+    return float(2 * first_grid(scene)) ** 2
 
 
 def _extrapolate(coarse: dict, fine: dict, key: str):
