@@ -414,8 +414,10 @@ def run_scene(scene: Scene, trace_rows: int = 0) -> dict:
 # time course (t50..t99, a(t), a_final) the whole run but coarse grids (its error is set by the bulk,
 # not the skin).  Two ladders: peak runs stopped at the peak (kernels.solve._peak_final, tested in
 # tests/kernels/test_peak_stop.py) from first_grid, and full runs from TIME_FIRST_GRID with their
-# own error estimates on t50, t90, t99.  Below PE_SPLIT one ladder of full runs serves both.
-PE_SPLIT = 30.0
+# own error estimates on t50, t90, t99.  Below PE_SPLIT one ladder of full runs serves both:
+# measured, the split costs 0.6-0.9x the single ladder at Pe 15-50 (the extra coarse runs cost
+# more than the stopped tails save) and 1.1-1.8x less at Pe 77-164 (F_d* 5e5-1e6).
+PE_SPLIT = 60.0
 TIME_FIRST_GRID = 48
 TIME_TARGETS = ("t99",)            # the drying time; t50, t90 get estimates but no criterion
 TIME_REPORTED = ("t50", "t90", "t99")

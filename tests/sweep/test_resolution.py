@@ -1,0 +1,104 @@
+"""The resolution policy of run_scene (cells=None): what each scene computes, and that the shortcuts
+agree with the plain ladder within the tolerance.
+
+- first grid from the drying Peclet number Pe = F_d*/D(J_eq) and rtol;
+- the ladder's error estimate never stricter with three levels than with two;
+- fast drying (Pe >= PE_SPLIT): the stress peak and t_crossover from runs stopped at the peak, the
+  time course from coarse runs to equilibrium with their own estimates; the result agrees with
+  the single ladder of full runs within rtol;
+- the time tolerance is rtol for Pe >= PE_LOOSE_TIME, rtol/4 below;
+- studies schedule the expensive scenes first.
+"""
+import math
+
+import pytest
+
+from sweep import scene as S
+from sweep.execute import InProcess, run_study
+from sweep.scene import Scene, first_grid, run_scene
+
+
+def test_first_grid_grows_with_peclet_number_and_falls_with_rtol():
+    fds = [1e3, 1e4, 1e5, 1e6]
+    n = [first_grid(Scene(fd_star=f)) for f in fds]
+    assert n == sorted(n) and n[0] < n[-1]
+    assert all(x % 8 == 0 and S.MIN_CELLS <= x <= S.MAX_CELLS // 2 for x in n)
+    pe = S.drying_peclet(Scene(fd_star=1e5))
+    assert first_grid(Scene(fd_star=1e5)) == 8 * math.ceil(S.GRID_C * pe ** S.GRID_Q / 8 - 1e-9)
+    # 100x tighter rtol: 10x the cells (capped); 10x looser: ~1/3
+    assert first_grid(Scene(fd_star=1e4, rtol=1e-5)) == min(S.MAX_CELLS // 2, 8 * math.ceil(
+        S.GRID_C * S.drying_peclet(Scene(fd_star=1e4)) ** S.GRID_Q * 10 / 8 - 1e-9))
+    assert first_grid(Scene(fd_star=1e5, rtol=1e-2)) < first_grid(Scene(fd_star=1e5)) / 2
+    # no finite drying limit: BASE_CELLS
+    assert first_grid(Scene()) == S.BASE_CELLS
+    assert first_grid(Scene(mu0=-5e3, mu=0.0)) == S.BASE_CELLS
+
+
+def test_first_grid_lands_two_level_ladders_on_most_of_the_fracture_map_workload():
+    fds = [10 ** (k / 3) for k in range(9, 16)]   # 1e3 .. 1e5 (cheap enough for the suite)
+    runs = [run_scene(Scene(fd_star=f, beta=b)) for f in fds for b in (1.5, 1.85)]
+    assert all(r["resolved"] == 1 for r in runs)
+    two = sum(len(r["levels"]) == 2 for r in runs)
+    assert two >= 0.8 * len(runs), [r["levels"] for r in runs]
+
+
+def test_three_level_estimate_is_never_stricter_than_the_last_pair(monkeypatch):
+    # rtol 1e-4 at F_d* = 1e4 needs three levels; the estimate is the smaller of the two rules
+    sc = Scene(fd_star=1e4, rtol=1e-4)
+    _, _, tol = S.resolve(sc)
+    lad = S._ladder(sc, tol, 48, S.TARGETS)
+    assert len(lad["levels"]) >= 3
+    c, f = lad["levels"][-2], lad["levels"][-1]
+    for k in S.TARGETS:
+        assert lad["errs"][k] <= abs(f[k] - c[k]) / 3.0
+
+
+def test_time_tolerance_policy():
+    assert S.resolve(Scene(fd_star=1e6))[2] == 1e-3
+    assert S.resolve(Scene(fd_star=1e3))[2] == 1e-3 * S.TIME_TOL_FACTOR
+    assert S.resolve(Scene(fd_star=1e3, cells=50))[2] == 1e-3      # one grid as asked: tol = rtol
+    assert S.resolve(Scene())[2] == 1e-3 * S.TIME_TOL_FACTOR         # free drying
+
+
+@pytest.fixture(scope="module")
+def split_and_plain():
+    sc = Scene(fd_star=5e5, beta=1.85, times=(2e-6, 2e-5))
+    assert S.drying_peclet(sc) >= S.PE_SPLIT
+    split = run_scene(sc)
+    old = S.PE_SPLIT
+    S.PE_SPLIT = math.inf
+    try:
+        plain = run_scene(sc)
+    finally:
+        S.PE_SPLIT = old
+    return sc, split, plain
+
+
+def test_fast_drying_splits_peak_and_time_course(split_and_plain):
+    sc, split, plain = split_and_plain
+    assert split["stopped"] == "peak" and plain["stopped"] == "settled"
+    assert "time_levels" in split and "time_levels" not in plain
+    assert max(split["time_levels"]) < max(split["levels"])     # the time course on coarser grids
+    assert split["resolved"] == 1 and split["time_resolved"] == 1
+    assert split["t99_err"] <= sc.rtol * split["t99"]
+    assert split["status"] == "ok" and split["a_final"] == pytest.approx(split["a_eq"], rel=1e-4)
+
+
+@pytest.mark.parametrize("key", ["max_s_theta", "t_crossover", "t99", "t50", "t90"])
+def test_split_agrees_with_the_single_ladder_within_rtol(split_and_plain, key):
+    sc, split, plain = split_and_plain
+    assert split[key] == pytest.approx(plain[key], rel=sc.rtol)
+
+
+def test_split_reports_a_at_the_requested_times(split_and_plain):
+    sc, split, plain = split_and_plain
+    span = abs(split["a0"] - split["a_eq"])
+    for x, y in zip(split["a_at"], plain["a_at"]):
+        assert abs(x - y) <= sc.rtol * span
+
+
+def test_studies_run_the_expensive_scenes_first():
+    scenes = [Scene(fd_star=f) for f in (1e2, 1e5, 1e4, 3e4)]
+    order = []
+    run_study(scenes, [0, 1, 2, 3], 1, InProcess(), lambda pairs: order.extend(i for i, _ in pairs))
+    assert order == [1, 3, 2, 0]
