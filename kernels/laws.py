@@ -41,7 +41,7 @@ def permeability(phi, beta):
 @njit(cache=True, error_model="numpy")
 def permeability_J(J, beta):
     """k as a function of J: phi = 1 - 1/J, so k = (1 - 1/J) J^beta   (eq:permeability, eq:J_to_phi)."""
-    return (1.0 - 1.0 / J) * J ** beta
+    return (1.0 - 1.0 / J) * math.exp(beta * math.log(J))  # J^beta; exp/log is cheaper than pow
 
 
 @njit(cache=True, error_model="numpy")
