@@ -58,6 +58,9 @@ SCENES = {
 QUICK_SCENES = ("dry_1e3", "dry_1e4", "small_swell")
 
 REF_SETTINGS = dict(levels=(200, 400, 800), rtol=1e-10, atol_over_rtol=1e-3, grid="clustered", settle=1e-5)
+# Scenes whose three reference levels must be finer (the observed order at 200/400/800 was 1.3-1.7:
+# not yet asymptotic; the default ladder itself goes to 1408 cells there).
+REF_LEVELS = {"dry_1e6": (400, 800, 1600)}
 QUICK_REF_SETTINGS = dict(levels=(100, 200, 400), rtol=1e-9, atol_over_rtol=1e-3, grid="clustered", settle=1e-5)
 REF_SOURCES = ("kernels/fv.py", "kernels/laws.py", "kernels/grid.py", "kernels/observe.py", "kernels/reference.py")
 
@@ -196,11 +199,13 @@ def load_references(names, settings, log, recompute=False):
             cache = json.loads(REF_PATH.read_text())
         except json.JSONDecodeError:
             cache = {}
-    key = json.dumps(settings, sort_keys=True) + "|" + source_hash()
     entries = cache.get("entries", {})
     refs = {}
     changed = False
+    base = settings
     for name in names:
+        settings = dict(base, levels=tuple(REF_LEVELS.get(name, base["levels"]))) if base is REF_SETTINGS else base
+        key = json.dumps(settings, sort_keys=True) + "|" + source_hash()
         ent = entries.get(name)
         ok = ent and ent.get("key") == key and ent.get("scene") == repr(SCENES[name])
         if not ok:
@@ -377,7 +382,7 @@ def fracture_map_study(log, workers=2, study=ROOT / "studies" / "fracture_map.to
 
 # ----------------------------------------------------------------------------- reference checks
 CHECK_PATH = DOCS / "bench_reference_check.json"
-CHECKS = {"dry_1e6": 1600}  # scenes whose reference levels were not yet in the asymptotic range
+CHECKS = {"dry_1e6": 3200}  # scenes whose reference levels were not yet in the asymptotic range
 
 
 def reference_checks(refs, scenes, log, compute=True):
@@ -406,7 +411,8 @@ def reference_checks(refs, scenes, log, compute=True):
             cache[name] = ent
             changed = True
         ref = refs[name]
-        c = {"cells": ent["cells"], "compute_s": ent["compute_s"]}
+        c = {"cells": ent["cells"], "compute_s": ent["compute_s"],
+             "ref_levels": [lv["cells"] for lv in ref["levels"]]}
         for k in ("max_s_theta", "t_crossover"):
             vals = [lv[k] for lv in ref["levels"]] + [ent[k]]
             if any(v is None for v in vals):
@@ -538,7 +544,10 @@ def _bound(est, err):
 def _grids(r):
     if r.get("used") == "quasi-static":
         return "quasi-static"
-    return "/".join(map(str, r.get("levels") or []))
+    g = "/".join(map(str, r.get("levels") or []))
+    if r.get("time_levels"):
+        g += " (t: " + "/".join(map(str, r["time_levels"])) + ")"
+    return g
 
 
 def _status(r):
@@ -569,8 +578,10 @@ def default_section(rows, refs, scenes, checks):
     if not auto:
         return L
     L.append(f"### Default settings: `Scene(fd_star=..., rtol=1e-3)` (cells=None, method auto)\n")
-    L.append("The default scene: the grid ladder 50, 100, 200, ... (max 800 cells) with Richardson extrapolation, "
-             "ROS34PW2 at time tolerance rtol/4, the solver's own step budget; `wall` is the whole ladder. "
+    L.append("The default scene: the grid ladder N0, 2 N0, ... (N0 from the drying Peclet number and rtol, max "
+             "1600 cells) with Richardson extrapolation, ROS34PW2 at time tolerance rtol/4 (rtol for Pe >= 10), the "
+             "solver's own step budget; for Pe >= 60 the stress peak and t_c come from runs stopped once final and "
+             "the time course from coarse runs to equilibrium (`t:` grids); `wall` is everything. "
              "`est` is the ladder's own error estimate (`<key>_err` / |value|), `bound` says whether it is at least "
              "the true error. `peer @1e-3` is the fastest SciPy-BDF ladder entry whose target error is <= 1e-3; "
              "`peer @same` the fastest one at least as accurate as the default run (error floor 1e-8).\n")
@@ -612,10 +623,11 @@ def default_section(rows, refs, scenes, checks):
         L.append(f"- Over all scenes where the peer reaches 1e-3: {min(all_r):.2g}x .. {max(all_r):.2g}x.")
     for name, c in (checks or {}).items():
         if name in auto and "t_crossover" in c:
-            L.append(f"- {name}: the cached reference itself is uncertain by up to "
+            L.append(f"- {name}: the cached reference differs from the extrapolations with one more level "
+                     f"({c['cells']} cells) by up to "
                      f"{max(c[k]['cached_vs_ext'] for k in ('max_s_theta', 't_crossover') if k in c):.1g} (relative; "
-                     "see *Reference check* below), so an error below ~1e-3 there is agreement with the reference, "
-                     "not a verified error.")
+                     "see *Reference check* below): errors below that are agreement with the reference, not "
+                     "verified errors.")
     L.append("")
     L.append("### Error estimates of the grid ladder (default settings at three rtol)\n")
     L.append("| scene | rtol | status | grids | wall ms | err max_s_theta | est | bound | err t_c | est | bound | "
@@ -688,7 +700,8 @@ def check_section(checks):
     L.append("## Reference check\n")
     for name, c in checks.items():
         L.append(f"{name}: one more SciPy-BDF level at {c['cells']} cells (same settings, {c['compute_s']:.0f} s).\n")
-        L.append("| observable | levels 200/400/800/" + str(c["cells"]) + " | p_obs (last three) | "
+        L.append("| observable | levels " + "/".join(map(str, c.get("ref_levels", ()))) + "/" + str(c["cells"])
+                 + " | p_obs (last three) | "
                  "extrapolated p=2 | extrapolated p_obs | cached reference | cached vs extrapolations |")
         L.append("|---|---|---|---|---|---|---|")
         for k in ("max_s_theta", "t_crossover"):
@@ -701,8 +714,9 @@ def check_section(checks):
             L.append(f"| {k} | {lv} | {po} | {x['ext_p2']:.7g} | {ep} | {x['cached']:.7g} | "
                      f"up to {x['cached_vs_ext']:.1e} |")
         L.append("")
-        L.append("The observed order falls with refinement (not yet asymptotic), so the cached reference for this "
-                 "scene is uncertain at the level in the last column; errors below that cannot be verified here.\n")
+        L.append("If the observed order is near 2 the cached reference is confirmed to the level in the last "
+                 "column; if it falls with refinement (not yet asymptotic), the cached reference is uncertain at "
+                 "that level and errors below it cannot be verified here.\n")
     return L
 
 
@@ -731,7 +745,8 @@ def write_report(rows, refs, methods, comp, meta, md_path, png_path, scenes, thr
         "with the tridiagonal `jac_sparsity`, atol = rtol*1e-3, events on dense output.\n")
     L.append("## Tight reference\n")
     s = meta["ref_settings"]
-    L.append(f"SciPy BDF at rtol {s['rtol']:g} on clustered grids of {', '.join(map(str, s['levels']))} cells, "
+    L.append(f"SciPy BDF at rtol {s['rtol']:g} on clustered grids of {', '.join(map(str, s['levels']))} cells "
+             + "".join(f"({k}: {', '.join(map(str, v))}) " for k, v in REF_LEVELS.items()) + ", "
              "Richardson-extrapolated (p = 2) where the observed order p_obs is in (1.5, 2.6), else the finest grid; "
              "`unc` is the size of the last correction (|d|/3 if extrapolated, |d| otherwise), a conservative "
              "bound on the reference's own error. Cached in `docs/bench_reference.json`.\n")
@@ -920,7 +935,8 @@ def main(argv=None):
                     row = dict(scene=name, method=mm, cells=cells, tol=tol, status=r["status"], wall_s=wall,
                                reps=reps, err=err, steps=r["steps"], rhs_evals=r["rhs_evals"])
                     if mm == "auto":
-                        row.update(levels=list(r.get("levels") or []), extrapolated=bool(r.get("extrapolated")),
+                        row.update(levels=list(r.get("levels") or []), time_levels=list(r.get("time_levels") or []),
+                                   extrapolated=bool(r.get("extrapolated")),
                                    est=estimates(r), resolved=r.get("resolved"), used=r.get("method"))
                     rows.append(row)
                     cl = "-".join(map(str, row.get("levels", []))) if mm == "auto" else f"{cells:4d}"
