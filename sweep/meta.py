@@ -74,6 +74,8 @@ OBSERVABLES: dict[str, Var] = {
                            "single requested grid)", "eq:sigprime; docs/numerics.md", twin="stress"),
     "t_crossover_err": Var("1", "error estimate of t_crossover from the grid ladder (units of tau)",
                            "app:drying_constrained; docs/numerics.md", twin="time"),
+    "t99_err": Var("1", "error estimate of t99 from the grid ladder (Richardson; the time-course ladder "
+                   "for fast drying; units of tau)", "eq:tau; docs/numerics.md", twin="time"),
     "resolved": Var("1", "1: the grid ladder met rtol; 0: it stopped at its finest grid above rtol "
                     "(see the *_err estimates); -1: single requested grid, no estimate", "docs/numerics.md",
                     dtype="i8"),

@@ -402,8 +402,9 @@ def run_scene(scene: Scene, trace_rows: int = 0) -> dict:
         return out
     if scene.drying and not trace_rows and (drying_peclet(scene) or 0.0) >= PE_SPLIT:
         return _run_split(scene, tol)
-    lad = _ladder(scene, tol, first_grid(scene), TARGETS, trace_rows=trace_rows)
-    out = _ladder_result(scene, lad, TARGETS)
+    done = TARGETS + TIME_TARGETS
+    lad = _ladder(scene, tol, first_grid(scene), TARGETS + TIME_REPORTED, trace_rows=trace_rows, done_keys=done)
+    out = _ladder_result(scene, lad, TARGETS + TIME_REPORTED, done_keys=done)
     if trace_rows and "trace" not in out:
         out["trace"] = solve_on_grid(scene, out["cells"], tol, trace_rows)["trace"]
     return out

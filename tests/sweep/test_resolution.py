@@ -102,3 +102,15 @@ def test_studies_run_the_expensive_scenes_first():
     order = []
     run_study(scenes, [0, 1, 2, 3], 1, InProcess(), lambda pairs: order.extend(i for i, _ in pairs))
     assert order == [1, 3, 2, 0]
+
+
+def test_default_ladder_also_resolves_t99():
+    # free drying: max_s_theta is exact on any grid (surface, t = 0+), so before t99 joined the
+    # stopping rule the ladder stopped at 48/96 cells with t99 off by 1.2e-3.  Reference:
+    # SciPy BDF at rtol 1e-10, 200/400/800 cells, extrapolated (docs/bench_reference.json).
+    r = run_scene(Scene())
+    assert r["resolved"] == 1 and r["t99_err"] <= 1e-3 * r["t99"]
+    assert r["t99"] == pytest.approx(1.423093e-4, rel=1e-3)
+    for sc in (Scene(fd_star=1e4), Scene(mu0=-5e3, mu=0.0)):
+        r = run_scene(sc)
+        assert r["t99_err"] is not None and r["t99_err"] <= sc.rtol * r["t99"]
