@@ -69,6 +69,16 @@ def _cell_partials(J, r_c, k, Rc, w, alpha, chi, beta):
 
 
 @njit(cache=True, error_model="numpy")
+def _cell_face_partials(Ji, r_c, k_i, Rc_i, dvref_i, w, alpha, chi, beta):
+    """d(m, g, k) of one cell w.r.t. its lower and upper face volumes: (mL, mR, gL, gR, kL, kR),
+    with dJ/dv = -+1/dvref and dr_c/dv = 1/(2 r_c^2) for both faces   (eq:J_to_u)."""
+    mJ, mr, gJ, gr, kJ = _cell_partials(Ji, r_c, k_i, Rc_i, w, alpha, chi, beta)
+    iv = 1.0 / dvref_i
+    q = 0.5 / (r_c * r_c)
+    return -mJ * iv + mr * q, mJ * iv + mr * q, -gJ * iv + gr * q, gJ * iv + gr * q, -kJ * iv, kJ * iv
+
+
+@njit(cache=True, error_model="numpy")
 def analytic_jacobian(v, f0, dvref, Rc, w, alpha, chi, beta, mu_star, fd_star, mode, work, surf, lo, di, up):
     """lo/di/up of d(dv/dt)/dv at v by the chain rule through rhs_mode   (eq:darcy, eq:mustar).
 
@@ -94,15 +104,8 @@ def analytic_jacobian(v, f0, dvref, Rc, w, alpha, chi, beta, mu_star, fd_star, m
     if not (JA > 1.0 and JA < 1e300):
         return 1
     rA = rc[0]
-    mJ, mr, gJ, gr, kJ = _cell_partials(JA, rA, k[0], Rc[0], w, alpha, chi, beta)
-    iv = 1.0 / dvref[0]
-    qA = 0.5 / (rA * rA)
-    mAL = -mJ * iv + mr * qA
-    mAR = mJ * iv + mr * qA
-    gAL = -gJ * iv + gr * qA
-    gAR = gJ * iv + gr * qA
-    kAL = -kJ * iv
-    kAR = kJ * iv
+    mAL, mAR, gAL, gAR, kAL, kAR = _cell_face_partials(JA, rA, k[0], Rc[0], dvref[0], w, alpha, chi, beta)
+    qA = 0.5 / (rA * rA)  # dr_c/dv of cell A (either face)
     lo[0] = 0.0
     for i in range(n - 1):
         b = i + 1
@@ -110,20 +113,13 @@ def analytic_jacobian(v, f0, dvref, Rc, w, alpha, chi, beta, mu_star, fd_star, m
         if not (JB > 1.0 and JB < 1e300):
             return 1
         rB = rc[b]
-        mJ, mr, gJ, gr, kJ = _cell_partials(JB, rB, k[b], Rc[b], w, alpha, chi, beta)
-        iv = 1.0 / dvref[b]
+        mBL, mBR, gBL, gBR, kBL, kBR = _cell_face_partials(JB, rB, k[b], Rc[b], dvref[b], w, alpha, chi, beta)
         qB = 0.5 / (rB * rB)
-        mBL = -mJ * iv + mr * qB
-        mBR = mJ * iv + mr * qB
-        gBL = -gJ * iv + gr * qB
-        gBR = gJ * iv + gr * qB
-        kBL = -kJ * iv
-        kBR = kJ * iv
         # the face flux of interior_fluxes and its derivatives
         G = g[i] + g[b]
         L = lnr[b] - lnr[i]
         dmu = m[b] - m[i] + G * L
-        rf2 = (3.0 * v[i]) ** (2.0 * THIRD)
+        rf2 = math.exp(2.0 * THIRD * math.log(3.0 * v[i]))  # as in fv.interior_fluxes
         kf = 0.5 * (k[i] + k[b])
         iD = 1.0 / (rB - rA)
         C = rf2 * kf * iD
