@@ -15,7 +15,7 @@ import math
 
 from numba import njit
 
-from .laws import osmotic_pressure, permeability_J, surface_J
+from .laws import _surface_residual_x, osmotic_pressure, permeability_J, surface_J
 from .roots import illinois_update
 
 THIRD = 1.0 / 3.0
@@ -136,6 +136,9 @@ def rhs(v, dvref, Rc, w, alpha, chi, beta, mu_star, fd_star, work, surf, dvdt):
 def capped_surface_mu(a, fd_star, mu_star, J_N, rc_N, lnr_N, m_N, g_N, k_N, w, alpha, chi, beta, Js_guess, out):
     """mu_d > mu_star at which the outflow equals a^2 F_d*   (appendix Evaporation-limited drying).
 
+    The nested form (a surface solve for J_s inside each iterate in mu); the observers use
+    capped_surface_state, the same root found in J_s directly, and tests compare the two.
+
     Called only when the free outflow exceeds the limit.  The flux falls as mu_s rises (drying
     slows as the surface is wetter); Illinois regula falsi on the bracket [mu_star, hi].
     Writes out[0] = J_s and returns mu_d.
@@ -163,3 +166,57 @@ def capped_surface_mu(a, fd_star, mu_star, J_N, rc_N, lnr_N, m_N, g_N, k_N, w, a
             break
         lo, hi, flo, fhi, side = illinois_update(x, fx, lo, hi, flo, fhi, side)
     return x
+
+
+@njit(cache=True, error_model="numpy")
+def _flux_at_surface_z(z, a, rc_N, lnr_N, m_N, g_N, k_N, w, alpha, chi, beta, out):
+    """Outflow through r = a for the surface state J_s = 1 + e^z, whose chemical potential is then
+    explicit, mu_s = s_r(J_s, a) - Pi(J_s)   (eq:sigrstar, eq:mustar; as surface_flux).
+    Writes out[0] = J_s, out[1] = mu_s and returns Q."""
+    x = math.exp(z)
+    Js = 1.0 + x
+    mu_s = _surface_residual_x(x, a, 0.0, w, alpha, chi)
+    lam_r = Js / (a * a)
+    g_s = (lam_r * lam_r - a * a) / Js
+    dmu = mu_s - m_N + (g_N + g_s) * (math.log(a) - lnr_N)
+    kf = 0.5 * (k_N + permeability_J(Js, beta))
+    out[0] = Js
+    out[1] = mu_s
+    return -a * a * kf * dmu / (a - rc_N)
+
+
+@njit(cache=True, error_model="numpy")
+def capped_surface_state(a, fd_star, J_N, rc_N, lnr_N, m_N, g_N, k_N, w, alpha, chi, beta, Js_free, out):
+    """The evaporation-limited surface state: J_s > J_s(mu_star) with outflow a^2 F_d*, and its
+    mu_d = s_r - Pi > mu_star   (appendix Evaporation-limited drying).
+
+    One scalar root in z = ln(J_s - 1), Illinois on a bracket grown upward from the free state
+    (the outflow falls as the surface gets wetter): mu_s is explicit in J_s, so there is no inner
+    surface solve (capped_surface_mu, the nested form in mu, costs ~4 rhs calls at 48 cells).
+    Called only when the free outflow exceeds the limit.  Writes out[0] = J_s, returns mu_d.
+    """
+    target = a * a * fd_star
+    lo = math.log(Js_free - 1.0)
+    flo = _flux_at_surface_z(lo, a, rc_N, lnr_N, m_N, g_N, k_N, w, alpha, chi, beta, out) - target
+    if not (flo > 0.0):
+        return out[1]
+    step = 0.25
+    hi = lo + step
+    fhi = _flux_at_surface_z(hi, a, rc_N, lnr_N, m_N, g_N, k_N, w, alpha, chi, beta, out) - target
+    it = 0
+    while fhi > 0.0 and it < 80:
+        lo = hi
+        flo = fhi
+        step *= 2.0
+        hi = lo + step
+        fhi = _flux_at_surface_z(hi, a, rc_N, lnr_N, m_N, g_N, k_N, w, alpha, chi, beta, out) - target
+        it += 1
+    side = 0
+    x = hi
+    for _ in range(200):
+        x = (lo * fhi - hi * flo) / (fhi - flo)
+        fx = _flux_at_surface_z(x, a, rc_N, lnr_N, m_N, g_N, k_N, w, alpha, chi, beta, out) - target
+        if abs(fx) <= 1e-13 * target or abs(hi - lo) <= 1e-15 * (abs(lo) + abs(hi)):
+            break
+        lo, hi, flo, fhi, side = illinois_update(x, fx, lo, hi, flo, fhi, side)
+    return out[1]

@@ -3,7 +3,7 @@ import math
 
 from numba import njit
 
-from .fv import capped_surface_mu
+from .fv import capped_surface_state
 
 
 @njit(cache=True, error_model="numpy")
@@ -43,8 +43,8 @@ def surface_state(a, capped, Js_free, mu_star, fd_star, work, w, alpha, chi, bet
     if capped < 0.5:
         return Js_free, mu_star
     n = work.shape[1]
-    mu_d = capped_surface_mu(a, fd_star, mu_star, work[0, n - 1], work[1, n - 1], work[2, n - 1],
-                             work[3, n - 1], work[4, n - 1], work[5, n - 1], w, alpha, chi, beta, Js_free, tmp)
+    mu_d = capped_surface_state(a, fd_star, work[0, n - 1], work[1, n - 1], work[2, n - 1], work[3, n - 1],
+                                work[4, n - 1], work[5, n - 1], w, alpha, chi, beta, Js_free, tmp)
     return tmp[0], mu_d
 
 
