@@ -506,6 +506,8 @@ def _run_split(scene: Scene, tol: float) -> dict:
         out[k + "_err"] = timec.get(k + "_err")
     out["time_levels"] = timec["levels"]
     out["time_resolved"] = timec["resolved"]
+    if peak["resolved"] >= 0 and timec["resolved"] >= 0:
+        out["resolved"] = min(peak["resolved"], timec["resolved"])  # as the single ladder: targets and t99
     for k in ("wall_s", "steps", "rhs_evals", "rejected"):
         out[k] = peak[k] + timec[k]
     if timec["status_code"] != 0 and out["status_code"] == 0:
