@@ -495,13 +495,14 @@ def _run_split(scene: Scene, tol: float) -> dict:
                            TIME_REPORTED,
                            done_keys=TIME_TARGETS)
     out = dict(peak)
-    for k in TIME_COURSE + ("a_at", "min_J", "t_crossover_last", "recaps"):
-        if k in ("min_J",):
-            out[k] = min(peak[k], timec[k])
-        elif k in ("t_crossover_last", "recaps") and peak.get("stopped") != "peak":
-            continue
-        else:
-            out[k] = timec[k]
+    for k in TIME_COURSE + ("a_at",):
+        out[k] = timec[k]
+    out["min_J"] = min(peak["min_J"], timec["min_J"])
+    if peak.get("stopped") == "peak":
+        # a re-engagement after the peak stop would only be seen by the full (coarse) runs; without
+        # one, the last release is the first, t_crossover, at the peak ladder's accuracy
+        out["recaps"] = timec["recaps"]
+        out["t_crossover_last"] = out["t_crossover"] if timec["recaps"] == 0 else timec["t_crossover_last"]
     for k in TIME_REPORTED:
         out[k + "_err"] = timec.get(k + "_err")
     out["time_levels"] = timec["levels"]

@@ -114,3 +114,9 @@ def test_default_ladder_also_resolves_t99():
     for sc in (Scene(fd_star=1e4), Scene(mu0=-5e3, mu=0.0)):
         r = run_scene(sc)
         assert r["t99_err"] is not None and r["t99_err"] <= sc.rtol * r["t99"]
+
+
+def test_split_reports_the_last_release_at_the_peak_ladder_accuracy(split_and_plain):
+    sc, split, plain = split_and_plain
+    assert split["recaps"] == 0 and split["t_crossover_last"] == split["t_crossover"]
+    assert split["min_J"] > 1.0
