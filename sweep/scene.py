@@ -146,10 +146,10 @@ STATUS_MESSAGES = {
 #   of the previous extrapolation, so again an upper bound of the last one's when converging).
 # The time-integration tolerance is rtol * TIME_TOL_FACTOR so that grid differences dominate, and
 # rtol itself for fast drying (Pe >= PE_LOOSE_TIME): there the steps are set by the drying front
-# crossing the cells more than by the tolerance, and the time error measured at tol = rtol on the
-# fracture-map workload (F_d* 6.8e4..1e6 x 3 beta) is <= 1.1e-5 on max_s_theta and t_crossover and
-# <= 1.3e-4 on t99, for 25 % fewer steps; below, slow near-uniform drying makes the maximum
-# sensitive to the time error (6e-4 at tol = rtol, F_d* ~ 2e2).
+# crossing the cells more than by the tolerance: on the fracture-map workload (F_d* 6.8e4..1e6 x
+# 3 beta) going from tol = rtol/4 to rtol moved max_s_theta by <= 2.6e-5, t_crossover by <= 1.1e-5
+# and t99 by <= 1.3e-4, for 25 % fewer steps; below, slow near-uniform drying makes the maximum
+# sensitive to the time tolerance (it moved by up to 6e-4 at F_d* ~ 2e2 on 24/48 cells).
 # The first grid grows with the drying Peclet number Pe = F_d* / D(J_eq) (D: effective diffusivity
 # at the equilibrium state, i.e. in the dry skin that carries the maximum) and with 1/sqrt(rtol):
 # N0 = GRID_C Pe**GRID_Q (rtol / 1e-3)**-0.5.  Calibrated on 108 drying scenes (F_d* 1e2..1e6 x
@@ -416,8 +416,9 @@ def run_scene(scene: Scene, trace_rows: int = 0) -> dict:
 # not the skin).  Two ladders: peak runs stopped at the peak (kernels.solve._peak_final, tested in
 # tests/kernels/test_peak_stop.py) from first_grid, and full runs from TIME_FIRST_GRID with their
 # own error estimates on t50, t90, t99.  Below PE_SPLIT one ladder of full runs serves both:
-# measured, the split costs 0.6-0.9x the single ladder at Pe 15-50 (the extra coarse runs cost
-# more than the stopped tails save) and 1.1-1.8x less at Pe 77-164 (F_d* 5e5-1e6).
+# measured (wall of the single ladder / the split, beta 1.5 and 1.85): 0.62-0.97 at Pe 15-35 (the
+# extra coarse runs cost more than the stopped tails save), 0.85 and 1.19 at Pe ~50, 1.07-1.82 at
+# Pe 71-164 (F_d* 5e5-1e6).
 PE_SPLIT = 60.0
 TIME_FIRST_GRID = 48
 TIME_TARGETS = ("t99",)            # the drying time; t50, t90 get estimates but no criterion
