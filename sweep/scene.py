@@ -186,12 +186,14 @@ def resolve(scene: Scene):
 
 
 def solve_on_grid(scene: Scene, cells: int, tol: float, trace_rows: int = 0, peak_drop: float = 0.0,
-                  times=None) -> dict:
+                  times=None, r_skin=None) -> dict:
     """One solve of the scene on one grid of ``cells`` cells (no extrapolation).
 
     peak_drop > 0 (drying): stop once the stress peak and t_crossover are final (kernels.solve
-    _peak_final); the time-course keys (t50..t99, a_at, a_final, t_final) are then None.
-    ``times`` overrides scene.times (the a(t) report times)."""
+    _peak_final); the time-course keys (t50..t99, a_at, a_final, t_final) are then None
+    (``a_stop``, ``t_stop``: where the run ended, either way).  ``times`` overrides scene.times
+    (the a(t) report times).  ``r_skin``: the skin grid (kernels.grid.skin_faces) instead of
+    scene.grid."""
     from kernels import grid, solve
     from kernels.laws import a_eq as a_eq_fn
 
@@ -199,7 +201,7 @@ def solve_on_grid(scene: Scene, cells: int, tol: float, trace_rows: int = 0, pea
     w, al, ch = scene.omega_ratio, scene.alpha, scene.chi
     a0 = a_eq_fn(scene.mu0, w, al, ch)
     aeq = a_eq_fn(scene.mu, w, al, ch)
-    R_f = grid.reference_faces(cells, scene.grid)
+    R_f = grid.reference_faces(cells, scene.grid) if r_skin is None else grid.skin_faces(cells, r_skin, SKIN_FRACTION)
     dvref, Rc = grid.geometry(R_f)
     v = grid.uniform_state(R_f, a0 ** 3)
     times = np.asarray(scene.times if times is None else times, dtype=float)
@@ -248,7 +250,10 @@ def solve_on_grid(scene: Scene, cells: int, tol: float, trace_rows: int = 0, pea
         "wall_s": wall,
         "method": method,
         "cells": cells,
-        "grid": scene.grid,
+        "grid": scene.grid if r_skin is None else "skin",
+        "r_skin": None if r_skin is None else float(r_skin),
+        "a_stop": float(obs[solve.O_A_FINAL]),
+        "t_stop": float(obs[solve.O_T_FINAL]),
         "status": STATUS_WORDS.get(int(status), "error"),
         "status_code": int(status),
         "message": STATUS_MESSAGES.get(int(status), f"status {status}"),
@@ -291,9 +296,13 @@ def first_grid(scene: Scene) -> int:
 
 def cost_hint(scene: Scene) -> float:
     """Relative cost of a scene for scheduling (longest first): the finest grid of a two-level
-    ladder, squared (the drying front crosses every cell, and each step costs N)."""
+    ladder, squared (the drying front crosses every cell, and each step costs N); for fast drying
+    the skin peak ladder's plus the time-course ladder's."""
     if scene.cells is not None:
         return float(scene.cells) ** 2
+    if scene.grid == "clustered" and (drying_peclet(scene) or 0.0) >= PE_SPLIT:
+        # skin peak ladder + the time-course ladder (three levels from TIME_FIRST_GRID)
+        return float(2 * skin_first_grid(scene)) ** 2 + float(4 * TIME_FIRST_GRID) ** 2
     return float(2 * first_grid(scene)) ** 2
 
 
@@ -426,7 +435,7 @@ TIME_REPORTED = ("t50", "t90", "t99")
 
 
 def _ladder(scene: Scene, tol: float, cells: int, targets, trace_rows: int = 0, peak_drop: float = 0.0,
-            times=None, done_keys=None) -> dict:
+            times=None, done_keys=None, r_skin=None) -> dict:
     """Solve on N, 2N, 4N, ... until the error estimate of every one of done_keys (default: the
     targets; estimates are made for all targets) is below rtol, or MAX_CELLS."""
     done_keys = targets if done_keys is None else done_keys
@@ -435,7 +444,7 @@ def _ladder(scene: Scene, tol: float, cells: int, targets, trace_rows: int = 0, 
     extrap, errs, done = {}, {}, False
     while True:
         r = solve_on_grid(scene, cells, tol, trace_rows if cells * 2 > MAX_CELLS else 0, peak_drop=peak_drop,
-                          times=times)
+                          times=times, r_skin=r_skin)
         levels.append(r)
         if r["status_code"] != 0 or len(levels) < 2:
             if r["status_code"] != 0:
@@ -488,10 +497,59 @@ def _ladder_result(scene: Scene, lad: dict, targets, done_keys=None) -> dict:
     return out
 
 
+# The skin grid of the peak ladder (docs/numerics.md "Skin grid").  Before the stress peak of fast
+# drying the dry skin grows from the surface to a depth set by the solvent lost, and the error of
+# max_s_theta and t_crossover is set by the cell width where the drying front passes, not at the
+# surface nor in the core (at F_d* = 1e6, beta 1.5: the same values on grids with 8x-2048x surface
+# clustering at equal N, and on skin grids with equal skin widths and different cores).  So the
+# peak ladder puts SKIN_FRACTION of its cells, uniformly, in [r_skin, 1]: r_skin from a coarse
+# pilot peak run, by the mass balance of a sharp front at the pilot's stop (a_stop):
+#     R_s^3 = 1 - (a0^3 - a_stop^3) / (a0^3 - a_eq^3),   1 - r_skin = SKIN_MARGIN (1 - R_s),
+# repeated once on the pilot's own skin grid (the first pilot's skin may be a cell or two).  First
+# grid SKIN_C Pe**GRID_Q (rtol/1e-3)**-0.5: calibrated on 13 scenes (F_d* 4.6e5..3e6 x beta
+# 1.5..2.5, chi 0, w 5e-4, mu* -2e4, alpha 100), whose smallest two-level N lay at 0.6..1.1 of
+# 20 Pe**0.4; at equal accuracy the skin grid needs ~1/2 to 1/3 of the clustered grid's cells.
+SKIN_FRACTION = 0.9
+SKIN_MARGIN = 1.1
+SKIN_C = 22.0
+SKIN_PILOT_CELLS = 48
+SKIN_R_RANGE = (0.02, 0.995)
+
+
+def skin_radius(scene: Scene, tol: float):
+    """(r_skin, pilots): r_skin of the peak ladder's skin grid from two pilot peak runs on
+    SKIN_PILOT_CELLS cells, or None if a pilot did not stop at the peak (the peak ladder then uses
+    scene.grid); pilots: their result dicts (for the cost totals)."""
+    r_skin, pilots = None, []
+    for _ in range(2):
+        p = solve_on_grid(scene, SKIN_PILOT_CELLS, tol, peak_drop=PEAK_DROP, times=(), r_skin=r_skin)
+        pilots.append(p)
+        if p["status_code"] != 0 or p["stopped"] != "peak":
+            return None, pilots
+        a0c, aeqc = p["a0"] ** 3, p["a_eq"] ** 3
+        rs3 = 1.0 - (a0c - p["a_stop"] ** 3) / (a0c - aeqc)
+        r = 1.0 - SKIN_MARGIN * (1.0 - max(rs3, 0.0) ** (1.0 / 3.0))
+        r_skin = min(max(r, SKIN_R_RANGE[0]), SKIN_R_RANGE[1])
+    return r_skin, pilots
+
+
+def skin_first_grid(scene: Scene) -> int:
+    """First grid of the skin peak ladder: SKIN_C Pe**GRID_Q (rtol/1e-3)**-0.5, rounded up to a
+    multiple of 8 in [MIN_CELLS, MAX_CELLS/2]."""
+    n = SKIN_C * drying_peclet(scene) ** GRID_Q * (scene.rtol / 1e-3) ** -0.5
+    n = int(math.ceil(n / 8.0 - 1e-9)) * 8
+    return max(MIN_CELLS, min(MAX_CELLS // 2, n))
+
+
 def _run_split(scene: Scene, tol: float) -> dict:
-    """Fast drying: the peak ladder (runs stopped at the peak) plus the time-course ladder."""
-    peak = _ladder_result(scene, _ladder(scene, tol, first_grid(scene), TARGETS, peak_drop=PEAK_DROP, times=()),
+    """Fast drying: the peak ladder (runs stopped at the peak, on the skin grid) plus the
+    time-course ladder (full runs on scene.grid)."""
+    r_skin, pilots = skin_radius(scene, tol) if scene.grid == "clustered" else (None, [])
+    n1 = first_grid(scene) if r_skin is None else skin_first_grid(scene)
+    peak = _ladder_result(scene, _ladder(scene, tol, n1, TARGETS, peak_drop=PEAK_DROP, times=(), r_skin=r_skin),
                           TARGETS)
+    for k in ("wall_s", "steps", "rhs_evals", "rejected"):
+        peak[k] += sum(p[k] for p in pilots)
     timec = _ladder_result(scene, _ladder(scene, tol, TIME_FIRST_GRID, TIME_REPORTED, done_keys=TIME_TARGETS),
                            TIME_REPORTED,
                            done_keys=TIME_TARGETS)
@@ -508,6 +566,9 @@ def _run_split(scene: Scene, tol: float) -> dict:
         out[k + "_err"] = timec.get(k + "_err")
     out["time_levels"] = timec["levels"]
     out["time_resolved"] = timec["resolved"]
+    out["r_skin"] = r_skin
+    if r_skin is not None:
+        out["grid"] = "skin+" + scene.grid   # the peak ladder on the skin grid, the time course on scene.grid
     if peak["resolved"] >= 0 and timec["resolved"] >= 0:
         out["resolved"] = min(peak["resolved"], timec["resolved"])  # as the single ladder: targets and t99
     for k in ("wall_s", "steps", "rhs_evals", "rejected"):

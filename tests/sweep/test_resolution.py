@@ -5,7 +5,8 @@ agree with the plain ladder within the tolerance.
 - the ladder's error estimate never stricter with three levels than with two;
 - fast drying (Pe >= PE_SPLIT): the stress peak and t_crossover from runs stopped at the peak, the
   time course from coarse runs to equilibrium with their own estimates; the result agrees with
-  the single ladder of full runs within rtol;
+  the single ladder of full runs within rtol; the peak runs use the skin grid (cells concentrated
+  where the drying front passes before the peak), which converges to the clustered grid's limit;
 - the time tolerance is rtol for Pe >= PE_LOOSE_TIME, rtol/4 below;
 - studies schedule the expensive scenes first.
 """
@@ -120,3 +121,62 @@ def test_split_reports_the_last_release_at_the_peak_ladder_accuracy(split_and_pl
     sc, split, plain = split_and_plain
     assert split["recaps"] == 0 and split["t_crossover_last"] == split["t_crossover"]
     assert split["min_J"] > 1.0
+
+
+# The skin grid of the fast-drying peak ladder (sweep.scene.skin_radius, kernels.grid.skin_faces).
+@pytest.fixture(scope="module")
+def skin_ladder():
+    sc = Scene(fd_star=1e6, beta=1.85)
+    _, _, tol = S.resolve(sc)
+    r_skin, pilots = S.skin_radius(sc, tol)
+    lad = S._ladder(sc, tol, S.skin_first_grid(sc), S.TARGETS, peak_drop=S.PEAK_DROP, times=(), r_skin=r_skin)
+    return sc, tol, r_skin, pilots, S._ladder_result(sc, lad, S.TARGETS)
+
+
+def test_fast_drying_peak_ladder_runs_on_the_skin_grid(skin_ladder):
+    sc, tol, r_skin, pilots, res = skin_ladder
+    full = run_scene(sc)
+    assert full["grid"] == "skin+clustered" and full["r_skin"] == r_skin
+    assert full["levels"] == res["levels"] and full["max_s_theta"] == res["max_s_theta"]
+    assert len(pilots) == 2 and all(p["cells"] == S.SKIN_PILOT_CELLS and p["stopped"] == "peak" for p in pilots)
+    assert full["steps"] == res["steps"] + sum(p["steps"] for p in pilots) + sum(
+        S.solve_on_grid(sc, n, tol)["steps"] for n in full["time_levels"])
+
+
+def test_skin_zone_covers_the_front_of_the_finest_peak_run(skin_ladder):
+    # sharp-front mass balance at the finest run's stop: the dried reference shell reaches R_s
+    sc, tol, r_skin, pilots, res = skin_ladder
+    a0, aeq, a_stop = res["a0"], res["a_eq"], res["a_stop"]
+    R_s = (1.0 - (a0**3 - a_stop**3) / (a0**3 - aeq**3)) ** (1.0 / 3.0)
+    assert 0.5 < r_skin < R_s < 1.0
+    assert (1.0 - r_skin) == pytest.approx(S.SKIN_MARGIN * (1.0 - R_s), rel=0.1)   # pilots: within 10 %
+
+
+def test_skin_ladder_is_within_its_estimate_of_a_fine_skin_reference(skin_ladder):
+    sc, tol, r_skin, pilots, res = skin_ladder
+    assert res["resolved"] == 1 and len(res["levels"]) == 2
+    fine = [S.solve_on_grid(sc, n, tol, peak_drop=S.PEAK_DROP, times=(), r_skin=r_skin) for n in (1024, 2048)]
+    for k in S.TARGETS:
+        ref = fine[1][k] + (fine[1][k] - fine[0][k]) / 3.0
+        assert abs(res[k] - ref) <= res[k + "_err"] <= sc.rtol * abs(ref)
+
+
+def test_skin_and_clustered_grids_converge_to_the_same_peak(skin_ladder):
+    # the clustered grid needs 4x the cells for the same accuracy here (pre-asymptotic, order ~1.3)
+    sc, tol, r_skin, pilots, res = skin_ladder
+    c = [S.solve_on_grid(sc, n, tol, peak_drop=S.PEAK_DROP, times=()) for n in (688, 1376)]
+    for k in S.TARGETS:
+        ref = c[1][k] + (c[1][k] - c[0][k]) / 3.0
+        assert res[k] == pytest.approx(ref, rel=sc.rtol)
+    assert max(res["levels"]) * 4 <= 1376
+
+
+def test_skin_radius_margin_does_not_move_the_result_beyond_rtol(skin_ladder, monkeypatch):
+    sc, tol, r_skin, pilots, res = skin_ladder
+    monkeypatch.setattr(S, "SKIN_MARGIN", 1.5)
+    r2, _ = S.skin_radius(sc, tol)
+    assert r2 < r_skin
+    lad = S._ladder(sc, tol, S.skin_first_grid(sc), S.TARGETS, peak_drop=S.PEAK_DROP, times=(), r_skin=r2)
+    other = S._ladder_result(sc, lad, S.TARGETS)
+    for k in S.TARGETS:
+        assert other[k] == pytest.approx(res[k], rel=sc.rtol)
