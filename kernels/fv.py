@@ -13,10 +13,12 @@ Cell index diagram (faces are where v lives):
 """
 import math
 
+import numpy as np
 from numba import njit
 
 from .laws import _surface_residual_x, osmotic_pressure, permeability_J, surface_J
 from .roots import illinois_update
+from .vecmath import vexp, vlog
 
 THIRD = 1.0 / 3.0
 
@@ -25,29 +27,55 @@ THIRD = 1.0 / 3.0
 def cell_states(v, dvref, Rc, w, alpha, chi, beta, J, rc, lnr, m, g, k, st):
     """Cell J, centre radius, s_r - Pi, s_r - s_t, k and s_t   (eq:J_to_u, eq:sigprime, eq:PiMix_nondim).
 
-    Returns 0, or 1 if some J is not > 1 (the state is outside the model's domain).
+    Array passes around the vectorised log/exp of kernels/vecmath (st doubles as their int64
+    scratch until the last pass writes it): ln r_c = ln(1.5 (v_lo + v_hi))/3, r_c = e^(ln r_c),
+    J^beta = e^(beta ln J), ln(1 - 1/J) with the log1p correction.  Returns 0, or 1 if some J is
+    not > 1 (the state is outside the model's domain).
     """
     n = v.shape[0]
-    vlo = 0.0
+    J[0] = v[0] / dvref[0]
+    lnr[0] = 1.5 * v[0]
+    for i in range(1, n):
+        J[i] = (v[i] - v[i - 1]) / dvref[i]
+        lnr[i] = 1.5 * (v[i - 1] + v[i])
+    ok = True
     for i in range(n):
-        vhi = v[i]
-        Ji = (vhi - vlo) / dvref[i]
-        if not (Ji > 1.0 and Ji < 1e300):
-            return 1
-        lnr_c = THIRD * math.log(1.5 * (vlo + vhi))  # ln r_c first: one log and one exp instead of
-        r_c = math.exp(lnr_c)                         # a pow and a log (1.34x faster cell states)
-        lam_t = r_c / Rc[i]
-        lam_r = Ji / (lam_t * lam_t)
-        sr = (lam_r * lam_r - 1.0) / Ji
-        stt = (lam_t * lam_t - 1.0) / Ji
-        J[i] = Ji
-        rc[i] = r_c
-        lnr[i] = lnr_c
-        m[i] = sr - osmotic_pressure(Ji, w, alpha, chi)
+        Ji = J[i]
+        ok = ok & (Ji > 1.0) & (Ji < 1e300)
+        x = 1.0 / Ji
+        g[i] = x             # (g, m, k: scratch until the last pass)
+        m[i] = 1.0 - x
+        k[i] = Ji
+    if not ok:
+        return 1
+    ib = st.view(np.int64)
+    vlog(lnr, lnr, ib)
+    vlog(k, k, ib)
+    vlog(m, m, ib)
+    for i in range(n):
+        lnr[i] = THIRD * lnr[i]
+        rc[i] = lnr[i]
+        k[i] = beta * k[i]
+    vexp(rc, rc, ib)
+    vexp(k, k, ib)
+    ia = 1.0 / alpha
+    iw = 1.0 / w
+    for i in range(n):
+        Ji = J[i]
+        x = g[i]
+        u = 1.0 - x
+        # ln(1 - x) = log1p(-x) from ln u, u = fl(1 - x): corrected for the rounding of u
+        l1p = m[i] - ((u - 1.0) + x) / u if u != 1.0 else -x
+        pi = -(x + l1p - x * ia + chi * x * x) * iw              # osmotic_pressure(J)
+        lam_t = rc[i] / Rc[i]
+        lt2 = lam_t * lam_t
+        lam_r = Ji / lt2
+        sr = (lam_r * lam_r - 1.0) * x
+        stt = (lt2 - 1.0) * x
+        m[i] = sr - pi
         g[i] = sr - stt
-        k[i] = permeability_J(Ji, beta)
+        k[i] = u * k[i]                                           # permeability_J(J, beta)
         st[i] = stt
-        vlo = vhi
     return 0
 
 
@@ -69,14 +97,27 @@ def surface_flux(mu_s, a, J_N, rc_N, lnr_N, m_N, g_N, k_N, w, alpha, chi, beta, 
 
 
 @njit(cache=True, error_model="numpy")
-def interior_fluxes(v, rc, lnr, m, g, k, Q):
-    """Q[i] through face i between cells i and i+1 (i = 0..N-2)   (eq:equilibrium, eq:darcy)."""
+def face_r2(v, out, ibuf):
+    """r_f^2 = (3 v)^(2/3) at every face (vectorised exp/log; out may not be ibuf's memory)."""
     n = v.shape[0]
+    for i in range(n):
+        out[i] = 3.0 * v[i]
+    vlog(out, out, ibuf)
+    for i in range(n):
+        out[i] = 2.0 * THIRD * out[i]
+    vexp(out, out, ibuf)
+
+
+@njit(cache=True, error_model="numpy")
+def interior_fluxes(v, rc, lnr, m, g, k, Q, ibuf):
+    """Q[i] through face i between cells i and i+1 (i = 0..N-2)   (eq:equilibrium, eq:darcy).
+    ibuf: int64 scratch of length N (Q[N-1] is left for the surface flux)."""
+    n = v.shape[0]
+    face_r2(v, Q, ibuf)
     for i in range(n - 1):
         dmu = m[i + 1] - m[i] + (g[i] + g[i + 1]) * (lnr[i + 1] - lnr[i])
-        rf2 = math.exp(2.0 * THIRD * math.log(3.0 * v[i]))  # (3 v)^(2/3): exp/log is cheaper than pow
         kf = 0.5 * (k[i] + k[i + 1])
-        Q[i] = -rf2 * kf * dmu / (rc[i + 1] - rc[i])
+        Q[i] = -Q[i] * kf * dmu / (rc[i + 1] - rc[i])
 
 
 # surface modes of rhs_mode
@@ -106,7 +147,7 @@ def rhs_mode(v, dvref, Rc, w, alpha, chi, beta, mu_star, fd_star, mode, work, su
     Q = work[7]
     if cell_states(v, dvref, Rc, w, alpha, chi, beta, J, rc, lnr, m, g, k, st) != 0:
         return 1
-    interior_fluxes(v, rc, lnr, m, g, k, Q)
+    interior_fluxes(v, rc, lnr, m, g, k, Q, dvdt.view(np.int64))  # dvdt: scratch until the end
     a = (3.0 * v[n - 1]) ** THIRD
     tmp = surf[4:5]
     Qs = surface_flux(mu_star, a, J[n - 1], rc[n - 1], lnr[n - 1], m[n - 1], g[n - 1], k[n - 1],

@@ -3,9 +3,10 @@ calls, ``fd_jacobian``) or exactly by the chain rule from the cell states of one
 (``analytic_jacobian``)."""
 import math
 
+import numpy as np
 from numba import njit
 
-from .fv import AUTO, CAPPED, THIRD, rhs_mode
+from .fv import AUTO, CAPPED, face_r2, rhs_mode
 from .laws import osmotic_stiffness, permeability_J, permeability_J_slope, surface_J_slope
 
 
@@ -107,6 +108,7 @@ def analytic_jacobian(v, f0, dvref, Rc, w, alpha, chi, beta, mu_star, fd_star, m
     mAL, mAR, gAL, gAR, kAL, kAR = _cell_face_partials(JA, rA, k[0], Rc[0], dvref[0], w, alpha, chi, beta)
     qA = 0.5 / (rA * rA)  # dr_c/dv of cell A (either face)
     lo[0] = 0.0
+    face_r2(v, up, di.view(np.int64))  # r_f^2 into up (each up[i] is read before it is written)
     for i in range(n - 1):
         b = i + 1
         JB = J[b]
@@ -119,7 +121,7 @@ def analytic_jacobian(v, f0, dvref, Rc, w, alpha, chi, beta, mu_star, fd_star, m
         G = g[i] + g[b]
         L = lnr[b] - lnr[i]
         dmu = m[b] - m[i] + G * L
-        rf2 = math.exp(2.0 * THIRD * math.log(3.0 * v[i]))  # as in fv.interior_fluxes
+        rf2 = up[i]  # as in fv.interior_fluxes
         kf = 0.5 * (k[i] + k[b])
         iD = 1.0 / (rB - rA)
         C = rf2 * kf * iD

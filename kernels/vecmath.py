@@ -1,0 +1,74 @@
+"""Array log and exp that the compiler can vectorise (the cell loops' transcendental functions).
+
+The cell loops of the right-hand side and the Jacobian spend most of their time in libm's scalar
+log and exp (~12 ns a call here: 5 of the ~7 calls a cell needs per right-hand side).  These
+array versions split each number into exponent and mantissa with integer operations on an int64
+view of the bits and evaluate fdlibm's polynomials (e_log.c, e_exp.c, Sun Microsystems 1993) in
+loops without calls, which LLVM turns into SIMD code.  Accuracy: within 1 ulp of libm's results
+on the ranges the model uses (tests/kernels/test_vecmath.py).  Domain: finite normal positive x
+for vlog; |x| < 708 for vexp (2^k must stay a normal number); the callers guarantee both.
+
+``ibuf`` is int64 scratch of the same length (a float64 row of the caller's work array viewed
+as int64 will do); ``out`` may be ``x`` itself.
+"""
+import numpy as np
+from numba import njit
+
+LN2_HI = 6.93147180369123816490e-01
+LN2_LO = 1.90821492927058770002e-10
+INV_LN2 = 1.44269504088896338700e+00
+SQRT2 = 1.41421356237309514547
+# e_log.c: log(1 + f) = f - f^2/2 + s (f^2/2 + R(z)),  s = f / (2 + f),  z = s^2
+LG1, LG2, LG3 = 6.666666666666735130e-01, 3.999999999940941908e-01, 2.857142874366239149e-01
+LG4, LG5, LG6 = 2.222219843214978396e-01, 1.818357216161805012e-01, 1.531383769920937332e-01
+LG7 = 1.479819860511658591e-01
+# e_exp.c: exp(r) = 1 + r + r c / (2 - c),  c = r - r^2 (P1 + r^2 (P2 + ...))
+P1, P2, P3 = 1.66666666666666019037e-01, -2.77777777770155933842e-03, 6.61375632143793436117e-05
+P4, P5 = -1.65339022054652515390e-06, 4.13813679705723846039e-08
+MANT = 0x000FFFFFFFFFFFFF
+ONE_BITS = 0x3FF0000000000000
+
+
+@njit(cache=True, error_model="numpy")
+def vlog(x, out, ibuf):
+    """out[i] = ln x[i] (fdlibm e_log.c; x finite, normal, > 0)."""
+    n = x.shape[0]
+    xi = x.view(np.int64)
+    mb = ibuf.view(np.float64)
+    for i in range(n):                       # exponent and mantissa m in [1, 2)
+        b = xi[i]
+        out[i] = float(((b >> 52) & 0x7FF) - 1023)
+        ibuf[i] = (b & MANT) | ONE_BITS
+    for i in range(n):
+        m = mb[i]
+        k = out[i]
+        if m > SQRT2:                        # m in [sqrt(1/2), sqrt 2)
+            m = 0.5 * m
+            k = k + 1.0
+        f = m - 1.0
+        s = f / (2.0 + f)
+        z = s * s
+        w = z * z
+        t1 = w * (LG2 + w * (LG4 + w * LG6))
+        t2 = z * (LG1 + w * (LG3 + w * (LG5 + w * LG7)))
+        hfsq = 0.5 * f * f
+        out[i] = k * LN2_HI - ((hfsq - (s * (hfsq + t1 + t2) + k * LN2_LO)) - f)
+
+
+@njit(cache=True, error_model="numpy")
+def vexp(x, out, ibuf):
+    """out[i] = e^x[i] (fdlibm e_exp.c reduction and polynomial; |x| < 708)."""
+    n = x.shape[0]
+    sb = ibuf.view(np.float64)
+    for i in range(n):
+        xv = x[i]
+        kf = np.floor(xv * INV_LN2 + 0.5)
+        hi = xv - kf * LN2_HI
+        lo = kf * LN2_LO
+        r = hi - lo
+        t = r * r
+        c = r - t * (P1 + t * (P2 + t * (P3 + t * (P4 + t * P5))))
+        out[i] = 1.0 - ((lo - (r * c) / (2.0 - c)) - hi)
+        ibuf[i] = (np.int64(kf) + 1023) << 52   # the bits of 2^k
+    for i in range(n):
+        out[i] = out[i] * sb[i]
