@@ -61,8 +61,13 @@ REF_SETTINGS = dict(levels=(200, 400, 800), rtol=1e-10, atol_over_rtol=1e-3, gri
 # Scenes whose three reference levels must be finer (the observed order at 200/400/800 was 1.3-1.7:
 # not yet asymptotic; the default ladder itself goes to 1408 cells there).
 REF_LEVELS = {"dry_1e6": (400, 800, 1600)}
+# Scenes whose max_s_theta and t_crossover come from the skin grid (kernels.grid.skin_faces, r_skin
+# of sweep.scene.skin_radius): on the clustered grid they converge at order ~1.3 up to 3200 cells
+# at F_d* = 1e6 (the last session's check: reference uncertain to ~7e-4), on the skin grid at ~2.
+REF_SKIN = {"dry_1e6": (400, 800, 1600)}
 QUICK_REF_SETTINGS = dict(levels=(100, 200, 400), rtol=1e-9, atol_over_rtol=1e-3, grid="clustered", settle=1e-5)
-REF_SOURCES = ("kernels/fv.py", "kernels/laws.py", "kernels/grid.py", "kernels/observe.py", "kernels/reference.py")
+REF_SOURCES = ("kernels/fv.py", "kernels/laws.py", "kernels/grid.py", "kernels/observe.py", "kernels/reference.py",
+               "kernels/vecmath.py")
 
 CELLS = (50, 100, 200, 400)
 AUTO_RTOLS = (1e-2, 1e-3, 1e-4)
@@ -186,6 +191,29 @@ def compute_reference(name, settings, log):
         out[key] = v
         out[key + "_unc"] = u
         out[key + "_order"] = p
+    if settings.get("skin_levels"):
+        # the stress peak and t_c from the skin grid; the clustered values are kept for comparison
+        from sweep.scene import resolve, skin_radius
+
+        r_skin = skin_radius(sc, resolve(sc)[2])[0]
+        skin = []
+        for cells in settings["skin_levels"]:
+            t0 = time.perf_counter()
+            r = solve_reference(sc, cells=cells, rtol=settings["rtol"], atol=settings["rtol"] * settings["atol_over_rtol"],
+                                settle=settings["settle"], r_skin=r_skin)
+            log(f"  reference {name:12s} {cells:4d} skin cells (r_skin {r_skin:.4f}): {time.perf_counter() - t0:6.1f} s, "
+                f"status {r['status']}, max_s_theta {r['max_s_theta']:.7g}, t_c {r['t_crossover']}")
+            if r["status"] != "ok":
+                raise RuntimeError(f"skin reference for {name} at {cells} cells failed: {r['message']}")
+            skin.append(dict(cells=cells, wall_s=r["wall_s"], max_s_theta=r["max_s_theta"],
+                             t_crossover=r["t_crossover"]))
+        out["skin"] = {"r_skin": r_skin, "levels": skin, "clustered": {}}
+        for key in ("max_s_theta", "t_crossover"):
+            out["skin"]["clustered"][key] = (out[key], out[key + "_unc"], out[key + "_order"])
+            v, u, p = _richardson([lv[key] for lv in skin])
+            out[key] = v
+            out[key + "_unc"] = u
+            out[key + "_order"] = p
     a_ext = [_richardson([lv["a_at"][i] for lv in levels]) for i in range(len(out["times"]))]
     out["a_at"] = [x[0] for x in a_ext]
     out["a_at_unc"] = [x[1] for x in a_ext]
@@ -205,6 +233,8 @@ def load_references(names, settings, log, recompute=False):
     base = settings
     for name in names:
         settings = dict(base, levels=tuple(REF_LEVELS.get(name, base["levels"]))) if base is REF_SETTINGS else base
+        if base is REF_SETTINGS and name in REF_SKIN:
+            settings["skin_levels"] = tuple(REF_SKIN[name])
         key = json.dumps(settings, sort_keys=True) + "|" + source_hash()
         ent = entries.get(name)
         ok = ent and ent.get("key") == key and ent.get("scene") == repr(SCENES[name])
@@ -382,7 +412,8 @@ def fracture_map_study(log, workers=2, study=ROOT / "studies" / "fracture_map.to
 
 # ----------------------------------------------------------------------------- reference checks
 CHECK_PATH = DOCS / "bench_reference_check.json"
-CHECKS = {"dry_1e6": 3200}  # scenes whose reference levels were not yet in the asymptotic range
+CHECKS = {}  # scene -> cells: one more clustered level for references not yet in the asymptotic range
+# (dry_1e6 had 3200 until its peak reference moved to the skin grid, REF_SKIN; skin_section compares)
 
 
 def reference_checks(refs, scenes, log, compute=True):
@@ -545,6 +576,8 @@ def _grids(r):
     if r.get("used") == "quasi-static":
         return "quasi-static"
     g = "/".join(map(str, r.get("levels") or []))
+    if str(r.get("grid", "")).startswith("skin"):
+        g = "skin " + g
     if r.get("time_levels"):
         g += " (t: " + "/".join(map(str, r["time_levels"])) + ")"
     return g
@@ -580,8 +613,9 @@ def default_section(rows, refs, scenes, checks):
     L.append(f"### Default settings: `Scene(fd_star=..., rtol=1e-3)` (cells=None, method auto)\n")
     L.append("The default scene: the grid ladder N0, 2 N0, ... (N0 from the drying Peclet number and rtol, max "
              "1600 cells) with Richardson extrapolation, ROS34PW2 at time tolerance rtol/4 (rtol for Pe >= 10), the "
-             "solver's own step budget; for Pe >= 60 the stress peak and t_c come from runs stopped once final and "
-             "the time course from coarse runs to equilibrium (`t:` grids); `wall` is everything. "
+             "solver's own step budget; for Pe >= 60 the stress peak and t_c come from runs stopped once final, on "
+             "the skin grid (`skin` N0/2N0), and the time course from coarse runs to equilibrium (`t:` grids); "
+             "`wall` is everything, the skin grid's two 48-cell pilot runs included. "
              "`est` is the ladder's own error estimate (`<key>_err` / |value|), `bound` says whether it is at least "
              "the true error. `peer @1e-3` is the fastest SciPy-BDF ladder entry whose target error is <= 1e-3; "
              "`peer @same` the fastest one at least as accurate as the default run (error floor 1e-8).\n")
@@ -693,6 +727,35 @@ def throughput_section(thr):
     return L
 
 
+def skin_section(refs, scenes):
+    """The skin-grid peak references beside the clustered-grid ones they replace."""
+    L = []
+    names = [n for n in scenes if refs[n].get("skin")]
+    if not names:
+        return L
+    L.append("## Skin-grid reference for the stress peak\n")
+    for name in names:
+        sk = refs[name]["skin"]
+        cl_levels = [lv["cells"] for lv in refs[name]["levels"]]
+        L.append(f"{name}: `max_s_theta` and `t_crossover` from SciPy BDF on the skin grid (r_skin = "
+                 f"{sk['r_skin']:.4f}, {'/'.join(str(lv['cells']) for lv in sk['levels'])} cells; "
+                 f"{sum(lv['wall_s'] for lv in sk['levels']):.0f} s); the clustered-grid reference "
+                 f"({'/'.join(map(str, cl_levels))} cells) beside it.\n")
+        L.append("| observable | skin levels | p_obs | skin reference | unc | clustered levels | p_obs | "
+                 "clustered reference | unc | clustered vs skin |")
+        L.append("|---|---|---|---|---|---|---|---|---|---|")
+        for k in ("max_s_theta", "t_crossover"):
+            cv, cu, cp = sk["clustered"][k]
+            r = refs[name]
+            f = lambda x: "-" if x is None else f"{x:.2f}"  # noqa: E731
+            L.append(f"| {k} | {', '.join(f'{lv[k]:.7g}' for lv in sk['levels'])} | {f(r[k + '_order'])} | "
+                     f"{r[k]:.7g} | {r[k + '_unc']:.1e} | "
+                     f"{', '.join(f'{lv[k]:.7g}' for lv in refs[name]['levels'])} | {f(cp)} | {cv:.7g} | "
+                     f"{cu:.1e} | {abs(cv - r[k]) / abs(r[k]):.1e} |")
+        L.append("")
+    return L
+
+
 def check_section(checks):
     L = []
     if not checks:
@@ -749,7 +812,10 @@ def write_report(rows, refs, methods, comp, meta, md_path, png_path, scenes, thr
              + "".join(f"({k}: {', '.join(map(str, v))}) " for k, v in REF_LEVELS.items()) + ", "
              "Richardson-extrapolated (p = 2) where the observed order p_obs is in (1.5, 2.6), else the finest grid; "
              "`unc` is the size of the last correction (|d|/3 if extrapolated, |d| otherwise), a conservative "
-             "bound on the reference's own error. Cached in `docs/bench_reference.json`.\n")
+             "bound on the reference's own error; "
+             + "".join(f"{k}: `max_s_theta` and `t_crossover` on the skin grid ({', '.join(map(str, v))} cells, "
+                       "section *Skin-grid reference* below); " for k, v in REF_SKIN.items())
+             + "cached in `docs/bench_reference.json`.\n")
     L.append("| scene | max_s_theta | unc | p_obs | t_crossover | unc | p_obs | t99 | unc |")
     L.append("|---|---|---|---|---|---|---|---|---|")
     for name in scenes:
@@ -808,6 +874,7 @@ def write_report(rows, refs, methods, comp, meta, md_path, png_path, scenes, thr
             L.append(f"- {mm} on its best fixed grid vs the peer at 1e-3, F_d* 1e3..1e5: " + ", ".join(parts) + ".")
     L.append("")
     L.extend(throughput_section(thr))
+    L.extend(skin_section(refs, scenes))
     L.extend(check_section(checks))
     L.append("## Work-precision table\n")
     L.append("Every run of the ladder; the achieved error is printed next to every timing.\n")
@@ -936,6 +1003,7 @@ def main(argv=None):
                                reps=reps, err=err, steps=r["steps"], rhs_evals=r["rhs_evals"])
                     if mm == "auto":
                         row.update(levels=list(r.get("levels") or []), time_levels=list(r.get("time_levels") or []),
+                                   grid=r.get("grid"),
                                    extrapolated=bool(r.get("extrapolated")),
                                    est=estimates(r), resolved=r.get("resolved"), used=r.get("method"))
                     rows.append(row)

@@ -104,19 +104,20 @@ def _stress(model, y):
 def solve_reference(scene, cells: int = 400, rtol: float = 1e-9, atol: float | None = None,
                     grid: str | None = None, settle: float = 1e-5, t_max: float = 1e6,
                     first_step: float = 1e-14, max_steps: int = 2_000_000, max_wall: float = math.inf,
-                    modes: bool = True, max_restarts: int = 20) -> dict:
+                    modes: bool = True, max_restarts: int = 20, r_skin: float | None = None) -> dict:
     """Integrate one scene with SciPy BDF; returns run_scene's keys (method = "scipy-bdf").
 
     ``scene`` is any object with the attributes of sweep.scene.Scene (mu0, mu, fd_star, beta,
     omega_ratio, alpha, chi, times, grid).  ``atol`` defaults to rtol * 1e-3 (state v = r^3/3 is
-    O(0.01..70)).  ``max_wall`` (s) aborts with status "budget".
+    O(0.01..70)).  ``max_wall`` (s) aborts with status "budget".  ``r_skin``: the skin grid of
+    kernels.grid.skin_faces instead of ``grid``.
     """
     w, al, ch, be = scene.omega_ratio, scene.alpha, scene.chi, scene.beta
     mu, fd = scene.mu, scene.fd_star
     kind = grid or scene.grid
     a0 = a_eq_fn(scene.mu0, w, al, ch)
     aeq = a_eq_fn(mu, w, al, ch)
-    R_f = grid_mod.reference_faces(cells, kind)
+    R_f = grid_mod.reference_faces(cells, kind) if r_skin is None else grid_mod.skin_faces(cells, r_skin)
     dvref, Rc = grid_mod.geometry(R_f)
     y0 = grid_mod.uniform_state(R_f, a0 ** 3)
     n = cells
