@@ -24,15 +24,26 @@ THIRD = 1.0 / 3.0
 
 
 @njit(cache=True, error_model="numpy")
-def cell_states(v, dvref, Rc, w, alpha, chi, beta, J, rc, lnr, m, g, k, st):
-    """Cell J, centre radius, s_r - Pi, s_r - s_t, k and s_t   (eq:J_to_u, eq:sigprime, eq:PiMix_nondim).
+def cell_states(v, dvref, Rc, w, alpha, chi, beta, work):
+    """Cell J, centre radius, s_r - Pi, s_r - s_t, k and s_t into work[0..6]   (eq:J_to_u,
+    eq:sigprime, eq:PiMix_nondim).
 
-    Array passes around the vectorised log/exp of kernels/vecmath (st doubles as their int64
-    scratch until the last pass writes it): ln r_c = ln(1.5 (v_lo + v_hi))/3, r_c = e^(ln r_c),
-    J^beta = e^(beta ln J), ln(1 - 1/J) with the log1p correction.  Returns 0, or 1 if some J is
-    not > 1 (the state is outside the model's domain).
+    work rows: 0 J, 1 r_c, 2 ln r_c, 3 m = s_r - Pi, 4 g = s_r - s_t, 5 k, 6 s_t (7: Q, scratch
+    here).  Array passes around one vectorised log (of 1.5 (v_lo + v_hi), u = 1 - 1/J and J: rows
+    2-4 as one array) and one exp (rows 6-7), kernels/vecmath, with rows not yet needed as their
+    int64 scratch: ln r_c = ln(1.5 (v_lo + v_hi))/3, r_c = e^(ln r_c), J^beta = e^(beta ln J),
+    ln(1 - 1/J) from ln u with the log1p correction.  Returns 0, or 1 if some J is not > 1 (the
+    state is outside the model's domain).
     """
     n = v.shape[0]
+    J = work[0]
+    rc = work[1]
+    lnr = work[2]
+    m = work[3]
+    g = work[4]
+    k = work[5]
+    st = work[6]
+    q = work[7]
     J[0] = v[0] / dvref[0]
     lnr[0] = 1.5 * v[0]
     for i in range(1, n):
@@ -42,39 +53,37 @@ def cell_states(v, dvref, Rc, w, alpha, chi, beta, J, rc, lnr, m, g, k, st):
     for i in range(n):
         Ji = J[i]
         ok = ok & (Ji > 1.0) & (Ji < 1e300)
-        x = 1.0 / Ji
-        g[i] = x             # (g, m, k: scratch until the last pass)
-        m[i] = 1.0 - x
-        k[i] = Ji
+        m[i] = 1.0 - 1.0 / Ji
+        g[i] = Ji
     if not ok:
         return 1
-    ib = st.view(np.int64)
-    vlog(lnr, lnr, ib)
-    vlog(k, k, ib)
-    vlog(m, m, ib)
+    logs = work[2:5].reshape(3 * n)
+    vlog(logs, logs, work[5:8].reshape(3 * n).view(np.int64))   # ln(1.5 (v_lo + v_hi)), ln u, ln J
     for i in range(n):
         lnr[i] = THIRD * lnr[i]
-        rc[i] = lnr[i]
-        k[i] = beta * k[i]
-    vexp(rc, rc, ib)
-    vexp(k, k, ib)
+        st[i] = lnr[i]
+        q[i] = beta * g[i]
+    exps = work[6:8].reshape(2 * n)
+    vexp(exps, exps, work[4:6].reshape(2 * n).view(np.int64))   # r_c, J^beta
     ia = 1.0 / alpha
     iw = 1.0 / w
     for i in range(n):
         Ji = J[i]
-        x = g[i]
+        x = 1.0 / Ji
         u = 1.0 - x
         # ln(1 - x) = log1p(-x) from ln u, u = fl(1 - x): corrected for the rounding of u
         l1p = m[i] - ((u - 1.0) + x) / u if u != 1.0 else -x
         pi = -(x + l1p - x * ia + chi * x * x) * iw              # osmotic_pressure(J)
-        lam_t = rc[i] / Rc[i]
+        r_c = st[i]
+        rc[i] = r_c
+        lam_t = r_c / Rc[i]
         lt2 = lam_t * lam_t
         lam_r = Ji / lt2
         sr = (lam_r * lam_r - 1.0) * x
         stt = (lt2 - 1.0) * x
         m[i] = sr - pi
         g[i] = sr - stt
-        k[i] = u * k[i]                                           # permeability_J(J, beta)
+        k[i] = u * q[i]                                           # permeability_J(J, beta)
         st[i] = stt
     return 0
 
@@ -145,7 +154,7 @@ def rhs_mode(v, dvref, Rc, w, alpha, chi, beta, mu_star, fd_star, mode, work, su
     k = work[5]
     st = work[6]
     Q = work[7]
-    if cell_states(v, dvref, Rc, w, alpha, chi, beta, J, rc, lnr, m, g, k, st) != 0:
+    if cell_states(v, dvref, Rc, w, alpha, chi, beta, work) != 0:
         return 1
     interior_fluxes(v, rc, lnr, m, g, k, Q, dvdt.view(np.int64))  # dvdt: scratch until the end
     a = (3.0 * v[n - 1]) ** THIRD

@@ -30,6 +30,7 @@ S_MAXSTEPS = 2
 S_TMAX = 3        # did not settle before t_max
 S_HMIN = 4        # step size underflow
 S_LINEAR = 5
+S_METHOD = 6      # steppers=None (ROS34PW2 only) with another method: a caller's error
 
 # observable slots in obs
 O_A_FINAL, O_T_FINAL, O_MAX_ST, O_T_MAX, O_R_MAX, O_T_CROSS, O_T50, O_T90, O_T99 = 0, 1, 2, 3, 4, 5, 6, 7, 8
@@ -117,7 +118,7 @@ def _observe(t, v, f, a, capped, event, surf, mu_star, fd_star, work, w, alpha, 
 
 @njit(cache=True, error_model="numpy")
 def _sample(t_from, v_from, f_from, hz, method, mode, dvref, Rc, w, alpha, chi, beta, mu_star, fd_star, tol,
-            work, surf, surf_guess, vec, tmp, obs):
+            work, surf, surf_guess, vec, tmp, obs, steppers):
     """Integrate one step of length hz from a stored accepted state and fold the stress there into
     the running maximum.  Returns the sampled max_r s_t (nan if the step failed) and rhs calls."""
     lo = vec[7]
@@ -131,7 +132,7 @@ def _sample(t_from, v_from, f_from, hz, method, mode, dvref, Rc, w, alpha, chi, 
     if st != 0:
         return math.nan, 1
     st, err, nc = _trial(method, mode, hz, v_from, f_from, lo, di, up, dvref, Rc, w, alpha, chi, beta,
-                         mu_star, fd_star, tol, work, surf, surf_guess, vec, vec[18], vec[19])
+                         mu_star, fd_star, tol, work, surf, surf_guess, vec, vec[18], vec[19], steppers)
     if st != 0 or not (err <= 1.0):
         return math.nan, 1 + nc
     a = surf[3]
@@ -189,7 +190,7 @@ def _settled(v, dvref, a, a0, a_eq, settle):
 
 @njit(cache=True, error_model="numpy")
 def _trial(method, mode, h, v, f0, lo, di, up, dvref, Rc, w, alpha, chi, beta, mu_star, fd_star, tol,
-           work, surf, surf_guess, vec, vnew, fnew):
+           work, surf, surf_guess, vec, vnew, fnew, steppers):
     # (rho, for RKC2, is recomputed from lo/di/up here: the Gershgorin bound, 20 % margin)
     """One trial step of length h in a fixed surface mode; on success fnew = rhs(vnew) and
     work/surf describe vnew.  Returns (status, error norm, rhs calls); error inf on failure."""
@@ -203,7 +204,12 @@ def _trial(method, mode, h, v, f0, lo, di, up, dvref, Rc, w, alpha, chi, beta, m
     c = vec[13]
     d = vec[14]
     surf[2] = surf_guess
-    if method == M_ROS34:
+    if steppers is None:
+        # ROS34PW2 only: with steppers = None (a type, so numba prunes the other branch when it
+        # compiles) the other steppers are not compiled at all, ~7 s of a cold start
+        st = ros34pw2_step(v, f0, h, lo, di, up, dvref, Rc, w, alpha, chi, beta, mu_star, fd_star, mode, work,
+                           surf, mlo, mdi, mup, c, d, k1, k2, vec[20], vec[21], y2, vec[22], vnew, errv)
+    elif method == M_ROS34:
         st = ros34pw2_step(v, f0, h, lo, di, up, dvref, Rc, w, alpha, chi, beta, mu_star, fd_star, mode, work,
                            surf, mlo, mdi, mup, c, d, k1, k2, vec[20], vec[21], y2, vec[22], vnew, errv)
     elif method == M_RKC2:
@@ -237,7 +243,7 @@ def _trial(method, mode, h, v, f0, lo, di, up, dvref, Rc, w, alpha, chi, beta, m
 @njit(cache=True, error_model="numpy")
 def solve_scene(method, v, dvref, Rc, w, alpha, chi, beta, mu_star, fd_star, a0, a_eq,
                 tol, h0, t_max, max_steps, settle, times, a_at, trace, obs, work, vec, surf, tmp,
-                peak_drop=0.0):
+                peak_drop=0.0, steppers=1):
     """Integrate one scene from the state v (overwritten with the final state) until it settles.
 
     The surface is in one of two modes, FREE (mu_star) or CAPPED (outflow a^2 F_d*), each with a
@@ -247,7 +253,11 @@ def solve_scene(method, v, dvref, Rc, w, alpha, chi, beta, mu_star, fd_star, a0,
     work (8, N), vec (NVEC, N), surf (8,), tmp (2,) are scratch.  Returns a status code.
     peak_drop > 0 (drying only): stop as soon as the stress peak and t_crossover are final by the
     rule of _peak_final (obs[O_STOP] = 1); the time-course observables are then incomplete.
+    steppers: any int (default) compiles every stepper and uses ``method``; None compiles the
+    default ROS34PW2 only (a cold start ~7 s shorter) and refuses any other method (S_METHOD).
     """
+    if steppers is None and method != M_ROS34:
+        return S_METHOD
     n = v.shape[0]
     f0 = vec[0]
     vnew = vec[4]
@@ -368,7 +378,7 @@ def solve_scene(method, v, dvref, Rc, w, alpha, chi, beta, mu_star, fd_star, a0,
             if t + h > t_max:
                 h = t_max - t
             st, err, nc = _trial(method, mode, h, v, f0, lo, di, up, dvref, Rc, w, alpha, chi, beta, mu_star,
-                                 fd_star, tol, work, surf, surf_guess, vec, vnew, fnew)
+                                 fd_star, tol, work, surf, surf_guess, vec, vnew, fnew, steppers)
             nrhs += nc
             if st == S_LINEAR or (err <= 1.0) or h < 1e-300 or h < 1e-14 * t:
                 break
@@ -405,7 +415,7 @@ def solve_scene(method, v, dvref, Rc, w, alpha, chi, beta, mu_star, fd_star, a0,
                     break
                 he = (hlo * chi_ - hhi * clo) / (chi_ - clo)
                 st, e2, nc = _trial(method, mode, he, v, f0, lo, di, up, dvref, Rc, w, alpha, chi, beta,
-                                    mu_star, fd_star, tol, work, surf, surf_guess, vec, vbest, fbest)
+                                    mu_star, fd_star, tol, work, surf, surf_guess, vec, vbest, fbest, steppers)
                 nrhs += nc
                 if st != 0 or not (e2 <= 1.0):
                     st = 0  # keep the best bracketing step found so far
@@ -493,10 +503,10 @@ def solve_scene(method, v, dvref, Rc, w, alpha, chi, beta, mu_star, fd_star, a0,
                 stale = True
                 if tv < tB:
                     mz, nc = _sample(tA, vA, fA, tv - tA, method, mode, dvref, Rc, w, alpha, chi, beta,
-                                     mu_star, fd_star, tol, work, surf, surf_guess, vec, tmp, obs)
+                                     mu_star, fd_star, tol, work, surf, surf_guess, vec, tmp, obs, steppers)
                 else:
                     mz, nc = _sample(tB, vB, fB, tv - tB, method, mode, dvref, Rc, w, alpha, chi, beta,
-                                     mu_star, fd_star, tol, work, surf, surf_guess, vec, tmp, obs)
+                                     mu_star, fd_star, tol, work, surf, surf_guess, vec, tmp, obs, steppers)
                 nrhs += nc
                 if not (mz == mz):
                     break

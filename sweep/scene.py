@@ -125,7 +125,8 @@ class Scene:
         return Scene(**kw)
 
 
-STATUS_WORDS = {0: "ok", 1: "domain", 2: "max_steps", 3: "t_max", 4: "step_underflow", 5: "linear_solve"}
+STATUS_WORDS = {0: "ok", 1: "domain", 2: "max_steps", 3: "t_max", 4: "step_underflow", 5: "linear_solve",
+                6: "method"}
 STATUS_MESSAGES = {
     0: "settled at equilibrium",
     1: "a state left the model's domain (J <= 1) and no smaller step helped",
@@ -133,6 +134,7 @@ STATUS_MESSAGES = {
     3: "did not settle before t_max",
     4: "step size underflow",
     5: "singular linear system in the implicit step",
+    6: "the solver was compiled for ROS34PW2 only (steppers=None) and asked for another method",
 }
 
 # Resolution policy (measured: docs/numerics.md "Grid convergence").  With cells=None a scene is
@@ -218,7 +220,7 @@ def solve_on_grid(scene: Scene, cells: int, tol: float, trace_rows: int = 0, pea
     t0 = time.perf_counter()
     status = solve.solve_scene(code, v, dvref, Rc, w, al, ch, scene.beta, scene.mu, scene.fd_star, a0, aeq,
                                tol, h0, T_MAX, MAX_STEPS, SETTLE, times, a_at, trace, obs, work, vec, surf, tmp,
-                               peak_drop)
+                               peak_drop, None if code == solve.M_ROS34 else 1)  # None: the default stepper only
     wall = time.perf_counter() - t0
     a_at_out = np.empty_like(a_at)
     a_at_out[order] = a_at

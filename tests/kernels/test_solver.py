@@ -72,6 +72,30 @@ def test_free_drying_conserves_solid_and_keeps_J_above_one():
     assert abs((3 * v[-1]) ** (1 / 3) - aeq) <= 1e-5 * (a0 - aeq)
 
 
+def _kernel_run(method, steppers, fd_star=1e4, cells=40):
+    R_f = grid.reference_faces(cells, "clustered")
+    dvref, Rc = grid.geometry(R_f)
+    aeq, a0 = a_eq(-5e3, W, ALPHA, CHI), a_eq(0.0, W, ALPHA, CHI)
+    v = grid.uniform_state(R_f, a0**3)
+    obs = np.zeros(solve.NOBS)
+    st = solve.solve_scene(method, v, dvref, Rc, W, ALPHA, CHI, BETA, -5e3, fd_star, a0, aeq, 1e-3,
+                           1e-14, 1e6, 10**6, 1e-5, np.zeros(0), np.zeros(0), np.zeros((0, 7)), obs,
+                           np.zeros((8, cells)), np.zeros((solve.NVEC, cells)), np.zeros(8), np.zeros(2),
+                           0.0, steppers)
+    return st, v, obs
+
+
+def test_default_stepper_only_build_is_the_same_solver():
+    # steppers=None compiles ROS34PW2 alone (the cold start of a default scene); same numbers
+    st1, v1, o1 = _kernel_run(solve.M_ROS34, 1)
+    st0, v0, o0 = _kernel_run(solve.M_ROS34, None)
+    assert st1 == st0 == solve.S_OK
+    np.testing.assert_array_equal(v0, v1)
+    np.testing.assert_array_equal(o0, o1)
+    # ... and refuses another method instead of silently using ROS34PW2
+    assert _kernel_run(solve.M_ROS2, None)[0] == solve.S_METHOD
+
+
 def test_free_drying_maximum_is_at_the_surface_at_t0():
     r = run_scene(Scene(cells=40))
     a0 = r["a0"]

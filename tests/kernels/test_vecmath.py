@@ -70,7 +70,7 @@ def test_cell_states_match_the_scalar_laws():
     v = np.cumsum(J * dvref)
     w, al, ch, be = 1.28e-4, 250.0, 0.4, 1.5
     work = np.zeros((8, n))
-    assert fv.cell_states(v, dvref, Rc, w, al, ch, be, *work[:7]) == 0
+    assert fv.cell_states(v, dvref, Rc, w, al, ch, be, work) == 0
     Jc, rc, lnr, m, g, k, st = work[:7]
     vlo = np.concatenate(([0.0], v[:-1]))
     J_ref = (v - vlo) / dvref
@@ -103,4 +103,4 @@ def test_cell_states_still_reject_states_outside_the_domain():
     J[7] = 0.999
     v = np.cumsum(J * dvref)
     work = np.zeros((8, n))
-    assert fv.cell_states(v, dvref, Rc, 1.28e-4, 250.0, 0.4, 1.5, *work[:7]) == 1
+    assert fv.cell_states(v, dvref, Rc, 1.28e-4, 250.0, 0.4, 1.5, work) == 1
