@@ -520,11 +520,14 @@ SKIN_R_RANGE = (0.02, 0.995)
 
 def skin_radius(scene: Scene, tol: float):
     """(r_skin, pilots): r_skin of the peak ladder's skin grid from two pilot peak runs on
-    SKIN_PILOT_CELLS cells, or None if a pilot did not stop at the peak (the peak ladder then uses
-    scene.grid); pilots: their result dicts (for the cost totals)."""
+    SKIN_PILOT_CELLS cells (fewer at loose rtol), or None if a pilot did not stop at the peak (the
+    peak ladder then uses scene.grid); pilots: their result dicts (for the cost totals)."""
     r_skin, pilots = None, []
+    # SKIN_PILOT_CELLS, or half the first skin grid when that is smaller (loose rtol: 24-cell pilots
+    # place r_skin within 2-4 % of 1 - r_skin of the 48-cell ones, well inside the margin)
+    cells = max(MIN_CELLS, min(SKIN_PILOT_CELLS, 8 * math.ceil(skin_first_grid(scene) / 16.0)))
     for _ in range(2):
-        p = solve_on_grid(scene, SKIN_PILOT_CELLS, tol, peak_drop=PEAK_DROP, times=(), r_skin=r_skin)
+        p = solve_on_grid(scene, cells, tol, peak_drop=PEAK_DROP, times=(), r_skin=r_skin)
         pilots.append(p)
         if p["status_code"] != 0 or p["stopped"] != "peak":
             return None, pilots

@@ -180,3 +180,13 @@ def test_skin_radius_margin_does_not_move_the_result_beyond_rtol(skin_ladder, mo
     other = S._ladder_result(sc, lad, S.TARGETS)
     for k in S.TARGETS:
         assert other[k] == pytest.approx(res[k], rel=sc.rtol)
+
+
+def test_skin_pilots_shrink_with_a_loose_tolerance():
+    # at rtol 1e-2 the first skin grid is ~56 cells: pilots of half that, not 48
+    sc = Scene(fd_star=1e6, rtol=1e-2)
+    n1 = S.skin_first_grid(sc)
+    r_skin, pilots = S.skin_radius(sc, S.resolve(sc)[2])
+    assert all(p["cells"] == max(S.MIN_CELLS, 8 * math.ceil(n1 / 16)) < S.SKIN_PILOT_CELLS for p in pilots)
+    r48, _ = S.skin_radius(Scene(fd_star=1e6), 1e-2)   # 48-cell pilots (default rtol), same time tolerance
+    assert abs((1 - r_skin) / (1 - r48) - 1) < 0.05
