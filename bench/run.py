@@ -615,7 +615,7 @@ def default_section(rows, refs, scenes, checks):
              "1600 cells) with Richardson extrapolation, ROS34PW2 at time tolerance rtol/4 (rtol for Pe >= 10), the "
              "solver's own step budget; for Pe >= 60 the stress peak and t_c come from runs stopped once final, on "
              "the skin grid (`skin` N0/2N0), and the time course from coarse runs to equilibrium (`t:` grids); "
-             "`wall` is everything, the skin grid's two 48-cell pilot runs included. "
+             "`wall` is everything, the skin grid's two pilot runs (48 cells at rtol 1e-3) included. "
              "`est` is the ladder's own error estimate (`<key>_err` / |value|), `bound` says whether it is at least "
              "the true error. `peer @1e-3` is the fastest SciPy-BDF ladder entry whose target error is <= 1e-3; "
              "`peer @same` the fastest one at least as accurate as the default run (error floor 1e-8).\n")
