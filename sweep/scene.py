@@ -139,7 +139,8 @@ STATUS_MESSAGES = {
 
 # Resolution policy (measured: docs/numerics.md "Grid convergence").  With cells=None a scene is
 # solved on a ladder of grids N0, 2 N0, 4 N0, ... and the observables that converge smoothly are
-# Richardson-extrapolated (order 2, the measured asymptotic order) from the two finest grids.
+# Richardson-extrapolated (order 2, the measured asymptotic order) from the two finest grids
+# (the last one may be MAX_CELLS itself, a ratio r in [1.5, 2): _next_cells, /(r**2 - 1)).
 # The ladder stops when the error estimate of every target observable is below rtol, or at
 # MAX_CELLS with resolved = 0 (the values and their error estimates are still reported):
 #   |x_2N - x_N| / 3 of the last pair (the estimated error of the fine grid, an upper bound for
@@ -308,12 +309,19 @@ def cost_hint(scene: Scene) -> float:
     return float(2 * first_grid(scene)) ** 2
 
 
+def _richardson_div(coarse: dict, fine: dict) -> float:
+    """r**2 - 1 for the refinement ratio r = N_fine / N_coarse (3 for the usual doubling)."""
+    r = fine["cells"] / coarse["cells"]
+    return r * r - 1.0
+
+
 def _extrapolate(coarse: dict, fine: dict, key: str):
-    """Richardson value (order 2) of one observable from grids N and 2N; None if missing."""
+    """Richardson value (order 2) of one observable from grids N and r N (r = 2, or less for a
+    last level at MAX_CELLS); None if missing."""
     xc, xf = coarse.get(key), fine.get(key)
     if xc is None or xf is None:
         return None
-    return xf + (xf - xc) / 3.0
+    return xf + (xf - xc) / _richardson_div(coarse, fine)
 
 
 # Quasi-static shortcut (appendix Quasi-static model).  Its error on max_s_theta is linear in F_d*
@@ -445,7 +453,7 @@ def _ladder(scene: Scene, tol: float, cells: int, targets, trace_rows: int = 0, 
     extrap_prev = None
     extrap, errs, done = {}, {}, False
     while True:
-        r = solve_on_grid(scene, cells, tol, trace_rows if cells * 2 > MAX_CELLS else 0, peak_drop=peak_drop,
+        r = solve_on_grid(scene, cells, tol, trace_rows if _next_cells(cells) is None else 0, peak_drop=peak_drop,
                           times=times, r_skin=r_skin)
         levels.append(r)
         if r["status_code"] != 0 or len(levels) < 2:
@@ -461,15 +469,28 @@ def _ladder(scene: Scene, tol: float, cells: int, targets, trace_rows: int = 0, 
             if x is None:
                 errs[k] = None
                 continue
-            errs[k] = abs(fine[k] - coarse[k]) / 3.0
+            errs[k] = abs(fine[k] - coarse[k]) / _richardson_div(coarse, fine)
             if extrap_prev is not None and extrap_prev.get(k) is not None:
                 errs[k] = min(errs[k], abs(x - extrap_prev[k]))
         done = all(errs[k] is None or errs[k] <= scene.rtol * abs(extrap[k]) for k in done_keys)
-        if done or cells * 2 > MAX_CELLS:
+        nxt = _next_cells(cells)
+        if done or nxt is None:
             break
         extrap_prev = extrap
-        cells *= 2
+        cells = nxt
     return dict(levels=levels, extrap=extrap, errs=errs, done=done, cells=cells)
+
+
+LAST_RATIO_MIN = 1.5   # a last level at MAX_CELLS only if it refines by at least this much
+
+
+def _next_cells(cells: int):
+    """The ladder's next grid: 2N, or MAX_CELLS as a last, shorter step when 2N would pass it and
+    MAX_CELLS >= LAST_RATIO_MIN N (Richardson with r = MAX_CELLS/N); None at the end."""
+    if 2 * cells <= MAX_CELLS:
+        return 2 * cells
+    last = (MAX_CELLS // 8) * 8
+    return last if last >= LAST_RATIO_MIN * cells else None
 
 
 def _ladder_result(scene: Scene, lad: dict, targets, done_keys=None) -> dict:

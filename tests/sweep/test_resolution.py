@@ -190,3 +190,19 @@ def test_skin_pilots_shrink_with_a_loose_tolerance():
     assert all(p["cells"] == max(S.MIN_CELLS, 8 * math.ceil(n1 / 16)) < S.SKIN_PILOT_CELLS for p in pilots)
     r48, _ = S.skin_radius(Scene(fd_star=1e6), 1e-2)   # 48-cell pilots (default rtol), same time tolerance
     assert abs((1 - r_skin) / (1 - r48) - 1) < 0.05
+
+
+def test_last_level_uses_the_cell_budget(monkeypatch):
+    # free drying needs 48/96/192 for t99 at rtol 1e-3; with a 160-cell budget the last level is
+    # 160 (ratio 5/3 >= LAST_RATIO_MIN), extrapolated with r**2 - 1 = 16/9 instead of 3
+    ref = run_scene(Scene())
+    assert ref["levels"] == [48, 96, 192]
+    monkeypatch.setattr(S, "MAX_CELLS", 160)
+    sc = Scene()
+    lad = S._ladder(sc, S.resolve(sc)[2], 48, S.TARGETS + S.TIME_REPORTED, done_keys=S.TARGETS + S.TIME_TARGETS)
+    assert [lv["cells"] for lv in lad["levels"]] == [48, 96, 160]
+    c, f = lad["levels"][-2], lad["levels"][-1]
+    assert lad["extrap"]["t99"] == f["t99"] + (f["t99"] - c["t99"]) / (16.0 / 9.0)
+    assert lad["extrap"]["t99"] == pytest.approx(ref["t99"], rel=sc.rtol)
+    assert S._next_cells(160) is None and S._next_cells(110) is None and S._next_cells(100) == 160
+    assert S._next_cells(80) == 160

@@ -18,7 +18,8 @@ from sweep.result import build_dataset, write_atomic
 from sweep.study import load_study
 from sweep.testing import REPO, comparable, dask_processes, open_result, sweep_cmd, wait_for_lines, write_study
 
-SLOW_AXES = "fd_star = [1e5, inf]\nbeta = [1.5, 1.6, 1.7, 1.85]"   # 8 scenes of ~0.1-0.5 s at 96 cells
+SLOW_AXES = "fd_star = [1e5, inf]\nbeta = [1.5, 1.6, 1.7, 1.85]"   # 8 scenes of ~0.05-0.5 s at 800 cells
+SLOW_CELLS = 800   # at 96 cells the scenes (0.02 s each since session 3) finished before a signal arrived
 
 
 def run(argv, capsys=None):
@@ -44,7 +45,7 @@ def small(work):
 @pytest.fixture(scope="module")
 def slow(work):
     """8 slower scenes (one per task) and their uninterrupted in-process result."""
-    study = write_study(work / "slow.toml", axes=SLOW_AXES, batch=1, cells=96, rtol=1e-3)
+    study = write_study(work / "slow.toml", axes=SLOW_AXES, batch=1, cells=SLOW_CELLS, rtol=1e-3)
     out = work / "slow_ref.nc"
     assert cli.main(["run", str(study), "--out", str(out), "--workers", "0", "--quiet"]) == 0
     return study, open_result(out)
