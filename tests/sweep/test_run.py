@@ -19,7 +19,7 @@ from sweep.study import load_study
 from sweep.testing import REPO, comparable, dask_processes, open_result, sweep_cmd, wait_for_lines, write_study
 
 SLOW_AXES = "fd_star = [1e5, inf]\nbeta = [1.5, 1.6, 1.7, 1.85]"   # 8 scenes of ~0.05-0.5 s at 800 cells
-SLOW_CELLS = 800   # at 96 cells the scenes (0.02 s each since session 3) finished before a signal arrived
+SLOW_CELLS = 800   # the study outlasts the signal by seconds (at 96 cells all 8 scenes now take ~0.2 s)
 
 
 def run(argv, capsys=None):
@@ -132,8 +132,11 @@ def test_sigkill_then_resume_equals_uninterrupted(slow, work):
 def test_sigint_stops_cleanly_and_keeps_work(slow, work):
     study, _ = slow
     out = work / "slow_sigint.nc"
+    # the child gets the default SIGINT disposition: under a non-interactive `cmd &` (a CI runner,
+    # nohup) SIGINT is inherited as ignored, and Python then installs no KeyboardInterrupt handler
     p = subprocess.Popen(sweep_cmd("run", study, "--out", out, "--workers", "0"), cwd=REPO,
-                         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+                         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                         preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
     n = wait_for_lines(partial_dir(out) / "results.jsonl", 1, p)
     assert p.poll() is None and n < 8
     p.send_signal(signal.SIGINT)
