@@ -23,6 +23,13 @@ from .vecmath import vexp, vlog
 THIRD = 1.0 / 3.0
 
 
+@njit(cache=True)
+def work_rows(work):
+    """The cell-state rows of a (8, N) work array: J, r_c, ln r_c, m = s_r - Pi, g = s_r - s_t, k,
+    s_t, Q (the layout rhs_mode fills and analytic_jacobian and the observers read)."""
+    return work[0], work[1], work[2], work[3], work[4], work[5], work[6], work[7]
+
+
 @njit(cache=True, error_model="numpy")
 def cell_states(v, dvref, Rc, w, alpha, chi, beta, work):
     """Cell J, centre radius, s_r - Pi, s_r - s_t, k and s_t into work[0..6]   (eq:J_to_u,
@@ -36,14 +43,7 @@ def cell_states(v, dvref, Rc, w, alpha, chi, beta, work):
     state is outside the model's domain).
     """
     n = v.shape[0]
-    J = work[0]
-    rc = work[1]
-    lnr = work[2]
-    m = work[3]
-    g = work[4]
-    k = work[5]
-    st = work[6]
-    q = work[7]
+    J, rc, lnr, m, g, k, st, q = work_rows(work)
     J[0] = v[0] / dvref[0]
     lnr[0] = 1.5 * v[0]
     for i in range(1, n):
@@ -146,14 +146,7 @@ def rhs_mode(v, dvref, Rc, w, alpha, chi, beta, mu_star, fd_star, mode, work, su
     a, scratch...].  work: (8, N) cell-state scratch.  Returns 0, or 1 if some J <= 1.
     """
     n = v.shape[0]
-    J = work[0]
-    rc = work[1]
-    lnr = work[2]
-    m = work[3]
-    g = work[4]
-    k = work[5]
-    st = work[6]
-    Q = work[7]
+    J, rc, lnr, m, g, k, _, Q = work_rows(work)
     if cell_states(v, dvref, Rc, w, alpha, chi, beta, work) != 0:
         return 1
     interior_fluxes(v, rc, lnr, m, g, k, Q, dvdt.view(np.int64))  # dvdt: scratch until the end

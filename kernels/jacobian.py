@@ -6,7 +6,7 @@ import math
 import numpy as np
 from numba import njit
 
-from .fv import AUTO, CAPPED, face_r2, rhs_mode
+from .fv import AUTO, CAPPED, face_r2, rhs_mode, work_rows
 from .laws import osmotic_stiffness, permeability_J, permeability_J_slope, surface_J_slope
 
 
@@ -94,12 +94,7 @@ def analytic_jacobian(v, f0, dvref, Rc, w, alpha, chi, beta, mu_star, fd_star, m
     Returns 0, or 1 if some J is not > 1.
     """
     n = v.shape[0]
-    J = work[0]
-    rc = work[1]
-    lnr = work[2]
-    m = work[3]
-    g = work[4]
-    k = work[5]
+    J, rc, lnr, m, g, k, _, _ = work_rows(work)
     # cell A = i (its derivatives w.r.t. its lower face v[i-1] (L) and upper face v[i] (R))
     JA = J[0]
     if not (JA > 1.0 and JA < 1e300):
