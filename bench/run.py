@@ -17,7 +17,8 @@ Methods: the compiled ones at fixed (cells, rtol) ladders, the SciPy BDF peer, a
 `Scene(..., rtol=R)` (cells=None: grid ladder with Richardson extrapolation) for R in AUTO_RTOLS, whose
 own error estimates are compared with the true error.  Also: fracture-map throughput (in-process on
 one core, and `python -m sweep run studies/fracture_map.toml` on 2 workers), and an extra reference
-level for the scenes in CHECKS (docs/bench_reference_check.json).
+level for the scenes in CHECKS (docs/bench_reference_check.json; none at present: dry_1e6's peak
+reference comes from the skin grid, REF_SKIN).
 """
 from __future__ import annotations
 
