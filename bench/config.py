@@ -1,0 +1,126 @@
+"""What the benchmark measures, against what, and within which budgets.
+
+Plain constants, each with its reason.  ``SCENES`` and the reference settings are part of the
+cache key of docs/bench_reference.json (bench.reference): changing one of them, or its repr,
+recomputes that scene's reference (~15 min for all ten).
+"""
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+DOCS = ROOT / "docs"
+README = ROOT / "README.md"
+REF_PATH = DOCS / "bench_reference.json"
+RUNS_PATH = DOCS / "bench_runs.json"
+INF = math.inf
+
+# name: (Scene keyword arguments, times for a(t)); times ~ (t50/5, t50, t90) of each scene.
+# The repr of the tuple is the cache key's scene part: keep it a plain (dict, tuple).
+SCENES = {
+    "dry_1e1": (dict(fd_star=1e1), (0.05, 0.2, 0.4)),
+    "dry_1e2": (dict(fd_star=1e2), (5e-3, 2e-2, 4e-2)),
+    "dry_1e3": (dict(fd_star=1e3), (5e-4, 2e-3, 4e-3)),
+    "dry_1e4": (dict(fd_star=1e4), (5e-5, 2e-4, 4e-4)),
+    "dry_1e5": (dict(fd_star=1e5), (5e-6, 2e-5, 8e-5)),
+    "dry_1e6": (dict(fd_star=1e6), (2e-6, 1e-5, 6e-5)),
+    "dry_inf": (dict(fd_star=INF), (2e-6, 1e-5, 6e-5)),
+    "swell": (dict(mu0=-5e3, mu=0.0), (4e-4, 2e-3, 1e-2)),
+    "small_swell": (dict(mu0=-5e3, mu=-4.3e3), (1e-6, 6e-6, 4e-5)),
+    "small_dry": (dict(mu0=-4.3e3, mu=-5e3), (1e-6, 6e-6, 3e-5)),
+}
+QUICK_SCENES = ("dry_1e3", "dry_1e4", "small_swell")
+# The issue's speed target (>= 10x the peer, aim 30x) is stated for F_d* 1e3..1e5.
+HEADLINE_SCENES = ("dry_1e3", "dry_1e4", "dry_1e5")
+
+# ----------------------------------------------------------------------------- reference
+REF_SETTINGS = dict(levels=(200, 400, 800), rtol=1e-10, atol_over_rtol=1e-3, grid="clustered", settle=1e-5)
+# Scenes whose three reference levels must be finer (the observed order at 200/400/800 was 1.3-1.7:
+# not yet asymptotic; the default ladder itself goes to 1408 cells there).
+REF_LEVELS = {"dry_1e6": (400, 800, 1600)}
+# Scenes whose max_s_theta and t_crossover come from the skin grid (kernels.grid.skin_faces, r_skin
+# of sweep.scene.skin_radius): on the clustered grid they converge at order ~1.3 up to 3200 cells
+# at F_d* = 1e6 (the last session's check: reference uncertain to ~7e-4), on the skin grid at ~2.
+REF_SKIN = {"dry_1e6": (400, 800, 1600)}
+# --quick without a cached full reference: cheap enough for a few minutes, not a yardstick for 1e-3.
+QUICK_REF_SETTINGS = dict(levels=(100, 200, 400), rtol=1e-9, atol_over_rtol=1e-3, grid="clustered", settle=1e-5)
+# The kernel sources that define the model: their hash is the cache key's code part.
+REF_SOURCES = ("kernels/fv.py", "kernels/laws.py", "kernels/grid.py", "kernels/observe.py", "kernels/reference.py",
+               "kernels/vecmath.py")
+
+# ----------------------------------------------------------------------------- ladders
+CELLS = (50, 100, 200, 400)
+AUTO_RTOLS = (1e-2, 1e-3, 1e-4)
+LADDERS = {  # methods of sweep.scene.METHODS without a ladder here get DEFAULT_LADDER
+    "rosenbrock": [(c, t) for c in CELLS for t in (1e-2, 1e-3, 1e-4, 1e-5)],
+    # RKC2 costs ~N^2 (stages ~ sqrt(rho) ~ N): at 400 cells one run takes 1-50 s (measured: dry_1e1 50 s,
+    # dry_1e6 20 s, dry_inf 19 s at rtol 1e-2) against 0.01-0.5 s for rosenbrock on the same grid with the
+    # same spatial error, and rtol 1e-5 adds 3x more; those entries are dominated and not run.
+    # rtol 1e-4 only shrinks a time error already below the grid error at these cells: dominated, not run.
+    "rkc": [(c, t) for c in (50, 100, 200) for t in (1e-2, 1e-3)],
+    # the DEFAULT Scene(rtol=R): cells=None (grid ladder + Richardson), method auto, solver's own step budget
+    "auto": [(None, t) for t in AUTO_RTOLS],
+    "ros2": [(c, t) for c in CELLS for t in (1e-2, 1e-3, 1e-4)],
+    "explicit": [(c, 1e-3) for c in (25, 50, 100)],
+    "scipy-bdf": [(c, t) for c in CELLS for t in (1e-3, 1e-4, 1e-5, 1e-6)],
+}
+DEFAULT_LADDER = [(c, t) for c in CELLS for t in (1e-2, 1e-3, 1e-4, 1e-5)]
+QUICK_DEFAULT_LADDER = [(c, t) for c in (50, 100) for t in (1e-2, 1e-3, 1e-4)]
+QUICK_LADDERS = {
+    "rosenbrock": [(c, t) for c in (50, 100) for t in (1e-2, 1e-3, 1e-4)],
+    "rkc": [(c, t) for c in (50, 100) for t in (1e-2, 1e-3)],
+    "auto": [(None, t) for t in (1e-2, 1e-3)],
+    "explicit": [(50, 1e-3)],
+    "scipy-bdf": [(c, t) for c in (50, 100) for t in (1e-4, 1e-5)],
+}
+
+# ----------------------------------------------------------------------------- budgets and target
+# Per-run budgets: fixed-grid compiled runs get a step budget (bench.runs.run_budgeted; the default
+# runs keep the solver's own), the SciPy peer a wall-time budget; a run that exhausts it is recorded
+# with status "budget", never timed as a success.  In the 2026-12-14 20:21 run only the explicit
+# baseline exhausted the 60,000 steps (26 of its 30 runs); the most steps any other compiled run took
+# was 14,087 (ros2, dry_inf, 400 cells).
+STEP_BUDGET = 60_000
+PEER_WALL_BUDGET = 30.0
+TARGET = 1e-3  # the accuracy the issue asks for on max_s_theta and t_crossover
+
+# ----------------------------------------------------------------------------- fracture-map throughput
+FM_FD = dict(start=1e2, stop=1e6, per_decade=6)  # the issue's throughput workload
+FM_BETA = (1.5, 1.75, 1.85)
+FM_WORKLOAD = (f"fd_star {FM_FD['start']:.0e}..{FM_FD['stop']:.0e}, {FM_FD['per_decade']} per decade, x beta "
+               "{" + ", ".join(map(str, FM_BETA)) + "}").replace("e+0", "e")  # "fd_star 1e2..1e6, ..."
+FM_WORKERS = 2     # the issue's measure is on two cores
+FM_REPEATS = 3     # two-worker passes (median): one pass is ~1.5 s and varies by ~10 %
+FM_BATCH = 4       # scenes per task, as `python -m sweep run` batches them
+STUDY = ROOT / "studies" / "fracture_map.toml"
+STUDY_TIMEOUT = 900.0  # the 114-scene study took 10-30 s; a hang must not stop the benchmark
+
+# ----------------------------------------------------------------------------- report
+# Display names of the methods of sweep.scene.METHODS in the README headline.
+METHOD_LABELS = {"rosenbrock": "ROS34PW2", "ros2": "ROS2", "rkc": "RKC2 (stabilised explicit)",
+                 "explicit": "the explicit baseline"}
+HISTORY_SHOWN = 3  # earlier runs quoted in the README headline (all are kept in docs/bench_runs.json)
+
+
+def ladder(method: str, quick: bool):
+    """The (cells, rtol) entries run for ``method``."""
+    if quick:
+        return QUICK_LADDERS.get(method, QUICK_DEFAULT_LADDER)
+    return LADDERS.get(method, DEFAULT_LADDER)
+
+
+def make_scene(name: str, **over):
+    """The benchmark scene ``name`` as a sweep.scene.Scene, with keyword overrides."""
+    from sweep.scene import Scene
+
+    kw, times = SCENES[name]
+    return Scene(**kw, times=times, **over)
+
+
+def run_config() -> dict:
+    """The settings a report needs to describe a run (saved with the run, so an old run renders as measured)."""
+    return {"target": TARGET, "step_budget": STEP_BUDGET, "peer_wall_budget_s": PEER_WALL_BUDGET,
+            "ref_levels": {k: list(v) for k, v in REF_LEVELS.items()},
+            "ref_skin": {k: list(v) for k, v in REF_SKIN.items()}, "study_timeout_s": STUDY_TIMEOUT,
+            "fracture_map": FM_WORKLOAD}

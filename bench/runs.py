@@ -1,0 +1,335 @@
+"""The timed runs: the work-precision ladders, compile times and the fracture-map throughput.
+
+Everything here measures and returns plain data (dicts and lists of JSON types); bench.report
+turns that data into documents.  Walls are medians of repeated in-process runs, compile excluded
+(a warm-up call first); compile and cache load are measured apart in fresh subprocesses.
+"""
+from __future__ import annotations
+
+import collections
+import json
+import math
+import os
+import platform
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+from .config import FM_BATCH, FM_BETA, FM_FD, FM_REPEATS, FM_WORKERS, PEER_WALL_BUDGET, ROOT, SCENES, STEP_BUDGET, \
+    STUDY, STUDY_TIMEOUT, ladder, make_scene
+from .report import fmt_e
+
+
+# ----------------------------------------------------------------------------- environment
+def versions() -> dict:
+    import numba
+    import numpy
+    import scipy
+
+    return {"python": platform.python_version(), "numba": numba.__version__, "numpy": numpy.__version__,
+            "scipy": scipy.__version__}
+
+
+def machine() -> dict:
+    cpu = platform.processor() or ""
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                cpu = line.split(":", 1)[1].strip()
+                break
+    except OSError:
+        pass
+    return {"cpu": cpu, "cores": os.cpu_count(), "system": f"{platform.system()} {platform.release()}",
+            "machine": platform.machine()}
+
+
+def available_methods() -> list:
+    """The compiled methods at fixed grids, the SciPy peer, and "auto" (the default settings) last."""
+    from sweep.scene import METHODS
+
+    return [m for m in METHODS if m != "auto"] + ["scipy-bdf", "auto"]
+
+
+# ----------------------------------------------------------------------------- one run
+def run_budgeted(scene, max_steps: int) -> dict:
+    """``run_scene(scene)`` with a budget of ``max_steps`` steps per grid instead of the solver's own.
+
+    The one place where the benchmark changes a solver setting.  sweep.scene still reads its
+    numerics constants as module globals, so the budget is set for this call only and put back;
+    once the resolution layer's frozen policy lands (issue #10) the body is the one line
+        return run_scene(scene, policy=replace(DEFAULT_POLICY, max_steps=max_steps))
+    A run that exhausts it gets status "budget": the benchmark's budget, not the solver's default.
+    """
+    import sweep.scene as scene_mod
+
+    saved = scene_mod.MAX_STEPS
+    scene_mod.MAX_STEPS = max_steps
+    try:
+        r = scene_mod.run_scene(scene)
+    finally:
+        scene_mod.MAX_STEPS = saved
+    if r["status"] == "max_steps":
+        r["status"] = "budget"
+    return r
+
+
+def one_run(method: str, name: str, cells, tol: float) -> dict:
+    if method == "auto":  # the DEFAULT settings: Scene(..., rtol=tol), cells=None, the solver's own budget
+        from sweep.scene import run_scene
+
+        return run_scene(make_scene(name, rtol=tol))
+    if method == "scipy-bdf":
+        from kernels.reference import solve_reference
+
+        return solve_reference(make_scene(name), cells=cells, rtol=tol, atol=tol * 1e-3, max_wall=PEER_WALL_BUDGET)
+    return run_budgeted(make_scene(name, cells=cells, rtol=tol, method=method), STEP_BUDGET)
+
+
+def timed(method: str, name: str, cells, tol: float):
+    """(result, median wall, repeats): 5 repeats under 1 s per run, 3 under 5 s, else 1."""
+    t0 = time.perf_counter()
+    r = one_run(method, name, cells, tol)
+    walls = [time.perf_counter() - t0]
+    if r["status"] in ("ok", "unresolved"):
+        reps = 5 if walls[0] < 1.0 else (3 if walls[0] < 5.0 else 1)
+        for _ in range(reps - 1):
+            t0 = time.perf_counter()
+            one_run(method, name, cells, tol)
+            walls.append(time.perf_counter() - t0)
+    return r, statistics.median(walls), len(walls)
+
+
+def warm_up(methods) -> None:
+    """Compile (or load) every method's kernels on a tiny scene, outside the timing."""
+    for m in methods:
+        if m != "auto":
+            one_run(m, "small_swell", 20, 1e-3)
+
+
+# ----------------------------------------------------------------------------- errors
+def _rel(x, ref):
+    if ref is None:
+        return None if x is None else math.inf  # a crossover where the reference has none
+    if x is None or not math.isfinite(x):
+        return math.inf
+    return abs(x - ref) / abs(ref)
+
+
+def errors(r: dict, ref: dict) -> dict:
+    """Errors of a result against the reference: relative for the scalars, a(t) relative to |a0 - a_eq|;
+    ``target`` = max over max_s_theta and t_crossover (the issue's accuracy), ``all`` = max of the four."""
+    e = {"max_s_theta": _rel(r["max_s_theta"], ref["max_s_theta"]),
+         "t_crossover": _rel(r["t_crossover"], ref["t_crossover"]),
+         "t99": _rel(r["t99"], ref["t99"])}
+    span = abs(ref["a0"] - ref["a_eq"])  # a(t) error relative to the total change of radius
+    ea = 0.0
+    for x, y in zip(r["a_at"], ref["a_at"]):
+        ea = max(ea, math.inf if x is None else abs(x - y) / span)
+    e["a_at"] = ea
+    e["target"] = max(v for k, v in e.items() if k in ("max_s_theta", "t_crossover") and v is not None)
+    e["all"] = max(v for v in e.values() if v is not None)
+    return e
+
+
+def estimates(r: dict) -> dict:
+    """The grid ladder's own error estimates (absolute in the result) as relative errors."""
+    out = {}
+    for k in ("max_s_theta", "t_crossover"):
+        e, x = r.get(k + "_err"), r.get(k)
+        out[k] = None if (e is None or x is None or x == 0.0) else abs(e) / abs(x)
+    return out
+
+
+def work_precision(scenes, methods, refs: dict, quick: bool, log) -> list:
+    """One row per (scene, method, cells, rtol) of the ladders: status, median wall, errors, work."""
+    rows = []
+    for name in scenes:
+        for mm in methods:
+            for cells, tol in ladder(mm, quick):
+                try:
+                    r, wall, reps = timed(mm, name, cells, tol)
+                except Exception as exc:  # a failing run is a result, not the end of the benchmark
+                    log(f"{name} {mm} {cells} {tol:g}: {type(exc).__name__}: {exc}")
+                    r = {k: None for k in ("max_s_theta", "t_crossover", "t99")}
+                    r.update(a_at=[None] * len(SCENES[name][1]), status=f"error: {type(exc).__name__}",
+                             steps=0, rhs_evals=0, levels=[])
+                    wall, reps = math.nan, 0
+                err = errors(r, refs[name])
+                row = dict(scene=name, method=mm, cells=cells, tol=tol, status=r["status"], wall_s=wall,
+                           reps=reps, err=err, steps=r["steps"], rhs_evals=r["rhs_evals"])
+                if mm == "auto":
+                    row.update(levels=list(r.get("levels") or []), time_levels=list(r.get("time_levels") or []),
+                               grid=r.get("grid"), extrapolated=bool(r.get("extrapolated")),
+                               est=estimates(r), resolved=r.get("resolved"), used=r.get("method"))
+                rows.append(row)
+                cl = "-".join(map(str, row.get("levels", []))) if mm == "auto" else f"{cells:4d}"
+                log(f"{name:12s} {mm:11s} {cl:>4s} {tol:7.0e} {r['status']:9s} {1e3 * wall:9.2f} ms (n={reps}) "
+                    f"err max {fmt_e(err['max_s_theta'])} tc {fmt_e(err['t_crossover'])} "
+                    f"t99 {fmt_e(err['t99'])} a {fmt_e(err['a_at'])}"
+                    + (f" est max {fmt_e(row['est']['max_s_theta'])} tc {fmt_e(row['est']['t_crossover'])}"
+                       if mm == "auto" else ""))
+    return rows
+
+
+# ----------------------------------------------------------------------------- compile
+def compile_times(methods) -> dict:
+    """Cold start (empty NUMBA_CACHE_DIR) and warm-cache load, each in a fresh subprocess."""
+    compiled = [m for m in methods if m not in ("scipy-bdf", "auto")]
+    code = (
+        "import time, json; t0 = time.perf_counter()\n"
+        "from sweep.scene import Scene, run_scene\n"
+        "t1 = time.perf_counter(); out = {'import_s': t1 - t0}\n"
+        f"for m in {compiled!r}:\n"
+        "    t = time.perf_counter(); run_scene(Scene(mu0=-5e3, mu=-4.3e3, cells=20, method=m))\n"
+        "    out[m] = time.perf_counter() - t\n"
+        "t = time.perf_counter(); from kernels.reference import solve_reference\n"
+        "solve_reference(Scene(mu0=-5e3, mu=-4.3e3), cells=20, rtol=1e-3); out['scipy-bdf'] = time.perf_counter() - t\n"
+        "out['total_s'] = time.perf_counter() - t0\n"
+        "print(json.dumps(out))\n"
+    )
+    res = {}
+    with tempfile.TemporaryDirectory(prefix="numba_cache_") as d:
+        env = dict(os.environ, NUMBA_CACHE_DIR=d)
+        for label in ("cold", "warm"):
+            t0 = time.perf_counter()
+            p = subprocess.run([sys.executable, "-c", code], cwd=ROOT, env=env, capture_output=True, text=True)
+            wall = time.perf_counter() - t0
+            if p.returncode != 0:
+                res[label] = {"error": p.stderr[-2000:], "process_s": wall}
+            else:
+                res[label] = dict(json.loads(p.stdout.strip().splitlines()[-1]), process_s=wall)
+    return res
+
+
+# ----------------------------------------------------------------------------- fracture-map throughput
+def fracture_map_scenes(quick: bool = False) -> list:
+    """The issue's throughput workload at the DEFAULT settings: fd_star 1e2..1e6, 6 per decade, x beta."""
+    from sweep.scene import Scene
+    from sweep.study import expand_axis
+
+    fds = expand_axis("fd_star", FM_FD)
+    if quick:
+        fds = fds[::6]
+    return [Scene(fd_star=f, beta=b) for f in fds for b in FM_BETA]
+
+
+def _status_word(r: dict) -> str:
+    return r.get("status", "?") + (" unresolved" if r.get("resolved") == 0 else "")
+
+
+def fracture_map_in_process(log, quick: bool = False) -> dict:
+    """The workload in one process, one core, scenes one after the other (sweep.scene.run_batch)."""
+    from sweep.scene import Scene, run_batch, run_scene
+
+    scenes = fracture_map_scenes(quick)
+    run_scene(Scene(mu0=-5e3, mu=-4.3e3, cells=20))  # compile outside the timing
+    per = []
+    t0 = time.perf_counter()
+    for sc in scenes:
+        t1 = time.perf_counter()
+        r = run_batch([sc])[0]
+        per.append(dict(fd_star=sc.fd_star, beta=sc.beta, wall_s=time.perf_counter() - t1, status=_status_word(r),
+                        finest=r["levels"][-1] if r.get("levels") else r.get("method")))
+    wall = time.perf_counter() - t0
+    by_decade = collections.defaultdict(float)
+    for p in per:
+        by_decade[int(math.floor(math.log10(p["fd_star"]) + 1e-9))] += p["wall_s"]
+    out = dict(scenes=len(scenes), wall_s=wall, scenes_per_s=len(scenes) / wall,
+               status=dict(collections.Counter(p["status"] for p in per)),
+               finest=dict(collections.Counter(str(p["finest"]) for p in per)),
+               wall_by_decade={f"1e{k}": v for k, v in sorted(by_decade.items())},
+               slowest=sorted(per, key=lambda p: -p["wall_s"])[:5])
+    log(f"fracture map in-process: {len(scenes)} scenes in {wall:.1f} s = {out['scenes_per_s']:.2f} scenes/s; "
+        f"status {out['status']}; finest grid {out['finest']}")
+    return out
+
+
+def fracture_map_two_workers(log, workers: int = FM_WORKERS, repeats: int = FM_REPEATS) -> dict:
+    """The same workload on a LocalCluster of worker processes (sweep.execute.Dask, run_study,
+    batches of FM_BATCH, longest first), timed from the first submit to the last result with the
+    workers started and warm; median of ``repeats`` passes."""
+    from sweep.execute import Dask, run_study, warm
+
+    scenes = fracture_map_scenes()
+    ex = Dask(workers=workers)
+    try:
+        ex.client.run(warm, scenes[:1])  # load the compile cache in every worker
+        walls, status = [], {}
+        for _ in range(repeats):
+            got = []
+            t0 = time.perf_counter()
+            lost = run_study(scenes, list(range(len(scenes))), FM_BATCH, ex, got.extend)
+            walls.append(time.perf_counter() - t0)
+            status = dict(collections.Counter(_status_word(r) for _, r in got))
+            if lost:
+                status["lost"] = len(lost)
+    finally:
+        ex.close()
+    wall = statistics.median(walls)
+    out = dict(scenes=len(scenes), workers=workers, walls_s=walls, wall_s=wall, scenes_per_s=len(scenes) / wall,
+               status=status)
+    log(f"fracture map on {workers} workers: {len(scenes)} scenes, median {wall:.2f} s of {repeats} = "
+        f"{out['scenes_per_s']:.2f} scenes/s; status {status}")
+    return out
+
+
+def _study_status(path: Path) -> dict:
+    """Status word -> count of a study's NetCDF result."""
+    import numpy as np
+    import xarray as xr
+
+    with xr.open_dataset(path) as ds:
+        if "status" not in ds:
+            return {}
+        st = ds["status"]
+        words = dict(zip((int(v) for v in np.atleast_1d(st.attrs.get("flag_values", []))),
+                         str(st.attrs.get("flag_meanings", "")).split()))
+        return dict(collections.Counter(words.get(int(v), str(int(v))) for v in st.values.ravel()))
+
+
+def fracture_map_study(log, workers: int = FM_WORKERS, study: Path = STUDY) -> dict:
+    """`python -m sweep run studies/fracture_map.toml` on a LocalCluster of 2 workers, timed from outside."""
+    from sweep.study import load_study
+
+    with tempfile.TemporaryDirectory(prefix="bench_study_") as d:
+        out = Path(d) / "fracture_map.nc"
+        cmd = [sys.executable, "-m", "sweep", "run", str(study), "--out", str(out), "--workers", str(workers),
+               "--quiet"]
+        t0 = time.perf_counter()
+        try:
+            p = subprocess.run(cmd, cwd=ROOT, capture_output=True, text=True, timeout=STUDY_TIMEOUT)
+            rc, tail = p.returncode, (p.stdout + p.stderr)[-1500:]
+        except subprocess.TimeoutExpired as exc:
+            rc, tail = "timeout", str(exc)[-500:]
+        wall = time.perf_counter() - t0
+        status = {}
+        if out.exists():
+            try:
+                status = _study_status(out)
+            except Exception as exc:  # the timing stands without the status counts
+                tail += f"\n(reading the result: {type(exc).__name__}: {exc})"
+    total = len(load_study(study).scenes)
+    res = dict(command=f"python -m sweep run {study.relative_to(ROOT)} --workers {workers}", rc=rc, wall_s=wall,
+               scenes=total, scenes_per_s=(total / wall if (total and rc == 0) else None), status=status,
+               tail=tail if rc != 0 else "")
+    log(f"fracture map study on {workers} workers: rc {rc}, {total} scenes in {wall:.1f} s "
+        f"({res['scenes_per_s'] and round(res['scenes_per_s'], 2)} scenes/s); status {status}")
+    return res
+
+
+def throughput(log, quick: bool, study: bool) -> dict:
+    """The fracture-map rates: in one process; on two workers and the study file (full runs only)."""
+    thr = {}
+    try:
+        thr["in_process"] = fracture_map_in_process(log, quick=quick)
+        if not quick:
+            thr["two_workers"] = fracture_map_two_workers(log)
+        if study and not quick:
+            thr["study"] = fracture_map_study(log)
+    except Exception as exc:  # the benchmark's other results stand
+        log(f"throughput: {type(exc).__name__}: {exc}")
+        thr["error"] = f"{type(exc).__name__}: {exc}"
+    return thr

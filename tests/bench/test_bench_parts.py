@@ -1,0 +1,65 @@
+"""The benchmark's parts: the reference cache key, the step budget, partial reports, bad arguments."""
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+import sweep.scene as S
+from bench import reference, report, runs
+from bench.config import DOCS, REF_SETTINGS, RUNS_PATH, SCENES
+from sweep.scene import Scene
+
+ROOT = Path(__file__).resolve().parents[2]
+
+
+def test_cached_reference_is_keyed_by_todays_settings_and_scenes():
+    """Every cached reference has the key bench.reference computes from today's bench.config (with
+    the source hash it was computed with): a settings or scene change recomputes (~15 min), a pure
+    refactoring of the benchmark must not."""
+    entries = reference.read_cache()
+    assert set(entries) == set(SCENES)
+    for name, e in entries.items():
+        assert e["key"] == reference.cache_key(name, REF_SETTINGS, code=e["source_hash"])
+        assert e["scene"] == repr(SCENES[name])
+    assert entries["dry_1e6"]["settings"]["skin_levels"] == [400, 800, 1600]
+
+
+def test_step_budget_applies_to_the_one_call_only():
+    """run_budgeted stops at its budget (status "budget"), gives the same result as run_scene when
+    the budget is ample, and leaves the solver's own budget as it was."""
+    sc = Scene(mu0=-5e3, mu=-4.3e3, cells=24, rtol=1e-2)
+    own = S.MAX_STEPS
+    assert runs.run_budgeted(sc, 3)["status"] == "budget"
+    assert S.MAX_STEPS == own
+    ample, plain = runs.run_budgeted(sc, 60_000), S.run_scene(sc)
+    assert ample["status"] == "ok" and ample["steps"] < 60_000
+    assert ample["max_s_theta"] == plain["max_s_theta"] and ample["t99"] == plain["t99"]
+    assert S.MAX_STEPS == own
+
+
+def test_a_run_without_compile_or_throughput_still_renders():
+    run = report.load_run(RUNS_PATH)
+    run = dict(run, compile={}, throughput={}, history=[])
+    run["headline"] = report.headline(run)
+    md = report.render_report(run, "x.png")
+    assert "not measured in this run (`--no-compile`)" in md and "## Fracture-map throughput" not in md
+    text = report.render_headline(run)
+    assert "Fracture-map" not in text and "Cold start" not in text and "Earlier runs" not in text
+
+
+def test_table_helper():
+    assert report.table(["a", "b"], [["1", "2"]]) == ["| a | b |", "|---|---|", "| 1 | 2 |"]
+
+
+@pytest.mark.parametrize("args, says", [(["--scenes", "dry_1e3", "nope"], "unknown scene 'nope'; allowed: dry_1e1"),
+                                        (["--bogus"], "unrecognized arguments: --bogus; options:")])
+def test_bad_arguments_exit_2_with_one_line_and_write_nothing(args, says):
+    before = {p: p.stat().st_mtime_ns for p in DOCS.iterdir()}
+    p = subprocess.run([sys.executable, "-m", "bench.run", *args], cwd=ROOT, capture_output=True, text=True,
+                       env=dict(os.environ), timeout=60)
+    assert p.returncode == 2
+    assert p.stderr.count("\n") == 1 and p.stderr.startswith("python -m bench.run: error: ") and says in p.stderr
+    assert p.stdout == ""
+    assert {p: p.stat().st_mtime_ns for p in DOCS.iterdir()} == before
