@@ -85,7 +85,8 @@ def compute_reference(name: str, settings: dict, log) -> dict:
         for cells in settings["skin_levels"]:
             t0 = time.perf_counter()
             r = _solve(sc, cells, settings, r_skin=r_skin)
-            log(f"  reference {name:12s} {cells:4d} skin cells (r_skin {r_skin:.4f}): {time.perf_counter() - t0:6.1f} s, "
+            log(f"  reference {name:12s} {cells:4d} skin cells (r_skin {r_skin:.4f}): "
+                f"{time.perf_counter() - t0:6.1f} s, "
                 f"status {r['status']}, max_s_theta {r['max_s_theta']:.7g}, t_c {r['t_crossover']}")
             if r["status"] != "ok":
                 raise RuntimeError(f"skin reference for {name} at {cells} cells failed: {r['message']}")

@@ -61,8 +61,8 @@ def _g2(x):
     return "-" if x is None else f"{x:.2g}"
 
 
-def _x(ratio) -> str:
-    return "-" if ratio is None else f"{ratio:.2g}x"
+def _x(r) -> str:
+    return "-" if r is None else f"{r:.2g}x"
 
 
 def best_at(rows, scene, method, target, key="target"):
@@ -154,7 +154,8 @@ def _how(run):
         f"- Budgets: fixed-grid compiled runs get a step budget of {c['step_budget']} steps "
         "(`bench.runs.run_budgeted`; the default-settings runs keep the solver's own), the SciPy peer a wall budget "
         f"of {c['peer_wall_budget_s']:.0f} s; a run that exhausts it is listed "
-        "with status `budget` (skipped: budget) and the error it had reached; it is never counted as meeting a target.\n"
+        "with status `budget` (skipped: budget) and the error it had reached; it is never counted as meeting a "
+        "target.\n"
         "- **scipy-bdf** is the peer: `kernels.reference.solve_reference`, SciPy's BDF on the same compiled RHS "
         "with the tridiagonal `jac_sparsity`, atol = rtol*1e-3, events on dense output.\n"]
 
@@ -188,7 +189,8 @@ def _compile(run):
             L.append(f"- {label}: failed: `{c['error'][-300:]}`")
             continue
         parts = ", ".join(f"{k} {c[k]:.2f} s" for k in c if k not in ("process_s", "total_s", "import_s"))
-        L.append(f"- {label} ({'empty' if label == 'cold' else 'filled'} NUMBA_CACHE_DIR): import {c['import_s']:.2f} s; "
+        L.append(f"- {label} ({'empty' if label == 'cold' else 'filled'} NUMBA_CACHE_DIR): "
+                 f"import {c['import_s']:.2f} s; "
                  f"first 20-cell scene per method: {parts}; whole process {c['process_s']:.2f} s.")
     return L + [""]
 
@@ -219,11 +221,11 @@ def _default(run):
         peer = best_at(rows, name, "scipy-bdf", target)
         same = best_at(rows, name, "scipy-bdf", max(e["target"] or 0.0, 1e-8)) if ok else None
         ratios[name] = ratio(peer, r) if ok else None
-        body.append([name, _status(r), _grids(r), f"{1e3 * r['wall_s']:.1f}",
-                     fmt_e(e["max_s_theta"]), fmt_e(est.get("max_s_theta")), _bound(est.get("max_s_theta"), e["max_s_theta"]),
-                     fmt_e(e["t_crossover"]), fmt_e(est.get("t_crossover")), _bound(est.get("t_crossover"), e["t_crossover"]),
-                     fmt_e(e["t99"]), fmt_e(e["a_at"]), "yes" if ok else "NO", _peer_cell(peer),
-                     _x(ratio(peer, r)) if ok else "-", _peer_cell(same) if ok else "-", _x(ratio(same, r)) if ok else "-"])
+        estimated = [c for k in ("max_s_theta", "t_crossover")
+                     for c in (fmt_e(e[k]), fmt_e(est.get(k)), _bound(est.get(k), e[k]))]
+        vs = [_x(ratio(peer, r)), _peer_cell(same), _x(ratio(same, r))] if ok else ["-", "-", "-"]
+        body.append([name, _status(r), _grids(r), f"{1e3 * r['wall_s']:.1f}", *estimated, fmt_e(e["t99"]),
+                     fmt_e(e["a_at"]), "yes" if ok else "NO", _peer_cell(peer), *vs])
     L += table(["scene", "status", "grids", "wall ms", "err max_s_theta", "est", "bound", "err t_c", "est", "bound",
                 "err t99", "err a(t)", "target <= 1e-3", "peer @1e-3", "vs peer @1e-3", "peer @same", "vs peer @same"],
                body)
@@ -305,7 +307,8 @@ def _throughput(run):
     L = ["## Fracture-map throughput (default settings)\n"]
     ip = thr.get("in_process")
     if ip:
-        L.append(f"- **In-process, 1 core**: the fracture-map workload ({run['meta']['config']['fracture_map']}: {ip['scenes']} scenes, "
+        L.append(f"- **In-process, 1 core**: the fracture-map workload ({run['meta']['config']['fracture_map']}: "
+                 f"{ip['scenes']} scenes, "
                  f"`Scene(fd_star=..., beta=...)` defaults, rtol 1e-3, "
                  f"`sweep.scene.run_batch`) took {ip['wall_s']:.1f} s: **{ip['scenes_per_s']:.2f} scenes/s** "
                  f"(~{2 * ip['scenes_per_s']:.1f} scenes/s on two cores if it scaled perfectly; issue target >= 20 "
@@ -378,7 +381,8 @@ def _work_precision(run, png_name):
         L.append(f"{len(skipped)} runs did not finish normally (budget or failure): listed above with their status.\n")
     L.append(f"![work-precision]({png_name})\n")
     L.append("The plot shows the largest relative error of the four observables (max_s_theta, t_crossover, t99, "
-             "a(t)); the headline table uses max_s_theta and t_crossover (the issue's target) and, separately, all four.\n")
+             "a(t)); the headline table uses max_s_theta and t_crossover (the issue's target) and, separately, "
+             "all four.\n")
     return L
 
 
@@ -426,8 +430,9 @@ def headline(run: dict) -> dict:
     return out
 
 
-def _fill(text: str) -> str:
-    return textwrap.fill(text, width=100, subsequent_indent="  ", break_long_words=False, break_on_hyphens=False)
+def _fill(text: str, indent: str = "  ") -> str:
+    """One paragraph (or list item: continuation lines indented) wrapped at 100 columns, as the README is."""
+    return textwrap.fill(text, width=100, subsequent_indent=indent, break_long_words=False, break_on_hyphens=False)
 
 
 def _decade(n: str) -> str:
@@ -446,7 +451,8 @@ def _fixed_phrase(label: str, f: dict, first: bool, budget: int) -> str:
                  for n, r in f["vs_peer"].items()]
         return f"{label} reaches 1e-3 " + ", ".join(parts[:-1]) + " and " + parts[-1] + " faster than the peer"
     if not got and f["drying_met"] == 0:
-        return f"{label} reaches 1e-3 on none of the {f['drying']} drying scenes within its step budget ({budget} steps)"
+        return (f"{label} reaches 1e-3 on none of the {f['drying']} drying scenes within its step budget "
+                f"({budget} steps)")
     if not got:
         return (f"{label} reaches 1e-3 at none of F_d* {', '.join(none)} (on {f['drying_met']} of the "
                 f"{f['drying']} drying scenes)")
@@ -455,11 +461,11 @@ def _fixed_phrase(label: str, f: dict, first: bool, budget: int) -> str:
     return s + (f" (no run within 1e-3 at {', '.join(none)})" if none else "")
 
 
-def render_headline(runs: dict) -> str:
+def render_headline(run: dict) -> str:
     """The README's Speed headline block (markers included) from the saved runs file."""
-    h = runs["headline"]
+    h = run["headline"]
     L = [_fill(f"Headline of the last full run ({h['date']}, commit {h['commit']}; every number below is "
-               "from that run):"), ""]
+               "from that run):", indent=""), ""]
     d = h.get("default")
     if d:
         ratios = [_x(r) for r in d["vs_peer"].values()]
@@ -475,7 +481,8 @@ def render_headline(runs: dict) -> str:
             + ", ".join(_decade(n) for n in d["vs_peer"]) + "."))
     fx = h.get("fixed") or {}
     if fx:
-        phrases = [_fixed_phrase(METHOD_LABELS.get(m, m), f, i == 0, h["step_budget"]) for i, (m, f) in enumerate(fx.items())]
+        phrases = [_fixed_phrase(METHOD_LABELS.get(m, m), f, i == 0, h["step_budget"])
+                   for i, (m, f) in enumerate(fx.items())]
         L.append(_fill(f"- On its best fixed grid {'; '.join(phrases)}."))
     fm = h.get("fracture_map")
     if fm:
@@ -498,7 +505,7 @@ def render_headline(runs: dict) -> str:
                        + ("; then " + ", ".join(f"{METHOD_LABELS.get(m, m)} {_s(t)}" for m, t in rest) + " more"
                           if rest else "")
                        + f"; a later process loads the cache and runs them all in {_s(c['warm_process_s'])}."))
-    hist = list(reversed(runs.get("history") or []))[:HISTORY_SHOWN]
+    hist = list(reversed(run.get("history") or []))[:HISTORY_SHOWN]
     if hist:
         items = []
         for e in hist:
