@@ -12,7 +12,8 @@ bench.report, rendered from the saved data of the run.
 A full run writes docs/bench_runs.json (the run's data, with the headline of every earlier full
 run in ``history``), docs/benchmarks.md, docs/work_precision.png and the README's Speed headline.
 A full run restricted by --scenes or a --no-* option writes the same files with the suffix
-``_partial`` and leaves the README alone.  Exit status: 0 done; 2 bad arguments (nothing run,
+``_partial`` and leaves the README alone.  Exit status: 0 done (a run that fails or exhausts its
+budget is a result, listed with its status, so 3 is not used); 2 bad arguments (nothing run,
 nothing written); 130 interrupted; 1 an unexpected internal error.
 """
 from __future__ import annotations
