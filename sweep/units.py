@@ -1,20 +1,20 @@
 """Lab units: quantities typed with units -> the paper's dimensionless scene, and back.
 
-The model is dimensionless (Bertrand et al. 2016, Sec. III, eq:tau): lengths in units of the dry
+The model is dimensionless (Bertrand et al. 2016, Sec. II.C, eq:tau): lengths in units of the dry
 radius a_d, times in units of tau = eta a_d**2 Omega_p / (k0 kB T), stresses and chemical
 potentials in units of kB T / Omega_p, drying rates in units of a_d / tau, with
 Omega_p = Omega_f / omega_ratio.  This module turns lab quantities ("0.76 mm", "0.284 mm/h",
 "40 %", "295 K", "100 kPa") into those numbers and dimensionless results into lab values.
 
-Why pint (not unyt or astropy.units): it is the field's default units library (xarray's pint-xarray,
-MetPy), small and pure Python, parses strings such as "0.284 mm/h" itself and raises
-DimensionalityError for a wrong dimension, which we turn into one line naming the option.
+Why pint, not unyt or astropy.units: the field's default (pint-xarray, MetPy), small and pure Python;
+it parses "0.284 mm/h" itself and raises DimensionalityError, which becomes one line naming the option.
 
 Rules for values (one for every entry point: CLI, study TOML, Python):
 - A string must carry its unit ("0.76 mm", "0.76mm"): a bare number in a string is refused for a
   dimensional quantity, because "0.76" could be m or mm; only a fraction (RH) may be bare ("0.4").
 - A Python/TOML number for a dimensional quantity is in SI (what [scales] has always held).
 - Values must be finite and > 0 (a temperature in degC is converted to K first).
+- (The dimensionless API, sweep.critical, reads a plain number as dimensionless, like the Scene.)
 Errors are ``UnitsError`` (a ValueError): one line naming the option, what was given and what
 is allowed.
 """
@@ -29,7 +29,7 @@ import pint
 UREG = pint.UnitRegistry()   # the one registry: quantities from two registries cannot be combined
 Q_ = UREG.Quantity
 
-PAPER_SOURCE = ("Bertrand et al., Phys. Rev. Applied 6, 064010 (2016), Sec. III: Omega_f = 2.99e-29 m^3, "
+PAPER_SOURCE = ("Bertrand et al., Phys. Rev. Applied 6, 064010 (2016), Sec. III.B: Omega_f = 2.99e-29 m^3, "
                 "eta = 1e-3 Pa s, kB = 1.38e-23 J/K, T = 295 K, k0 = 8.0e-20 m^2 (fitted to swelling)")
 
 
@@ -142,7 +142,7 @@ def relative_humidity(value, option: str) -> float:
 
 
 def mu_from_rh(rh: float, omega_ratio: float) -> float:
-    """mu* = (Omega_p/Omega_f) ln RH = ln(RH) / omega_ratio   (paper Sec. IV.A, after eq. 29)."""
+    """mu* = (Omega_p/Omega_f) ln RH = ln(RH) / omega_ratio   (paper Sec. III.A)."""
     from kernels.laws import mu_from_rh as _mu
 
     return float(_mu(rh, omega_ratio))
@@ -165,7 +165,7 @@ def a_d_from_swollen(a_swollen_m: float, omega_ratio: float, alpha: float, chi: 
 
 @dataclass(frozen=True)
 class Scales:
-    """Lab scales of the model, in SI.  Defaults: the paper's Sec. III values (``source``).
+    """Lab scales of the model, in SI.  Defaults: the paper's Sec. III.B values (``source``).
 
     a_d is the dry radius; None means unknown (stresses convert, times, lengths and rates do not).
     The scales that depend on the material take omega_ratio = Omega_f/Omega_p as an argument,

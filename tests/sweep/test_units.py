@@ -12,7 +12,7 @@ from sweep.testing import REPO
 from sweep.units import (Q_, Scales, UnitsError, a_d_from_swollen, dimensional_twins, mu_from_rh, quantity,
                          relative_humidity, rh_from_mu, scales_from_mapping)
 
-W_BEADS = 1.09e-4      # Omega_f/Omega_p fitted to the paper's beads (Sec. IV.B)
+W_BEADS = 1.09e-4      # Omega_f/Omega_p fitted to the paper's beads (Sec. III.B)
 A_D = "0.76 mm"        # the bead of the paper's Fig. 1
 
 
@@ -30,7 +30,7 @@ def test_tau_of_the_paper_bead():
 
 
 def test_drying_rate_of_the_paper_bead_is_fd_star_50():
-    """0.284 mm/h on that bead is F_d* ~ 50.5 (the paper quotes 50.8 for it, Fig. 6)."""
+    """0.284 mm/h on that bead is F_d* ~ 50.5 (the paper quotes 50.8 for it, Fig. 5)."""
     s = Scales(a_d=A_D)
     fd = s.fd_star("0.284 mm/h", W_BEADS)
     assert fd == pytest.approx(50.5, rel=2e-3)
@@ -43,7 +43,7 @@ def test_drying_rate_of_the_paper_bead_is_fd_star_50():
 
 
 def test_relative_humidity_gives_the_paper_initial_state():
-    """mu* = (Omega_p/Omega_f) ln RH (paper Sec. IV.A).  The paper starts its beads at RH ~ 0.6 and
+    """mu* = (Omega_p/Omega_f) ln RH (paper Sec. III.A).  The paper starts its beads at RH ~ 0.6 and
     its model at mu*_0 = -5e3: at the beads' w that is RH = 0.58 (0.53 at the figures' w = 1.28e-4),
     and RH = 0.6 is mu* = -4.69e3.  The dry size at RH 0.6 does not depend on w (appendix
     "Equilibrium size in air") and is within 2 % of the paper's a0 = 1.067."""
