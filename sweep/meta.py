@@ -1,24 +1,33 @@
 """Metadata of every output variable and coordinate, declared once.
 
-Each entry gives CF ``units`` ("1" for dimensionless), a ``long_name``, the paper's equation
-label (Bertrand et al. 2016, labels as in its LaTeX source) and the kind of dimensional twin
-(``stress`` -> ``<name>_pa`` in Pa, ``time`` -> ``<name>_s`` in s, ``length`` -> ``<name>_m`` in m)
-written when a study gives dimensional scales.  ``sweep.result`` and ``sweep.plot`` read
-nothing about a variable from anywhere else.
+Each entry gives CF ``units`` ("1" for dimensionless numbers; none for strings), a ``long_name``
+that says what the quantity is (never its units: a dimensionless value's scale is added as
+", scaled by <scale>", and its dimensional twin drops it), the paper's equation label (Bertrand
+et al. 2016, labels as in its LaTeX source; physical quantities only, not bookkeeping or
+numerics), an optional ``comment`` (fill values, caveats), ``flags`` for flag variables (CF
+``flag_values``/``flag_meanings``) and the kind of dimensional twin (``stress`` -> ``<name>_pa``
+in Pa, ``time`` -> ``<name>_s`` in s, ``length`` -> ``<name>_m`` in m, ``flux`` -> ``<name>_m_s``
+in m s-1) written when a study gives dimensional scales.  ``sweep.result`` and ``sweep.plot``
+read nothing about a variable from anywhere else.
 """
 from __future__ import annotations
 
 import math
 from dataclasses import dataclass
 
+import numpy as np
+
 
 @dataclass(frozen=True)
 class Var:
-    units: str
-    long_name: str
-    equation: str
-    twin: str | None = None      # "stress" | "time" | "length" | None
-    dtype: str = "f8"            # "f8" | "i8" | "str"
+    units: str                   # CF units of the stored values ("1": dimensionless); ignored for strings
+    long_name: str               # what it is: no units, no scale (see attrs_of)
+    equation: str = ""           # paper label(s); "" for bookkeeping and numerics
+    twin: str | None = None      # "stress" | "time" | "length" | "flux" | None
+    dtype: str = "f8"            # "f8" | "i8" | "bool" | "str"
+    scale: str = ""              # the scale of a dimensionless value without a twin (twins: from TWIN_SCALE)
+    comment: str = ""
+    flags: tuple = ()            # ((value, meaning), ...) of a flag variable
 
 
 PAPER = (
@@ -30,86 +39,106 @@ GONG = (
     "extremely high mechanical strength, Adv. Mater. 15, 1155 (2003), doi:10.1002/adma.200304907"
 )
 
+STRESS_SCALE = "the stress scale kB T/Omega_p"
+# Free drying (F_d* = inf in a study) along an fd_star axis: a finite stand-in coordinate value
+# (plain xarray plotting and CF tools refuse an infinite coordinate) flagged by `free_drying`.
+FREE_DRYING_COMMENT = (
+    "free drying (F_d* = inf in the study) is flagged by the coordinate free_drying; along an fd_star "
+    "axis its fd_star value is a finite stand-in, the global attribute free_drying_fd_star (no F_d*: "
+    "select with ds.isel(fd_star=ds.free_drying)); a fixed fd_star keeps the value inf")
+
 # Scene parameters (coordinates when swept, scalar coordinates when fixed).
 PARAMETERS: dict[str, Var] = {
-    "mu0": Var("1", "initial ambient chemical potential mu*_0 (stress scale kB T/Omega_p)", "eq:mustar"),
-    "mu": Var("1", "ambient chemical potential mu* from t = 0+ (stress scale kB T/Omega_p)", "eq:mustar"),
-    "fd_star": Var("1", "evaporation limit on the drying flux F_d* (inf = free drying)",
-                   "app:drying_constrained"),
+    "mu0": Var("1", "initial ambient chemical potential mu*_0", "eq:mustar", scale=STRESS_SCALE),
+    "mu": Var("1", "ambient chemical potential mu* from t = 0+", "eq:mustar", scale=STRESS_SCALE),
+    "fd_star": Var("1", "evaporation limit F_d* on the drying flux", "app:drying_constrained",
+                   scale="a_d/tau", comment=FREE_DRYING_COMMENT),
     "beta": Var("1", "permeability exponent beta in k = phi/(1-phi)**beta", "eq:permeability"),
     "omega_ratio": Var("1", "molecular volume ratio Omega_f/Omega_p", "eq:PiMix_nondim"),
     "alpha": Var("1", "Flory-Huggins polymer size parameter alpha", "eq:PiMix_nondim"),
     "chi": Var("1", "Flory-Huggins interaction parameter chi", "eq:PiMix_nondim"),
-    "rtol": Var("1", "requested relative accuracy of max_s_theta and t_crossover", "app:Numerics"),
-    "cells": Var("1", "number of grid cells requested", "app:Numerics", dtype="i8"),
-    "method": Var("1", "time integration method requested", "app:Numerics", dtype="str"),
-    "grid": Var("1", "grid type requested", "app:Numerics", dtype="str"),
+    "rtol": Var("1", "requested relative accuracy of max_s_theta, t_crossover and t99"),
+    "cells": Var("1", "number of grid cells requested", dtype="i8",
+                 comment="absent or -1: chosen by the grid ladder from rtol"),
+    "method": Var("", "time integration method requested", dtype="str"),
+    "grid": Var("", "grid type requested", dtype="str"),
 }
 
 # Observables of run_scene, under their dataset names.
 OBSERVABLES: dict[str, Var] = {
-    "a0": Var("1", "initial radius a(0)/a_d", "Eqs. 29 (equilibrium with mu*_0)", twin="length"),
-    "a_eq": Var("1", "equilibrium radius a_eq/a_d for mu*", "Eqs. 29 (equilibrium with mu*)", twin="length"),
-    "a_final": Var("1", "radius a/a_d at the end of the run", "eq:J_to_u", twin="length"),
-    "t_final": Var("1", "end time of the run (units of tau)", "eq:tau", twin="time"),
+    "a0": Var("1", "initial radius a(0)", "Eqs. 29 (equilibrium with mu*_0)", twin="length"),
+    "a_eq": Var("1", "equilibrium radius a_eq for mu*", "Eqs. 29 (equilibrium with mu*)", twin="length"),
+    "a_final": Var("1", "radius a at the end of the run", "eq:J_to_u", twin="length"),
+    "t_final": Var("1", "end time of the run", "eq:tau", twin="time"),
     "max_s_theta": Var("1", "overall maximum over r and t of the azimuthal effective stress s_theta",
                        "eq:sigprime; ss:fracture", twin="stress"),
-    "t_max_s_theta": Var("1", "time of the overall maximum of s_theta (units of tau)",
-                         "eq:sigprime; ss:fracture", twin="time"),
-    "r_max_s_theta": Var("1", "radius r/a_d where the overall maximum of s_theta occurs",
-                         "eq:sigprime; ss:fracture", twin="length"),
-    "t_crossover": Var("1", "crossover time t_c at which drying stops being evaporation-limited "
-                       "(NaN: never limited; units of tau)", "app:drying_constrained", twin="time"),
-    "t50": Var("1", "time to complete 50% of the radius change a0 -> a_eq (units of tau)", "eq:tau", twin="time"),
-    "t90": Var("1", "time to complete 90% of the radius change a0 -> a_eq (units of tau)", "eq:tau", twin="time"),
-    "t99": Var("1", "time to complete 99% of the radius change a0 -> a_eq (units of tau)", "eq:tau", twin="time"),
-    "a_at": Var("1", "radius a/a_d at the requested times", "eq:J_to_u", twin="length"),
-    "max_at_surface": Var("1", "1 if the overall maximum of s_theta is at the surface r = a, else 0",
-                          "eq:sigprime; ss:fracture", dtype="i8"),
-    "fd_initial": Var("1", "drying flux F_d = -da/dt at the first step (units of a_d/tau; grid-dependent "
-                      "for free drying, where F_d ~ t**-0.5)", "app:drying_constrained", twin="flux"),
-    "fd_max": Var("1", "maximum drying flux F_d over the run (units of a_d/tau)", "app:drying_constrained",
-                  twin="flux"),
-    "max_s_theta_err": Var("1", "error estimate of max_s_theta from the grid ladder (Richardson; NaN on a "
-                           "single requested grid)", "eq:sigprime; docs/numerics.md", twin="stress"),
-    "t_crossover_err": Var("1", "error estimate of t_crossover from the grid ladder (units of tau)",
-                           "app:drying_constrained; docs/numerics.md", twin="time"),
-    "t99_err": Var("1", "error estimate of t99 from the grid ladder (Richardson; the time-course ladder "
-                   "for fast drying; units of tau)", "eq:tau; docs/numerics.md", twin="time"),
-    "resolved": Var("1", "1: the grid ladder met rtol; 0: it stopped at its finest grid above rtol "
-                    "(see the *_err estimates); -1: single requested grid, no estimate", "docs/numerics.md",
-                    dtype="i8"),
-    "t_crossover_last": Var("1", "last release of the evaporation limit (equals t_crossover unless it re-engaged; "
-                            "units of tau)", "app:drying_constrained", twin="time"),
+    "t_max_s_theta": Var("1", "time of the overall maximum of s_theta", "eq:sigprime; ss:fracture", twin="time"),
+    "r_max_s_theta": Var("1", "radius r where the overall maximum of s_theta occurs", "eq:sigprime; ss:fracture",
+                         twin="length"),
+    "t_crossover": Var("1", "crossover time t_c at which drying stops being evaporation-limited",
+                       "app:drying_constrained", twin="time", comment="NaN: never evaporation-limited"),
+    "t50": Var("1", "time to complete 50% of the radius change a0 -> a_eq", "eq:tau", twin="time"),
+    "t90": Var("1", "time to complete 90% of the radius change a0 -> a_eq", "eq:tau", twin="time"),
+    "t99": Var("1", "time to complete 99% of the radius change a0 -> a_eq", "eq:tau", twin="time"),
+    "a_at": Var("1", "radius a at the requested times", "eq:J_to_u", twin="length"),
+    "max_at_surface": Var("1", "whether the overall maximum of s_theta is at the surface r = a",
+                          "eq:sigprime; ss:fracture", dtype="i8", flags=((0, "interior"), (1, "surface"))),
+    "fd_initial": Var("1", "drying flux F_d = -da/dt at the first step", "app:drying_constrained", twin="flux",
+                      comment="grid-dependent for free drying, where F_d ~ t**-0.5"),
+    "fd_max": Var("1", "maximum drying flux F_d over the run", "app:drying_constrained", twin="flux"),
+    "max_s_theta_err": Var("1", "error estimate of max_s_theta", twin="stress",
+                           comment="Richardson, from the grid ladder (docs/numerics.md); NaN without a ladder "
+                                   "(cells given, grid = paper)"),
+    "t_crossover_err": Var("1", "error estimate of t_crossover", twin="time",
+                           comment="Richardson, from the grid ladder (docs/numerics.md); NaN without a ladder"),
+    "t99_err": Var("1", "error estimate of t99", twin="time",
+                   comment="Richardson, from the grid ladder (the time-course ladder for fast drying; "
+                           "docs/numerics.md); NaN without a ladder"),
+    "resolved": Var("1", "whether the result meets the requested rtol", dtype="i8",
+                    flags=((-1, "no_error_estimate"), (0, "above_rtol_at_finest_grid"), (1, "met_rtol")),
+                    comment="-1: one grid as asked (cells given, grid = paper) or a failed scene; 0: the grid "
+                            "ladder stopped at its finest grid above rtol (values and *_err still given); "
+                            "the variable warnings says why per scene (docs/numerics.md)"),
+    "t_crossover_last": Var("1", "last release of the evaporation limit", "app:drying_constrained", twin="time",
+                            comment="equals t_crossover unless the limit re-engaged"),
     "recaps": Var("1", "re-engagements of the evaporation limit after its first release", "app:drying_constrained",
                   dtype="i8"),
-    "min_J": Var("1", "smallest cell Jacobian J over every accepted state (> 1 by construction)", "eq:J_to_phi"),
+    "min_J": Var("1", "smallest cell Jacobian J over every accepted state", "eq:J_to_phi",
+                 comment="> 1 by construction"),
 }
 
 # Bookkeeping, always written.  run_scene key -> dataset name where they differ.
 BOOKKEEPING: dict[str, Var] = {
-    "status": Var("1", "scene status code (0 = ok; see flag_values/flag_meanings)", "", dtype="i8"),
-    "message": Var("1", "scene status message (empty when ok)", "", dtype="str"),
-    "wall_s": Var("s", "wall-clock time spent on the scene", ""),
-    "steps": Var("1", "accepted time steps", "app:Numerics", dtype="i8"),
-    "rhs_evals": Var("1", "right-hand-side evaluations", "app:Numerics", dtype="i8"),
-    "rejected": Var("1", "rejected time steps", "app:Numerics", dtype="i8"),
-    "grid_used": Var("1", "grid type used", "app:Numerics", dtype="str"),
-    "cells_used": Var("1", "number of grid cells used", "app:Numerics", dtype="i8"),
-    "method_used": Var("1", "time integration method used", "app:Numerics", dtype="str"),
+    "status": Var("1", "scene status code", dtype="i8", comment="0 = ok; see flag_values/flag_meanings"),
+    "message": Var("", "status message of the scene", dtype="str",
+                   comment="how the run ended, for every scene (ok ones too)"),
+    "warnings": Var("", "accuracy warnings of the scene", dtype="str",
+                    comment="'; '-separated; empty exactly when resolved = 1"),
+    "wall_s": Var("s", "wall-clock time spent on the scene"),
+    "steps": Var("1", "accepted time steps", dtype="i8"),
+    "rhs_evals": Var("1", "right-hand-side evaluations", dtype="i8"),
+    "rejected": Var("1", "rejected time steps", dtype="i8"),
+    "grid_used": Var("", "grid type used", dtype="str"),
+    "cells_used": Var("1", "number of grid cells used", dtype="i8"),
+    "method_used": Var("", "time integration method used", dtype="str"),
 }
 RENAMED = {"status_code": "status", "cells": "cells_used", "method": "method_used", "grid": "grid_used"}
 IGNORED_KEYS = ("status",)  # run_scene's status word: kept in flag_meanings of `status`
 
 # Derived variables written with dimensional scales.
 SCALES: dict[str, Var] = {
-    "stress_scale": Var("Pa", "stress scale kB T/Omega_p = kB T omega_ratio/Omega_f", "eq:sigprime"),
-    "tau": Var("s", "poroelastic time scale tau = eta a_d**2 Omega_p/(k0 kB T)", "eq:tau"),
+    "stress_scale": Var("Pa", "stress scale kB T/Omega_p", "eq:sigprime", comment="= kB T omega_ratio/Omega_f"),
+    "tau": Var("s", "poroelastic time scale tau", "eq:tau", comment="= eta a_d**2 Omega_p/(k0 kB T)"),
 }
 TWIN = {"stress": ("_pa", "Pa"), "time": ("_s", "s"), "length": ("_m", "m"), "flux": ("_m_s", "m s-1")}
+TWIN_SCALE = {"stress": STRESS_SCALE, "time": "the poroelastic time tau", "length": "the dry radius a_d",
+              "flux": "a_d/tau"}
+TWIN_EQUATION = {"time": "eq:tau", "stress": "eq:sigprime", "length": "", "flux": "eq:tau"}
 
 COORDS: dict[str, Var] = {
-    "time": Var("1", "requested output time (units of tau)", "eq:tau"),
+    "time": Var("1", "requested output time", "eq:tau", scale=TWIN_SCALE["time"]),
+    "free_drying": Var("1", "free drying (no evaporation limit, F_d* = inf)", "app:freedrying", dtype="bool",
+                       flags=((0, "evaporation_limited"), (1, "free_drying"))),
 }
 
 # Status codes the sweep layer itself assigns (run_scene's own codes are >= 0).
@@ -124,25 +153,42 @@ QUASI_STATIC_MAX = 2.0 / (3.0 * math.sqrt(3.0))   # app:QSmodel: max of (a**2-1)
 BOLTZMANN = 1.380649e-23   # J/K, exact (SI 2019); studies may override kB (the paper uses 1.38e-23)
 
 
+def _cf(v: Var, units: str, long_name: str, equation: str) -> dict:
+    out = {} if v.dtype == "str" else {"units": units}
+    out["long_name"] = long_name
+    if equation:
+        out["paper_equation"] = equation
+    if v.comment:
+        out["comment"] = v.comment
+    if v.flags:
+        # CF: flag_values of the variable's own type (a bool is stored as int8)
+        out["flag_values"] = np.array([value for value, _ in v.flags], dtype="i1" if v.dtype == "bool" else "i8")
+        out["flag_meanings"] = " ".join(word for _, word in v.flags)
+    return out
+
+
+def twin_base(name: str):
+    """(base observable, twin kind) of a dimensional twin name such as ``t99_s``, else (None, None)."""
+    for kind, (suffix, _) in TWIN.items():
+        base = name[: -len(suffix)]
+        if name.endswith(suffix) and base in OBSERVABLES and OBSERVABLES[base].twin == kind:
+            return base, kind
+    return None, None
+
+
 def attrs_of(name: str) -> dict:
     """CF attributes of a variable or coordinate, including dimensional twins (``*_pa``, ``*_s``, ``*_m``)."""
     for table in (PARAMETERS, OBSERVABLES, BOOKKEEPING, SCALES, COORDS):
         if name in table:
             v = table[name]
-            break
-    else:
-        for kind, (suffix, units) in TWIN.items():
-            base = name[: -len(suffix)]
-            if name.endswith(suffix) and base in OBSERVABLES and OBSERVABLES[base].twin == kind:
-                v = OBSERVABLES[base]
-                ln = v.long_name.replace(" (units of tau)", "").replace(" (units of a_d/tau)", "")
-                out = {"units": units, "long_name": f"{ln} [{units}]"}
-                scale = {"time": "eq:tau", "stress": "eq:sigprime", "length": "", "flux": "eq:tau"}[kind]
-                eq = v.equation if (not scale or scale in v.equation) else f"{v.equation}; {scale}"
-                out["paper_equation"] = eq
-                return out
+            scale = TWIN_SCALE[v.twin] if v.twin else v.scale
+            return _cf(v, v.units, v.long_name + (f", scaled by {scale}" if scale else ""), v.equation)
+    base, kind = twin_base(name)
+    if base is None:
         raise KeyError(f"no metadata declared for variable {name!r} (add it to sweep/meta.py)")
-    out = {"units": v.units, "long_name": v.long_name}
-    if v.equation:
-        out["paper_equation"] = v.equation
-    return out
+    v = OBSERVABLES[base]
+    scale_eq = TWIN_EQUATION[kind]
+    eq = v.equation
+    if eq and scale_eq and scale_eq not in eq:
+        eq = f"{eq}; {scale_eq}"
+    return _cf(v, TWIN[kind][1], v.long_name, eq)

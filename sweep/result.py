@@ -2,11 +2,18 @@
 
 Dimensions are the study's axes, in file order.  Fixed numeric scene parameters become scalar
 coordinates.  Units, long names and equation labels come from ``sweep.meta`` only.
+
+Free drying (``fd_star = inf``) along an fd_star axis is written as a finite stand-in coordinate
+value (``free_drying_standin``) flagged by the boolean coordinate ``free_drying(fd_star)``: plain
+xarray plotting (pcolormesh needs finite coordinates) and CF tools then accept the file, and
+``ds.sel(fd_star=...)`` still works for every finite value.  Strings are written as CF character
+arrays (CF checkers refuse netCDF-4 variable-length strings); they read back as str.
 """
 from __future__ import annotations
 
 import datetime as _dt
 import json
+import math
 import os
 import subprocess
 from importlib import metadata as _md
@@ -20,6 +27,16 @@ from .checkpoint import fsync_dir
 
 FLOAT_FILL = np.nan
 INT_FILL = -1
+FREE_DRYING_STANDIN_MIN = 1e8
+
+
+def free_drying_standin(values) -> float:
+    """The fd_star coordinate value of free drying along an axis: a power of ten at least 10x the
+    largest finite F_d* of the axis and at least 1e8.  It sorts last (where inf was), sits a decade
+    or more beyond the finite values on a log axis, and is 1e8 for every study that stops at
+    F_d* <= 1e7 (all shipped studies), so such results line up by fd_star."""
+    top = max((v for v in values if math.isfinite(v)), default=1.0)
+    return max(FREE_DRYING_STANDIN_MIN, 10.0 ** (math.ceil(math.log10(top)) + 1))
 
 
 def package_version() -> str:
@@ -49,7 +66,9 @@ def _col(study, records, key, dtype, fill):
     shape = study.shape
     n = int(np.prod(shape))
     if dtype == "str":
-        arr = np.array([str(records[i].get(key) or "") for i in range(n)], dtype=object)
+        def text(v):
+            return "; ".join(map(str, v)) if isinstance(v, (list, tuple)) else str(v or "")
+        arr = np.array([text(records[i].get(key)) for i in range(n)], dtype=object)
     else:
         arr = np.full(n, fill, dtype=dtype)
         for i in range(n):
@@ -57,6 +76,13 @@ def _col(study, records, key, dtype, fill):
             if v is not None:
                 arr[i] = v
     return arr.reshape(shape)
+
+
+def _with_attrs(da: xr.DataArray, name: str) -> xr.DataArray:
+    """``da`` with exactly the declared attributes of ``name`` (arithmetic can carry an operand's along)."""
+    da = da.copy(deep=False)
+    da.attrs = meta.attrs_of(name)
+    return da
 
 
 def build_dataset(study, records: dict, info: dict) -> xr.Dataset:
@@ -67,20 +93,31 @@ def build_dataset(study, records: dict, info: dict) -> xr.Dataset:
         raise ValueError(f"{len(missing)} of {n} scenes have no result (first: {missing[0]})")
     dims = list(study.axes)
     coords = {}
+    standin = None
     for name, values in study.axes.items():
         dt = meta.PARAMETERS[name].dtype
         arr = np.array(values, dtype=object if dt == "str" else dt)
+        if name == "fd_star":
+            free = np.isinf(arr)
+            coords["free_drying"] = (name, free, meta.attrs_of("free_drying"))
+            if free.any():
+                standin = free_drying_standin(values)
+                arr = np.where(free, standin, arr)
         coords[name] = (name, arr, meta.attrs_of(name))
     for name, v in study.fixed.items():
         if name in ("times", "method", "grid") or v is None:
             continue
         coords[name] = ((), np.array(v, dtype=meta.PARAMETERS[name].dtype), meta.attrs_of(name))
+        if name == "fd_star":   # a scalar inf plots and checks fine: it stays, flagged like an axis
+            coords["free_drying"] = ((), np.array(math.isinf(v)), meta.attrs_of("free_drying"))
     times = tuple(study.fixed.get("times") or ())
     if times:
         coords["time"] = ("time", np.array(times, dtype="f8"), meta.attrs_of("time"))
 
     data = {}
-    for name in study.observables:
+    # `resolved` is always written: whether a value meets rtol is part of the value
+    observables = list(study.observables) + ([] if "resolved" in study.observables else ["resolved"])
+    for name in observables:
         if name == "a_at":
             arr = np.full(study.shape + (len(times),), FLOAT_FILL)
             flat = arr.reshape(n, len(times))
@@ -93,7 +130,8 @@ def build_dataset(study, records: dict, info: dict) -> xr.Dataset:
             dt = meta.OBSERVABLES[name].dtype
             data[name] = (dims, _col(study, records, name, dt, FLOAT_FILL if dt == "f8" else INT_FILL),
                           meta.attrs_of(name))
-    for key in ("status_code", "message", "wall_s", "steps", "rejected", "rhs_evals", "cells", "method", "grid"):
+    for key in ("status_code", "message", "warnings", "wall_s", "steps", "rejected", "rhs_evals", "cells", "method",
+                "grid"):
         name = meta.RENAMED.get(key, key)
         v = meta.BOOKKEEPING[name]
         fill = FLOAT_FILL if v.dtype == "f8" else INT_FILL
@@ -113,8 +151,8 @@ def build_dataset(study, records: dict, info: dict) -> xr.Dataset:
         w = ds["omega_ratio"]
         stress = (sc["kB"] * sc["T"] / sc["Omega_f"]) * w
         tau = sc["eta"] * sc["a_d"] ** 2 * (sc["Omega_f"] / w) / (sc["k0"] * sc["kB"] * sc["T"])
-        ds["stress_scale"] = stress.reset_coords(drop=True).assign_attrs(meta.attrs_of("stress_scale"))
-        ds["tau"] = tau.reset_coords(drop=True).assign_attrs(meta.attrs_of("tau"))
+        ds["stress_scale"] = stress.reset_coords(drop=True).pipe(_with_attrs, "stress_scale")
+        ds["tau"] = tau.reset_coords(drop=True).pipe(_with_attrs, "tau")
         factor = {"stress": ds["stress_scale"], "time": ds["tau"], "length": sc["a_d"],
                   "flux": sc["a_d"] / ds["tau"]}
         for name in study.observables:
@@ -123,7 +161,7 @@ def build_dataset(study, records: dict, info: dict) -> xr.Dataset:
                 continue
             suffix, _ = meta.TWIN[kind]
             twin = (ds[name] * factor[kind]).transpose(*ds[name].dims)
-            ds[name + suffix] = twin.assign_attrs(meta.attrs_of(name + suffix))
+            ds[name + suffix] = _with_attrs(twin, name + suffix)
 
     now = _dt.datetime.now(_dt.timezone.utc).replace(microsecond=0).isoformat()
     fixed_plain = {k: (list(v) if isinstance(v, tuple) else v) for k, v in study.fixed.items()}
@@ -151,7 +189,11 @@ def build_dataset(study, records: dict, info: dict) -> xr.Dataset:
         "executor": info.get("executor", ""),
         "scenes": n,
         "failed_scenes": int((ds["status"] != 0).sum()),
+        # ok scenes whose values do not meet rtol (variables resolved, warnings say which and why)
+        "unresolved_scenes": int(((ds["status"] == 0) & (ds["resolved"] != 1)).sum()),
     }
+    if standin is not None:
+        attrs["free_drying_fd_star"] = standin
     attrs.update(provenance())
     if study.scales is not None:
         for k, v in study.scales.items():
@@ -168,8 +210,10 @@ def write_atomic(ds: xr.Dataset, out) -> None:
     out = Path(out)
     out.parent.mkdir(parents=True, exist_ok=True)
     tmp = out.with_name(f".{out.name}.tmp{os.getpid()}")
+    # strings as CF character arrays (cfchecker 4.1 refuses netCDF-4 vlen strings); read back as str
+    encoding = {name: {"dtype": "S1"} for name, v in ds.variables.items() if v.dtype == object}
     try:
-        ds.to_netcdf(tmp, engine="netcdf4")
+        ds.to_netcdf(tmp, engine="netcdf4", encoding=encoding)
         fd = os.open(tmp, os.O_RDONLY)
         try:
             os.fsync(fd)

@@ -191,9 +191,12 @@ def test_result_format_and_bit_exact_round_trip(work):
     back.load()
     xr.testing.assert_identical(back, ds)               # every number and attribute, bit for bit
     assert list(back.max_s_theta.dims) == ["fd_star", "beta"]
-    assert math.isinf(back.fd_star.values[-1])
+    # free drying: a finite stand-in fd_star (plots, CF tools), flagged by free_drying
+    assert list(back.free_drying.values) == [False, True]
+    assert back.fd_star.values[-1] == back.attrs["free_drying_fd_star"] and np.isfinite(back.fd_star).all()
     for name, v in list(back.data_vars.items()) + list(back.coords.items()):
-        assert "units" in v.attrs and "long_name" in v.attrs, name
+        assert "long_name" in v.attrs, name
+        assert ("units" in v.attrs) == (v.dtype != object), name      # CF: no units on strings
     for name in ("max_s_theta", "t_max_s_theta", "r_max_s_theta", "t_crossover", "t99", "a_final", "status",
                  "wall_s", "max_s_theta_pa", "t_crossover_s", "message"):
         assert name in back, name
@@ -204,7 +207,7 @@ def test_result_format_and_bit_exact_round_trip(work):
     tau = 1e-3 * 0.76e-3 ** 2 * (2.99e-29 / 1.28e-4) / (8.0e-20 * 1.38e-23 * 295.0)
     np.testing.assert_allclose(back.max_s_theta_pa, back.max_s_theta * s, rtol=1e-14)
     np.testing.assert_allclose(back.t99_s, back.t99 * tau, rtol=1e-14)
-    assert np.isnan(back.t_crossover.sel(fd_star=math.inf)).all()      # free drying: never limited
+    assert np.isnan(back.t_crossover.isel(fd_star=back.free_drying)).all()      # free drying: never limited
     assert np.isfinite(back.t_crossover.sel(fd_star=1e4)).all()
     for key in ("title", "source", "history", "references", "study_file", "package_version", "git_commit",
                 "numba_version", "method", "tolerance", "cells", "creation_time"):
@@ -267,7 +270,7 @@ def test_plots(small, work, capsys):
     cds = open_result(out)
     assert list(cds.cells.values) == [24, 48]
     free, label = free_drying_limit(cds.max_s_theta.isel(cells=-1))
-    assert free == float(cds.max_s_theta.sel(fd_star=math.inf).isel(cells=-1)) and "inf" in label
+    assert free == float(cds.max_s_theta.isel(fd_star=cds.free_drying).isel(cells=-1).squeeze()) and "inf" in label
     png2 = work / "curve.png"
     rc, err = run(["plot", out, "--out", png2], capsys)
     assert rc == 0, err
@@ -337,7 +340,7 @@ def test_paper_grid_comparison_curve(work, capsys):
     assert cli.main(["run", str(paper), "--out", str(pout), "--workers", "0", "--quiet"]) == 0
     pds = open_result(pout)
     assert set(pds.grid_used.values.ravel()) == {"paper"}
-    free = float(pds.max_s_theta.sel(fd_star=math.inf, cells=40))
+    free = float(pds.max_s_theta.isel(fd_star=pds.free_drying).sel(cells=40).squeeze())
     assert free == pytest.approx(28.7407, abs=1e-4)
     # 1e4 lies above the 20-cell grid's F_d(0+) ~ 8e3 (never limited: the plateau) but below the
     # 40-cell grid's ~1.6e4 (limited: far below the plateau)
