@@ -155,6 +155,8 @@ def cmd_scene(args) -> int:
     if trace_path is not None and not trace_path.parent.exists():
         raise InputError(f"--trace {trace_path}: directory {trace_path.parent} does not exist")
     result = _scene.run_scene(scene, trace_rows=args.trace_rows if trace_path else 0)
+    for w in result.get("warnings", ()):   # the result does not meet rtol (also in the JSON: warnings)
+        print(f"warning: {w}", file=sys.stderr)
     trace = result.pop("trace", None)
     if trace_path is not None:
         import numpy as np
@@ -254,22 +256,22 @@ def cmd_run(args) -> int:
 
 
 def cmd_plot(args) -> int:
+    """Exit status: 0 the figure is written; 2 bad input (a file that is not a plottable gelsweep
+    result, an --out that cannot be written): one line naming the file, nothing written; 3 the
+    figure is written but a result holds failed scenes (left out of the figure)."""
     from .plot import PlotError, plot_result
 
     src = Path(args.result)
-    if not src.exists():
-        raise InputError(f"{src}: no such file")
     out = Path(args.out) if args.out else src.with_suffix(".png")
-    compare = [Path(c) for c in (args.compare or [])]
-    for c in compare:
-        if not c.exists():
-            raise InputError(f"--compare {c}: no such file")
     try:
-        plot_result(src, out, compare=compare)
+        failed = plot_result(src, out, compare=[Path(c) for c in (args.compare or [])])
     except PlotError as e:
-        raise InputError(f"{src}: {e}") from None
+        raise InputError(str(e)) from None
     print(f"wrote {out}", file=sys.stderr)
-    return 0
+    for path, n, m in failed:
+        print(f"warning: {path}: {n} of {m} scenes failed and are left out of the figure "
+              "(see variables status, message)", file=sys.stderr)
+    return 3 if failed else 0
 
 
 def build_parser() -> argparse.ArgumentParser:

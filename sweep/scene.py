@@ -380,7 +380,7 @@ def run_quasi_static(scene: Scene) -> dict:
         "max_s_theta_err": float(err * o[0]),
         # measured: the quasi-static t_c is ~100x closer to the full model than its max stress
         "t_crossover_err": float(0.1 * err * t_eq),
-        "extrapolated": False, "resolved": 1, "levels": [],
+        "extrapolated": False, "resolved": 1, "levels": [], "warnings": [],   # meets rtol: tolerance_warnings
     }
 
 
@@ -406,6 +406,7 @@ def run_scene(scene: Scene, trace_rows: int = 0) -> dict:
             out.setdefault(k + "_err", None)
         out.setdefault("extrapolated", False)
         out.setdefault("resolved", -1)
+        out["warnings"] = tolerance_warnings(scene, out)   # 2.704 at F_d* = 1e4 (converged 2.930): say so
         return out
     if scene.method == "auto" and scene.cells is None and not trace_rows:
         e = quasi_static_error(scene)
@@ -418,6 +419,7 @@ def run_scene(scene: Scene, trace_rows: int = 0) -> dict:
             out[k + "_err"] = None
         out["extrapolated"] = False
         out["resolved"] = -1  # one grid as asked: no error estimate
+        out["warnings"] = tolerance_warnings(scene, out)
         return out
     if scene.drying and not trace_rows and (drying_peclet(scene) or 0.0) >= PE_SPLIT:
         return _run_split(scene, tol)
@@ -426,6 +428,7 @@ def run_scene(scene: Scene, trace_rows: int = 0) -> dict:
     out = _ladder_result(scene, lad, TARGETS + TIME_REPORTED, done_keys=done)
     if trace_rows and "trace" not in out:
         out["trace"] = solve_on_grid(scene, out["cells"], tol, trace_rows)["trace"]
+    out["warnings"] = tolerance_warnings(scene, out)
     return out
 
 
@@ -520,6 +523,38 @@ def _ladder_result(scene: Scene, lad: dict, targets, done_keys=None) -> dict:
     return out
 
 
+def tolerance_warnings(scene: Scene, out: dict) -> list:
+    """Why a result falls short of ``scene.rtol``, one line each; empty exactly when resolved == 1.
+
+    Every path of run_scene that can return without meeting rtol says so here (and in
+    ``resolved``): one grid as asked (``cells`` given, or ``grid = "paper"``: no estimate, the
+    values are those of that grid), the ladder stopped at MAX_CELLS above rtol, a failed scene.
+    The quasi-static shortcut meets rtol by its calibrated estimate (resolved = 1): measured
+    against the full ladder at F_d* = 1e-2 and 1e-1, max_s_theta within 1.3e-6 and 2.6e-5, t50,
+    t99 and t_crossover within 2.6e-6."""
+    resolved, rtol = out.get("resolved"), scene.rtol
+    if resolved == 1:
+        return []
+    if out.get("status_code", 0) != 0:
+        return [f"no error estimate: the scene did not finish (status {out.get('status')}), "
+                f"so rtol = {rtol:g} is not met"]
+    if resolved == 0:
+        over = [f"{k} ~ {out[k + '_err'] / abs(out[k]):.2g}" for k in TARGETS + TIME_TARGETS
+                if out.get(k + "_err") is not None and out.get(k) and out[k + "_err"] > rtol * abs(out[k])]
+        finest = f"{max(out['levels'])} cells" + (f", time course {max(out['time_levels'])} cells"
+                                                  if out.get("time_levels") else "")
+        return [f"does not meet rtol = {rtol:g}: the grid ladder stopped at its finest grid ({finest}; MAX_CELLS = "
+                f"{MAX_CELLS}) with relative error estimates " + (", ".join(over) if over else "above rtol")]
+    if scene.grid == "paper":
+        return [f"rtol = {rtol:g} is not checked: grid = paper is one grid of {out['cells']} cells (the paper's "
+                "Eulerian scheme), no error estimate, values of that grid (they differ from the converged ones: "
+                "docs/numerics.md); rtol sets only its time-step tolerance"]
+    if scene.cells is not None:
+        return [f"rtol = {rtol:g} is not checked: cells = {scene.cells} asks for one grid, no error estimate; "
+                "rtol sets only the time-step tolerance (leave cells unset for the grid ladder)"]
+    return [f"rtol = {rtol:g} is not checked: no error estimate"]
+
+
 # The skin grid of the peak ladder (docs/numerics.md "Skin grid").  Before the stress peak of fast
 # drying the dry skin grows from the surface to a depth set by the solvent lost, and the error of
 # max_s_theta and t_crossover is set by the cell width where the drying front passes, not at the
@@ -607,6 +642,7 @@ def _run_split(scene: Scene, tol: float) -> dict:
                                            f" (its error estimate is above rtol: {timec['message']})"))
         if peak["resolved"] != 1:
             out["message"] = peak["message"] + "; " + out["message"]
+    out["warnings"] = tolerance_warnings(scene, out)
     return out
 
 
