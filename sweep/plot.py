@@ -215,6 +215,8 @@ def fracture_map(ds, out):
             cs = ax.contour(x, y, sv, levels=inside, colors="white", linewidths=1.2)
             ax.clabel(cs, fmt=lambda v: f"{v / 1e6:g} MPa", fontsize=8)
     ax.set_xscale("log")
+    ax.set_xlim(xe[0], xe[-1])      # the contours would shrink the limits to the cell centres
+    ax.set_ylim(ye[0], ye[-1])
     ax.set_xlabel("evaporation limit F_d* (dimensionless)")
     ax.set_ylabel("permeability exponent beta")
     ax.set_title("overall max s_theta" + (" (contours: fracture stresses)" if levels.size else ""))

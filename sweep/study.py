@@ -9,7 +9,8 @@ Layout of a study file (every key is checked; unknown keys are errors)::
     [axes]        NAME = [v1, v2, ...]                      explicit values
                   NAME = {start, stop, num, spacing}        spacing "linear" (default) or "log"
                   NAME = {start, stop, per_decade}          log-spaced on the lattice 10**(k/per_decade)
-                  any table form may add  extra = [values]  (e.g. extra = [inf] for free drying)
+                  any table form may add  extra = [values]  (e.g. extra = [inf] for free drying;
+                  the result flags it with a coordinate free_drying, see sweep.result)
     [scales]      a_d [m], k0 [m^2], eta [Pa s], T [K], Omega_f [m^3], kB [J/K, optional], source
     [fracture]    stresses_pa = [...], source
 
