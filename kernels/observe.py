@@ -19,6 +19,42 @@ def hermite(t0, t1, y0, y1, d0, d1, t):
 
 
 @njit(cache=True, error_model="numpy")
+def monotone_slopes(t0, t1, y0, y1, d0, d1):
+    """Slopes (d0, d1) limited so that the cubic Hermite on [t0, t1] is monotone between y0 and y1
+    (Fritsch & Carlson, SIAM J. Numer. Anal. 17, 1980; alpha = d0/delta, beta = d1/delta with delta
+    the secant slope): unchanged where the cubic already is monotone (their exact region), else
+    negative ratios set to 0 and (alpha, beta) scaled into the circle alpha^2 + beta^2 <= 9.
+
+    Why: a(t) is monotone, but the step control lets a step span several relaxation times once
+    the gel is nearly settled (the L-stable steppers allow it), and there the slopes are no longer
+    those of a cubic through the step: free drying, 48 cells, a step 3.5e-4 -> 4.3e-4 with
+    h d0 = 3.9 (y1 - y0) overshot a_eq; at rest (y1 = y0 to round-off) the slopes are round-off of
+    the rhs (|da/dt| ~ 1e-8..1e-6), and h d0 across a step of 1e5 moved a by up to 0.23 (issue #9;
+    kernels.solve now stops there, and this keeps the last steps before it monotone).
+    """
+    delta = (y1 - y0) / (t1 - t0)
+    if delta == 0.0:
+        return 0.0, 0.0
+    al = d0 / delta
+    be = d1 / delta
+    if al >= 0.0 and be >= 0.0:
+        s = al + be - 2.0
+        if s <= 0.0 or 2.0 * al + be <= 3.0 or al + 2.0 * be <= 3.0 or (
+                al - (2.0 * al + be - 3.0) ** 2 / (3.0 * s) >= 0.0):
+            return d0, d1  # already monotone (Fritsch-Carlson's exact region): unchanged, bit for bit
+    if not (al >= 0.0):
+        al = 0.0
+    if not (be >= 0.0):
+        be = 0.0
+    r2 = al * al + be * be
+    if r2 > 9.0:
+        tau = 3.0 / math.sqrt(r2)
+        al *= tau
+        be *= tau
+    return al * delta, be * delta
+
+
+@njit(cache=True, error_model="numpy")
 def hermite_crossing(t0, t1, y0, y1, d0, d1, target):
     """First time in [t0, t1] where the Hermite interpolant reaches target (y0, y1 bracket it)."""
     lo = t0

@@ -12,7 +12,7 @@ from numba import njit
 
 from .fv import CAPPED, FREE, rhs_mode
 from .jacobian import analytic_jacobian
-from .observe import hermite, hermite_crossing, max_cell_stress, surface_state
+from .observe import hermite, hermite_crossing, max_cell_stress, monotone_slopes, surface_state
 from .rkc import S_MAX as RKC_S_MAX, rkc2_h_max, rkc2_stages, rkc2_step
 from .steppers import error_norm, heun_step, ros2_step, ros34pw2_step
 from .tridiag import gershgorin_radius
@@ -51,6 +51,10 @@ T_T, T_A, T_FD, T_PHI_S, T_MAX_ST, T_MU_S, T_CAPPED = 0, 1, 2, 3, 4, 5, 6
 NTRACE_COLS = 7
 
 NVEC = 27
+
+# The step control holds the error of the radius a per step below A_TOL_FACTOR tol min(a, |a0 - a_eq|)
+# (steppers.error_norm); the same scale says when a is at a_eq "to the solver's tolerance".
+A_TOL_FACTOR = 0.1
 
 
 @njit(cache=True, error_model="numpy")
@@ -249,7 +253,8 @@ def solve_scene(method, v, dvref, Rc, w, alpha, chi, beta, mu_star, fd_star, a0,
     The surface is in one of two modes, FREE (mu_star) or CAPPED (outflow a^2 F_d*), each with a
     smooth right-hand side; a switch is an event located by regula falsi on the step length
     (c = F_free - F_d* crossing zero), and t_crossover is the last CAPPED -> FREE event.
-    times (sorted) -> a_at; trace (rows, 7) filled while rows last; obs (NOBS,) observables.
+    times (sorted) -> a_at (a_eq for times after t_final of a settled run); trace (rows, 7) filled
+    while rows last; obs (NOBS,) observables.
     work (8, N), vec (NVEC, N), surf (8,), tmp (2,) are scratch.  Returns a status code.
     peak_drop > 0 (drying only): stop as soon as the stress peak and t_crossover are final by the
     rule of _peak_final (obs[O_STOP] = 1); the time-course observables are then incomplete.
@@ -288,6 +293,29 @@ def solve_scene(method, v, dvref, Rc, w, alpha, chi, beta, mu_star, fd_star, a0,
         a_at[it_times] = a0
         it_times += 1
     t_need = times[times.shape[0] - 1] if times.shape[0] > 0 else 0.0
+    # Requested times after the gel has settled are not integrated to.  Until issue #9 the run went
+    # on to t_need: the state stayed at a_eq to round-off (|a - a_eq| ~ 2e-16: the uniform state
+    # is an exact fixed point and the steps are L-stable), but the error estimate there is ~0, so
+    # the steps grew 4x each up to ~t_need, and a(t) was the Hermite cubic across such a step,
+    # whose end slopes are round-off of the rhs (|da/dt| ~ 1e-8 on 48 cells, growing with N) times
+    # h ~ 1e5: a(3e5) off by 0.9 % at rtol 1e-3 (192 cells), 22 % at 1e-6 (1536 cells).  The error
+    # norm's scales and the fixed point were fine; the interpolation across a huge step was not.
+    # Now: settled (as without times) and |a - a_eq| within the step control's tolerance on a
+    # (A_TOL_FACTOR tol min(a, da), steppers.error_norm), the run stops and later times get a_eq:
+    # a approaches a_eq monotonically, so |a(t) - a_eq| <= |a(t_final) - a_eq| for t > t_final
+    # (sweep.scene reports that bound in a_at_err).  Stopping rather than integrating on: a time
+    # past t_max (1e6) is answered too, and it costs nothing.  Without times (t_need = 0) nothing
+    # changes; with times the run ends where it would without, or a few steps later (free drying:
+    # 3 more, to reach the tolerance on a; the settling criterion alone, 1e-5 of |a0 - a_eq| = 4.9e-5
+    # in free drying, would be 46x rtol a_eq at rtol 1e-6).
+    a_done = A_TOL_FACTOR * tol * min(a_eq, abs(a0 - a_eq))
+    # a(t) lies between a0 and a_eq (a monotone approach); the accepted states can pass a_eq by a
+    # fraction of the tolerance once the L-stable steps span relaxation times (ROS34PW2's stability
+    # function is negative at large h lambda, so a - a_eq alternates sign: swelling, 96 cells,
+    # +9.7e-7 at tol 2.5e-4, none at 1e-6), and a_at is clipped to that interval, which only moves
+    # it toward the solution.  The accepted states themselves (trace, t50..t99) are not clipped.
+    a_lo = min(a0, a_eq)
+    a_hi = max(a0, a_eq)
     # The release (CAPPED -> FREE at c = F_free - F_d* = 0) is located exactly; re-engaging the limit
     # needs c > tol F_d*: F_free carries the integration error and on fine grids grazes F_d* right
     # after release, and without this margin the mode chatters (seen at F_d* = 1e5 on 400-800 cells:
@@ -463,10 +491,11 @@ def solve_scene(method, v, dvref, Rc, w, alpha, chi, beta, mu_star, fd_star, a0,
         # ---- accept
         a_new = surf[3]
         t_new = t + h_used
-        da_old = f0[n - 1] / (a * a)
-        da_new = fnew[n - 1] / (a_new * a_new)
+        # slopes limited to a monotone interpolant of the step (observe.monotone_slopes: why), for
+        # a_at and the crossings t50..t99 alike (unchanged, bit for bit, where already monotone)
+        da_old, da_new = monotone_slopes(t, t_new, a, a_new, f0[n - 1] / (a * a), fnew[n - 1] / (a_new * a_new))
         while it_times < times.shape[0] and times[it_times] <= t_new:
-            a_at[it_times] = hermite(t, t_new, a, a_new, da_old, da_new, times[it_times])
+            a_at[it_times] = min(a_hi, max(a_lo, hermite(t, t_new, a, a_new, da_old, da_new, times[it_times])))
             it_times += 1
         while nfr < 3:
             target = a0 + fracs[nfr] * (a_eq - a0)
@@ -542,7 +571,8 @@ def solve_scene(method, v, dvref, Rc, w, alpha, chi, beta, mu_star, fd_star, a0,
         evB = event
         nhist += 1
         surf[2] = surf_guess
-        if mode == FREE and t >= t_need and nfr == 3 and _settled(v, dvref, a, a0, a_eq, settle):
+        if mode == FREE and nfr == 3 and _settled(v, dvref, a, a0, a_eq, settle) and (
+                t >= t_need or abs(a - a_eq) <= a_done):
             break
         if peak_drop > 0.0 and a_eq < a0 and t >= t_need and _peak_final(
                 mode, obs, -f0[n - 1] / (a * a), fd_star, m_cur, mA, peak_drop):
@@ -556,6 +586,10 @@ def solve_scene(method, v, dvref, Rc, w, alpha, chi, beta, mu_star, fd_star, a0,
             fac = 1.0
         err_prev = max(err, 1e-4)
         h = h_used * fac if h_used < h else h * fac
+    if status == S_OK and obs[O_STOP] < 0.5:
+        while it_times < times.shape[0]:
+            a_at[it_times] = a_eq  # after t_final: settled (see a_done above)
+            it_times += 1
     obs[O_A_FINAL] = a
     obs[O_T_FINAL] = t
     obs[O_STEPS] = steps

@@ -64,6 +64,9 @@ OBSERVABLES: dict[str, Var] = {
     "t90": Var("1", "time to complete 90% of the radius change a0 -> a_eq (units of tau)", "eq:tau", twin="time"),
     "t99": Var("1", "time to complete 99% of the radius change a0 -> a_eq (units of tau)", "eq:tau", twin="time"),
     "a_at": Var("1", "radius a/a_d at the requested times", "eq:J_to_u", twin="length"),
+    "a_at_err": Var("1", "error bound of a_at (grid ladder, time integration and, after the run settled, "
+                    "|a(t_final) - a_eq|; on a single requested grid only where a_at = a_eq, else NaN)",
+                    "eq:J_to_u; docs/numerics.md", twin="length"),
     "max_at_surface": Var("1", "1 if the overall maximum of s_theta is at the surface r = a, else 0",
                           "eq:sigprime; ss:fracture", dtype="i8"),
     "fd_initial": Var("1", "drying flux F_d = -da/dt at the first step (units of a_d/tau; grid-dependent "

@@ -81,11 +81,11 @@ def build_dataset(study, records: dict, info: dict) -> xr.Dataset:
 
     data = {}
     for name in study.observables:
-        if name == "a_at":
+        if name in ("a_at", "a_at_err"):
             arr = np.full(study.shape + (len(times),), FLOAT_FILL)
             flat = arr.reshape(n, len(times))
             for i in range(n):
-                a = records[i].get("a_at")
+                a = records[i].get(name)
                 if a is not None and len(a) == len(times):
                     flat[i] = [np.nan if x is None else x for x in a]
             data[name] = (dims + ["time"], arr, meta.attrs_of(name))

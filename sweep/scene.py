@@ -207,7 +207,8 @@ def solve_on_grid(scene: Scene, cells: int, tol: float, trace_rows: int = 0, pea
     R_f = grid.reference_faces(cells, scene.grid) if r_skin is None else grid.skin_faces(cells, r_skin, SKIN_FRACTION)
     dvref, Rc = grid.geometry(R_f)
     v = grid.uniform_state(R_f, a0 ** 3)
-    times = np.asarray(scene.times if times is None else times, dtype=float)
+    times_in = tuple(scene.times if times is None else times)
+    times = np.asarray(times_in, dtype=float)
     order = np.argsort(times, kind="stable")
     times = times[order]
     a_at = np.full(times.shape, np.nan)
@@ -226,6 +227,8 @@ def solve_on_grid(scene: Scene, cells: int, tol: float, trace_rows: int = 0, pea
     a_at_out = np.empty_like(a_at)
     a_at_out[order] = a_at
     nan2none = lambda x: None if not np.isfinite(x) else float(x)  # noqa: E731
+    a_at_list = [nan2none(x) for x in a_at_out]
+    own = _a_at_own_err(times_in, a_at_list, a0, aeq, obs[solve.O_A_FINAL], obs[solve.O_T_FINAL], tol)
     out = {
         "a0": float(a0),
         "a_eq": float(aeq),
@@ -239,7 +242,9 @@ def solve_on_grid(scene: Scene, cells: int, tol: float, trace_rows: int = 0, pea
         "t50": nan2none(obs[solve.O_T50]),
         "t90": nan2none(obs[solve.O_T90]),
         "t99": nan2none(obs[solve.O_T99]),
-        "a_at": [nan2none(x) for x in a_at_out],
+        "a_at": a_at_list,
+        # one grid: no estimate of its grid error, so a bound only where a_at = a_eq (after t_final)
+        "a_at_err": [e if (t <= 0.0 or t > obs[solve.O_T_FINAL]) else None for t, e in zip(times_in, own)],
         "fd_initial": float(obs[solve.O_FD0]),
         "min_J": float(obs[solve.O_MIN_J]),
         "events": int(obs[solve.O_EVENTS]),
@@ -267,9 +272,63 @@ def solve_on_grid(scene: Scene, cells: int, tol: float, trace_rows: int = 0, pea
         for k in TIME_COURSE:
             out[k] = None
         out["a_at"] = [None] * len(out["a_at"])
+        out["a_at_err"] = [None] * len(out["a_at"])
     if trace_rows:
         out["trace"] = trace[: int(obs[solve.O_NTRACE])].copy()
     return out
+
+
+def _a_at_own_err(times, a_at, a0, a_eq, a_final, t_final, tol):
+    """Per requested time, the error of one grid's a(t) apart from its grid error (None where a_at
+    is None): 0 at t <= 0 (a0, exact); else the step control's tolerance on a, A_TOL_FACTOR tol
+    min(a, |a0 - a_eq|) (the time-integration part: measured global errors of a are 0.1-0.3 of it,
+    e.g. free drying, 96/192 cells, tol 2.5e-4: <= 8e-6 against 3e-5), plus, after t_final, where
+    a_at = a_eq (kernels.solve: the run stopped settled), the settling bound |a(t_final) - a_eq|
+    (a approaches a_eq monotonically)."""
+    from kernels.solve import A_TOL_FACTOR
+
+    da = abs(a0 - a_eq)
+    out = []
+    for t, a in zip(times, a_at):
+        if a is None:
+            out.append(None)
+        elif t <= 0.0:
+            out.append(0.0)
+        else:
+            e = A_TOL_FACTOR * tol * min(abs(a), da)
+            if t > t_final:
+                e += abs(a_final - a_eq)
+            out.append(float(e))
+    return out
+
+
+def _a_at_ladder(coarse: dict, fine: dict, tol: float, times):
+    """(a_at, a_at_err) of a ladder from its two finest levels: Richardson (order 2) as t50..t99,
+    with the error bound |a_2N - a_N| r/(r**2 - 1) (r = N_fine/N_coarse) plus the levels' own
+    time-integration and settling parts (_a_at_own_err) weighted as in the extrapolation.
+
+    Why r/(r**2 - 1) and not the other keys' 1/(r**2 - 1): a(t) converges like t50, which in free
+    drying is not yet at order 2 on the ladder's grids (successive-difference ratios 2.2-2.8 on
+    48..384 cells at t = 1e-6..2e-4, 3.1-3.5 on 768/1536; t50 alike), where |a_2N - a_N|/3 would
+    understate the extrapolated value's error by up to 1.3x; r/(r**2 - 1) (2/3 for r = 2) bounds it
+    for any order >= 1.  Evaporation-limited drying (F_d* 1e4) and swelling are at order 2 (ratios
+    3.5-4), where this is a 2x margin."""
+    r = fine["cells"] / coarse["cells"]
+    c = 1.0 / (r * r - 1.0)
+    own_c = _a_at_own_err(times, coarse["a_at"], coarse["a0"], coarse["a_eq"], coarse["a_final"],
+                          coarse["t_final"], tol)
+    own_f = _a_at_own_err(times, fine["a_at"], fine["a0"], fine["a_eq"], fine["a_final"], fine["t_final"], tol)
+    vals, errs = [], []
+    for ac, af, ec, ef in zip(coarse["a_at"], fine["a_at"], own_c, own_f):
+        if ac is None or af is None:
+            vals.append(None)
+            errs.append(None)
+            continue
+        # clipped to [a0, a_eq] as the levels' own values are (kernels.solve: why)
+        lo, hi = min(fine["a0"], fine["a_eq"]), max(fine["a0"], fine["a_eq"])
+        vals.append(min(hi, max(lo, af + c * (af - ac))))
+        errs.append(abs(af - ac) * r * c + (1.0 + c) * ef + c * ec)
+    return vals, errs
 
 
 def drying_peclet(scene: Scene):
@@ -365,13 +424,21 @@ def run_quasi_static(scene: Scene) -> dict:
     quasistatic_scene(a0, aeq, scene.fd_star, o)
     err = quasi_static_error(scene)
     t_eq = o[3]
-    a_at = [float(max(aeq, a0 - scene.fd_star * t)) for t in scene.times]
+    da = abs(a0 - aeq)
+    sign = 1.0 if aeq > a0 else -1.0
+    a_at = [float(aeq if scene.fd_star * t >= da else a0 + sign * scene.fd_star * max(t, 0.0)) for t in scene.times]
+    # a(t) of the full model equals a0 - F_d* t exactly while the limit binds (the capped outflow is
+    # a^2 F_d*), i.e. until its t_c; after it lags the closed form, by at most F_d* (t_eq - t_c)
+    # (it lies between a_qs(t) and a(t_c)).  So the bound is F_d* t_crossover_err from
+    # t_eq - t_crossover_err on, 0 before.
+    dt_c = 0.1 * err * t_eq
+    a_at_err = [float(scene.fd_star * dt_c) if t > t_eq - dt_c else 0.0 for t in scene.times]
     return {
         "a0": float(a0), "a_eq": float(aeq), "a_final": float(aeq), "t_final": float(t_eq),
         "max_s_theta": float(o[0]), "t_max_s_theta": float(o[1]), "r_max_s_theta": float(o[2]),
         "max_at_surface": True,  # uniform: the surface carries the maximum too
         "t_crossover": float(t_eq), "t50": float(o[4]), "t90": float(o[5]), "t99": float(o[6]),
-        "a_at": a_at, "fd_initial": float(scene.fd_star), "min_J": float(aeq ** 3), "events": 1,
+        "a_at": a_at, "a_at_err": a_at_err, "fd_initial": float(scene.fd_star), "min_J": float(aeq ** 3), "events": 1,
         "t_crossover_last": float(t_eq), "recaps": 0,
         "zooms": 0, "fd_max": float(scene.fd_star), "steps": 0, "rejected": 0, "rhs_evals": 0,
         "wall_s": time.perf_counter() - t0, "method": "quasi-static", "cells": 0, "grid": scene.grid,
@@ -379,7 +446,7 @@ def run_quasi_static(scene: Scene) -> dict:
         "message": f"closed-form quasi-static model (estimated error {err:.2g} < rtol/{QS_SAFETY:g})",
         "max_s_theta_err": float(err * o[0]),
         # measured: the quasi-static t_c is ~100x closer to the full model than its max stress
-        "t_crossover_err": float(0.1 * err * t_eq),
+        "t_crossover_err": float(dt_c),
         "extrapolated": False, "resolved": 1, "levels": [],
     }
 
@@ -402,6 +469,8 @@ def run_scene(scene: Scene, trace_rows: int = 0) -> dict:
 
         out = solve_paper_grid(scene, scene.cells or PAPER_GRID_CELLS, rtol=scene.rtol)
         out.setdefault("levels", [out["cells"]])
+        out.setdefault("a_at", [None] * len(scene.times))  # the paper grid does not report a(t)
+        out.setdefault("a_at_err", [None] * len(scene.times))
         for k in TARGETS:
             out.setdefault(k + "_err", None)
         out.setdefault("extrapolated", False)
@@ -478,7 +547,8 @@ def _ladder(scene: Scene, tol: float, cells: int, targets, trace_rows: int = 0, 
             break
         extrap_prev = extrap
         cells = nxt
-    return dict(levels=levels, extrap=extrap, errs=errs, done=done, cells=cells)
+    return dict(levels=levels, extrap=extrap, errs=errs, done=done, cells=cells, tol=tol,
+                times=tuple(scene.times if times is None else times))
 
 
 LAST_RATIO_MIN = 1.5   # a last level at MAX_CELLS only if it refines by at least this much
@@ -502,6 +572,7 @@ def _ladder_result(scene: Scene, lad: dict, targets, done_keys=None) -> dict:
             out[k] = extrap[k]
         for k in targets:
             out[k + "_err"] = errs[k]
+        out["a_at"], out["a_at_err"] = _a_at_ladder(levels[-2], levels[-1], lad["tol"], lad["times"])
         out["extrapolated"] = True
         out["resolved"] = 1 if done else 0
         if not done:
@@ -580,7 +651,7 @@ def _run_split(scene: Scene, tol: float) -> dict:
                            TIME_REPORTED,
                            done_keys=TIME_TARGETS)
     out = dict(peak)
-    for k in TIME_COURSE + ("a_at",):
+    for k in TIME_COURSE + ("a_at", "a_at_err"):
         out[k] = timec[k]
     out["min_J"] = min(peak["min_J"], timec["min_J"])
     if peak.get("stopped") == "peak":

@@ -226,7 +226,7 @@ def parse_study(doc: dict, text: str = "", path: str = "<string>") -> Study:
     if not 1 <= batch <= 1024:
         raise StudyError(f"study.batch = {batch} is outside the allowed range [1, 1024]")
     all_obs = tuple(meta.OBSERVABLES)
-    obs = st.get("observables", [o for o in all_obs if o != "a_at"])
+    obs = st.get("observables", [o for o in all_obs if o not in ("a_at", "a_at_err")])
     if not isinstance(obs, list) or not obs:
         raise StudyError("study.observables must be a non-empty list of names")
     for o in obs:
@@ -270,8 +270,9 @@ def parse_study(doc: dict, text: str = "", path: str = "<string>") -> Study:
             raise StudyError("tolerance.refine = true needs tolerance.cells (the pair runs cells and 2*cells)")
         axes["cells"] = (fixed["cells"], 2 * fixed["cells"])
         del fixed["cells"]
-    if "a_at" in obs and not fixed.get("times"):
-        raise StudyError("study.observables lists a_at but scene.times is empty")
+    for o in ("a_at", "a_at_err"):
+        if o in obs and not fixed.get("times"):
+            raise StudyError(f"study.observables lists {o} but scene.times is empty")
 
     # Fixed parameters alone, then each axis value alone (other axes at the Scene defaults),
     # then every grid point: each error names the study key it comes from.

@@ -300,15 +300,21 @@ def test_local_cluster_listens_on_localhost_only():
 
 def test_requested_times_become_a_time_dimension(work):
     path = write_study(work / "times.toml", axes="fd_star = [1e4, inf]", kind="grid")
-    text = path.read_text().replace("mu = -5e3\n", "mu = -5e3\ntimes = [1e-5, 1e-4]\n")
-    text = text.replace('batch = 2\n', 'batch = 2\nobservables = ["max_s_theta", "a_at"]\n')
+    text = path.read_text().replace("mu = -5e3\n", "mu = -5e3\ntimes = [1e-5, 1e-4, 1e3]\n")
+    text = text.replace('batch = 2\n', 'batch = 2\nobservables = ["max_s_theta", "a_at", "a_at_err"]\n')
     path.write_text(text)
     study = load_study(path)
     ds = build_dataset(study, dict(run_chunk(list(enumerate(study.scenes)))), {})
-    assert ds.a_at.dims == ("fd_star", "time") and list(ds.time.values) == [1e-5, 1e-4]
+    assert ds.a_at.dims == ("fd_star", "time") and list(ds.time.values) == [1e-5, 1e-4, 1e3]
     assert ds.a_at_m.attrs["units"] == "m" and "t99" not in ds
     direct = scene_mod.run_scene(study.scenes[0])
     assert list(ds.a_at.isel(fd_star=0).values) == direct["a_at"]
+    # its error bound alongside, on the same time axis (issue #9)
+    assert ds.a_at_err.dims == ("fd_star", "time") and ds.a_at_err_m.attrs["units"] == "m"
+    # (one grid, cells = 24: a bound only after settling, at 1e3; NaN where a_at was integrated)
+    written = ds.a_at_err.isel(fd_star=0).values
+    assert np.isnan(written[:2]).all() and direct["a_at_err"][:2] == [None, None]
+    assert written[2] == direct["a_at_err"][2] > 0.0
     assert ds.a_at.isel(fd_star=1, time=0) > ds.a_at.isel(fd_star=1, time=1)    # drying: a shrinks
 
 
