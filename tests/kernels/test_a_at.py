@@ -71,6 +71,7 @@ def test_a_is_monotone_over_a_dense_time_list(name):
     times = (0.0,) + tuple(np.geomspace(1e-9, 1e6, 300))
     r = run_scene(SCENES[name].replace(times=times))
     assert r["status"] == "ok"
+    assert ("time_levels" in r) == (name == "fd1e6_split")   # a(t) from the split's time-course ladder
     a = np.array(r["a_at"])
     s = math.copysign(1.0, r["a_eq"] - r["a0"])
     assert a[0] == r["a0"]
