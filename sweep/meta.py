@@ -81,6 +81,10 @@ OBSERVABLES: dict[str, Var] = {
     "t90": Var("1", "time to complete 90% of the radius change a0 -> a_eq", "eq:tau", twin="time"),
     "t99": Var("1", "time to complete 99% of the radius change a0 -> a_eq", "eq:tau", twin="time"),
     "a_at": Var("1", "radius a at the requested times", "eq:J_to_u", twin="length"),
+    "a_at_err": Var("1", "error bound of a_at", twin="length",
+                    comment="grid ladder (Richardson pair), time integration and, after the run settled, "
+                            "|a(t_final) - a_eq| (docs/numerics.md); on a single requested grid only where "
+                            "a_at = a_eq, else NaN"),
     "max_at_surface": Var("1", "whether the overall maximum of s_theta is at the surface r = a",
                           "eq:sigprime; ss:fracture", dtype="i8", flags=((0, "interior"), (1, "surface"))),
     "fd_initial": Var("1", "drying flux F_d = -da/dt at the first step", "app:drying_constrained", twin="flux",
