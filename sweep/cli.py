@@ -1,54 +1,55 @@
 """Command line: ``python -m sweep scene|run|plot``.
 
-Exit status: 0 done; 1 finished with lost work (rerun with --resume); 2 bad input (nothing
-was run); 130 interrupted (finished scenes are kept in the checkpoint).
+Exit status, one policy for every command:
+  0    everything ok;
+  2    bad input: one line on stderr, ``python -m sweep <command>: error: <what is wrong>;
+       <what is allowed>``, before any work: nothing was run, written or overwritten;
+  3    the work ran but some scene(s) failed or were lost: the results of the others are kept
+       and written; for ``scene``: the scene's status is not ok (its result is still printed);
+  130  interrupted (Ctrl-C; SIGTERM for ``run``);
+  1    only an unexpected internal error (with its traceback).
 
-JSON output (``scene --json``): the run_scene dict; ``null`` means "no value" (e.g.
-t_crossover when the scene is never evaporation-limited); non-finite floats, which JSON
-cannot hold, are the strings ``"inf"``, ``"-inf"`` and ``"nan"``.  Finite floats are printed
-with full (repr) precision, so they read back bit for bit.
+Timing (``scene``): ``wall_s`` is the solve itself, as in ``run_scene``; ``startup_s`` is all
+this process did before it: starting Python, imports, validation, loading numba's cached
+kernels (compiling them on a first run) and one warm-up solve of a tiny scene.  The warm-up is
+there because the first call of the solver in a process loads its cached machine code (numba
+reads the cache index and has LLVM parse and link the library: 17-34 ms measured for
+kernels.solve.solve_scene, of a 24-37 ms first call at F_d* = 1e3 whose solve takes 2.2 ms in
+the steady state); after it the timed solve runs as in a warm process.
+
+JSON output (``scene --json``): the run_scene dict plus ``startup_s``; ``null`` means "no
+value" (e.g. t_crossover when the scene is never evaporation-limited); non-finite floats,
+which JSON cannot hold, are the strings ``"inf"``, ``"-inf"`` and ``"nan"``.  Finite floats
+are printed with full (repr) precision, so they read back bit for bit.
 """
 from __future__ import annotations
 
 import argparse
+import difflib
 import json
 import math
+import os
 import shlex
 import signal
 import sys
+import time
 from pathlib import Path
 
 from . import scene as _scene
-from .scene import Scene, SceneError
+from .scene import PARAMS, Scene, SceneError
 
+SCENE_OPTIONS = tuple(PARAMS)
 # Options that take a value; a following token such as "-5e3" is joined to them ("--mu=-5e3")
 # because argparse would read it as an unknown option.
-VALUE_OPTIONS = {
-    "--mu0", "--mu", "--fd-star", "--beta", "--omega-ratio", "--alpha", "--chi", "--rtol", "--cells",
-    "--times", "--method", "--grid", "--out", "--scheduler", "--workers", "--batch",
-}
-SCENE_OPTIONS = ("mu0", "mu", "fd_star", "beta", "omega_ratio", "alpha", "chi", "rtol", "cells", "times",
-                 "method", "grid")
+VALUE_OPTIONS = {PARAMS[n].option for n in SCENE_OPTIONS} | {
+    "--trace", "--trace-rows", "--out", "--scheduler", "--workers", "--batch", "--compare"}
+# A solve keeps at most MAX_STEPS accepted steps, plus the row of t = 0: more rows never fill.
+TRACE_ROWS_RANGE = (1, _scene.MAX_STEPS + 1)
 
 
 def allowed(name: str) -> str:
-    """The allowed range of a Scene parameter, in words (quoted in CLI error messages)."""
-    s = _scene
-    r = {
-        "mu0": f"[{s.MU_RANGE[0]:g}, {s.MU_RANGE[1]:g}]",
-        "mu": f"[{s.MU_RANGE[0]:g}, {s.MU_RANGE[1]:g}], different from mu0",
-        "fd_star": "(0, inf] (inf = free drying)",
-        "beta": f"[{s.BETA_RANGE[0]:g}, {s.BETA_RANGE[1]:g}]",
-        "omega_ratio": f"({s.OMEGA_RATIO_RANGE[0]:g}, {s.OMEGA_RATIO_RANGE[1]:g}]",
-        "alpha": f"[{s.ALPHA_RANGE[0]:g}, {s.ALPHA_RANGE[1]:g}]",
-        "chi": "[-10, (1 + alpha**-0.5)**2/2)",
-        "rtol": f"[{s.RTOL_RANGE[0]:g}, {s.RTOL_RANGE[1]:g}]",
-        "cells": f"whole numbers in [{s.CELLS_RANGE[0]}, {s.CELLS_RANGE[1]}]",
-        "times": "comma-separated finite numbers >= 0",
-        "method": " | ".join(s.METHODS),
-        "grid": " | ".join(s.GRIDS),
-    }
-    return r[name]
+    """The allowed set of a Scene parameter, short (quoted in CLI error messages); from PARAMS."""
+    return PARAMS[name].range_text()
 
 
 def opt(name: str) -> str:
@@ -79,12 +80,12 @@ def _parse_number(name, text, integer=False):
     try:
         v = float(t)
     except ValueError:
-        raise InputError(f"{opt(name)}: {text!r} is not a number; {name} must be in {allowed(name)}") from None
+        raise InputError(f"{opt(name)}: {text!r} is not a number; allowed: {allowed(name)}") from None
     if math.isnan(v):
-        raise InputError(f"{opt(name)}: NaN is not allowed; {name} must be in {allowed(name)}")
+        raise InputError(f"{opt(name)}: NaN is not a number; allowed: {allowed(name)}")
     if integer:
         if math.isinf(v) or v != int(v):
-            raise InputError(f"{opt(name)}: {text!r} is not a whole number; {name} must be {allowed(name)}")
+            raise InputError(f"{opt(name)}: {text!r} is not a whole number; allowed: {allowed(name)}")
         return int(v)
     return v
 
@@ -108,8 +109,6 @@ def scene_from_args(args) -> Scene:
         msg = str(e)
         first = msg.split(" ", 1)[0]
         if first in SCENE_OPTIONS:
-            if "range" not in msg and "one of" not in msg:
-                msg += f" (allowed: {allowed(first)})"
             raise InputError(f"{opt(first)}: {msg}") from None
         raise InputError(f"invalid scene: {msg}") from None
 
@@ -149,26 +148,186 @@ def _fmt(v):
 TRACE_HEADER = "t,a,F_d,phi_surface,max_r_s_theta,mu_surface,capped"
 
 
+def _trace_target(args):
+    """The --trace path (None without it), checked with --trace-rows before any work."""
+    lo, hi = TRACE_ROWS_RANGE
+    allowed_rows = f"allowed: whole numbers in [{lo}, {hi}]"
+    try:
+        x = float(args.trace_rows)
+    except ValueError:
+        raise InputError(f"--trace-rows {args.trace_rows!r} is not a number; {allowed_rows}") from None
+    if not math.isfinite(x) or x != int(x):
+        raise InputError(f"--trace-rows {args.trace_rows!r} is not a whole number; {allowed_rows}")
+    n = args.trace_rows = int(x)
+    if not lo <= n <= hi:
+        why = ("a trace needs at least one row" if n < lo else
+               f"a solve keeps at most {_scene.MAX_STEPS} accepted steps, plus t = 0")
+        raise InputError(f"--trace-rows {n} is {'below' if n < lo else 'above'} {lo if n < lo else hi} ({why}); "
+                         f"{allowed_rows}")
+    if args.trace is None:
+        return None
+    path = Path(args.trace)
+    where = "allowed: a file path in an existing, writable directory"
+    if path.is_dir():
+        raise InputError(f"--trace {args.trace} is a directory; {where}")
+    parent = path.parent
+    if not parent.is_dir():
+        raise InputError(f"--trace {args.trace}: directory {str(parent)!r} does not exist; {where}")
+    if not os.access(parent, os.W_OK | os.X_OK):
+        raise InputError(f"--trace {args.trace}: directory {str(parent)!r} is not writable; {where}")
+    if path.exists() and not os.access(path, os.W_OK):
+        raise InputError(f"--trace {args.trace}: the existing file is not writable; {where}")
+    return path
+
+
+def _write_trace(path: Path, trace) -> None:
+    """The trace as CSV, atomically: a failed write leaves no partial file (nor clobbers an old one)."""
+    import numpy as np
+
+    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
+    try:
+        # per accepted step of the (finest) grid: the time series of the paper's Figs. 4-6
+        np.savetxt(tmp, trace, delimiter=",", header=TRACE_HEADER, comments="", fmt="%.17g")
+        os.replace(tmp, path)
+    finally:
+        tmp.unlink(missing_ok=True)
+
+
+def _quasi_static_path(scene, trace_rows: int) -> bool:
+    """run_scene takes the closed-form quasi-static model for this scene (its rule, restated)."""
+    s = _scene
+    if scene.grid == "paper" or scene.method != "auto" or scene.cells is not None or trace_rows:
+        return False
+    e = s.quasi_static_error(scene)
+    return e is not None and s.QS_SAFETY * e <= scene.rtol
+
+
+# Work model of one solve on N cells at time tolerance tol, measured here (one core, default
+# material, free drying: the most steps; a finite F_d* takes 2-15x fewer):
+#   seconds ~ US * 1e-6 * N * n,   n = N100 (N/100)**PN (tol/1e-3)**-PR
+# with n the steps (ROS34PW2, ROS2, Heun; at most MAX_STEPS) or the right-hand-side evaluations
+# (RKC2, whose stages grow with N, and the paper's scheme).  Within 1.4x of the measured wall at
+# 400 cells/1e-10 (19 s), 1600/1e-6 (8.4 s) and 6400/1e-3 (4.3 s) for ROS34PW2.
+WORK_MODEL = {  # method: (US per cell and n, N100, PN, PR)
+    "rosenbrock": (0.22, 700.0, 0.35, 0.32),    # 690/1379/2159/2874 steps at 100/400/1600/6400 cells
+    "ros2": (0.30, 2300.0, 0.45, 0.5),          # 1683/2284 steps at 48/96 cells, x11 at 1e-5
+    "rkc": (0.0625, 153000.0, 1.2, 0.08),       # 63655/146298 evaluations at 48/96 cells
+    "explicit": (0.26, 5.5e6, 2.0, 0.0),        # stability limit: 1.26e6 steps at 48 cells, ~N**2
+    "paper": (0.2, 9600.0, 0.9, 0.22),          # 9580/17753 evaluations at 100/200 cells, x2.8 at 1e-5
+}
+WARN_SECONDS = 30.0
+
+
+def estimated_seconds(scene, trace_rows: int = 0):
+    """(seconds, what) a rough upper estimate of the solve's wall time on one core, and the
+    grid it assumes in words.  With cells=None: the finest grid of a two-level ladder
+    (sqrt of cost_hint), 1.4x for the coarser level (cost ~N**1.35)."""
+    s = _scene
+    if _quasi_static_path(scene, trace_rows):
+        return 0.0, "the closed-form quasi-static model"
+    method, _, tol = s.resolve(scene)
+    if scene.grid == "paper":
+        key, n_cells, tol, ladder = "paper", scene.cells or s.PAPER_GRID_CELLS, scene.rtol, 1.0
+    elif scene.cells is not None:
+        key, n_cells, ladder = method, scene.cells, 1.0
+    else:
+        key, n_cells, ladder = method, math.sqrt(s.cost_hint(scene)), 1.4
+    us, n100, pn, pr = WORK_MODEL[key]
+    n = n100 * (n_cells / 100.0) ** pn * (tol / 1e-3) ** -pr
+    if key in ("rosenbrock", "ros2", "explicit"):
+        n = min(n, s.MAX_STEPS)
+    grid = f"{int(n_cells)} cells" if scene.cells is not None or key == "paper" else \
+        f"a grid ladder to ~{int(n_cells)} cells"
+    return ladder * us * 1e-6 * n_cells * n, f"{grid}, rtol {_scene.show(scene.rtol)}, method {method}"
+
+
+def _duration(sec: float) -> str:
+    if sec < 120:
+        return f"{sec:.0f} s"
+    if sec < 7200:
+        return f"{sec / 60:.0f} min"
+    return f"{sec / 3600:.0f} h"
+
+
+def _compiled(disp, last_arg=None) -> bool:
+    """The numba dispatcher has an overload (whose last argument has type ``last_arg``) loaded
+    in this process or in its on-disk cache index for this machine and source."""
+    ok = lambda sig: last_arg is None or str(sig[-1]) == last_arg  # noqa: E731
+    if any(ok(sig) for sig in disp.overloads):
+        return True
+    cache = disp._cache
+    _, magic, code = cache._index_key((), disp.targetctx.codegen())
+    return any(k[1] == magic and k[2] == code and ok(k[0]) for k in cache._cache_file._load_index())
+
+
+# Cold compile of the solver, measured on this machine: the ROS34PW2-only build (method auto /
+# rosenbrock) ~25 s; the build with every stepper (another method) ~17 s more.
+def cold_solver(scene, trace_rows: int = 0):
+    """What a first run must compile for this scene, in words, or None when the compiled
+    solver is loaded or in numba's cache (or when that cannot be told: numba internals)."""
+    try:
+        if _quasi_static_path(scene, trace_rows):
+            return None   # the closed form compiles in about a second
+        if scene.grid == "paper":
+            from kernels import paper_grid
+
+            return None if _compiled(paper_grid.solve_loop) else "the paper-grid scheme, ~10 s"
+        from kernels import solve
+
+        _, code, _ = _scene.resolve(scene)
+        if code == solve.M_ROS34:
+            return None if _compiled(solve.solve_scene, "none") else "the ROS34PW2 solver, ~25 s"
+        return None if _compiled(solve.solve_scene, "int64") else "the solver with every method, ~20-45 s"
+    except Exception:  # noqa: BLE001 -- numba's cache layout is internal: when unsure, say nothing
+        return None
+
+
+def _warm_up(scene, trace_rows: int) -> None:
+    """Load (or compile) the kernels this scene calls, with their argument types, so that the
+    timed solve's first call is a steady-state one."""
+    if _quasi_static_path(scene, trace_rows):
+        _scene.run_quasi_static(scene)   # closed form: microseconds once loaded
+        return
+    from .execute import warm
+
+    warm([scene])   # a 16-cell free-drying scene with the same method and grid
+
+
+def _note(text: str) -> None:
+    print(f"python -m sweep scene: {text}", file=sys.stderr, flush=True)
+
+
 def cmd_scene(args) -> int:
     scene = scene_from_args(args)
-    trace_path = Path(args.trace) if args.trace else None
-    if trace_path is not None and not trace_path.parent.exists():
-        raise InputError(f"--trace {trace_path}: directory {trace_path.parent} does not exist")
-    result = _scene.run_scene(scene, trace_rows=args.trace_rows if trace_path else 0)
+    trace_path = _trace_target(args)
+    rows = args.trace_rows if trace_path is not None else 0
+    est, what = estimated_seconds(scene, rows)
+    if est >= WARN_SECONDS:
+        _note(f"warning: this scene may take {'minutes' if est < 3600 else 'hours'} (~{_duration(est)} estimated: "
+              f"{what}); Ctrl-C stops it")
+    cold = cold_solver(scene, rows)
+    if cold is not None:
+        _note(f"compiling kernels (first run only: {cold}; numba caches them in .numba-cache/)")
+    _warm_up(scene, rows)
+    t_solve = time.perf_counter()
+    result = _scene.run_scene(scene, trace_rows=rows)
+    result["startup_s"] = t_solve - args.t_start
     trace = result.pop("trace", None)
-    if trace_path is not None:
-        import numpy as np
-
-        # per accepted step of the (finest) grid: the time series of the paper's Figs. 4-6
-        np.savetxt(trace_path, trace, delimiter=",", header=TRACE_HEADER, comments="", fmt="%.17g")
-        print(f"wrote {trace_path} ({len(trace)} steps)", file=sys.stderr)
     if args.json:
-        print(json.dumps(jsonable(result), allow_nan=False))
+        print(json.dumps(jsonable(result), allow_nan=False), flush=True)
     else:
         width = max(len(k) for k in result)
         for k, v in result.items():
             print(f"{k:<{width}}  {_fmt(v)}")
-    return 0 if result.get("status_code", 0) == 0 else 1
+        sys.stdout.flush()
+    if trace_path is not None:
+        try:
+            _write_trace(trace_path, trace)
+        except OSError as e:   # checked before the solve: this is the disk, not the input
+            _note(f"error: cannot write the trace {trace_path}: {e.strerror or e}")
+            return 1
+        print(f"wrote {trace_path} ({len(trace)} steps)", file=sys.stderr)
+    return 0 if result.get("status_code", 0) == 0 else 3
 
 
 def cmd_run(args) -> int:
@@ -272,18 +431,46 @@ def cmd_plot(args) -> int:
     return 0
 
 
+class ArgError(Exception):
+    """An argparse error of the parser ``prog``: printed by main() as one line, exit status 2."""
+
+    def __init__(self, prog: str, message: str):
+        super().__init__(message)
+        self.prog, self.message = prog, message
+
+
+class _Parser(argparse.ArgumentParser):
+    """argparse with its errors raised (main() prints one line) instead of usage + exit."""
+
+    def error(self, message):
+        raise ArgError(self.prog, message)
+
+
+def _scene_help(p) -> str:
+    # argparse expands %-formats in help strings
+    return f"{p.meaning} [units: {p.units}]; default {p.default_words()}; allowed: {p.allowed()}".replace("%", "%%")
+
+
 def build_parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(prog="python -m sweep", description=__doc__.split("\n")[0])
+    p = _Parser(prog="python -m sweep", description=__doc__.split("\n")[0],
+                epilog="exit status: 0 ok; 2 bad input (nothing run or written); 3 some scene(s) failed "
+                       "or were lost (the others kept); 130 interrupted; 1 internal error")
     sub = p.add_subparsers(dest="command", required=True, metavar="{scene,run,plot}")
 
-    s = sub.add_parser("scene", help="run one scene and print its observables")
-    for name in SCENE_OPTIONS:
+    s = sub.add_parser("scene", help="run one scene and print its observables",
+                       description="Run one scene and print its observables (the run_scene dict, plus "
+                                   "startup_s).  Parameters: dimensionless, in the paper's scales.",
+                       epilog="exit status: 0 the scene's status is ok; 2 bad input (nothing run or written); "
+                              "3 the scene's status is not ok (its result is printed); 130 interrupted")
+    for name, prm in PARAMS.items():
         meta_ = "X|inf" if name == "fd_star" else "T1,T2,..." if name == "times" else name.upper()
-        s.add_argument(opt(name), dest=name, metavar=meta_, help=f"allowed: {allowed(name)}")
+        s.add_argument(prm.option, dest=name, metavar=meta_, help=_scene_help(prm))
     s.add_argument("--json", action="store_true", help="print one JSON object (inf/nan as strings, None as null)")
     s.add_argument("--trace", metavar="FILE.csv",
                    help=f"also write the time series per accepted step as CSV ({TRACE_HEADER})")
-    s.add_argument("--trace-rows", type=int, default=200000, metavar="N", help="at most N trace rows (default 200000)")
+    s.add_argument("--trace-rows", default="200000", metavar="N",
+                   help=f"at most N trace rows (default 200000; allowed: whole numbers in "
+                        f"[{TRACE_ROWS_RANGE[0]}, {TRACE_ROWS_RANGE[1]}])")
     s.set_defaults(func=cmd_scene)
 
     r = sub.add_parser("run", help="run a study file into a netCDF result")
@@ -304,17 +491,54 @@ def build_parser() -> argparse.ArgumentParser:
     q.add_argument("--compare", action="append", metavar="OTHER.nc",
                    help="overlay another max-stress-curve result (e.g. the paper's grid); repeatable")
     q.set_defaults(func=cmd_plot)
+    p.subcommands = {"scene": s, "run": r, "plot": q}
     return p
+
+
+def _unrecognised(parser, command: str, extra) -> ArgError:
+    """The first token the subcommand does not know, named, with the options it does know."""
+    sp = parser.subcommands[command]
+    known = [o for a in sp._actions for o in a.option_strings if o.startswith("--")]
+    tok = extra[0]
+    if tok.startswith("-"):
+        flag = tok.split("=", 1)[0]
+        near = difflib.get_close_matches(flag, known, n=1)
+        hint = f" (did you mean {near[0]}?)" if near else ""
+        return ArgError(sp.prog, f"unknown option {flag}{hint}; allowed: {', '.join(known)}")
+    return ArgError(sp.prog, f"unexpected argument {tok!r}; see {sp.prog} --help")
 
 
 def _sigterm(signum, frame):
     raise KeyboardInterrupt
 
 
+def _process_age():
+    """Seconds since this process started (Linux /proc, 10 ms resolution), or None."""
+    try:
+        with open("/proc/self/stat") as f:
+            fields_ = f.read().rsplit(")", 1)[1].split()
+        start = int(fields_[19]) / os.sysconf("SC_CLK_TCK")   # field 22: start time after boot
+        age = time.clock_gettime(time.CLOCK_BOOTTIME) - start
+    except (OSError, ValueError, IndexError, AttributeError):
+        return None
+    return age if 0.0 <= age < 3600.0 else None
+
+
 def main(argv=None) -> int:
+    # startup_s counts from the process start when run as the command, else from this call
+    t_start = time.perf_counter() - ((_process_age() or 0.0) if argv is None else 0.0)
     argv = list(sys.argv[1:] if argv is None else argv)
-    args = build_parser().parse_args(join_negative_values(argv))
+    parser = build_parser()
+    try:
+        args, extra = parser.parse_known_args(join_negative_values(argv))
+        if extra:
+            raise _unrecognised(parser, args.command, extra)
+    except ArgError as e:
+        msg = e.message if "; " in e.message else f"{e.message}; see {e.prog} --help"
+        print(f"{e.prog}: error: {msg}", file=sys.stderr)
+        return 2
     args.argv = argv
+    args.t_start = t_start
     prev = signal.signal(signal.SIGTERM, _sigterm) if args.command == "run" else None
     try:
         return args.func(args)

@@ -150,3 +150,74 @@ def wait_for_lines(path, n, proc, timeout=60.0) -> int:
             return k
         time.sleep(0.02)
     return k
+
+
+# --- CLI bad-input checks (tests/cli/test_bad_input.py; other commands add rows in their files) ---
+
+def snapshot(root) -> dict:
+    """{relative path: (size, mtime_ns, sha256)} of every file under root (a directory), for
+    "nothing was written": compare the snapshots before and after a command."""
+    import hashlib
+
+    root = Path(root)
+    out = {}
+    for p in sorted(root.rglob("*")):
+        if p.is_file():
+            st = p.stat()
+            out[str(p.relative_to(root))] = (st.st_size, st.st_mtime_ns, hashlib.sha256(p.read_bytes()).hexdigest())
+    return out
+
+
+def assert_bad_input(argv, expected, cwd, timeout=120.0) -> str:
+    """Run ``python -m sweep *argv`` in ``cwd`` (a real process) and assert the bad-input
+    contract: exit status 2, nothing on stdout, exactly one stderr line of the form
+    ``python -m sweep[ <command>]: error: <what is wrong>; <what is allowed>`` that contains
+    ``expected``, no traceback, and no file under ``cwd`` created, changed or removed.
+    Returns the stderr line."""
+    cwd = Path(cwd)
+    before = snapshot(cwd)
+    env = dict(os.environ, PYTHONPATH=str(REPO) + os.pathsep + os.environ.get("PYTHONPATH", ""))
+    p = subprocess.run(sweep_cmd(*argv), capture_output=True, text=True, cwd=cwd, env=env, timeout=timeout)
+    lines = p.stderr.splitlines()
+    where = f"argv={list(argv)} rc={p.returncode} stderr={p.stderr!r}"
+    assert p.returncode == 2, where
+    assert "Traceback" not in p.stderr, where
+    assert len(lines) == 1, where
+    line = lines[0]
+    assert line.startswith("python -m sweep") and ": error: " in line and "; " in line, where
+    assert expected in line, f"{expected!r} not in the message; {where}"
+    assert p.stdout == "", where
+    assert snapshot(cwd) == before, f"files under {cwd} changed; {where}"
+    return line
+
+
+README = REPO / "README.md"
+PARAMS_BEGIN = "<!-- scene-params:begin"
+PARAMS_END = "<!-- scene-params:end -->"
+
+
+def readme_params(text: str) -> str:
+    """The README's generated parameter block (between the scene-params markers)."""
+    i = text.index(PARAMS_BEGIN)
+    i = text.index("\n", i) + 1
+    return text[i:text.index(PARAMS_END, i)]
+
+
+def update_readme_params(path=README) -> bool:
+    """Rewrite the README's parameter block from sweep.scene.params_markdown(); True if it changed.
+    ``python -m sweep.testing`` runs it."""
+    from .scene import params_markdown
+
+    path = Path(path)
+    text = path.read_text()
+    old = readme_params(text)
+    new = params_markdown()
+    if old == new:
+        return False
+    i = text.index("\n", text.index(PARAMS_BEGIN)) + 1
+    path.write_text(text[:i] + new + text[i + len(old):])
+    return True
+
+
+if __name__ == "__main__":
+    print("README.md parameter table " + ("updated" if update_readme_params() else "already current"))

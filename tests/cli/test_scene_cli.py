@@ -48,6 +48,7 @@ def test_both_forms_give_identical_output(capsys):
         assert rc == 0
         r = strict_json(out)
         r.pop("wall_s")
+        r.pop("startup_s")
         outs.append(r)
     assert outs[0] == outs[1]
 
@@ -57,7 +58,7 @@ def test_json_encodes_none_and_inf(capsys):
     assert rc == 0
     r = strict_json(out)
     direct = scene_mod.run_scene(scene_mod.Scene(fd_star=math.inf, cells=24, rtol=1e-2))
-    assert set(r) == set(direct)
+    assert set(r) == set(direct) | {"startup_s"}   # the CLI adds its start-up time
     assert r["t_crossover"] is None             # free drying is never evaporation-limited
     assert r["max_s_theta"] == direct["max_s_theta"]   # full precision, bit for bit
     assert cli.jsonable({"x": math.inf, "y": -math.inf, "z": math.nan, "n": None}) == \
@@ -77,17 +78,19 @@ def test_table_output(capsys):
     (["--beta", "abc"], ["--beta", "[0, 4]"]),
     (["--beta", "nan"], ["--beta", "NaN", "[0, 4]"]),
     (["--beta", "7"], ["beta", "[0, 4]"]),
-    (["--mu", "5"], ["mu", "[-1e+06, 0]"]),
+    (["--mu", "5"], ["mu", "[-1e6, 0]"]),
     (["--mu", "-5e3", "--mu0", "-5e3"], ["mu", "differ"]),
     (["--fd-star", "-1"], ["fd_star", "(0, inf]"]),
     (["--fd-star=0"], ["fd_star", "(0, inf]"]),
     (["--chi", "0.9"], ["chi", "critical"]),
-    (["--omega-ratio", "0"], ["omega_ratio", "(1e-07, 0.1]"]),
+    (["--omega-ratio", "0"], ["omega_ratio", "(1e-7, 0.1]"]),
     (["--cells", "3.5"], ["--cells", "whole"]),
     (["--cells", "4"], ["cells", "[8, 20000]"]),
     (["--rtol", "1"], ["rtol", "[1e-10, 0.1]"]),
     (["--times", "1,x"], ["--times", "not a number"]),
     (["--times=-1"], ["times", ">= 0"]),
+    (["--trace-rows", "0", "--trace", "never.csv"], ["--trace-rows", "[1, 2000001]"]),
+    (["--trace", "no/such/dir/t.csv"], ["--trace", "does not exist"]),
     (["--method", "euler"], ["method", "rosenbrock"]),
     (["--grid", "hex"], ["grid", "uniform"]),
 ])
@@ -106,7 +109,7 @@ def test_bad_input_exit_2_before_any_work(capsys, monkeypatch, argv, names):
 def test_bad_input_subprocess_has_no_traceback():
     p = subprocess.run(sweep_cmd("scene", "--mu", "-abc"), capture_output=True, text=True, cwd=REPO, timeout=120)
     assert p.returncode == 2
-    assert "--mu" in p.stderr and "[-1e+06, 0]" in p.stderr
+    assert "--mu" in p.stderr and "[-1e6, 0]" in p.stderr
     assert "Traceback" not in p.stderr
     p = subprocess.run(sweep_cmd("scene", "--no-such-option"), capture_output=True, text=True, cwd=REPO, timeout=120)
     assert p.returncode == 2 and "Traceback" not in p.stderr
