@@ -219,9 +219,12 @@ WARN_SECONDS = 30.0
 
 
 def estimated_seconds(scene, trace_rows: int = 0):
-    """(seconds, what) a rough upper estimate of the solve's wall time on one core, and the
-    grid it assumes in words.  With cells=None: the finest grid of a two-level ladder
-    (sqrt of cost_hint), 1.4x for the coarser level (cost ~N**1.35)."""
+    """(seconds, what): a rough estimate of the solve's wall time on one core, and what it
+    assumes, in words.  With cells=None the ladder's finest grid is the larger of the two-level
+    ladder's (sqrt of cost_hint) and 2 BASE_CELLS (rtol/1e-3)**-0.5 (second order: the grid
+    that meets rtol when 2 BASE_CELLS meets 1e-3, as for free drying), at most MAX_CELLS; the
+    coarser levels add ~60 % (the cost grows like N**1.35: 1/(1 - 2**-1.35) = 1.65 for a long
+    ladder, 1.4 for two levels)."""
     s = _scene
     if _quasi_static_path(scene, trace_rows):
         return 0.0, "the closed-form quasi-static model"
@@ -231,14 +234,16 @@ def estimated_seconds(scene, trace_rows: int = 0):
     elif scene.cells is not None:
         key, n_cells, ladder = method, scene.cells, 1.0
     else:
-        key, n_cells, ladder = method, math.sqrt(s.cost_hint(scene)), 1.4
+        n_cells = max(math.sqrt(s.cost_hint(scene)), 2 * s.BASE_CELLS * (scene.rtol / 1e-3) ** -0.5)
+        key, n_cells, ladder = method, min(n_cells, s.MAX_CELLS), 1.6
     us, n100, pn, pr = WORK_MODEL[key]
     n = n100 * (n_cells / 100.0) ** pn * (tol / 1e-3) ** -pr
     if key in ("rosenbrock", "ros2", "explicit"):
         n = min(n, s.MAX_STEPS)
     grid = f"{int(n_cells)} cells" if scene.cells is not None or key == "paper" else \
         f"a grid ladder to ~{int(n_cells)} cells"
-    return ladder * us * 1e-6 * n_cells * n, f"{grid}, rtol {_scene.show(scene.rtol)}, method {method}"
+    how = "the paper's scheme" if key == "paper" else f"method {method}"
+    return ladder * us * 1e-6 * n_cells * n, f"{grid}, rtol {_scene.show(scene.rtol)}, {how}"
 
 
 def _duration(sec: float) -> str:
@@ -460,8 +465,9 @@ def build_parser() -> argparse.ArgumentParser:
     s = sub.add_parser("scene", help="run one scene and print its observables",
                        description="Run one scene and print its observables (the run_scene dict, plus "
                                    "startup_s).  Parameters: dimensionless, in the paper's scales.",
-                       epilog="exit status: 0 the scene's status is ok; 2 bad input (nothing run or written); "
-                              "3 the scene's status is not ok (its result is printed); 130 interrupted")
+                       epilog="together: " + "; ".join(_scene.JOINT_RULES).replace("%", "%%") + ".  exit status: 0 "
+                              "the scene's status is ok; 2 bad input (nothing run or written); 3 the scene's status "
+                              "is not ok (its result is printed); 130 interrupted")
     for name, prm in PARAMS.items():
         meta_ = "X|inf" if name == "fd_star" else "T1,T2,..." if name == "times" else name.upper()
         s.add_argument(prm.option, dest=name, metavar=meta_, help=_scene_help(prm))

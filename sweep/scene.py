@@ -3,7 +3,7 @@
 ``Scene`` is frozen and validated on construction against ``PARAMS``, the one table of every
 parameter's meaning, units, default and allowed range (with the reason for each end).  The
 CLI's ``--help`` and error messages and the README's parameter table are produced from it
-(tests/cli/test_params_doc.py checks the README is current); every message names the
+(tests/cli/test_docs_agree.py checks the README is current); every message names the
 parameter, what is wrong and what is allowed.  ``run_scene`` is pure, picklable and never
 writes files.
 """
@@ -148,7 +148,7 @@ def chi_critical(alpha: float) -> float:
     return 0.5 * (1.0 + alpha ** -0.5) ** 2
 
 
-_MU_LO = "a sanity bound, RH = exp(omega_ratio*mu) = e**-128 there at the paper's omega_ratio"
+_MU_LO = "a sanity bound, RH = exp(omega_ratio*mu) = e**-128 there at the paper's omega_ratio; the equilibrium rule is stricter"
 _MU_HI = "RH = exp(omega_ratio*mu) <= 1: no wetter than pure water"
 _SANITY = "a sanity bound"
 
@@ -205,6 +205,15 @@ PARAMS = {p.name: p for p in (
                   "no extrapolation nor error estimate"))),
 )}
 
+# Rules that join parameters (checked in Scene.__post_init__ and sweep.equilibrium); the README and
+# --help quote them.  The -2.05e5 is measured (bisection on count_equilibria; tests/cli/test_docs_agree.py).
+JOINT_RULES = (
+    "mu differs from mu0",
+    "chi is below the critical value (1 + alpha**-0.5)**2/2 of the given alpha",
+    "at mu0 and at mu the material (omega_ratio, alpha, chi) has one equilibrium, and not a numerically dry "
+    "one (J - 1 >= 1e-12): for the paper's material mu >= -2.05e5, RH >= 4e-12",
+)
+
 METHODS = PARAMS["method"].values
 GRIDS = PARAMS["grid"].values  # paper: the paper's Eulerian scheme (kernels/paper_grid.py)
 # the numeric ranges as (lo, hi) pairs, for callers that want the numbers
@@ -226,6 +235,8 @@ def params_markdown() -> str:
     for p in PARAMS.values():
         rows.append(f"| `{p.name}` | `{p.option}` | {md(p.meaning)} | {md(p.units)} | {md(p.default_words())} "
                     f"| {md(p.allowed())} |")
+    rows.append("")
+    rows.append("Together: " + "; ".join(md(r) for r in JOINT_RULES) + ".")
     for p in PARAMS.values():
         if p.kind == "choice":
             rows.append("")

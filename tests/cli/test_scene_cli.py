@@ -2,6 +2,7 @@
 import json
 import math
 import subprocess
+from pathlib import Path
 
 import pytest
 
@@ -134,3 +135,111 @@ def test_trace_csv_is_the_time_series_of_the_scene(capsys, tmp_path):
     assert np.allclose(fd[lim], 1e3, rtol=1e-9)          # the plateau of the flux at F_d*
     assert t[lim][-1] <= r["t_crossover"] <= t[~lim][0]
     assert smax.max() <= r["max_s_theta"] * (1 + 1e-12)  # the overall max includes between-step samples
+
+
+# --- exit status, trace writing, what the CLI says before a long solve, timing (issue #9) ---
+
+def test_a_scene_whose_status_is_not_ok_exits_3_and_still_prints_its_result(capsys, monkeypatch):
+    """Exit status 3: the work ran, the scene failed (here: a real solve out of step budget)."""
+    monkeypatch.setattr(scene_mod, "MAX_STEPS", 20)
+    rc, out, err = run_main(capsys, ["scene", *FAST, "--json"])
+    r = strict_json(out)
+    assert r["status"] == "max_steps" and r["status_code"] != 0
+    assert rc == 3
+    monkeypatch.undo()
+    rc, out, _ = run_main(capsys, ["scene", *FAST, "--json"])
+    assert rc == 0 and strict_json(out)["status"] == "ok"
+
+
+def test_a_failed_trace_write_leaves_no_partial_file_and_keeps_the_old_one(capsys, monkeypatch, tmp_path):
+    import numpy as np
+
+    old = tmp_path / "t.csv"
+    old.write_text("old\n")
+
+    def full_disk(path, *a, **k):
+        Path(path).write_text("partial")
+        raise OSError(28, "No space left on device")
+    monkeypatch.setattr(np, "savetxt", full_disk)
+    rc, out, err = run_main(capsys, ["scene", *FAST, "--trace", str(old), "--json"])
+    assert rc == 1                                   # not bad input: the path was fine before the solve
+    assert strict_json(out)["status"] == "ok"        # the result is printed before the trace is written
+    assert err.splitlines() == [f"python -m sweep scene: error: cannot write the trace {old}: No space left on device"]
+    assert old.read_text() == "old\n" and sorted(p.name for p in tmp_path.iterdir()) == ["t.csv"]
+
+
+def _first_stderr_line(argv, env=None, timeout=60.0):
+    """Start the CLI, return (its first stderr line, seconds until it came, stdout so far); the
+    process is killed (by its pid) once the line is there."""
+    import os
+    import time
+
+    p = subprocess.Popen(sweep_cmd(*argv), stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=REPO,
+                         env=dict(os.environ, **(env or {})))
+    t0 = time.monotonic()
+    try:
+        line = p.stderr.readline()
+        dt = time.monotonic() - t0
+    finally:
+        p.kill()
+        out, _ = p.communicate(timeout=timeout)
+    return line.rstrip("\n"), dt, out
+
+
+def test_a_cold_cache_is_announced_before_compiling(tmp_path):
+    """With an empty numba cache the first stderr line, within seconds of the start and before any
+    output, says the kernels are being compiled (first run only, with the expected time)."""
+    line, dt, out = _first_stderr_line(["scene", *FAST], env={"GELSWEEP_CACHE_DIR": str(tmp_path / "cache")})
+    assert line.startswith("python -m sweep scene: compiling kernels (first run only: the ROS34PW2 solver, ~25 s")
+    assert dt < 15.0, dt        # 1.2-1.4 s measured (validation compiles the small equilibrium kernels)
+    assert out == ""
+
+
+def test_a_warm_cache_says_nothing_and_a_small_scene_gets_no_warning():
+    scene_mod.run_scene(scene_mod.Scene(fd_star=1e4, cells=24, rtol=1e-2))   # fills the cache (if cold)
+    p = subprocess.run(sweep_cmd("scene", *FAST), capture_output=True, text=True, cwd=REPO, timeout=120)
+    assert p.returncode == 0 and p.stderr == ""
+    assert cli.cold_solver(scene_mod.Scene(fd_star=1e4, cells=24, rtol=1e-2)) is None
+
+
+def test_very_large_work_is_warned_about_before_the_solve():
+    line, dt, out = _first_stderr_line(["scene", "--cells", "20000", "--rtol", "1e-10"])
+    assert line.startswith("python -m sweep scene: warning: this scene may take ")
+    assert "20000 cells, rtol 1e-10, method rosenbrock" in line and "estimated" in line
+    assert dt < 15.0 and out == ""
+
+
+def test_the_work_estimate_is_the_measured_wall_within_3x():
+    """The estimate behind the warning, against a measured solve (free drying, 400 cells, rtol
+    1e-6: ~0.8 s here); and a default scene is far below the warning threshold."""
+    import time
+
+    s = scene_mod.Scene(cells=400, rtol=1e-6)
+    scene_mod.run_scene(s.replace(cells=24))
+    t0 = time.perf_counter()
+    scene_mod.run_scene(s)
+    wall = time.perf_counter() - t0
+    est, what = cli.estimated_seconds(s)
+    assert 1 / 3 <= est / wall <= 3, (est, wall)
+    assert what == "400 cells, rtol 1e-6, method rosenbrock"
+    assert cli.estimated_seconds(scene_mod.Scene(fd_star=1e4))[0] < cli.WARN_SECONDS / 100
+    assert cli.estimated_seconds(scene_mod.Scene(cells=20000, rtol=1e-10))[0] > 1800   # ran > 250 s here
+
+
+def test_one_shot_wall_s_is_the_steady_state_solve_and_startup_s_the_rest():
+    """`scene --json` in a fresh process: wall_s is the solve as in a warm process (not the first
+    call's cache loading, 17-34 ms against 2.2 ms at F_d* = 1e3); startup_s is the rest of the
+    process's time before it."""
+    import time
+
+    s = scene_mod.Scene(fd_star=1e3)
+    scene_mod.run_scene(s)
+    steady = min(scene_mod.run_scene(s)["wall_s"] for _ in range(3))
+    t0 = time.monotonic()
+    p = subprocess.run(sweep_cmd("scene", "--fd-star", "1e3", "--json"), capture_output=True, text=True, cwd=REPO,
+                       timeout=120)
+    elapsed = time.monotonic() - t0
+    assert p.returncode == 0, p.stderr
+    r = strict_json(p.stdout)
+    assert r["wall_s"] <= 3 * steady + 3e-3, (r["wall_s"], steady)
+    assert 0.5 * elapsed < r["startup_s"] < elapsed, (r["startup_s"], elapsed)
