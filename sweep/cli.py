@@ -13,9 +13,10 @@ Timing (``scene``): ``wall_s`` is the solve itself, as in ``run_scene``; ``start
 this process did before it: starting Python, imports, validation, loading numba's cached
 kernels (compiling them on a first run) and one warm-up solve of a tiny scene.  The warm-up is
 there because the first call of the solver in a process loads its cached machine code (numba
-reads the cache index and has LLVM parse and link the library: 17-34 ms measured for
-kernels.solve.solve_scene, of a 24-37 ms first call at F_d* = 1e3 whose solve takes 2.2 ms in
-the steady state); after it the timed solve runs as in a warm process.
+reads the cache index and has LLVM parse and link the library: 24-34 ms measured in
+numba.core.caching.Cache.load_overload of kernels.solve.solve_scene, of a 27-37 ms first
+call (wall_s) at F_d* = 1e3 whose solve takes 2.2 ms in the steady state; type resolution of
+the arguments is negligible); after it the timed solve runs as in a warm process.
 
 JSON output (``scene --json``): the run_scene dict plus ``startup_s``; ``null`` means "no
 value" (e.g. t_crossover when the scene is never evaporation-limited); non-finite floats,

@@ -228,7 +228,7 @@ def test_the_work_estimate_is_the_measured_wall_within_3x():
 
 def test_one_shot_wall_s_is_the_steady_state_solve_and_startup_s_the_rest():
     """`scene --json` in a fresh process: wall_s is the solve as in a warm process (not the first
-    call's cache loading, 17-34 ms against 2.2 ms at F_d* = 1e3); startup_s is the rest of the
+    call's cache loading, 24-34 ms against 2.2 ms at F_d* = 1e3); startup_s is the rest of the
     process's time before it."""
     import time
 
@@ -243,3 +243,18 @@ def test_one_shot_wall_s_is_the_steady_state_solve_and_startup_s_the_rest():
     r = strict_json(p.stdout)
     assert r["wall_s"] <= 3 * steady + 3e-3, (r["wall_s"], steady)
     assert 0.5 * elapsed < r["startup_s"] < elapsed, (r["startup_s"], elapsed)
+
+
+def test_an_unwritable_trace_directory_is_refused_before_any_work(capsys, monkeypatch, tmp_path):
+    """os.access says no (the tests run as root, where a chmod would not stop a write)."""
+    import os
+
+    def must_not_run(*a, **k):
+        raise AssertionError("solved despite an unwritable trace directory")
+    monkeypatch.setattr(scene_mod, "run_scene", must_not_run)
+    monkeypatch.setattr(os, "access", lambda path, mode: Path(path) != tmp_path)
+    rc, out, err = run_main(capsys, ["scene", *FAST, "--trace", str(tmp_path / "t.csv")])
+    assert rc == 2 and out == ""
+    assert err.splitlines() == [f"python -m sweep scene: error: --trace {tmp_path / 't.csv'}: directory "
+                                f"'{tmp_path}' is not writable; allowed: a file path in an existing, writable directory"]
+    assert list(tmp_path.iterdir()) == []
