@@ -2,6 +2,7 @@
 import json
 import math
 import subprocess
+from pathlib import Path
 
 import pytest
 
@@ -48,6 +49,7 @@ def test_both_forms_give_identical_output(capsys):
         assert rc == 0
         r = strict_json(out)
         r.pop("wall_s")
+        r.pop("startup_s")
         outs.append(r)
     assert outs[0] == outs[1]
 
@@ -57,7 +59,7 @@ def test_json_encodes_none_and_inf(capsys):
     assert rc == 0
     r = strict_json(out)
     direct = scene_mod.run_scene(scene_mod.Scene(fd_star=math.inf, cells=24, rtol=1e-2))
-    assert set(r) == set(direct)
+    assert set(r) == set(direct) | {"startup_s"}   # the CLI adds its start-up time
     assert r["t_crossover"] is None             # free drying is never evaporation-limited
     assert r["max_s_theta"] == direct["max_s_theta"]   # full precision, bit for bit
     assert cli.jsonable({"x": math.inf, "y": -math.inf, "z": math.nan, "n": None}) == \
@@ -77,17 +79,19 @@ def test_table_output(capsys):
     (["--beta", "abc"], ["--beta", "[0, 4]"]),
     (["--beta", "nan"], ["--beta", "NaN", "[0, 4]"]),
     (["--beta", "7"], ["beta", "[0, 4]"]),
-    (["--mu", "5"], ["mu", "[-1e+06, 0]"]),
+    (["--mu", "5"], ["mu", "[-1e6, 0]"]),
     (["--mu", "-5e3", "--mu0", "-5e3"], ["mu", "differ"]),
     (["--fd-star", "-1"], ["fd_star", "(0, inf]"]),
     (["--fd-star=0"], ["fd_star", "(0, inf]"]),
     (["--chi", "0.9"], ["chi", "critical"]),
-    (["--omega-ratio", "0"], ["omega_ratio", "(1e-07, 0.1]"]),
+    (["--omega-ratio", "0"], ["omega_ratio", "(1e-7, 0.1]"]),
     (["--cells", "3.5"], ["--cells", "whole"]),
     (["--cells", "4"], ["cells", "[8, 20000]"]),
     (["--rtol", "1"], ["rtol", "[1e-10, 0.1]"]),
     (["--times", "1,x"], ["--times", "not a number"]),
     (["--times=-1"], ["times", ">= 0"]),
+    (["--trace-rows", "0", "--trace", "never.csv"], ["--trace-rows", "[1, 2000001]"]),
+    (["--trace", "no/such/dir/t.csv"], ["--trace", "does not exist"]),
     (["--method", "euler"], ["method", "rosenbrock"]),
     (["--grid", "hex"], ["grid", "uniform"]),
 ])
@@ -106,7 +110,7 @@ def test_bad_input_exit_2_before_any_work(capsys, monkeypatch, argv, names):
 def test_bad_input_subprocess_has_no_traceback():
     p = subprocess.run(sweep_cmd("scene", "--mu", "-abc"), capture_output=True, text=True, cwd=REPO, timeout=120)
     assert p.returncode == 2
-    assert "--mu" in p.stderr and "[-1e+06, 0]" in p.stderr
+    assert "--mu" in p.stderr and "[-1e6, 0]" in p.stderr
     assert "Traceback" not in p.stderr
     p = subprocess.run(sweep_cmd("scene", "--no-such-option"), capture_output=True, text=True, cwd=REPO, timeout=120)
     assert p.returncode == 2 and "Traceback" not in p.stderr
@@ -131,3 +135,126 @@ def test_trace_csv_is_the_time_series_of_the_scene(capsys, tmp_path):
     assert np.allclose(fd[lim], 1e3, rtol=1e-9)          # the plateau of the flux at F_d*
     assert t[lim][-1] <= r["t_crossover"] <= t[~lim][0]
     assert smax.max() <= r["max_s_theta"] * (1 + 1e-12)  # the overall max includes between-step samples
+
+
+# --- exit status, trace writing, what the CLI says before a long solve, timing (issue #9) ---
+
+def test_a_scene_whose_status_is_not_ok_exits_3_and_still_prints_its_result(capsys, monkeypatch):
+    """Exit status 3: the work ran, the scene failed (here: a real solve out of step budget)."""
+    monkeypatch.setattr(scene_mod, "MAX_STEPS", 20)
+    rc, out, err = run_main(capsys, ["scene", *FAST, "--json"])
+    r = strict_json(out)
+    assert r["status"] == "max_steps" and r["status_code"] != 0
+    assert rc == 3
+    monkeypatch.undo()
+    rc, out, _ = run_main(capsys, ["scene", *FAST, "--json"])
+    assert rc == 0 and strict_json(out)["status"] == "ok"
+
+
+def test_a_failed_trace_write_leaves_no_partial_file_and_keeps_the_old_one(capsys, monkeypatch, tmp_path):
+    import numpy as np
+
+    old = tmp_path / "t.csv"
+    old.write_text("old\n")
+
+    def full_disk(path, *a, **k):
+        Path(path).write_text("partial")
+        raise OSError(28, "No space left on device")
+    monkeypatch.setattr(np, "savetxt", full_disk)
+    rc, out, err = run_main(capsys, ["scene", *FAST, "--trace", str(old), "--json"])
+    assert rc == 1                                   # not bad input: the path was fine before the solve
+    assert strict_json(out)["status"] == "ok"        # the result is printed before the trace is written
+    assert err.splitlines() == [f"python -m sweep scene: error: cannot write the trace {old}: No space left on device"]
+    assert old.read_text() == "old\n" and sorted(p.name for p in tmp_path.iterdir()) == ["t.csv"]
+
+
+def _first_stderr_line(argv, env=None, timeout=60.0):
+    """Start the CLI, return (its first stderr line, seconds until it came, stdout so far); the
+    process is killed (by its pid) once the line is there."""
+    import os
+    import time
+
+    p = subprocess.Popen(sweep_cmd(*argv), stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=REPO,
+                         env=dict(os.environ, **(env or {})))
+    t0 = time.monotonic()
+    try:
+        line = p.stderr.readline()
+        dt = time.monotonic() - t0
+    finally:
+        p.kill()
+        out, _ = p.communicate(timeout=timeout)
+    return line.rstrip("\n"), dt, out
+
+
+def test_a_cold_cache_is_announced_before_compiling(tmp_path):
+    """With an empty numba cache the first stderr line, within seconds of the start and before any
+    output, says the kernels are being compiled (first run only, with the expected time)."""
+    line, dt, out = _first_stderr_line(["scene", *FAST], env={"GELSWEEP_CACHE_DIR": str(tmp_path / "cache")})
+    assert line.startswith("python -m sweep scene: compiling kernels (first run only: the ROS34PW2 solver, ~25 s")
+    assert dt < 15.0, dt        # 1.2-1.4 s measured (validation compiles the small equilibrium kernels)
+    assert out == ""
+
+
+def test_a_warm_cache_says_nothing_and_a_small_scene_gets_no_warning():
+    scene_mod.run_scene(scene_mod.Scene(fd_star=1e4, cells=24, rtol=1e-2))   # fills the cache (if cold)
+    p = subprocess.run(sweep_cmd("scene", *FAST), capture_output=True, text=True, cwd=REPO, timeout=120)
+    assert p.returncode == 0 and p.stderr == ""
+    assert cli.cold_solver(scene_mod.Scene(fd_star=1e4, cells=24, rtol=1e-2)) is None
+
+
+def test_very_large_work_is_warned_about_before_the_solve():
+    line, dt, out = _first_stderr_line(["scene", "--cells", "20000", "--rtol", "1e-10"])
+    assert line.startswith("python -m sweep scene: warning: this scene may take ")
+    assert "20000 cells, rtol 1e-10, method rosenbrock" in line and "estimated" in line
+    assert dt < 15.0 and out == ""
+
+
+def test_the_work_estimate_is_the_measured_wall_within_3x():
+    """The estimate behind the warning, against a measured solve (free drying, 400 cells, rtol
+    1e-6: ~0.8 s here); and a default scene is far below the warning threshold."""
+    import time
+
+    s = scene_mod.Scene(cells=400, rtol=1e-6)
+    scene_mod.run_scene(s.replace(cells=24))
+    t0 = time.perf_counter()
+    scene_mod.run_scene(s)
+    wall = time.perf_counter() - t0
+    est, what = cli.estimated_seconds(s)
+    assert 1 / 3 <= est / wall <= 3, (est, wall)
+    assert what == "400 cells, rtol 1e-6, method rosenbrock"
+    assert cli.estimated_seconds(scene_mod.Scene(fd_star=1e4))[0] < cli.WARN_SECONDS / 100
+    assert cli.estimated_seconds(scene_mod.Scene(cells=20000, rtol=1e-10))[0] > 1800   # ran > 250 s here
+
+
+def test_one_shot_wall_s_is_the_steady_state_solve_and_startup_s_the_rest():
+    """`scene --json` in a fresh process: wall_s is the solve as in a warm process (not the first
+    call's cache loading, 24-34 ms against 2.2 ms at F_d* = 1e3); startup_s is the rest of the
+    process's time before it."""
+    import time
+
+    s = scene_mod.Scene(fd_star=1e3)
+    scene_mod.run_scene(s)
+    steady = min(scene_mod.run_scene(s)["wall_s"] for _ in range(3))
+    t0 = time.monotonic()
+    p = subprocess.run(sweep_cmd("scene", "--fd-star", "1e3", "--json"), capture_output=True, text=True, cwd=REPO,
+                       timeout=120)
+    elapsed = time.monotonic() - t0
+    assert p.returncode == 0, p.stderr
+    r = strict_json(p.stdout)
+    assert r["wall_s"] <= 3 * steady + 3e-3, (r["wall_s"], steady)
+    assert 0.5 * elapsed < r["startup_s"] < elapsed, (r["startup_s"], elapsed)
+
+
+def test_an_unwritable_trace_directory_is_refused_before_any_work(capsys, monkeypatch, tmp_path):
+    """os.access says no (the tests run as root, where a chmod would not stop a write)."""
+    import os
+
+    def must_not_run(*a, **k):
+        raise AssertionError("solved despite an unwritable trace directory")
+    monkeypatch.setattr(scene_mod, "run_scene", must_not_run)
+    monkeypatch.setattr(os, "access", lambda path, mode: Path(path) != tmp_path)
+    rc, out, err = run_main(capsys, ["scene", *FAST, "--trace", str(tmp_path / "t.csv")])
+    assert rc == 2 and out == ""
+    assert err.splitlines() == [f"python -m sweep scene: error: --trace {tmp_path / 't.csv'}: directory "
+                                f"'{tmp_path}' is not writable; allowed: a file path in an existing, writable directory"]
+    assert list(tmp_path.iterdir()) == []
