@@ -87,7 +87,7 @@ def run_main(capsys, argv):
     (["scene", "--drying-rate", "0.3mm", "--a-d", "1mm"], ["--drying-rate", "not a drying rate"]),
     (["scene", "--drying-rate", "0.3mm/h", "--a-d", "1mm", "--fd-star", "10"], ["--drying-rate and --fd-star"]),
     (["scene", "--a-swollen", "-4mm"], ["--a-swollen", "finite and > 0"]),
-    (["scene", "--rh", "1e-300"], ["--rh 1e-300", "mu", "[-1e+06, 0]"]),
+    (["scene", "--rh", "1e-300"], ["--rh 1e-300", "mu", "[-1e6, 0]"]),
     (["scene", "--beta", "7", "--a-d", "1mm"], ["beta", "[0, 4]"]),
 ])
 def test_bad_input_exit_2_one_line_before_any_work(capsys, monkeypatch, argv, names):
