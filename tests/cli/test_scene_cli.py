@@ -164,7 +164,9 @@ def test_a_failed_trace_write_leaves_no_partial_file_and_keeps_the_old_one(capsy
     rc, out, err = run_main(capsys, ["scene", *FAST, "--trace", str(old), "--json"])
     assert rc == 1                                   # not bad input: the path was fine before the solve
     assert strict_json(out)["status"] == "ok"        # the result is printed before the trace is written
-    assert err.splitlines() == [f"python -m sweep scene: error: cannot write the trace {old}: No space left on device"]
+    lines = err.splitlines()   # (a fixed grid also warns that rtol is not checked: the result's own warning)
+    assert lines[-1] == f"python -m sweep scene: error: cannot write the trace {old}: No space left on device"
+    assert all(ln.startswith("warning: rtol = ") for ln in lines[:-1])
     assert old.read_text() == "old\n" and sorted(p.name for p in tmp_path.iterdir()) == ["t.csv"]
 
 
@@ -198,7 +200,9 @@ def test_a_cold_cache_is_announced_before_compiling(tmp_path):
 def test_a_warm_cache_says_nothing_and_a_small_scene_gets_no_warning():
     scene_mod.run_scene(scene_mod.Scene(fd_star=1e4, cells=24, rtol=1e-2))   # fills the cache (if cold)
     p = subprocess.run(sweep_cmd("scene", *FAST), capture_output=True, text=True, cwd=REPO, timeout=120)
-    assert p.returncode == 0 and p.stderr == ""
+    # nothing but the result's own tolerance warning (a fixed grid: rtol not checked); no compile line
+    assert p.returncode == 0
+    assert all(ln.startswith("warning: rtol = ") and "is not checked" in ln for ln in p.stderr.splitlines())
     assert cli.cold_solver(scene_mod.Scene(fd_star=1e4, cells=24, rtol=1e-2)) is None
 
 
