@@ -39,6 +39,17 @@ GONG = (
     "extremely high mechanical strength, Adv. Mater. 15, 1155 (2003), doi:10.1002/adma.200304907"
 )
 
+# The permeability exponent's literature range 1.5-1.85: the three references of the paper's eq:permeability.
+BETA_REFERENCES = (
+    "beta = 1.5: M. Tokita and T. Tanaka, Friction coefficient of polymer networks of gels, J. Chem. Phys. 95, "
+    "4613 (1991), doi:10.1063/1.461729\n"
+    "beta = 1.85: C. A. Grattoni, H. H. Al-Sharji, C. Yang, A. H. Muggeridge and R. W. Zimmerman, Rheology and "
+    "permeability of crosslinked polyacrylamide gel, J. Colloid Interface Sci. 240, 601 (2001), "
+    "doi:10.1006/jcis.2001.7633\n"
+    "beta = 1.75: M. Engelsberg and W. Barros Jr., Free-evolution kinetics in a high-swelling polymeric hydrogel, "
+    "Phys. Rev. E 88, 062602 (2013), doi:10.1103/PhysRevE.88.062602"
+)
+
 STRESS_SCALE = "the stress scale kB T/Omega_p"
 # Free drying (F_d* = inf in a study) along an fd_star axis: a finite stand-in coordinate value
 # (plain xarray plotting and CF tools refuse an infinite coordinate) flagged by `free_drying`.
@@ -135,6 +146,56 @@ TWIN_SCALE = {"stress": STRESS_SCALE, "time": "the poroelastic time tau", "lengt
               "flux": "a_d/tau"}
 TWIN_EQUATION = {"time": "eq:tau", "stress": "eq:sigprime", "length": "", "flux": "eq:tau"}
 
+# The critical drying rate of a fracture map (sweep.fracture, by sweep.critical.critical_rate) over
+# the study's axes other than fd_star and the coordinate fracture_stress.
+CRITICAL_COMMENT = ("the largest solved F_d* whose max_s_theta is below the fracture stress, by bracketed root "
+                    "finding on log F_d* (sweep.critical.critical_rate at the study's rtol), not interpolated "
+                    "between grid points; NaN unless critical_verdict is critical")
+CRITICAL_ERR_COMMENT = ("the scene's max_s_theta error estimate through the local slope d max_s_theta/d ln F_d*, "
+                        "plus the final bracket width; NaN without an error estimate (cells given) or unless "
+                        "critical_verdict is critical")
+CRITICAL: dict[str, Var] = {
+    "fracture_stress": Var("Pa", "fracture stress of the gel", "ss:fracture",
+                           comment="the study's [fracture] stresses_pa (source: global attribute fracture_source)"),
+    "critical_fd_star": Var("1", "critical evaporation limit F_d*, below which the overall maximum of s_theta stays "
+                                 "below the fracture stress", "ss:fracture; app:drying_constrained",
+                            scale=TWIN_SCALE["flux"], comment=CRITICAL_COMMENT),
+    "critical_fd_star_err": Var("1", "error estimate of critical_fd_star", scale=TWIN_SCALE["flux"],
+                                comment=CRITICAL_ERR_COMMENT),
+    "critical_rate_m_s": Var("m s-1", "critical drying rate, below which the overall maximum of s_theta stays below "
+                                      "the fracture stress", "ss:fracture; eq:tau",
+                             comment="critical_fd_star a_d/tau; " + CRITICAL_COMMENT),
+    "critical_rate_m_s_err": Var("m s-1", "error estimate of critical_rate_m_s", comment=CRITICAL_ERR_COMMENT),
+    "critical_rate_mm_h": Var("mm h-1", "critical drying rate, below which the overall maximum of s_theta stays "
+                                        "below the fracture stress", "ss:fracture; eq:tau",
+                              comment="critical_rate_m_s in lab units (x 3.6e6)"),
+    "critical_rate_mm_h_err": Var("mm h-1", "error estimate of critical_rate_mm_h", comment=CRITICAL_ERR_COMMENT),
+    "critical_verdict": Var("1", "verdict of the critical drying-rate search", "ss:fracture", dtype="i8",
+                            flags=((0, "critical"), (1, "cracks-at-any-rate"), (2, "never-cracks"), (3, "failed")),
+                            comment="critical: a critical rate exists; cracks-at-any-rate: the fracture stress is at "
+                                    "or below the quasi-static maximum; never-cracks: at or above the free-drying "
+                                    "maximum; failed: a scene failed or no bracket (critical_message says which)"),
+    "critical_t99": Var("1", "time to complete 99% of the radius change when drying at the critical evaporation "
+                             "limit", "eq:tau; ss:fracture", scale=TWIN_SCALE["time"],
+                        comment="t99 of the scene at critical_fd_star: the shortest drying that stays below the "
+                                "fracture stress; NaN unless critical_verdict is critical"),
+    "critical_t99_err": Var("1", "error estimate of critical_t99", scale=TWIN_SCALE["time"],
+                            comment="Richardson, from the grid ladder of that scene; NaN without a ladder"),
+    "critical_t99_s": Var("s", "time to complete 99% of the radius change when drying at the critical evaporation "
+                               "limit", "eq:tau; ss:fracture", comment="critical_t99 tau"),
+    "critical_t99_h": Var("h", "time to complete 99% of the radius change when drying at the critical evaporation "
+                               "limit", "eq:tau; ss:fracture", comment="critical_t99_s in hours"),
+    "critical_message": Var("", "message of the critical drying-rate search", dtype="str"),
+    "critical_solves": Var("1", "scene solves of the critical drying-rate search beyond the memo", dtype="i8",
+                           comment="the grid's scenes seed the memo; 0 when every scene asked for was already solved"),
+    "critical_wall_s": Var("s", "wall-clock time spent on the critical drying-rate search"),
+    "quasi_static_max_s_theta": Var("1", "quasi-static limit (F_d* -> 0) of the overall maximum of s_theta",
+                                    "app:QSmodel; ss:fracture", scale=STRESS_SCALE,
+                                    comment="closed form; fracture stresses at or below it crack at any drying rate"),
+    "quasi_static_max_s_theta_pa": Var("Pa", "quasi-static limit (F_d* -> 0) of the overall maximum of s_theta",
+                                       "app:QSmodel; ss:fracture; eq:sigprime"),
+}
+
 COORDS: dict[str, Var] = {
     "time": Var("1", "requested output time", "eq:tau", scale=TWIN_SCALE["time"]),
     "free_drying": Var("1", "free drying (no evaporation limit, F_d* = inf)", "app:freedrying", dtype="bool",
@@ -146,8 +207,9 @@ STATUS_EXCEPTION = -1
 STATUS_WORDS = {0: "ok", STATUS_EXCEPTION: "exception"}
 
 # Fields that differ between two otherwise identical runs (tests and comparisons drop them).
-VOLATILE_VARS = ("wall_s",)
-VOLATILE_ATTRS = ("history", "creation_time", "date_created", "study_file", "executor")
+# critical_solves: the memo is process-wide, so a second in-process run of a study solves nothing
+VOLATILE_VARS = ("wall_s", "critical_wall_s", "critical_solves")
+VOLATILE_ATTRS = ("history", "creation_time", "date_created", "study_file", "executor", "critical_wall_s")
 
 QUASI_STATIC_MAX = 2.0 / (3.0 * math.sqrt(3.0))   # app:QSmodel: max of (a**2-1)/a**3 at a = sqrt 3
 BOLTZMANN = 1.380649e-23   # J/K, exact (SI 2019); studies may override kB (the paper uses 1.38e-23)
@@ -178,7 +240,7 @@ def twin_base(name: str):
 
 def attrs_of(name: str) -> dict:
     """CF attributes of a variable or coordinate, including dimensional twins (``*_pa``, ``*_s``, ``*_m``)."""
-    for table in (PARAMETERS, OBSERVABLES, BOOKKEEPING, SCALES, COORDS):
+    for table in (PARAMETERS, OBSERVABLES, BOOKKEEPING, SCALES, COORDS, CRITICAL):
         if name in table:
             v = table[name]
             scale = TWIN_SCALE[v.twin] if v.twin else v.scale

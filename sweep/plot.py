@@ -1,8 +1,13 @@
 """Figures from a result file; the figure type comes from the ``plot_kind`` attribute.
 
-- ``fracture_map``: overall max azimuthal stress over fd_star x beta (Pa when the study has
-  scales, log colours) with contours at the study's fracture stresses, free drying as a strip of
-  its own beside it (same colours); the crossover-time map beside them.
+- ``fracture_map``: the overall max azimuthal stress as a smooth field over (F_d*, beta) (kPa when
+  the study has scales, log colours), free drying as a strip of its own beside it (same colours),
+  with the critical-rate curve of each fracture stress from ``critical_fd_star`` (root finding,
+  sweep.fracture) and its error bars; fracture levels without a curve listed in words
+  ("1 MPa: never cracks by drying"); below it, on shared axes, the crossover time in hours; twin
+  axes in mm/h (the exact conversion a_d/tau).  Beside them, against beta: the critical drying
+  rate in mm/h (twin axis F_d*) and the drying time t99 at it.  A file without critical curves
+  (written before issue #11) gets contours interpolated between its rows, said so in the title.
 - ``max_stress_curve``: max_s_theta vs fd_star (log-log) with the quasi-static limit and the
   free-drying limit taken from the run's free-drying point (marked at its stand-in fd_star, or
   the largest fd_star when there is none), crossover time on a second axis, error bars: the
@@ -170,8 +175,93 @@ def _save(fig, out) -> None:
             tmp.unlink()
 
 
+CURVE_COLOURS = ("#ff4b4b", "#ff9f1c", "#f15bb5", "#00bbf9", "#9b5de5", "#00f5d4", "#fee440")
+VERDICT_WORDS = {1: "cracks at any rate", 2: "never cracks by drying", 3: "search failed"}
+
+
+def _fmt_stress(pa: float, digits: int = 3) -> str:
+    """100000.0 -> '100 kPa', 1e6 -> '1 MPa' (Pa in, SI prefix out)."""
+    for unit, f in (("MPa", 1e6), ("kPa", 1e3)):
+        if abs(pa) >= f:
+            return f"{pa / f:.{digits}g} {unit}"
+    return f"{pa:.{digits}g} Pa"
+
+
+def rate_factor(ds):
+    """mm/h per unit F_d* (a_d/tau x 3.6e6, the conversion of sweep.critical and sweep.units), from
+    the file's scale_a_d and tau; None without scales or when tau is not one number (an
+    omega_ratio axis: no single rate axis)."""
+    if "tau" not in ds or "scale_a_d" not in ds.attrs or ds["tau"].ndim != 0:
+        return None
+    return float(ds.attrs["scale_a_d"]) / float(ds["tau"]) * 3.6e6
+
+
+def _rate_axis(ax, k, where="top", a_d=None):
+    """The dimensionless F_d* axis's twin in mm/h: the exact conversion, one multiplication."""
+    if where == "top":
+        sec = ax.secondary_xaxis("top", functions=(lambda f: f * k, lambda r: r / k))
+        sec.set_xlabel("drying rate [mm/h]" + ("" if a_d is None else f" for a dry radius a_d = {a_d * 1e3:.3g} mm"))
+    else:
+        sec = ax.secondary_yaxis("right", functions=(lambda r: r / k, lambda f: f * k))
+        sec.set_ylabel("critical evaporation limit F_d* (dimensionless)")
+    return sec
+
+
+def _plain_log(axis):
+    """Plain numbers at 1, 2, 5 x 10^k (2, 5, 10, 20 ...) on a log axis spanning a few decades, instead
+    of 2x10^1; the default decade labels when it spans more than four."""
+    from matplotlib.ticker import FuncFormatter, LogLocator
+
+    lo, hi = sorted(axis.get_view_interval())
+    if not (lo > 0 and hi / lo < 1e4):
+        return
+    plain = FuncFormatter(lambda v, _: f"{v:g}")
+    axis.set_major_formatter(plain)
+    axis.set_minor_locator(LogLocator(subs=(2.0, 5.0)))
+    axis.set_minor_formatter(plain)
+
+
+def _smooth(ax, x, y, v, norm, cmap):
+    """The field drawn smooth (Gouraud shading between the grid values; failed scenes left blank)."""
+    return ax.pcolormesh(x, y, np.ma.masked_invalid(v), shading="gouraud", norm=norm, cmap=cmap)
+
+
+def _curves(ds):
+    """(fracture stresses [Pa], critical_fd_star, its error, verdict codes), each (beta, stress), or None
+    for a file without critical curves (written before issue #11)."""
+    if "critical_fd_star" not in ds or "fracture_stress" not in ds.dims:
+        return None
+    keep = ("beta", "fracture_stress")
+    out = []
+    for name in ("critical_fd_star", "critical_fd_star_err", "critical_verdict", "critical_t99", "critical_t99_err"):
+        if name not in ds:
+            out.append(None)
+            continue
+        v, _ = _squeeze_to(ds[name], keep)
+        out.append(v.transpose(*keep).values)
+    return (ds["fracture_stress"].values.astype(float), *out)
+
+
+def _out_of_range(stresses, verdict, y):
+    """The fracture levels without a (full) curve, in words: '1 MPa: never cracks by drying'."""
+    lines = []
+    for j, s in enumerate(stresses):
+        codes = verdict[:, j]
+        for code, words in VERDICT_WORDS.items():
+            rows = np.flatnonzero(codes == code)
+            if rows.size == 0:
+                continue
+            where = "" if rows.size == len(y) else (f" at beta = {y[rows[0]]:g}" if rows.size == 1 else
+                                                    f" at {rows.size} beta in {y[rows[0]]:g}-{y[rows[-1]]:g}")
+            lines.append(f"{_fmt_stress(s)}: {words}{where}")
+    return lines
+
+
 def fracture_map(ds, out):
+    """Stress field over (F_d*, beta) with the critical-rate curves, the crossover-time field below it
+    (shared axes), and, when the file has them, the critical rate and the drying time at it against beta."""
     plt = _mpl()
+    from matplotlib import patheffects
     from matplotlib.colors import LogNorm
 
     stress = "max_s_theta_pa" if "max_s_theta_pa" in ds else "max_s_theta"
@@ -181,75 +271,179 @@ def fracture_map(ds, out):
             raise PlotError(f"a fracture map needs variable {v!r} (add it to study.observables)")
     free = free_mask(ds)
     sub = ds.isel(fd_star=np.flatnonzero(~free))
-    if sub.sizes["fd_star"] < 2 or sub.sizes["beta"] < 1:
-        raise PlotError("a fracture map needs at least two finite fd_star values")
+    if sub.sizes["fd_star"] < 2 or sub.sizes["beta"] < 2:
+        raise PlotError("a fracture map needs at least two finite fd_star values and two beta values")
+    pa = stress.endswith("_pa")
+    su, sunit = (1e-3, "kPa") if pa else (1.0, "scaled by kB T/Omega_p")   # colours in kPa
+    hours = tc.endswith("_s")
+    tu, tunit = (1.0 / 3600.0, "h") if hours else (1.0, "scaled by tau")
     s, note = _squeeze_to(sub[stress].where(sub["status"] == 0), ("fd_star", "beta"))
     t, _ = _squeeze_to(sub[tc].where(sub["status"] == 0), ("fd_star", "beta"))
-    s = s.transpose("beta", "fd_star")
-    t = t.transpose("beta", "fd_star")
+    sv = s.transpose("beta", "fd_star").values * su
+    tv = t.transpose("beta", "fd_star").values * tu
     x, y = sub["fd_star"].values, sub["beta"].values
-    sv = s.values
     fv = None
     if free.any():   # free drying: a strip of its own beside the map, on the same colour scale
         fsub = ds.isel(fd_star=np.flatnonzero(free)[:1])
         f, _ = _squeeze_to(fsub[stress].where(fsub["status"] == 0), ("fd_star", "beta"))
-        fv = f.transpose("beta", "fd_star").values
-    both = sv if fv is None else np.concatenate([sv.ravel(), fv.ravel()])
+        fv = f.transpose("beta", "fd_star").values[:, 0] * su
+    both = sv.ravel() if fv is None else np.concatenate([sv.ravel(), fv])
     pos = both[np.isfinite(both) & (both > 0)]
     if pos.size == 0:
         raise PlotError(f"no finite positive {stress} values to map (did every scene fail? see status, message)")
     norm = LogNorm(vmin=pos.min(), vmax=pos.max())
-    if fv is None:
-        fig, axes = plt.subplots(1, 2, figsize=(12, 4.8), constrained_layout=True)
-        ax, ax_free, ax_tc = axes[0], None, axes[1]
-    else:
-        fig, axes = plt.subplots(1, 3, figsize=(13, 4.8), constrained_layout=True,
-                                 gridspec_kw={"width_ratios": [8, 1, 8]})
-        ax, ax_free, ax_tc = axes
-    xe, ye = _edges(x, log=True), _edges(y)
-    m = ax.pcolormesh(xe, ye, sv, norm=norm, shading="flat", cmap="viridis")
+    k = rate_factor(ds)
+    curves = _curves(ds)
     levels = np.asarray(ds.attrs.get("fracture_stresses_pa", []), dtype=float).ravel()
-    if stress.endswith("_pa") and levels.size and len(y) >= 2:
-        inside = levels[(levels > pos.min()) & (levels < pos.max())]
-        if inside.size:
-            cs = ax.contour(x, y, sv, levels=inside, colors="white", linewidths=1.2)
-            ax.clabel(cs, fmt=lambda v: f"{v / 1e6:g} MPa", fontsize=8)
-    ax.set_xscale("log")
-    ax.set_xlim(xe[0], xe[-1])      # the contours would shrink the limits to the cell centres
-    ax.set_ylim(ye[0], ye[-1])
-    ax.set_xlabel("evaporation limit F_d* (dimensionless)")
-    ax.set_ylabel("permeability exponent beta")
-    ax.set_title("overall max s_theta" + (" (contours: fracture stresses)" if levels.size else ""))
-    if ax_free is not None:
-        ax_free.pcolormesh([-0.5, 0.5], ye, fv, norm=norm, shading="flat", cmap="viridis")
-        ax_free.set_xticks([0.0], ["free"])
-        ax_free.set_yticks([])
-        ax_free.set_ylim(ax.get_ylim())
-        ax_free.set_title("free\ndrying", fontsize=9)
-        if len(y) <= 12:
-            for yi, v in zip(y, fv[:, 0]):
-                label = "failed" if not np.isfinite(v) else (f"{v / 1e6:.3g}\nMPa" if stress.endswith("_pa")
-                                                             else f"{v:.4g}")
-                dark = np.isfinite(v) and v > 0 and norm(v) < 0.6     # viridis: dark below ~0.6
-                ax_free.text(0.0, yi, label, ha="center", va="center", fontsize=7, color="white" if dark else "black")
-    fig.colorbar(m, ax=[a for a in (ax, ax_free) if a is not None],
-                 label="overall max azimuthal effective stress " + f"[{ds[stress].attrs.get('units', '?')}]")
-    tv = t.values
+
+    right = curves is not None
+    mosaic = [["A", "fA", "cA"] + (["B"] if right else []), ["C", "fC", "cC"] + (["D"] if right else [])]
+    fig, axd = plt.subplot_mosaic(mosaic, figsize=(15.5 if right else 11, 9.6), layout="constrained",
+                                  width_ratios=[8, 0.55, 0.28] + ([5.6] if right else []),
+                                  gridspec_kw={"hspace": 0.08})
+    ax, ax_tc = axd["A"], axd["C"]
+    ax_tc.sharex(ax)
+    ax_tc.sharey(ax)
+    m = _smooth(ax, x, y, sv, norm, "viridis")
+    cb = fig.colorbar(m, cax=axd["cA"], label="overall max azimuthal effective stress " +
+                      (f"[{sunit}]" if pa else f"({sunit})"))
+    _plain_log(cb.ax.yaxis)
     tpos = tv[np.isfinite(tv) & (tv > 0)]
     if tpos.size:
-        m2 = ax_tc.pcolormesh(xe, ye, tv, norm=LogNorm(vmin=tpos.min(), vmax=tpos.max()), shading="flat",
-                              cmap="magma")
-        fig.colorbar(m2, ax=ax_tc, label=f"crossover time t_c [{ds[tc].attrs.get('units', '?')}]")
+        m2 = _smooth(ax_tc, x, y, tv, LogNorm(vmin=tpos.min(), vmax=tpos.max()), "magma")
+        fig.colorbar(m2, cax=axd["cC"], label="crossover time t_c " + (f"[{tunit}]" if hours else f"({tunit})"))
     else:
+        axd["cC"].set_axis_off()
         ax_tc.text(0.5, 0.5, "never evaporation-limited", transform=ax_tc.transAxes, ha="center")
-    ax_tc.set_xscale("log")
+    halo = [patheffects.withStroke(linewidth=3.2, foreground="black")]
+    words = []
+    if curves is not None:
+        stresses, fc, fe, verdict, _, _ = curves
+        qs = ds["quasi_static_max_s_theta_pa"] if "quasi_static_max_s_theta_pa" in ds else None
+        if qs is not None:
+            qs, _ = _squeeze_to(qs, ("beta",))
+            qs = qs.values
+        words = _out_of_range(stresses, verdict, y)
+        if qs is not None and fv is not None and pa and np.isfinite(qs).any() and np.isfinite(fv).any():
+            # the two ends that decide cracks-at-any-rate and never-cracks
+            words.insert(0, "max stress reachable by drying:\n"
+                            f"  {_fmt_stress(np.nanmin(qs))} (slow) to {_fmt_stress(np.nanmax(fv) / su)} (free)")
+        for j, s_pa in enumerate(stresses):
+            ok = np.isfinite(fc[:, j])
+            if not ok.any():
+                continue
+            c = CURVE_COLOURS[j % len(CURVE_COLOURS)]
+            xerr = None if fe is None else np.where(np.isfinite(fe[:, j]), fe[:, j], 0.0)[ok]
+            for a, lw in ((ax, 1.8), (ax_tc, 1.4)):
+                eb = a.errorbar(fc[ok, j], y[ok], xerr=xerr, fmt="-o", ms=2.8, lw=lw, elinewidth=1.2, capsize=2.5,
+                                color=c, zorder=3)
+                for art in (eb.lines[0], *eb.lines[2]):
+                    art.set_path_effects(halo)
+            i = np.flatnonzero(ok)[len(np.flatnonzero(ok)) // 2]
+            ax.annotate(_fmt_stress(s_pa), (fc[i, j], y[i]), xytext=(5, 0), textcoords="offset points",
+                        fontsize=9, color=c, fontweight="bold", va="center", path_effects=halo, zorder=4)
+        rel = fe / fc if fe is not None else np.array([np.nan])
+        rel = rel[np.isfinite(rel)]
+        lines = "critical rate per fracture stress" + (f" (bars <= {100 * rel.max():.2g} %)" if rel.size else "")
+    else:
+        # a file written before the critical curves (issue #11): contours interpolated between the grid rows
+        lines = "fracture stresses, interpolated (file has no critical_fd_star)"
+        inside = levels[(levels * su > pos.min()) & (levels * su < pos.max())] if pa else np.array([])
+        if inside.size:
+            cs = ax.contour(x, y, sv, levels=inside * su, colors="white", linewidths=1.2)
+            ax.clabel(cs, fmt=lambda v: _fmt_stress(v / su), fontsize=8)
+        if pa and levels.size:
+            words = [f"{_fmt_stress(v)}: outside the mapped range {_fmt_stress(pos.min() / su)}-"
+                     f"{_fmt_stress(pos.max() / su)}" for v in levels if not pos.min() < v * su < pos.max()]
+    if words:
+        # upper left: slow drying, below every curve's lowest rate (the curves start at the quasi-static end)
+        ax.text(0.015, 0.97, "\n".join(words), transform=ax.transAxes, fontsize=9, va="top", ha="left",
+                bbox={"boxstyle": "round", "facecolor": "white", "alpha": 0.85, "edgecolor": "0.6"}, zorder=5)
+    for a in (ax, ax_tc):
+        a.set_xscale("log")
+        a.set_xlim(x[0], x[-1])
+        a.set_ylim(y[0], y[-1])
+        a.set_ylabel("permeability exponent beta")
+        if k is not None:
+            _rate_axis(a, k, a_d=ds.attrs.get("scale_a_d"))
+    ax.tick_params(labelbottom=False)
     ax_tc.set_xlabel("evaporation limit F_d* (dimensionless)")
-    ax_tc.set_ylabel("permeability exponent beta")
-    ax_tc.set_title("crossover time (end of evaporation-limited drying)"
-                    + ("\nfree drying: never limited" if fv is not None else ""))
-    fig.suptitle(ds.attrs.get("title", "") + (f"  [{', '.join(note)}]" if note else ""))
+    ax.set_title("overall max azimuthal effective stress; lines: " + lines, fontsize=10)
+    ax_tc.set_title("crossover time t_c (end of evaporation-limited drying)" + ("; lines as above" if curves else ""),
+                    fontsize=10)
+    for key, vals, label in (("fA", fv, "free drying"), ("fC", None, "free drying:\nnever limited")):
+        a = axd[key]
+        a.sharey(ax)
+        a.set_xticks([])
+        a.tick_params(labelleft=False)
+        if key == "fA" and vals is not None:
+            _smooth(a, [0.0, 1.0], y, np.column_stack([vals, vals]), norm, "viridis")
+            a.set_xlim(0.0, 1.0)
+            finite = vals[np.isfinite(vals)]
+            if finite.size and np.ptp(finite) <= 1e-3 * finite.max():   # one value for every beta: say it once
+                a.text(0.5, 0.5, (_fmt_stress(finite[0] / su, 3) if pa else f"{finite[0]:.4g}").replace(" ", "\n"),
+                       transform=a.transAxes, ha="center", va="center", fontsize=8, color="black")
+            a.set_title(label, fontsize=9)
+        elif key == "fC" and fv is not None:
+            a.text(0.5, 0.5, label, transform=a.transAxes, rotation=90, ha="center", va="center", fontsize=9)
+        else:
+            a.set_axis_off()
+    if right:
+        _critical_panels(ds, axd["B"], axd["D"], curves, y, k, hours)
+    fig.suptitle(ds.attrs.get("title", "") + (f"  [{', '.join(note)}]" if note else ""), fontsize=12)
     _save(fig, out)
     plt.close(fig)
+
+
+def _critical_panels(ds, ax_r, ax_t, curves, y, k, hours):
+    """Right column: the critical drying rate (mm/h, twin F_d*) and the drying time at it, against beta."""
+    stresses, fc, fe, verdict, t99, t99e = curves
+    tau_h = None
+    t_unit = "h"
+    if hours and "tau" in ds and ds["tau"].ndim == 0:
+        tau_h = float(ds["tau"]) / 3600.0
+        if t99 is not None and np.isfinite(t99).any() and np.nanmax(t99) * tau_h < 2.0:
+            tau_h, t_unit = tau_h * 60.0, "min"     # 0.8-47 min reads better than 0.013-0.78 h
+    f = 1.0 if k is None else k
+    drawn = False
+    for j, s_pa in enumerate(stresses):
+        ok = np.isfinite(fc[:, j])
+        if not ok.any():
+            continue
+        drawn = True
+        c = CURVE_COLOURS[j % len(CURVE_COLOURS)]
+        err = None if fe is None else np.where(np.isfinite(fe[:, j]), fe[:, j], 0.0)[ok] * f
+        ax_r.errorbar(y[ok], fc[ok, j] * f, yerr=err, fmt="-o", ms=3, lw=1.5, capsize=2.5, color=c,
+                      label=_fmt_stress(s_pa))
+        first = np.flatnonzero(ok)[0]
+        ax_r.annotate(_fmt_stress(s_pa), (y[first], fc[first, j] * f), xytext=(2, 7), textcoords="offset points",
+                      ha="left", va="bottom", fontsize=9, color=c, fontweight="bold")
+        if t99 is not None:
+            tf = tau_h if tau_h is not None else 1.0
+            te = None if t99e is None else np.where(np.isfinite(t99e[:, j]), t99e[:, j], 0.0)[ok] * tf
+            ax_t.errorbar(y[ok], t99[ok, j] * tf, yerr=te, fmt="-o", ms=3, lw=1.5, capsize=2.5, color=c,
+                          label=_fmt_stress(s_pa))
+    ax_r.set_yscale("log")
+    ax_r.set_ylabel("critical drying rate [mm/h]" if k is not None else "critical evaporation limit F_d*")
+    if k is not None:
+        _rate_axis(ax_r, k, where="right")
+    ax_r.set_title("critical drying rate (dry slower than this), by fracture stress\n(root finding; bars: error "
+                   "estimate)", fontsize=10)
+    ax_t.sharex(ax_r)
+    ax_t.set_yscale("log")
+    ax_t.set_ylabel("t99 at the critical rate " + (f"[{t_unit}]" if tau_h is not None else "(scaled by tau)"))
+    ax_t.set_xlabel("permeability exponent beta")
+    ax_t.set_title("shortest safe drying: time to 99 % of the shrinkage\nwhen drying at the critical rate", fontsize=10)
+    ax_r.tick_params(labelbottom=False)
+    for a in (ax_r, ax_t):
+        a.grid(True, which="both", alpha=0.3)
+        a.set_xlim(y[0] - 0.01, y[-1] + 0.01)
+        a.margins(y=0.12)
+        _plain_log(a.yaxis)
+    if drawn:
+        ax_t.legend(title="fracture stress", fontsize=8, title_fontsize=8, loc="best")
+    else:
+        ax_r.text(0.5, 0.5, "no fracture stress has a critical rate", transform=ax_r.transAxes, ha="center")
 
 
 def free_drying_limit(smax):

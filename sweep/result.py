@@ -22,7 +22,7 @@ from pathlib import Path
 import numpy as np
 import xarray as xr
 
-from . import meta
+from . import fracture, meta
 from .checkpoint import fsync_dir
 
 FLOAT_FILL = np.nan
@@ -86,7 +86,8 @@ def _with_attrs(da: xr.DataArray, name: str) -> xr.DataArray:
 
 
 def build_dataset(study, records: dict, info: dict) -> xr.Dataset:
-    """``records``: flat index -> run_scene dict, complete.  ``info``: history, executor, provenance."""
+    """``records``: flat index -> run_scene dict, complete.  ``info``: command, executor, and optionally
+    ``map`` (a map function for the critical-curve tasks of a fracture map, sweep.fracture; default ``map``)."""
     n = int(np.prod(study.shape))
     missing = [i for i in range(n) if i not in records]
     if missing:
@@ -202,6 +203,8 @@ def build_dataset(study, records: dict, info: dict) -> xr.Dataset:
         attrs["fracture_stresses_pa"] = np.array(study.fracture["stresses_pa"], dtype="f8")
         attrs["fracture_source"] = study.fracture["source"]
     ds.attrs = attrs
+    # fracture maps: critical_fd_star(beta, fracture_stress) by root finding, the grid seeding its memo
+    ds = fracture.with_critical_curves(ds, study, records, info.get("map", map))
     return ds
 
 

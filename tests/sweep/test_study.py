@@ -116,7 +116,7 @@ def test_shipped_small_studies():
         assert d in fd
     assert min(fd) == 1e1 and max(x for x in fd if math.isfinite(x)) == 1e7
     assert sum(1e3 <= x < 1e4 for x in fd) >= 6
-    assert fm.axes["beta"] == (1.5, 1.75, 1.85)
+    assert len(fm.axes["beta"]) == 15 and {1.5, 1.75, 1.85} <= set(fm.axes["beta"])   # issue #11: 1.5..1.85
     msc = load_study(STUDIES / "max_stress_curve.toml")
     fd = msc.axes["fd_star"]
     assert min(fd) == 1e0 and 1e7 in fd and math.inf in fd
