@@ -15,8 +15,13 @@ visits are rarely grid values: in practice the seed saves the free-drying solve 
 
 One task per row (all fracture stresses of that row share the row's memo: the free-drying solve
 and the bracket points are reused across stresses); ``map_fn`` runs the tasks (``map``: here, in
-order; a dask client's map to distribute them).  Each task seeds the memo of the process it runs
-in, so it needs nothing but its arguments.
+order; ``client_map(client)`` to distribute them over dask workers).  Each task seeds the memo of
+the process it runs in, so it needs nothing but its arguments.
+
+Cost (measured on this machine's 2 shared cores, load ~4-5): the shipped fracture map's 75 points
+(15 beta x 5 stresses, rtol 3e-3) solve ~430 scenes in 9-12 s in the client, against ~30 s for
+its 570-scene grid on 2 workers; at rtol 1e-3 they took 28 s.  So build_dataset runs them in the
+client (``map``); the hook takes ``info["map"]`` for an execution layer that keeps its workers.
 """
 from __future__ import annotations
 
@@ -163,6 +168,14 @@ def critical_curves(study, records=None, map_fn=map) -> xr.Dataset:
     data["critical_t99_s"] = (cdims, t99_s, meta.attrs_of("critical_t99_s"))
     data["critical_t99_h"] = (cdims, t99_s / 3600.0, meta.attrs_of("critical_t99_h"))
     return xr.Dataset(data, coords=coords)
+
+
+def client_map(client):
+    """A ``map_fn`` for critical_curves that runs the row tasks on a dask client's workers (one task
+    per row, results gathered in order).  Each worker seeds its own memo from the task's seeds."""
+    def map_fn(func, tasks):
+        return client.gather(client.map(func, list(tasks), pure=False))
+    return map_fn
 
 
 def with_critical_curves(ds: xr.Dataset, study, records, map_fn=map) -> xr.Dataset:

@@ -167,6 +167,24 @@ def test_the_grid_seeds_the_memo_and_failed_scenes_are_not_seeded(run):
     np.testing.assert_array_equal(plain.critical_fd_star.values, ds.critical_fd_star.values)
 
 
+def test_row_tasks_run_on_dask_workers_with_the_same_numbers(run):
+    """The tasks pickle (they carry their seeds; nothing else is needed where they run) and
+    client_map on a dask cluster gives the numbers of the in-process map."""
+    import pickle
+
+    from distributed import Client, LocalCluster
+
+    study, ds, _ = run
+    task = (scene_of(study, 1.5), [3e4], Scales(a_d=0.76e-3).as_dict(), [])
+    assert pickle.loads(pickle.dumps(task)) == task
+    with LocalCluster(n_workers=1, threads_per_worker=1, processes=False, dashboard_address=None) as cluster, \
+            Client(cluster) as client:
+        clear_memo()
+        curves = fracture.critical_curves(study, map_fn=fracture.client_map(client))
+    for k in fracture.FLOAT_KEYS:
+        np.testing.assert_array_equal(curves[k].values, ds[k].values)
+
+
 def plot(src, out):
     return subprocess.run(sweep_cmd("plot", src, "--out", out), cwd=REPO, capture_output=True, text=True,
                           timeout=120)
