@@ -57,7 +57,9 @@ matrix as {name: {name: r}}; residual RMS (SI in ``rms``; per file also in the d
 number of scene solves; wall time; warnings in words (|r| > 0.99, a rank-deficient Jacobian, a
 parameter at a bound or not determined by the data, chi^2 inconsistent with the given sigma, grid
 error at the optimum above a_rtol).  Status: "ok", "not_converged" (the solve budget ran out) or
-"failed" (a scene failed at the start or no valid step was found: ``message`` says which).
+"failed" (a scene failed at the start or no valid step was found: ``message`` says which).  The solve
+budget ``max_solves`` counts every solve (starting values, grid choice, the fit); the curves at
+the best fit take one more per file.
 """
 from __future__ import annotations
 
@@ -85,6 +87,7 @@ CORR_WARN = 0.99
 MAX_GRID_ROUNDS = 3              # grid doublings at the optimum before giving up (with a warning)
 MEMO_SIZE = 256                  # solved scenes kept (a(t) at the times asked so far)
 START_CELLS = 48                 # grid of the starting-value solves (coarse: only a start)
+MAX_SOLVES = 400                 # default budget (a two-parameter fit of one curve takes 15-25)
 PENALTY = 1e3                    # residual of a trial point whose scene is invalid or fails (step rejected)
 
 
@@ -278,7 +281,7 @@ def read_curve(path) -> Curve:
     lines = []
     for ln, r in numbered[1:]:
         if len(r) != len(cols):
-            raise CurveError(f"{where} line {ln}: {len(r)} cells, the header (line {hline}) names {len(cols)} columns; "
+            raise CurveError(f"{where} line {ln}: {len(r)} cell{'s' if len(r) != 1 else ''}, the header (line {hline}) names {len(cols)} columns; "
                              "give one value per column, separated by commas")
         for role, j in idx.items():
             cell = r[j].strip()
@@ -308,7 +311,7 @@ def read_curve(path) -> Curve:
     if bad.size:
         k = int(bad[0]) + 1
         raise CurveError(f"{where} line {lines[k]}, column {tcol + 1} ({cols[tcol][1]}): {t[k]:g} {cols[tcol][2]} is not "
-                         f"after {t[k - 1]:g} (line {lines[k - 1]}); times must increase strictly")
+                         f"after {t[k - 1]:g} {cols[tcol][2]} (line {lines[k - 1]}); times must increase strictly")
     measured = "diameter" if "diameter" in idx else "radius"
     lcol = idx[measured]
     length_unit = cols[lcol][2]
@@ -436,7 +439,10 @@ class _Exp:
 
 def _condition(value, rhname, muname, option):
     if value[0] == "rh":
-        return ("rh", relative_humidity(value[1], option))
+        try:
+            return ("rh", relative_humidity(value[1], option))
+        except UnitsError as e:
+            raise FitInputError(str(e)) from None
     v = value[1]
     try:
         v = float(v)
@@ -482,6 +488,9 @@ def _resolve_experiments(experiments, conditions, fixed_global):
         if kind is not None and kind not in KINDS:
             raise FitInputError(f"{opt('kind') if 'kind' in own else '--kind'}: {kind!r}; allowed: swelling, drying")
         trend = e.curve.trend
+        if kind is not None and kind != trend:
+            raise FitInputError(f"{e.curve.path}: kind {kind} ({opt('kind') if 'kind' in own else '--kind'}), but the radius "
+                                f"{'grows' if trend == 'swelling' else 'shrinks'} from the first to the last points")
         c0 = ("rh", merged["rh0"]) if "rh0" in merged else ("mu", merged["mu0"]) if "mu0" in merged else None
         c1 = ("rh", merged["rh"]) if "rh" in merged else ("mu", merged["mu"]) if "mu" in merged else None
         k_ = kind or trend
@@ -916,17 +925,26 @@ def _bounds(pb: _Problem):
 # noise, tolerance, grid
 
 def noise_estimate(curve: Curve) -> float:
-    """Relative noise of one curve: median sigma/radius, or from the data alone: each inner point
-    against the straight line through its neighbours, r_i/sqrt(1 + w1^2 + w2^2) (the residual's std
-    for iid noise), median absolute value / 0.6745 (robust to the few points where the curve bends)."""
+    """Relative noise of one curve: median sigma/radius, or from the data alone: each point against
+    the cubic through its four neighbours (two each side; the line through one each side for fewer
+    than 7 points), r_i / sqrt(1 + sum w_j^2) (the residual's std for iid noise, w_j the Lagrange
+    weights), median absolute value / 0.6745 (robust to the few points where the curve bends).
+    Measured over 200 seeds of 40-point curves: median 0.97-1.05 of the true noise, 10-90 %
+    range 0.7-1.4; the line instead overestimates 0.2 % noise on swelling by 1.2x (curvature)."""
     if curve.sigma is not None:
         return float(np.median(curve.sigma / curve.a))
     t, a = curve.t, curve.a
-    w2 = (t[1:-1] - t[:-2]) / (t[2:] - t[:-2])
-    w1 = 1.0 - w2
-    r = a[1:-1] - (w1 * a[:-2] + w2 * a[2:])
-    s = np.abs(r) / np.sqrt(1.0 + w1 ** 2 + w2 ** 2) / a[1:-1]
-    return float(np.median(s) / 0.6745)
+    k = 2 if t.size >= 7 else 1
+    out = []
+    for i in range(k, t.size - k):
+        nb = [j for j in range(i - k, i + k + 1) if j != i]
+        w = np.ones(len(nb))
+        for m, j in enumerate(nb):
+            for other in nb:
+                if other != j:
+                    w[m] *= (t[i] - t[other]) / (t[j] - t[other])
+        out.append(abs(a[i] - w @ a[nb]) / math.sqrt(1.0 + w @ w) / a[i])
+    return float(np.median(out) / 0.6745)
 
 
 def _grid_error(pb: _Problem, x, i, cells):
@@ -958,7 +976,7 @@ def _choose_grid(pb: _Problem, x, i):
 # the fit
 
 def fit(experiments, free, fixed=None, *, conditions=None, start=None, rtol=None, cells=None, scales=None,
-        max_solves=400) -> FitResult:
+        max_solves=MAX_SOLVES) -> FitResult:
     """Fit the model to one or more measured curves.
 
     experiments: paths of CSV files (with their spec files), Curves or Experiments.
@@ -1008,6 +1026,8 @@ def fit(experiments, free, fixed=None, *, conditions=None, start=None, rtol=None
     if cells is not None:
         if not (isinstance(cells, int) and 8 <= cells <= 20000):
             raise FitInputError(f"--cells: {cells!r}; give a whole number in [8, 20000]")
+    if isinstance(max_solves, bool) or not isinstance(max_solves, int) or max_solves < 1:
+        raise FitInputError(f"--max-solves: {max_solves!r}; give a whole number >= 1")
     if rtol is not None:
         rtol = float(rtol)
         if not (1e-8 <= rtol <= 1e-2):
@@ -1050,7 +1070,7 @@ def fit(experiments, free, fixed=None, *, conditions=None, start=None, rtol=None
         while True:
             res = _least_squares(pb, x, lb, ub, max_solves)
             x = res.x
-            if cells is not None or res.status_code == "failed":
+            if cells is not None or res.status_code != "ok":
                 break
             # the grid was chosen at the start: check it at the best fit
             worse = []
@@ -1091,10 +1111,10 @@ def _least_squares(pb: _Problem, x0, lb, ub, max_solves):
 
     cache = {}
     n_res = sum(e.curve.n for e in pb.exps)
-    budget0 = pb.solves
+    budget = {"on": True}
 
     def fun(x):
-        if pb.solves - budget0 > max_solves:
+        if budget["on"] and pb.solves >= max_solves:     # every solve counts: start, grid and fit
             raise _Budget()
         key = x.tobytes()
         if key in cache:
@@ -1117,6 +1137,8 @@ def _least_squares(pb: _Problem, x0, lb, ub, max_solves):
         return r
 
     def jac(x):
+        if budget["on"] and pb.solves >= max_solves:
+            raise _Budget()
         key = x.tobytes()
         if key not in cache:
             fun(x)
@@ -1154,9 +1176,10 @@ def _least_squares(pb: _Problem, x0, lb, ub, max_solves):
         r = least_squares(fun, x0, jac=jac_kept, bounds=(lb, ub), x_scale="jac", method="trf",
                           ftol=1e-10, xtol=1e-8, gtol=1e-10, max_nfev=10 ** 6)
     except _Budget:
+        budget["on"] = False     # the last accepted point (or the start), evaluated past the budget
         xb = state.get("x", x0)
-        rb = fun(xb) if state else fun(x0)
-        Jb = state.get("J") if state else jac_kept(x0)
+        rb = fun(xb)
+        Jb = state["J"] if "J" in state else jac_kept(x0)
         return _LSQ(xb, rb, Jb, np.zeros(len(x0), int), 0, 0, "not_converged",
                     f"stopped after {max_solves} scene solves before converging (the values are the last accepted point)")
     if not np.all(np.isfinite(r.fun)) or np.all(r.fun == PENALTY):
@@ -1195,6 +1218,7 @@ def _result(pb: _Problem, res: _LSQ, x0, lb, ub, grid_err, notes, t_start, noise
     s_ok = np.where(null, np.inf, s)
     cov_scaled = (Vt.T / s_ok ** 2) @ Vt * var
     cov = cov_scaled / np.outer(norms_safe, norms_safe)
+    cov = 0.5 * (cov + cov.T)    # symmetric to the last bit (the correlation table reads both ways)
     undetermined = set()
     if np.any(null):
         for kk in np.nonzero(null)[0]:

@@ -20,7 +20,7 @@ import types
 from pathlib import Path
 
 from . import cli as _cli   # attributes read inside functions (sweep.cli may import this module)
-from .fit import ALLOWED_WORDS, EXAMPLES, PARAMS, FitInputError, fit, load_experiment
+from .fit import ALLOWED_WORDS, EXAMPLES, MAX_SOLVES, PARAMS, FitInputError, fit, load_experiment, parse_value
 from .units import Scales, UnitsError, quantity
 
 # the value options of the rest of the CLI that set a fit parameter: the same as --fix NAME=VALUE
@@ -82,7 +82,8 @@ def add_fit_parser(subparsers):
     n.add_argument("--rtol", metavar="X", help="scene tolerance on a(t) (default: noise/(10 sqrt(points)), "
                                               "in [1e-5, 1e-3])")
     n.add_argument("--cells", metavar="N", help="one fixed grid (default: chosen from the tolerance)")
-    n.add_argument("--max-solves", metavar="N", default="400", help="budget of scene solves (default 400)")
+    n.add_argument("--max-solves", metavar="N", default=str(MAX_SOLVES),
+                   help=f"budget of scene solves, all included (default {MAX_SOLVES})")
     p.add_argument("--json", action="store_true", help="print one JSON object (SI values; null = no value)")
     p.add_argument("--plot", metavar="FIT.png", help="data with the fitted curve and a residual panel, in the data's units")
     p.set_defaults(func=cmd_fit)
@@ -124,7 +125,7 @@ def fit_inputs(args):
             continue
         if name in fixed:
             raise FitInputError(f"{opt} and --fix {name} give {name} twice; give it once")
-        fixed[name] = val
+        fixed[name] = parse_value(name, val, opt)     # SI from here on; messages name the option
     start = _pairs(args.start, "--start")
     conditions = {}
     if args.kind is not None:
@@ -273,7 +274,12 @@ def main(argv=None) -> int:
     from .lab_cli import join_negative_values
 
     argv = list(sys.argv[1:] if argv is None else argv)
-    args = build_parser().parse_args(join_negative_values(argv))
+    parser = build_parser()
+    args, extra = parser.parse_known_args(join_negative_values(argv))
+    if extra:   # reported by the subcommand, as the CLI's one-line rule has it
+        print(f"python -m sweep {args.command}: error: unrecognized arguments: {' '.join(extra)}; see "
+              f"python -m sweep {args.command} --help", file=sys.stderr)
+        return 2
     try:
         return args.func(args)
     except _cli.InputError as e:
