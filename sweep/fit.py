@@ -458,8 +458,13 @@ def _mu_of(cond, w):
     return mu_from_rh(cond[1], w) if cond[0] == "rh" else cond[1]
 
 
-def _resolve_experiments(experiments, conditions, fixed_global):
-    out, labels = [], {}
+def _cond_words(c, which):
+    return f"RH{which} {c[1] * 100:g} %" if c[0] == "rh" else f"mu{which} {c[1]:g}"
+
+
+def _resolve_experiments(experiments, conditions):
+    """Experiments (or paths, Curves) -> _Exp with conditions, kind and label; FitInputError."""
+    out, labels = [], set()
     conditions = dict(conditions or {})
     for k in conditions:
         if k not in CONDITIONS:
@@ -508,25 +513,22 @@ def _resolve_experiments(experiments, conditions, fixed_global):
         w = PARAMS["omega_ratio"].default
         m0, m1 = _mu_of(c0, w), _mu_of(c1, w)
         if m0 == m1:
-            raise FitInputError(f"{where}: the initial and the ambient conditions are equal ({c0[0]} {c0[1]:g}): "
-                                "nothing would happen; give different rh0 and rh")
+            raise FitInputError(f"{where}: the initial and the ambient conditions are equal ({_cond_words(c0, '0')}, "
+                                f"{_cond_words(c1, '')}): nothing would happen; give different rh0 and rh")
         cond_kind = "swelling" if m1 > m0 else "drying"
-        if kind is not None and kind != cond_kind:
-            raise FitInputError(f"{where}: kind {kind} contradicts the conditions ({c0[0]}0 {c0[1]:g} -> {c1[0]} "
-                                f"{c1[1]:g} is {cond_kind})")
-        if cond_kind != trend:
+        if cond_kind != trend:      # (a given kind already agrees with the trend)
             raise FitInputError(f"{e.curve.path}: the radius {'grows' if trend == 'swelling' else 'shrinks'} from the "
-                                f"first to the last points, but the conditions ({c0[0]}0 {c0[1]:g} -> {c1[0]} {c1[1]:g}) "
-                                f"give {cond_kind}; check --rh0/--rh (or the file)")
+                                f"first to the last points, but the conditions ({_cond_words(c0, '0')} -> "
+                                f"{_cond_words(c1, '')}) give {cond_kind}; check --rh0/--rh (or the file)")
         fx = {}
         for k, v in (e.fixed or {}).items():
             fx[k] = parse_value(k, v, opt(k) if e.spec else f"fixed {k}")
         base = e.label or Path(e.curve.path).stem or f"curve{i + 1}"
-        label = base
-        while label in labels:
-            labels[base] = labels.get(base, 1) + 1
-            label = f"{base}_{labels[base]}"
-        labels[label] = 1
+        label, k = base, 1
+        while label in labels:      # two files of one name in different folders: b, b_2
+            k += 1
+            label = f"{base}_{k}"
+        labels.add(label)
         out.append(_Exp(e.curve, label, cond_kind, c0, c1, fx, source=e))
     return out
 
@@ -996,7 +998,7 @@ def fit(experiments, free, fixed=None, *, conditions=None, start=None, rtol=None
     free = parse_free(free)
     fixed_g = {k: parse_value(k, v, f"--fix {k}") for k, v in (fixed or {}).items()}
     start = {k: parse_value(k, v, f"--start {k}") for k, v in (start or {}).items()}
-    exps = _resolve_experiments(experiments, conditions, fixed_g)
+    exps = _resolve_experiments(experiments, conditions)
     free_names = [n for n, _ in free]
     for n in free_names:
         if n in fixed_g:

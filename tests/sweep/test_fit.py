@@ -186,7 +186,7 @@ def test_k0_columns_of_swelling_cost_no_extra_solve(swelling, monkeypatch):
     """In swelling k0 only rescales time: the residuals at x + h e_k0 come from the scene already solved
     at x (its times added to the same solve), so a Jacobian costs one solve (the omega_ratio column)."""
     t, a = swelling
-    exps = fit_mod._resolve_experiments([Experiment(curve(t, a))], SWELL, {})
+    exps = fit_mod._resolve_experiments([Experiment(curve(t, a))], SWELL)
     pb = fit_mod._Problem(exps, [("omega_ratio", False), ("k0", False)], {"a_d": A_D}, Scales(), 1e-3, None)
     x = np.array([math.log(W), math.log(K0)])
     pts, hs = pb.steps(x, np.full(2, -np.inf), np.full(2, np.inf))
