@@ -781,7 +781,7 @@ def _start_values(pb: _Problem, user_start, notes):
     vals = lambda i: pb.values(x, i)  # noqa: E731
 
     def set_slot(name, per_exp):
-        """per_exp: {i: value}; a shared slot takes the geometric (linear: arithmetic) mean."""
+        """per_exp: {i: value}; a shared slot takes their geometric mean (all are ln-fitted, positive)."""
         for k, (n, j) in enumerate(pb.slots):
             if n != name or name in user_start:
                 continue
@@ -1304,7 +1304,8 @@ def _result(pb: _Problem, res: _LSQ, x0, lb, ub, grid_err, notes, t_start, noise
                          "rh0" if e.cond0[0] == "rh" else "mu0": e.cond0[1],
                          "rh" if e.cond[0] == "rh" else "mu": e.cond[1],
                          "mu0_fit": sc.mu0, "mu_fit": sc.mu, "fd_star_fit": sc.fd_star, "tau_s": tau,
-                         "spec": e.source.spec if e.source else None})
+                         "spec": e.source.spec if e.source else None,
+                         "fixed": {k: {"value": x, "unit": PARAMS[k].unit} for k, x in e.fixed.items()}})
     allres = np.concatenate([c["a"] - c["model"] for c in curves])
     rms = float(np.sqrt(np.mean(allres ** 2)))
     fixed_out = {}

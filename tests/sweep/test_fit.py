@@ -154,6 +154,7 @@ def test_shared_k0_and_one_omega_ratio_per_bead_from_spec_files(tmp_path):
     within_three(res, {"omega_ratio@b1": 1.05e-4, "omega_ratio@b2": 1.15e-4, "k0": K0})
     assert [e["measured"] for e in res.experiments] == ["diameter", "diameter"]
     assert all(e["spec"].endswith(".toml") for e in res.experiments)
+    assert [e["fixed"]["a_d"]["value"] for e in res.experiments] == pytest.approx([0.76e-3, 0.90e-3], rel=1e-12)
     assert set(res.correlation) == set(res.names)
 
 
