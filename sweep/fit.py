@@ -151,7 +151,8 @@ def parse_value(name: str, value, option: str) -> float:
             raise FitInputError(f"{option}: {value!r} is not a number; {name} is dimensionless, e.g. "
                                 f"{name}={EXAMPLES[name]}") from None
         if math.isnan(v) or (math.isinf(v) and not (name == "fd_star" and v > 0)):
-            raise FitInputError(f"{option}: {value!r} is not allowed; give a finite number, e.g. {name}={EXAMPLES[name]}")
+            raise FitInputError(f"{option}: {value!r} is not allowed; give a finite number, e.g. "
+                                f"{name}={EXAMPLES[name]}")
         if p.log and not v > 0:
             raise FitInputError(f"{option}: {name} = {v!r} must be > 0, e.g. {name}={EXAMPLES[name]}")
         return v
@@ -172,7 +173,8 @@ def _signed_time(value, option: str) -> float:
         try:
             v = float(q.m_as("s"))
         except Exception:  # noqa: BLE001  (pint DimensionalityError, or not a Quantity)
-            raise UnitsError(f"{option}: {str(value)!r} is not a time; give a time with its unit, e.g. '-2 min'") from None
+            raise UnitsError(f"{option}: {str(value)!r} is not a time; give a time with its unit, "
+                             "e.g. '-2 min'") from None
     if not math.isfinite(v):
         raise UnitsError(f"{option}: {str(value)!r} must be finite; give a time with its unit, e.g. '-2 min'")
     return v
@@ -189,7 +191,8 @@ def parse_free(free) -> list:
         if name not in PARAMS:
             raise FitInputError(f"--free: {name!r} is not a parameter; allowed: {ALLOWED_WORDS}")
         if suffix not in ("", "each"):
-            raise FitInputError(f"--free: {it!r}: the only suffix is @each (one value per file); allowed: {ALLOWED_WORDS}")
+            raise FitInputError(f"--free: {it!r}: the only suffix is @each (one value per file); "
+                                f"allowed: {ALLOWED_WORDS}")
         if name in seen:
             raise FitInputError(f"--free: {name} is given twice; name each parameter once")
         seen.add(name)
@@ -281,8 +284,8 @@ def read_curve(path) -> Curve:
     lines = []
     for ln, r in numbered[1:]:
         if len(r) != len(cols):
-            raise CurveError(f"{where} line {ln}: {len(r)} cell{'s' if len(r) != 1 else ''}, the header (line {hline}) names {len(cols)} columns; "
-                             "give one value per column, separated by commas")
+            raise CurveError(f"{where} line {ln}: {len(r)} cell{'s' if len(r) != 1 else ''}, the header (line "
+                             f"{hline}) names {len(cols)} columns; give one value per column, separated by commas")
         for role, j in idx.items():
             cell = r[j].strip()
             name = f"column {j + 1} ({cols[j][1]})"
@@ -310,8 +313,9 @@ def read_curve(path) -> Curve:
     bad = np.nonzero(np.diff(t) <= 0)[0]
     if bad.size:
         k = int(bad[0]) + 1
-        raise CurveError(f"{where} line {lines[k]}, column {tcol + 1} ({cols[tcol][1]}): {t[k]:g} {cols[tcol][2]} is not "
-                         f"after {t[k - 1]:g} {cols[tcol][2]} (line {lines[k - 1]}); times must increase strictly")
+        raise CurveError(f"{where} line {lines[k]}, column {tcol + 1} ({cols[tcol][1]}): {t[k]:g} {cols[tcol][2]} "
+                         f"is not after {t[k - 1]:g} {cols[tcol][2]} (line {lines[k - 1]}); times must increase "
+                         "strictly")
     measured = "diameter" if "diameter" in idx else "radius"
     lcol = idx[measured]
     length_unit = cols[lcol][2]
@@ -359,7 +363,8 @@ def _read_header(where, ln, header):
             u = UREG.parse_units(unit)
         except Exception:  # noqa: BLE001  (pint: UndefinedUnitError, DefinitionSyntaxError, ...: one line)
             raise CurveError(f"{where} line {ln}, {name}: {unit!r} is not a unit pint knows; give "
-                             f"{'s, min or h' if kind == 'time' else 'm, mm or um'}, e.g. '{m.group(1)} [{example}]'") from None
+                             f"{'s, min or h' if kind == 'time' else 'm, mm or um'}, "
+                             f"e.g. '{m.group(1)} [{example}]'") from None
         if u.dimensionality != _DIM_OF[kind]:
             raise CurveError(f"{where} line {ln}, {name}: {unit!r} is {_kind_words(u.dimensionality)}, not "
                              f"{'a time' if kind == 'time' else 'a length'}; give "
@@ -381,7 +386,8 @@ def read_spec(path) -> dict:
     try:
         spec = tomllib.loads(path.read_text())
     except (tomllib.TOMLDecodeError, UnicodeDecodeError) as e:
-        raise FitInputError(f"{path}: not a TOML fit spec ({e}); allowed keys: {', '.join(CONDITIONS + tuple(PARAMS))}") from None
+        raise FitInputError(f"{path}: not a TOML fit spec ({e}); allowed keys: "
+                            f"{', '.join(CONDITIONS + tuple(PARAMS))}") from None
     for k, v in spec.items():
         if k not in CONDITIONS and k not in PARAMS:
             raise FitInputError(f"{path}: unknown key {k!r}; allowed: {', '.join(CONDITIONS + tuple(PARAMS))}")
@@ -494,8 +500,9 @@ def _resolve_experiments(experiments, conditions):
             raise FitInputError(f"{opt('kind') if 'kind' in own else '--kind'}: {kind!r}; allowed: swelling, drying")
         trend = e.curve.trend
         if kind is not None and kind != trend:
-            raise FitInputError(f"{e.curve.path}: kind {kind} ({opt('kind') if 'kind' in own else '--kind'}), but the radius "
-                                f"{'grows' if trend == 'swelling' else 'shrinks'} from the first to the last points")
+            raise FitInputError(f"{e.curve.path}: kind {kind} ({opt('kind') if 'kind' in own else '--kind'}), but "
+                                f"the radius {'grows' if trend == 'swelling' else 'shrinks'} from the first to the "
+                                "last points")
         c0 = ("rh", merged["rh0"]) if "rh0" in merged else ("mu", merged["mu0"]) if "mu0" in merged else None
         c1 = ("rh", merged["rh"]) if "rh" in merged else ("mu", merged["mu"]) if "mu" in merged else None
         k_ = kind or trend
@@ -503,8 +510,8 @@ def _resolve_experiments(experiments, conditions):
             c0 = ("rh", 0.6) if k_ == "swelling" else ("rh", 1.0)
         if c1 is None:
             if k_ == "drying":
-                raise FitInputError(f"{e.curve.path}: a drying curve needs the room's humidity: give --rh (e.g. --rh 40%) "
-                                    "or --mu, or rh in the spec file beside the data")
+                raise FitInputError(f"{e.curve.path}: a drying curve needs the room's humidity: give --rh (e.g. "
+                                    "--rh 40%) or --mu, or rh in the spec file beside the data")
             c1 = ("rh", 1.0)
         c0 = _condition(c0, "rh0", "mu0", opt("rh0" if c0[0] == "rh" else "mu0"))
         c1 = _condition(c1, "rh", "mu", opt("rh" if c1[0] == "rh" else "mu"))
@@ -603,9 +610,9 @@ class _Problem:
         self.solves += 1
         r = _run_scene(scene.replace(times=tuple(float(t) for t in times)))
         if r["status_code"] != 0 or any(a is None for a in r["a_at"]):
-            raise FitError(f"the scene failed ({r['status']}: {r['message']}) at omega_ratio = {scene.omega_ratio:.6g}, "
-                           f"mu0 = {scene.mu0:.6g}, mu = {scene.mu:.6g}, fd_star = {scene.fd_star:.6g}, chi = "
-                           f"{scene.chi:.6g}, alpha = {scene.alpha:.6g}, beta = {scene.beta:.6g}, {scene.cells} cells")
+            raise FitError(f"the scene failed ({r['status']}: {r['message']}) at omega_ratio = "
+                           f"{scene.omega_ratio:.6g}, mu0 = {scene.mu0:.6g}, mu = {scene.mu:.6g}, fd_star = "
+                           f"{scene.fd_star:.6g}, chi = {scene.chi:.6g}, alpha = {scene.alpha:.6g}, beta = {scene.beta:.6g}, {scene.cells} cells")
         return times, np.array(r["a_at"], dtype=float), r
 
     def evaluate(self, xs):
@@ -785,7 +792,8 @@ def _start_values(pb: _Problem, user_start, notes):
         for k, (n, j) in enumerate(pb.slots):
             if n != name or name in user_start:
                 continue
-            got = [v for i, v in per_exp.items() if (j is None or j == i) and v is not None and math.isfinite(v) and v > 0]
+            got = [v for i, v in per_exp.items()
+                   if (j is None or j == i) and v is not None and math.isfinite(v) and v > 0]
             if got:
                 x[k] = pb.to_x(k, float(np.exp(np.mean(np.log(got)))))
 
@@ -809,8 +817,9 @@ def _start_values(pb: _Problem, user_start, notes):
                 wet_cond = e.cond if e.kind == "swelling" else e.cond0
                 w = omega_ratio_from_size(wet / v["a_d"], wet_cond, v["alpha"], v["chi"])
                 if w is None:
-                    notes.append(f"{e.label}: no omega_ratio in {PARAMS['omega_ratio'].bounds} gives the wet-end radius "
-                                 f"{wet * 1e3:.4g} mm with a_d = {v['a_d'] * 1e3:.4g} mm; started at the default")
+                    notes.append(f"{e.label}: no omega_ratio in {PARAMS['omega_ratio'].bounds} gives the wet-end "
+                                 f"radius {wet * 1e3:.4g} mm with a_d = {v['a_d'] * 1e3:.4g} mm; started at the "
+                                 "default")
                 est[i] = w
             set_slot("omega_ratio", est)
     if "drying_rate" in free_names or "fd_star" in free_names:
@@ -1006,8 +1015,8 @@ def fit(experiments, free, fixed=None, *, conditions=None, start=None, rtol=None
                                 "free or fixed")
         for e in exps:
             if n in e.fixed:
-                raise FitInputError(f"{e.source.spec or e.curve.path}: {n} is fixed there and free (--free); a parameter is "
-                                    "either free or fixed")
+                raise FitInputError(f"{e.source.spec or e.curve.path}: {n} is fixed there and free (--free); a "
+                                    "parameter is either free or fixed")
     for n in start:
         if n not in free_names:
             raise FitInputError(f"--start {n}: {n} is not free; a start value is for a parameter in --free")
@@ -1021,8 +1030,8 @@ def fit(experiments, free, fixed=None, *, conditions=None, start=None, rtol=None
                             "only acts in drying")
     for i, e in enumerate(exps):
         if "a_d" not in free_names and "a_d" not in fixed_g and "a_d" not in e.fixed:
-            raise FitInputError(f"{e.curve.path}: the dry radius a_d is needed: fix it (--fix a_d=0.80mm, --a-d 0.80mm or "
-                                "a_d in the spec file beside the data) or free it (--free ...,a_d)")
+            raise FitInputError(f"{e.curve.path}: the dry radius a_d is needed: fix it (--fix a_d=0.80mm, "
+                                "--a-d 0.80mm or a_d in the spec file beside the data) or free it (--free ...,a_d)")
     if len({e.curve.sigma is None for e in exps}) > 1:
         raise FitInputError("some files have a sigma column and some do not; give sigma in every file or in none")
     if cells is not None:
@@ -1041,8 +1050,8 @@ def fit(experiments, free, fixed=None, *, conditions=None, start=None, rtol=None
     pb = _Problem(exps, free, fixed_g, sc_base, a_rtol, cells)
     p = len(pb.slots)
     if n_points <= p:
-        raise FitInputError(f"{n_points} points for {p} free parameters ({', '.join(pb.names)}); a fit needs more points "
-                            "than free parameters")
+        raise FitInputError(f"{n_points} points for {p} free parameters ({', '.join(pb.names)}); a fit needs more "
+                            "points than free parameters")
     units = {nm: PARAMS[n].unit for nm, (n, _) in zip(pb.names, pb.slots)}
     # input validation that needs the material: every start scene must be a valid Scene
     x_probe = _default_x(pb, start)
@@ -1084,8 +1093,8 @@ def fit(experiments, free, fixed=None, *, conditions=None, start=None, rtol=None
                 break
             rounds += 1
             if rounds > MAX_GRID_ROUNDS or any(exps[i].cells * 2 > MAX_CELLS for i in worse):
-                warn_grid = [f"{exps[i].label}: the grid error estimate at the best fit ({grid_err[i]:.2g}) is above the "
-                             f"scene tolerance {pb.a_rtol:.2g} on {exps[i].cells} cells" for i in worse]
+                warn_grid = [f"{exps[i].label}: the grid error estimate at the best fit ({grid_err[i]:.2g}) is above "
+                             f"the scene tolerance {pb.a_rtol:.2g} on {exps[i].cells} cells" for i in worse]
                 break
             for i in worse:
                 exps[i].cells *= 2
@@ -1183,7 +1192,8 @@ def _least_squares(pb: _Problem, x0, lb, ub, max_solves):
         rb = fun(xb)
         Jb = state["J"] if "J" in state else jac_kept(x0)
         return _LSQ(xb, rb, Jb, np.zeros(len(x0), int), 0, 0, "not_converged",
-                    f"stopped after {max_solves} scene solves before converging (the values are the last accepted point)")
+                    f"stopped after {max_solves} scene solves before converging (the values are the last accepted "
+                    "point)")
     if not np.all(np.isfinite(r.fun)) or np.all(r.fun == PENALTY):
         return _LSQ(r.x, r.fun, r.jac, r.active_mask, r.nfev, r.njev, "failed",
                     "no valid scene near the start: " + (pb.failures[-1] if pb.failures else ""))
@@ -1256,8 +1266,8 @@ def _result(pb: _Problem, res: _LSQ, x0, lb, ub, grid_err, notes, t_start, noise
         for b in range(a + 1, p):
             rr = corr[names[a]][names[b]]
             if rr is not None and abs(rr) > CORR_WARN:
-                warnings.append(f"{names[a]} and {names[b]} are correlated (r = {rr:+.4f}): the data cannot separate them; "
-                                "fix one (--fix) or add data that constrain one of them alone")
+                warnings.append(f"{names[a]} and {names[b]} are correlated (r = {rr:+.4f}): the data cannot separate "
+                                "them; fix one (--fix) or add data that constrain one of them alone")
     for k, nm in enumerate(names):
         if at_bound[nm]:
             side = "lower" if abs(res.x[k] - lb[k]) <= abs(ub[k] - res.x[k]) else "upper"
@@ -1273,9 +1283,9 @@ def _result(pb: _Problem, res: _LSQ, x0, lb, ub, grid_err, notes, t_start, noise
         chi2_out = chi2
         lo, hi = chi2_dist.cdf(chi2, dof), chi2_dist.sf(chi2, dof)
         if min(lo, hi) < 1e-3:
-            warnings.append(f"chi^2 = {chi2:.4g} for {dof} degrees of freedom (chi^2/dof = {chi2 / dof:.3g}): the sigma "
-                            f"column {'understates' if hi < lo else 'overstates'} the scatter about the model, or the "
-                            "model does not describe the data; the standard errors take sigma as given")
+            warnings.append(f"chi^2 = {chi2:.4g} for {dof} degrees of freedom (chi^2/dof = {chi2 / dof:.3g}): the "
+                            f"sigma column {'understates' if hi < lo else 'overstates'} the scatter about the model, "
+                            "or the model does not describe the data; the standard errors take sigma as given")
     if res.status_code == "not_converged":
         warnings.append(f"not converged: {res.message}")
     # model at the best fit: data times and a dense curve for plots (one solve per file)

@@ -27,7 +27,8 @@ from .units import Scales, UnitsError, quantity
 PARAM_OPTIONS = {"--a-d": "a_d", "--k0": "k0", "--drying-rate": "drying_rate", "--omega-ratio": "omega_ratio",
                  "--alpha": "alpha", "--chi": "chi", "--beta": "beta", "--fd-star": "fd_star"}
 # scale constants (fixed only): option -> (Scales field, units kind)
-SCALE_OPTIONS = {"--temperature": ("T", "temperature"), "--eta": ("eta", "viscosity"), "--omega-f": ("Omega_f", "volume")}
+SCALE_OPTIONS = {"--temperature": ("T", "temperature"), "--eta": ("eta", "viscosity"),
+                 "--omega-f": ("Omega_f", "volume")}
 CONDITION_OPTIONS = {"--rh0": "rh0", "--rh": "rh", "--mu0": "mu0", "--mu": "mu"}
 PLOT_SUFFIXES = (".png", ".pdf", ".svg")
 
@@ -85,7 +86,8 @@ def add_fit_parser(subparsers):
     n.add_argument("--max-solves", metavar="N", default=str(MAX_SOLVES),
                    help=f"budget of scene solves, all included (default {MAX_SOLVES})")
     p.add_argument("--json", action="store_true", help="print one JSON object (SI values; null = no value)")
-    p.add_argument("--plot", metavar="FIT.png", help="data with the fitted curve and a residual panel, in the data's units")
+    p.add_argument("--plot", metavar="FIT.png",
+                   help="data with the fitted curve and a residual panel, in the data's units")
     p.set_defaults(func=cmd_fit)
     return p
 
@@ -96,7 +98,8 @@ def _pairs(items, option):
         name, eq, value = it.partition("=")
         name = name.strip()
         if not eq or not name:
-            raise FitInputError(f"{option} {it!r}: give NAME=VALUE, e.g. {option} a_d=0.80mm; names: {', '.join(PARAMS)}")
+            raise FitInputError(f"{option} {it!r}: give NAME=VALUE, e.g. {option} a_d=0.80mm; names: "
+                                f"{', '.join(PARAMS)}")
         if name not in PARAMS:
             raise FitInputError(f"{option} {it!r}: {name!r} is not a parameter; allowed: {', '.join(PARAMS)}")
         if name in out:
@@ -202,7 +205,8 @@ def format_result(result) -> str:
         for n in result.names:
             unit, f = LAB_SHOW.get(n.split("@")[0], (result.units[n], 1.0))
             se = result.stderr[n]
-            lines.append(f"{n:<{w}}  {result.values[n] * f:>13.6g}  {'-' if se is None else f'{se * f:.3g}':>11}  {unit}")
+            shown = "-" if se is None else f"{se * f:.3g}"
+            lines.append(f"{n:<{w}}  {result.values[n] * f:>13.6g}  {shown:>11}  {unit}")
         lines.append("correlation")
         lines.append(" " * w + "  " + "  ".join(f"{n[:9]:>9}" for n in result.names))
         for a in result.names:

@@ -32,14 +32,16 @@ def engine_csv(path, kind, seed, n=40):
     t = np.linspace(0.0, (1.2 * r["t99"] if kind == "swelling" else 1.3 * r["t_final"]) * tau, n)
     a = A_D * np.array(run_scene(scene.replace(cells=384, rtol=1e-7, times=tuple(t / tau)))["a_at"])
     a *= 1.0 + 0.005 * np.random.default_rng(seed).standard_normal(n)
-    path.write_text("time [min], radius [mm]\n" + "".join(f"{float(ti) / 60!r}, {float(ai) * 1e3!r}\n" for ti, ai in zip(t, a)))
+    rows = "".join(f"{float(ti) / 60!r}, {float(ai) * 1e3!r}\n" for ti, ai in zip(t, a))
+    path.write_text("time [min], radius [mm]\n" + rows)
     return path
 
 
 @pytest.fixture(scope="module")
 def data(tmp_path_factory):
     d = tmp_path_factory.mktemp("fit")
-    return {"swelling": engine_csv(d / "swelling.csv", "swelling", 1), "drying": engine_csv(d / "drying.csv", "drying", 2)}
+    return {"swelling": engine_csv(d / "swelling.csv", "swelling", 1),
+            "drying": engine_csv(d / "drying.csv", "drying", 2)}
 
 
 def sweep_fit(*args):
