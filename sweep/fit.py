@@ -612,7 +612,8 @@ class _Problem:
         if r["status_code"] != 0 or any(a is None for a in r["a_at"]):
             raise FitError(f"the scene failed ({r['status']}: {r['message']}) at omega_ratio = "
                            f"{scene.omega_ratio:.6g}, mu0 = {scene.mu0:.6g}, mu = {scene.mu:.6g}, fd_star = "
-                           f"{scene.fd_star:.6g}, chi = {scene.chi:.6g}, alpha = {scene.alpha:.6g}, beta = {scene.beta:.6g}, {scene.cells} cells")
+                           f"{scene.fd_star:.6g}, chi = {scene.chi:.6g}, alpha = {scene.alpha:.6g}, beta = "
+                           f"{scene.beta:.6g}, {scene.cells} cells")
         return times, np.array(r["a_at"], dtype=float), r
 
     def evaluate(self, xs):
