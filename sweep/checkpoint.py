@@ -44,13 +44,43 @@ def partial_dir(out) -> Path:
     return out.with_name(out.name + ".partial")
 
 
+def describe(header: dict) -> str:
+    """'TITLE' (FILE, hash H) of a checkpoint header or a result's attributes."""
+    title = header.get("title")
+    lead = f"{title!r} " if title else ""
+    return f"{lead}({header.get('study_file', '?')}, hash {header.get('study_hash', '?')})"
+
+
+def peek(out):
+    """(header, finished lines) of the checkpoint of ``out`` without opening it; (None, 0) if none."""
+    d = partial_dir(out)
+    try:
+        header = json.loads((d / "study.json").read_text())
+    except (OSError, ValueError):
+        return None, 0
+    p = d / "results.jsonl"
+    try:
+        return header, p.read_bytes().count(b"\n")
+    except OSError:
+        return header, 0
+
+
 class Checkpoint:
-    """Open (or create) the checkpoint of ``out``; use as a context manager."""
+    """Open (or create) the checkpoint of ``out``; use as a context manager.
+
+    An existing checkpoint that holds no finished scene (a run stopped or failed before its first
+    result, e.g. an unreachable scheduler) is discarded silently: there is nothing to lose, and it
+    used to block the next run until --resume or --restart.  ``created`` tells whether this
+    checkpoint is new (nothing of an earlier run in it).
+    """
 
     def __init__(self, out, header: dict, resume: bool, restart: bool):
         self.dir = partial_dir(out)
         self.header = header
         self.records: dict[int, dict] = {}
+        if self.dir.exists() and not self.dir.is_dir():
+            raise CheckpointError(f"{self.dir} exists and is not a directory (the checkpoint of {out} goes there); "
+                                  "remove it or choose another --out")
         exists = (self.dir / "study.json").exists()
         self.dir.mkdir(parents=True, exist_ok=True)
         self._lock = open(self.dir / "lock", "w")
@@ -60,23 +90,33 @@ class Checkpoint:
             self._lock.close()
             raise CheckpointError(f"{self.dir} is locked: another `sweep run` is writing this result") from None
         try:
-            if exists and not (resume or restart):
-                n = self._count_lines()
-                raise CheckpointError(
-                    f"{self.dir} holds a checkpoint ({n} finished scenes) from an earlier run: pass --resume to "
-                    "reuse it, or --restart to discard it")
-            if exists and resume:
-                old = json.loads((self.dir / "study.json").read_text())
-                if old.get("study_hash") != header["study_hash"]:
-                    raise CheckpointError(
-                        f"cannot resume: {self.dir} was made by a different study (hash {old.get('study_hash')} "
-                        f"from {old.get('study_file')!r}; this study hashes to {header['study_hash']}). "
-                        "The study changed since that run; use --restart to discard the old checkpoint, or "
-                        "choose another --out")
+            if exists and self._count_lines() == 0:
+                exists = False   # an empty checkpoint: nothing to lose (see the class docstring)
+            if exists:
+                try:
+                    old = json.loads((self.dir / "study.json").read_text())
+                except ValueError as e:
+                    raise CheckpointError(f"{self.dir}/study.json is corrupt ({e}); use --restart") from None
+                same = old.get("study_hash") == header.get("study_hash")
+                if not restart:
+                    n = self._count_lines()
+                    n = f"{n} finished scene" + ("" if n == 1 else "s")
+                    if not same:
+                        raise CheckpointError(
+                            f"{self.dir} holds a checkpoint ({n}) of a different study "
+                            f"{describe(old)}; this study is {describe(header)}: use --restart to discard it, "
+                            "or choose another --out")
+                    if not resume:
+                        raise CheckpointError(
+                            f"{self.dir} holds a checkpoint ({n}) from an earlier run: pass "
+                            "--resume to reuse it, or --restart to discard it")
+            if exists and resume and not restart:
                 self.old_header = old
+                self.created = False
                 self._load()
             else:
                 self.old_header = None
+                self.created = True
                 for name in ("results.jsonl", "study.json"):
                     (self.dir / name).unlink(missing_ok=True)
                 atomic_write_bytes(self.dir / "study.json", json.dumps(header, indent=1).encode())
@@ -124,16 +164,20 @@ class Checkpoint:
             self.records[i] = r
 
     def close(self) -> None:
-        self._f.close()
+        if not self._f.closed:
+            self._f.close()
         self._lock.close()
 
     def remove(self) -> None:
+        """Delete the checkpoint (its result is written, or it holds nothing), then release the lock."""
         for name in ("results.jsonl", "study.json", "lock"):
             (self.dir / name).unlink(missing_ok=True)
         try:
             self.dir.rmdir()
         except OSError:
             pass
+        if not self._lock.closed:
+            self.close()
 
     def __enter__(self):
         return self

@@ -172,85 +172,10 @@ def cmd_scene(args) -> int:
 
 
 def cmd_run(args) -> int:
-    from .checkpoint import Checkpoint, CheckpointError
-    from .execute import Dask, InProcess, Progress, run_study, warm
-    from .result import build_dataset, provenance, write_atomic
-    from .study import StudyError, load_study
+    # the body, its exit statuses and the Python API (sweep.run_study) are in sweep/runner.py
+    from .runner import cli_run
 
-    if args.workers is not None and args.workers < 0:
-        raise InputError(f"--workers must be >= 0, got {args.workers}")
-    if args.scheduler and args.workers is not None:
-        raise InputError("--workers and --scheduler exclude each other (the scheduler's cluster has its workers)")
-    if args.resume and args.restart:
-        raise InputError("--resume and --restart exclude each other")
-    try:
-        study = load_study(args.study)
-    except StudyError as e:
-        raise InputError(f"{args.study}: {e}") from None
-    if args.batch is not None:
-        if args.batch < 1:
-            raise InputError(f"--batch must be >= 1, got {args.batch}")
-        study.batch = args.batch
-    out = Path(args.out)
-    if out.suffix != ".nc":
-        raise InputError(f"--out {out}: the result is netCDF; give a path ending in .nc")
-    m = len(study.scenes)
-    header = {"study_hash": study.hash, "study_file": str(args.study), "scenes": m,
-              "normalised_study": study.normalised(), **provenance()}
-    try:
-        ckpt = Checkpoint(out, header, resume=args.resume, restart=args.restart)
-    except CheckpointError as e:
-        raise InputError(str(e)) from None
-    executor = None
-    try:
-        done = {i for i in ckpt.records if 0 <= i < m}
-        if args.resume:
-            print(f"reused {len(done)} of {m} scenes", file=sys.stderr)
-            old = ckpt.old_header
-            if old is not None and old.get("git_commit") != header["git_commit"]:
-                print(f"warning: the checkpoint was made at commit {old.get('git_commit')}, this is "
-                      f"{header['git_commit']}: reused and new scenes may come from different code", file=sys.stderr)
-        todo = [i for i in range(m) if i not in done]
-        if todo:
-            warm([study.scenes[i] for i in todo])
-            if args.scheduler:
-                try:
-                    executor = Dask(address=args.scheduler)
-                except (OSError, TimeoutError, ValueError) as e:
-                    raise InputError(f"--scheduler {args.scheduler}: cannot connect ({type(e).__name__}: {e}); "
-                                     f"finished scenes so far are kept in {ckpt.dir}") from None
-            elif args.workers == 0:
-                executor = InProcess()
-            else:
-                executor = Dask(workers=args.workers or 2)
-            if not args.quiet:
-                print(f"{study.title}: {len(todo)} scenes to run ({m} in the study) on {executor.name}, "
-                      f"{study.batch} per task", file=sys.stderr)
-            progress = Progress(m, len(done), enabled=not args.quiet)
-            try:
-                lost = run_study(study.scenes, todo, study.batch, executor, ckpt.append, progress)
-            except KeyboardInterrupt:
-                progress.close()
-                print(f"\ninterrupted: {len(ckpt.records)} of {m} scenes are saved in {ckpt.dir}; "
-                      "rerun with --resume to finish", file=sys.stderr)
-                return 130
-            progress.close()
-            if lost:
-                print(f"error: {len(lost)} scenes were lost (their tasks failed); {len(ckpt.records)} of {m} are "
-                      f"saved in {ckpt.dir}; rerun with --resume", file=sys.stderr)
-                return 1
-        cmd = "python -m sweep " + " ".join(shlex.quote(a) for a in args.argv)
-        ds = build_dataset(study, ckpt.records, {"command": cmd, "executor": executor.name if executor else "reused"})
-        write_atomic(ds, out)
-    finally:
-        if executor is not None:
-            executor.close()
-        ckpt.close()
-    ckpt.remove()
-    failed = int(ds.attrs["failed_scenes"])
-    print(f"wrote {out}: {m} scenes" + (f", {failed} failed (see variables status, message)" if failed else ""),
-          file=sys.stderr)
-    return 0
+    return cli_run(args)
 
 
 def cmd_plot(args) -> int:

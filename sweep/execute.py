@@ -3,12 +3,22 @@
 ``run_chunk`` is the only code that runs on workers; both executors call it, so the serial
 and the parallel path compute the same numbers.  The client is the single writer: results
 come back to it and go to the checkpoint (``sweep.checkpoint``) as they arrive.
+
+Worker processes never see Ctrl-C: a terminal sends SIGINT to its whole foreground process
+group, and LocalCluster's workers are in the client's group, so each used to die printing a
+KeyboardInterrupt traceback (20-80 lines per interrupt) while the client shut down.  ``Dask``
+starts the cluster with SIGINT *blocked* in the calling thread: the event-loop thread it creates,
+the threads that spawn workers (also for restarts) and the worker processes inherit the mask (it
+survives fork and exec), so only the client's main thread takes the interrupt and stops the
+workers itself (``Dask.close(fast=True)``).
 """
 from __future__ import annotations
 
 import itertools
 import math
+import signal
 import sys
+import threading
 import time
 
 import numpy as np
@@ -65,6 +75,48 @@ def run_chunk(chunk):
     return [(i, run_one(s)) for i, s in chunk]
 
 
+def _stepper_kind(method: str) -> str:
+    """The numba type of solve_scene's last argument for a method (sweep.scene.solve_on_grid passes
+    None for ROS34PW2, the default stepper, and 1 otherwise): one compiled specialisation each."""
+    return "none" if method in ("auto", "rosenbrock") else "int64"
+
+
+def kernels_need_compiling(scenes) -> bool:
+    """True when ``warm(scenes)`` will compile kernels rather than load them from numba's cache.
+
+    Reads the cache index of the solver entry points (``kernels.solve.solve_scene``, whose cache
+    entry holds every kernel it calls, and ``kernels.paper_grid.solve_loop`` for grid = "paper")
+    through the dispatcher's own cache object, which checks the source stamp and the CPU; an
+    entry counts only if its key equals the one this process would look up.  Measured here: 13 s
+    of compilation on a cold cache, 15-64 s for the first explicit-method study (a second
+    specialisation), against ~1.4 s to load a warm cache.  Any failure to read the index (a numba
+    version with another layout) answers True: the notice is then printed without need, never
+    missed.
+    """
+    try:
+        from kernels import paper_grid, solve
+
+        def cached_kinds(disp):
+            cache = disp._cache
+            codegen = disp.targetctx.codegen()
+            kinds = set()
+            for key in cache._cache_file._load_index():
+                if key == cache._index_key(key[0], codegen):
+                    kinds.add(str(key[0][-1]))
+            return kinds
+
+        need = {(s.grid == "paper", _stepper_kind(s.method)) for s in scenes}
+        if any(not paper for paper, _ in need):
+            have = cached_kinds(solve.solve_scene)
+            if not {k for paper, k in need if not paper} <= have:
+                return True
+        if any(paper for paper, _ in need) and not cached_kinds(paper_grid.solve_loop):
+            return True
+        return False
+    except Exception:  # noqa: BLE001 -- a private numba API; see the docstring
+        return True
+
+
 def warm(scenes) -> None:
     """Compile (or load from cache) the kernels once, in this process, before any fan-out.
 
@@ -77,6 +129,21 @@ def warm(scenes) -> None:
         run_one(_scene.Scene(fd_star=math.inf, cells=16, rtol=1e-2, method=method, grid=grid))
 
 
+LOAD_BALANCE = 4   # tasks per worker at least, when the study is small enough to need it
+
+
+def choose_batch(todo: int, workers: int, study_batch: int, explicit: int | None = None) -> int:
+    """Scenes per task: ``explicit`` (``--batch``) as given, else the study's batch, made smaller
+    when that would leave workers idle: at most ceil(todo / (LOAD_BALANCE * workers)), so every
+    worker gets ~LOAD_BALANCE tasks and a slow task cannot form a long tail.  (A 2-scene study
+    with the default batch of 16 went to one worker while the other idled.)"""
+    if explicit is not None:
+        return explicit
+    if todo <= 0 or workers <= 1:
+        return study_batch
+    return max(1, min(study_batch, math.ceil(todo / (LOAD_BALANCE * workers))))
+
+
 def chunks_of(items, size):
     it = iter(items)
     while True:
@@ -87,43 +154,74 @@ def chunks_of(items, size):
 
 
 class Progress:
-    """Scenes done, rate and time left, on stderr (a redrawn line on a terminal, else every 5 s)."""
+    """Scenes done, rate and time left, on stderr (a redrawn line on a terminal, else a line every 5 s).
+
+    ``start()`` draws ``done/total`` at once and keeps the line alive from a daemon thread (every
+    second on a terminal, every 5 s otherwise) while no result arrives: a long first task (numba
+    loading in the workers, a slow scene) no longer looks like a hang.
+    """
 
     def __init__(self, total: int, done: int = 0, stream=None, enabled: bool = True):
         self.total, self.done0, self.done = total, done, done
         self.stream = stream or sys.stderr
         self.enabled = enabled
         self.tty = hasattr(self.stream, "isatty") and self.stream.isatty()
+        self.period = 1.0 if self.tty else 5.0
         self.t0 = time.monotonic()
         self.last = 0.0
+        self._lock = threading.Lock()
+        self._stop = threading.Event()
+        self._thread = None
+
+    def start(self) -> None:
+        self.t0 = time.monotonic()
+        self.draw()
+        if self.enabled:
+            self._thread = threading.Thread(target=self._tick, name="sweep progress", daemon=True)
+            self._thread.start()
+
+    def _tick(self) -> None:
+        while not self._stop.wait(self.period / 5):
+            if time.monotonic() - self.last >= self.period:
+                self.draw()
 
     def update(self, n: int) -> None:
         self.done += n
         now = time.monotonic()
-        if now - self.last >= (0.2 if self.tty else 5.0) or self.done == self.total:
-            self.last = now
+        if now - self.last >= (0.2 if self.tty else self.period) or self.done == self.total:
             self.draw()
 
     def draw(self, end: str = "") -> None:
         if not self.enabled:
             return
-        el = time.monotonic() - self.t0
-        new = self.done - self.done0
-        rate = new / el if el > 0 else 0.0
-        left = (self.total - self.done) / rate if rate > 0 else math.inf
-        width = 24
-        fill = int(width * self.done / self.total) if self.total else width
-        bar = "#" * fill + "." * (width - fill)
-        eta = "?" if math.isinf(left) else _hms(left)
-        line = (f"[{bar}] {self.done}/{self.total} scenes  {rate:.2f} scenes/s  "
-                f"elapsed {_hms(el)}  left {eta}")
-        if self.tty:
-            self.stream.write("\r" + line + end)
-        else:
-            self.stream.write(line + "\n")
-        self.stream.flush()
+        with self._lock:
+            if self._stop.is_set() and not end:
+                return
+            now = time.monotonic()
+            self.last = now
+            el = now - self.t0
+            new = self.done - self.done0
+            rate = new / el if el > 0 else 0.0
+            left = (self.total - self.done) / rate if rate > 0 else math.inf
+            width = 24
+            fill = int(width * self.done / self.total) if self.total else width
+            bar = "#" * fill + "." * (width - fill)
+            eta = "?" if math.isinf(left) else _hms(left)
+            line = (f"[{bar}] {self.done}/{self.total} scenes  {rate:.2f} scenes/s  "
+                    f"elapsed {_hms(el)}  left {eta}")
+            if self.tty:
+                self.stream.write("\r" + line + end)
+            else:
+                self.stream.write(line + "\n")
+            self.stream.flush()
 
     def close(self) -> None:
+        """Stop the ticker; on a terminal end the redrawn line (what follows starts on a new line)."""
+        if self._stop.is_set():
+            return
+        self._stop.set()
+        if self._thread is not None:
+            self._thread.join()
         if self.enabled and self.tty:
             self.draw(end="\n")
 
@@ -139,13 +237,48 @@ class InProcess:
     """No dask: run the tasks one after another in this process (tests, comparisons, debugging)."""
 
     name = "in-process"
+    nthreads = 1
 
     def map(self, chunks, on_result, on_lost):
         for c in chunks:
             on_result(run_chunk(c))
 
-    def close(self):
+    def close(self, fast: bool = False):
         pass
+
+
+CONNECT_TIMEOUT = 5.0   # s; a refused or unreachable scheduler used to take 16 s to report
+CLOSE_TIMEOUT = 10.0    # s; a bound, not a wait: closing idle workers takes ~0.7 s (several s under load)
+
+
+class SchedulerError(OSError):
+    """The scheduler at ``--scheduler`` cannot be reached."""
+
+
+def _sigint_blocked():
+    """Context: SIGINT blocked in this thread (and in every thread and process it creates meanwhile).
+
+    A no-op outside the main thread (signals are delivered to the main thread only anyway)."""
+    import contextlib
+
+    if threading.current_thread() is not threading.main_thread() or not hasattr(signal, "pthread_sigmask"):
+        return contextlib.nullcontext()
+
+    @contextlib.contextmanager
+    def cm():
+        # multiprocessing's resource tracker, started on first use, UNBLOCKS SIGINT in the thread
+        # that starts it (CPython resource_tracker.ensure_running): start it here, beforehand,
+        # or the event-loop thread unblocks itself when the nanny makes its first queue.
+        from multiprocessing import resource_tracker
+
+        resource_tracker.ensure_running()
+        old = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})
+        try:
+            yield
+        finally:
+            # a Ctrl-C pressed meanwhile is pending and is delivered here, to this (main) thread
+            signal.pthread_sigmask(signal.SIG_SETMASK, old)
+    return cm()
 
 
 class Dask:
@@ -155,20 +288,41 @@ class Dask:
         from distributed import Client, LocalCluster
 
         self.cluster = None
-        if address is None:
-            # Everything on 127.0.0.1: scheduler, workers, and the scheduler's HTTP endpoint
-            # (/health, /metrics; it stays up without the dashboard) on a free port, not *:8787.
-            self.cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
-                                        host="127.0.0.1", dashboard_address=None,
-                                        scheduler_kwargs={"dashboard": False, "dashboard_address": "127.0.0.1:0"},
-                                        worker_dashboard_address=None, silence_logs=40)
-            self.client = Client(self.cluster)
-            self.name = f"dask LocalCluster ({workers} worker processes)"
-        else:
-            self.client = Client(address, timeout=15)
-            self.name = f"dask scheduler {address}"
-        nthreads = sum(self.client.nthreads().values()) or 1
-        self.window = window or max(4, 3 * nthreads)
+        self.client = None
+        with _sigint_blocked():
+            if address is None:
+                # Everything on 127.0.0.1: scheduler, workers, and the scheduler's HTTP endpoint
+                # (/health, /metrics; it stays up without the dashboard) on a free port, not *:8787.
+                self.cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
+                                            host="127.0.0.1", dashboard_address=None,
+                                            scheduler_kwargs={"dashboard": False,
+                                                              "dashboard_address": "127.0.0.1:0"},
+                                            worker_dashboard_address=None, silence_logs=40)
+                try:
+                    self.client = Client(self.cluster)
+                except BaseException:
+                    self.cluster.close(timeout=CLOSE_TIMEOUT)
+                    raise
+                self.name = local_name(workers)
+            else:
+                import dask
+                import logging
+
+                # distributed logs every failed attempt at ERROR level before it gives up
+                log = logging.getLogger("distributed")
+                level = log.level
+                log.setLevel(logging.CRITICAL)
+                try:
+                    with dask.config.set({"distributed.comm.timeouts.connect": f"{CONNECT_TIMEOUT}s"}):
+                        self.client = Client(address, timeout=CONNECT_TIMEOUT)
+                except (OSError, TimeoutError, ValueError) as e:
+                    raise SchedulerError(f"cannot connect to the dask scheduler at {address} within "
+                                         f"{CONNECT_TIMEOUT:g} s ({type(e).__name__}: {e})") from None
+                finally:
+                    log.setLevel(level)
+                self.name = f"dask scheduler {address}"
+        self.nthreads = sum(self.client.nthreads().values()) or 1
+        self.window = window or max(4, 3 * self.nthreads)
 
     def map(self, chunks, on_result, on_lost):
         from distributed import as_completed
@@ -197,21 +351,52 @@ class Dask:
                     ac.add(submit(nxt))
         except BaseException:
             # Ctrl-C or a writer error: stop the rest, keep what is saved.
-            self.client.cancel([f for f, _ in pending.values()])
+            try:
+                self.client.cancel([f for f, _ in pending.values()])
+            except Exception:  # noqa: BLE001 -- the client may be gone already; the close follows
+                pass
             raise
 
-    def close(self):
+    def close(self, fast: bool = False):
+        """Close the client and, if we started it, the cluster.
+
+        ``fast`` (after an interrupt): the workers may be inside a long compiled scene that cannot
+        see a cancel, and a nanny waits 4 s (0.8 x its 5 s timeout) for a busy worker before it
+        kills it: measured 4.4 s per interrupt.  So all worker processes are killed at once, in
+        parallel (``Nanny.kill``, which also keeps the nanny from restarting them: 0.2 s), then
+        the cluster closes (~1 s here, more under load).  Workers of an external scheduler are
+        not ours: their tasks were cancelled and they finish the scene in hand.
+        """
+        import asyncio
+        import contextlib
+
+        if self.cluster is not None and fast:
+            nannies = list(self.cluster.workers.values())
+
+            async def kill_all():
+                await asyncio.gather(*(n.kill(timeout=0.2, reason="sweep-interrupted") for n in nannies),
+                                     return_exceptions=True)
+            with contextlib.suppress(Exception):
+                self.cluster.sync(kill_all)
         try:
-            self.client.close()
+            if self.client is not None:
+                with contextlib.suppress(Exception):
+                    self.client.close(timeout=CLOSE_TIMEOUT)
         finally:
             if self.cluster is not None:
-                self.cluster.close()
+                with contextlib.suppress(Exception):
+                    self.cluster.close(timeout=CLOSE_TIMEOUT)
 
 
-def run_study(scenes, todo, batch, executor, on_results, progress=None):
+def local_name(workers: int) -> str:
+    return f"dask LocalCluster ({workers} worker processes)"
+
+
+def fan_out(scenes, todo, batch, executor, on_results, progress=None):
     """Run ``scenes[i]`` for i in ``todo`` in tasks of ``batch`` scenes; returns lost indices.
 
     ``on_results([(i, result), ...])`` is called in the client for every finished task.
+    (``sweep.run_study`` is the public, file-to-dataset API built on this.)
     """
     lost = []
 
@@ -230,3 +415,8 @@ def run_study(scenes, todo, batch, executor, on_results, progress=None):
     work = ((i, scenes[i]) for i in order)
     executor.map(chunks_of(work, batch), got, gone)
     return lost
+
+
+# The old name of fan_out, still imported by bench/run.py and tests/sweep/test_resolution.py
+# (bench/ is being split in issue #10); remove once they import fan_out.
+run_study = fan_out

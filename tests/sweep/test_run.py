@@ -147,6 +147,8 @@ def test_sigint_stops_cleanly_and_keeps_work(slow, work):
 
 
 def test_checkpoint_of_another_study_is_refused(work, capsys):
+    """A checkpoint of another study is refused with or without --resume (naming its hash and
+    suggesting --restart, never --resume, which could not use it); --restart discards it."""
     study = write_study(work / "guard.toml")
     out = work / "guard.nc"
     ck = Checkpoint(out, {"study_hash": "0123456789abcdef", "study_file": "old.toml"}, resume=False, restart=False)
@@ -155,7 +157,8 @@ def test_checkpoint_of_another_study_is_refused(work, capsys):
     rc, err = run(["run", study, "--out", out, "--workers", "0", "--resume"], capsys)
     assert rc == 2 and "different study" in err and "0123456789abcdef" in err
     rc, err = run(["run", study, "--out", out, "--workers", "0"], capsys)
-    assert rc == 2 and "--resume" in err and "1 finished" in err
+    assert rc == 2 and "different study" in err and "1 finished" in err and "--restart" in err
+    assert "--resume" not in err
     assert not out.exists()
     rc, err = run(["run", study, "--out", out, "--workers", "0", "--restart", "--quiet"], capsys)
     assert rc == 0 and out.exists() and not partial_dir(out).exists()
@@ -223,7 +226,7 @@ def test_scene_failure_is_recorded_not_fatal(work, capsys, monkeypatch):
     study = write_study(work / "flaky.toml")
     out = work / "flaky.nc"
     rc, err = run(["run", study, "--out", out, "--workers", "0", "--quiet"], capsys)
-    assert rc == 0 and "1 failed" in err
+    assert rc == 3 and "1 failed" in err      # exit status 3: the result is written, a scene failed
     ds = open_result(out)
     bad = ds.sel(fd_star=1e5, beta=1.85)
     assert int(bad.status) == meta.STATUS_EXCEPTION and "synthetic failure" in str(bad.message.values)
