@@ -303,7 +303,7 @@ class Dask:
                 except BaseException:
                     self.cluster.close(timeout=CLOSE_TIMEOUT)
                     raise
-                self.name = local_name(workers)
+                self.name = f"dask LocalCluster ({workers} worker processes)"
             else:
                 import dask
                 import logging
@@ -315,9 +315,12 @@ class Dask:
                 try:
                     with dask.config.set({"distributed.comm.timeouts.connect": f"{CONNECT_TIMEOUT}s"}):
                         self.client = Client(address, timeout=CONNECT_TIMEOUT)
-                except (OSError, TimeoutError, ValueError) as e:
-                    raise SchedulerError(f"cannot connect to the dask scheduler at {address} within "
-                                         f"{CONNECT_TIMEOUT:g} s ({type(e).__name__}: {e})") from None
+                except Exception as e:  # noqa: BLE001 -- whatever answers there (or nothing) is no scheduler
+                    # a refused port is retried until the timeout; a non-dask server answering the
+                    # handshake with garbage ended in a MemoryError ("cannot allocate 3 EiB")
+                    why = (f"no answer within {CONNECT_TIMEOUT:g} s" if isinstance(e, (OSError, TimeoutError))
+                           and "timed out" in str(e).lower() else f"{type(e).__name__}: {str(e)[:200]}")
+                    raise SchedulerError(f"cannot connect to the dask scheduler at {address} ({why})") from None
                 finally:
                     log.setLevel(level)
                 self.name = f"dask scheduler {address}"
@@ -386,10 +389,6 @@ class Dask:
             if self.cluster is not None:
                 with contextlib.suppress(Exception):
                     self.cluster.close(timeout=CLOSE_TIMEOUT)
-
-
-def local_name(workers: int) -> str:
-    return f"dask LocalCluster ({workers} worker processes)"
 
 
 def fan_out(scenes, todo, batch, executor, on_results, progress=None):

@@ -147,6 +147,12 @@ def check_out(out) -> Path:
         raise RunError(f"--out {out}: the result is netCDF; give a path ending in .nc")
     if out.is_dir():
         raise RunError(f"--out {out} is a directory; give a file path ending in .nc")
+    from .checkpoint import partial_dir
+
+    ck = partial_dir(out)
+    if ck.exists() and not ck.is_dir():
+        raise RunError(f"--out {out}: {ck} exists and is not a directory (the checkpoint goes there); "
+                       "remove it or choose another --out")
     parent = Path(os.path.abspath(out)).parent
     base = parent
     while not base.exists():          # also False for a path under a regular file (ENOTDIR)
@@ -208,14 +214,6 @@ def _note(log, text: str) -> None:
     print(text, file=log, flush=True)
 
 
-def _executor_name(workers: int, scheduler) -> str:
-    from .execute import InProcess, local_name
-
-    if scheduler:
-        return f"dask scheduler {scheduler}"
-    return InProcess.name if workers == 0 else local_name(workers)
-
-
 def _commit_warning(log, old: dict, header: dict, what: str) -> None:
     if old is not None and old.get("git_commit") != header["git_commit"]:
         _note(log, f"warning: the {what} was made at commit {old.get('git_commit')}, this is "
@@ -244,13 +242,10 @@ def _run(study_or_path, out, *, workers, scheduler, resume, restart, batch, prog
 
 
 def _steps(st, sig, study_or_path, out, *, workers, scheduler, resume, restart, batch, progress, command, log):
-    from .checkpoint import Checkpoint, CheckpointError
-    from .execute import (Dask, InProcess, Progress, SchedulerError, choose_batch, fan_out,
-                          kernels_need_compiling, warm)
-    from .result import build_dataset, provenance, write_atomic
     from .study import Study, StudyError, load_study
 
-    # -- everything that can be refused is refused here, before any work
+    # -- everything that can be refused is refused here, before any work (and before the heavy
+    # imports: a refusal takes ~0.3 s, not the ~1.5 s of xarray, netCDF4, numba and git)
     if isinstance(workers, bool) or not isinstance(workers, int) or workers < 0:
         raise RunError(f"--workers must be a whole number >= 0 (0 = in-process, no dask), got {workers!r}")
     if batch is not None and (isinstance(batch, bool) or not isinstance(batch, int) or not 1 <= batch <= MAX_BATCH):
@@ -261,6 +256,7 @@ def _steps(st, sig, study_or_path, out, *, workers, scheduler, resume, restart, 
         scheduler = check_scheduler(scheduler)
     if out is None and (resume or restart):
         raise RunError("--resume and --restart need an output file (out)")
+    out = None if out is None else check_out(out)
     if isinstance(study_or_path, Study):
         study = study_or_path
     else:
@@ -268,9 +264,14 @@ def _steps(st, sig, study_or_path, out, *, workers, scheduler, resume, restart, 
             study = load_study(study_or_path)
         except StudyError as e:
             raise RunError(f"{study_or_path}: {e}") from None
-    out = None if out is None else check_out(out)
     m = st["total"] = len(study.scenes)
     plan = "new" if out is None else _plan_existing(out, study, resume, restart)
+
+    from .checkpoint import Checkpoint, CheckpointError
+    from .execute import (Dask, InProcess, Progress, SchedulerError, choose_batch, fan_out,
+                          kernels_need_compiling, warm)
+    from .result import build_dataset, provenance, write_atomic
+
     header = {"study_hash": study.hash, "study_file": str(study.path), "title": study.title, "scenes": m,
               "normalised_study": study.normalised(), **provenance()}
 
@@ -295,9 +296,6 @@ def _steps(st, sig, study_or_path, out, *, workers, scheduler, resume, restart, 
     todo = [i for i in range(m) if i not in done]
     executor = None
     if todo:
-        if progress:
-            _note(log, f"{study.title}: {len(todo)} scenes to run ({m} in the study) on "
-                       f"{_executor_name(workers, scheduler)}")
         stopping = True   # until the fan-out returns; then the workers are idle and close gently
         try:
             with sig.critical():
@@ -308,9 +306,11 @@ def _steps(st, sig, study_or_path, out, *, workers, scheduler, resume, restart, 
                     raise RunError(f"--scheduler: {e}") from None
             nb = choose_batch(len(todo), executor.nthreads, study.batch, batch)
             if progress:
+                # printed once the executor is up, so that a scheduler that cannot be reached is one
+                # line on stderr like any other refusal (the LocalCluster starts in ~1-3 s)
                 n = executor.nthreads
-                _note(log, f"{nb} scene{'s' if nb != 1 else ''} per task: {math.ceil(len(todo) / nb)} tasks for "
-                           f"{n} worker{'s' if n != 1 else ''}")
+                _note(log, f"{study.title}: {len(todo)} scenes to run ({m} in the study) on {executor.name}, "
+                           f"{nb} per task ({math.ceil(len(todo) / nb)} tasks for {n} worker{'s' if n != 1 else ''})")
             scenes = [study.scenes[i] for i in todo]
             if progress and kernels_need_compiling(scenes):
                 _note(log, "compiling kernels (first run only, ~20 s)")

@@ -4,6 +4,8 @@ import math
 import os
 import signal
 import subprocess
+import sys
+import time
 
 import numpy as np
 import pytest
@@ -16,7 +18,8 @@ from sweep.execute import run_chunk
 from sweep.plot import free_drying_limit
 from sweep.result import build_dataset, write_atomic
 from sweep.study import load_study
-from sweep.testing import REPO, comparable, dask_processes, open_result, sweep_cmd, wait_for_lines, write_study
+from sweep.testing import (REPO, comparable, dask_processes, free_port, open_result, sweep_cmd, wait_for_lines,
+                           write_study)
 
 SLOW_AXES = "fd_star = [1e5, inf]\nbeta = [1.5, 1.6, 1.7, 1.85]"   # 8 scenes of ~0.05-0.5 s at 800 cells
 SLOW_CELLS = 800   # the study outlasts the signal by seconds (at 96 cells all 8 scenes now take ~0.2 s)
@@ -356,3 +359,237 @@ def test_paper_grid_comparison_curve(work, capsys):
     assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     rc, err = run(["plot", cout, "--compare", work / "nope.nc"], capsys)
     assert rc == 2 and "no such file" in err
+
+
+# --- issue #9: run_study, exit statuses, existing results, scheduler failures, batch, progress
+
+def test_run_study_api_same_numbers_as_the_cli(small, work):
+    """sweep.run_study is the CLI's code path: in-process and on a LocalCluster it returns (and
+    writes) the dataset the CLI wrote, number for number."""
+    from sweep import run_study
+
+    study, ref = small
+    mem = run_study(study, workers=0, progress=False)                 # out=None: nothing written
+    xr.testing.assert_identical(comparable(mem), comparable(ref))
+    out = work / "api_cluster.nc"
+    ds = run_study(str(study), out, workers=2, progress=False)
+    assert "LocalCluster" in ds.attrs["executor"] and "sweep.run_study(" in ds.attrs["history"]
+    xr.testing.assert_identical(comparable(ds), comparable(ref))
+    xr.testing.assert_identical(comparable(open_result(out)), comparable(ref))
+    assert not partial_dir(out).exists()
+
+
+def test_run_study_api_refuses_bad_input(small, work):
+    from sweep import run_study
+    from sweep.runner import RunError
+
+    study, _ = small
+    for kw, text in (({"out": work / "x.txt"}, "ending in .nc"), ({"workers": -1}, "--workers"),
+                     ({"batch": 0}, "--batch"), ({"resume": True}, "need an output file"),
+                     ({"scheduler": "nohost"}, "not a scheduler address")):
+        with pytest.raises(RunError, match=text):
+            run_study(study, **{"workers": 0, **kw})
+    assert not (work / "x.txt").exists()
+
+
+def test_failed_scene_exits_3_and_the_result_is_written(work):
+    """Exit status 3 when a scene fails; the result is still written with status and message per
+    scene.  The failure is a real one: at F_d* = 1e-6 drying takes ~1e6 x longer than at 1, and
+    the scene does not settle before t_max = 1e6 (status "t_max")."""
+    study = write_study(work / "fails.toml", axes="fd_star = [1e-6, inf]\nbeta = [1.5]")
+    out = work / "fails.nc"
+    r = subprocess.run(sweep_cmd("run", study, "--out", out, "--workers", "0", "--quiet"), cwd=REPO,
+                       capture_output=True, text=True, timeout=300)
+    assert r.returncode == 3, r.stderr
+    assert "1 failed" in r.stderr and "Traceback" not in r.stderr
+    ds = open_result(out)
+    bad, good = ds.sel(fd_star=1e-6, beta=1.5), ds.sel(fd_star=math.inf, beta=1.5)
+    assert int(bad.status) != 0 and "t_max" in str(bad.message.values) and int(good.status) == 0
+    assert int(ds.attrs["failed_scenes"]) == 1 and not partial_dir(out).exists()
+    # reusing that result with --resume reports the same state: exit 3, nothing recomputed
+    r = subprocess.run(sweep_cmd("run", study, "--out", out, "--workers", "0", "--resume"), cwd=REPO,
+                       capture_output=True, text=True, timeout=120)
+    assert r.returncode == 3 and "reused 2 of 2 scenes" in r.stderr and "1 of 2 scenes failed" in r.stderr
+
+
+def test_resume_reuses_a_complete_result_of_the_same_study(small, work, capsys):
+    study, _ = small
+    out = work / "reuse.nc"
+    out.write_bytes((work / "small_inproc.nc").read_bytes())
+    before = out.read_bytes()
+    rc, err = run(["run", study, "--out", out, "--workers", "0", "--resume"], capsys)
+    assert rc == 0 and "reused 6 of 6 scenes" in err and "wrote" not in err
+    assert out.read_bytes() == before and not partial_dir(out).exists()
+    rc, err = run(["run", study, "--out", out, "--workers", "0"], capsys)      # plain run: refused
+    assert rc == 2 and "already holds the result of this study" in err and "--resume" in err
+    assert out.read_bytes() == before
+    rc, err = run(["run", study, "--out", out, "--workers", "0", "--restart", "--quiet"], capsys)
+    assert rc == 0 and "wrote" in err and out.read_bytes() != before           # recomputed
+
+
+def test_restart_overwrites_a_result_of_another_study(small, work, capsys):
+    study, _ = small
+    other = write_study(work / "other.toml", axes="fd_star = [1e4, inf]\nbeta = [1.6]")
+    out = work / "replace.nc"
+    assert run(["run", other, "--out", out, "--workers", "0", "--quiet"], capsys)[0] == 0
+    rc, err = run(["run", study, "--out", out, "--workers", "0", "--resume"], capsys)
+    assert rc == 2 and "different study" in err and load_study(other).hash in err
+    rc, _ = run(["run", study, "--out", out, "--workers", "0", "--restart", "--quiet"], capsys)
+    assert rc == 0 and open_result(out).attrs["study_hash"] == load_study(study).hash
+
+
+def test_resume_continues_the_checkpoint_of_a_restarted_run(small, work, capsys):
+    """A result and a checkpoint of the same study: the checkpoint is a newer run (an interrupted
+    --restart), so --resume continues it instead of reusing the old result."""
+    study, _ = small
+    out = work / "rerun.nc"
+    out.write_bytes((work / "small_inproc.nc").read_bytes())
+    st = load_study(study)
+    ck = Checkpoint(out, {"study_hash": st.hash, "study_file": str(study)}, resume=False, restart=True)
+    ck.append(run_chunk([(0, st.scenes[0])]))
+    ck.close()
+    rc, err = run(["run", study, "--out", out, "--workers", "0", "--resume", "--quiet"], capsys)
+    assert rc == 0 and "reused 1 of 6 scenes" in err and "wrote" in err
+    assert not partial_dir(out).exists()
+
+
+def test_an_empty_checkpoint_does_not_block_the_next_run(small, work, capsys):
+    """A checkpoint without a finished scene (a run killed before its first result) holds nothing
+    to lose: the next plain run goes ahead."""
+    study, _ = small
+    out = work / "empty_ck.nc"
+    Checkpoint(out, {"study_hash": "0123456789abcdef", "study_file": "old.toml"}, resume=False, restart=False).close()
+    assert (partial_dir(out) / "study.json").exists()
+    rc, err = run(["run", study, "--out", out, "--workers", "0", "--quiet"], capsys)
+    assert rc == 0, err
+    assert out.exists() and not partial_dir(out).exists()
+
+
+def test_unreachable_scheduler_one_line_fast_nothing_left(small, work):
+    study, _ = small
+    out = work / "nosched.nc"
+    address = f"tcp://127.0.0.1:{free_port()}"          # nobody listens there
+    t0 = time.monotonic()
+    r = subprocess.run(sweep_cmd("run", study, "--out", out, "--scheduler", address), cwd=REPO,
+                       capture_output=True, text=True, timeout=120)
+    dt = time.monotonic() - t0
+    assert r.returncode == 2, r.stderr
+    lines = r.stderr.splitlines()
+    assert len(lines) == 1 and address in lines[0] and "cannot connect" in lines[0], r.stderr
+    assert dt < 12, dt          # 5 s connection timeout + start-up (it was 16 s + start-up)
+    assert not out.exists() and not partial_dir(out).exists()
+    r = subprocess.run(sweep_cmd("run", study, "--out", out, "--workers", "0", "--quiet"), cwd=REPO,
+                       capture_output=True, text=True, timeout=120)
+    assert r.returncode == 0, r.stderr            # the next run is not blocked
+
+
+def test_batch_is_chosen_so_every_worker_gets_work(work):
+    """Default batch 16 and a 2-scene study on 2 workers: one scene per task, both workers busy
+    (seen in the scheduler's task stream).  An explicit --batch is kept; big studies keep theirs."""
+    from distributed import get_task_stream
+
+    from sweep.execute import Dask, choose_batch, fan_out
+
+    assert choose_batch(2, 2, 16) == 1
+    assert choose_batch(100, 2, 16) == 13 and choose_batch(10500, 2, 16) == 16
+    assert choose_batch(2, 2, 16, explicit=16) == 16 and choose_batch(5, 1, 16) == 16
+    study = load_study(write_study(work / "two.toml", axes="fd_star = [1e4, inf]\nbeta = [1.5]", batch=16))
+    d = Dask(workers=2)
+    try:
+        nb = choose_batch(len(study.scenes), d.nthreads, study.batch)
+        got = []
+        with get_task_stream(client=d.client) as ts:
+            lost = fan_out(study.scenes, [0, 1], nb, d, got.extend)
+        assert not lost and sorted(i for i, _ in got) == [0, 1]
+        assert len({t["worker"] for t in ts.data}) == 2, ts.data
+    finally:
+        d.close()
+
+
+def test_progress_shows_from_the_start(work):
+    """`0/M` is on stderr before the first scene has finished (here a ~2 s scene, in-process)."""
+    study = write_study(work / "prog.toml", axes="fd_star = [inf]\nbeta = [1.5, 1.6]", batch=1, cells=3200,
+                        rtol=1e-3)
+    out = work / "prog.nc"
+    jsonl = partial_dir(out) / "results.jsonl"
+    p = subprocess.Popen(sweep_cmd("run", study, "--out", out, "--workers", "0"), cwd=REPO,
+                         stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+    try:
+        seen = []
+        for line in p.stderr:
+            seen.append(line)
+            if "0/2 scenes" in line:
+                saved = jsonl.read_bytes().count(b"\n") if jsonl.exists() else 0
+                break
+        assert saved == 0, seen
+        assert seen[0].startswith("test study: 2 scenes to run") and "1 per task" in seen[0]
+        assert p.wait(120) == 0
+    finally:
+        if p.poll() is None:
+            p.kill()
+            p.wait()
+
+
+def test_compile_notice(monkeypatch, work, capsys):
+    """The notice comes before the progress line when the kernels must compile; whether they must
+    is read from numba's cache index (true for an empty cache directory, false once warm)."""
+    from sweep import execute
+    from sweep.scene import Scene
+
+    execute.warm([Scene()])
+    assert not execute.kernels_need_compiling([Scene(fd_star=1e4)])
+    code = "from sweep.execute import kernels_need_compiling as k; from sweep.scene import Scene; print(k([Scene()]))"
+    r = subprocess.run([sys.executable, "-c", code], cwd=REPO, capture_output=True, text=True, timeout=120,
+                       env=dict(os.environ, GELSWEEP_CACHE_DIR=str(work / "empty-cache")))
+    assert r.stdout.strip() == "True", r.stderr
+    monkeypatch.setattr(execute, "kernels_need_compiling", lambda scenes: True)
+    rc, err = run(["run", write_study(work / "notice.toml"), "--out", work / "notice.nc", "--workers", "0"], capsys)
+    assert rc == 0
+    lines = err.splitlines()
+    k = lines.index("compiling kernels (first run only, ~20 s)")
+    assert "0/6 scenes" in lines[k + 1]
+
+
+def test_interrupt_in_a_critical_section_waits_for_its_end():
+    """SIGINT inside a critical section (checkpoint append, result write) is raised when the section
+    ends; a second one inside the same section is raised at once."""
+    from sweep.runner import _Signals
+
+    done = []
+    with _Signals() as sig:
+        with pytest.raises(KeyboardInterrupt):
+            with sig.critical():
+                os.kill(os.getpid(), signal.SIGINT)
+                time.sleep(0.05)
+                done.append("first")
+        with pytest.raises(KeyboardInterrupt):
+            with sig.critical():
+                os.kill(os.getpid(), signal.SIGINT)
+                time.sleep(0.05)
+                os.kill(os.getpid(), signal.SIGINT)
+                time.sleep(0.05)
+                done.append("second")
+    assert done == ["first"]
+
+
+def test_interrupt_during_the_final_write_keeps_a_complete_result(small, work, monkeypatch):
+    """Ctrl-C while the result is being written: the write and the removal of the checkpoint
+    finish (result complete, no checkpoint beside it) and the count says M of M."""
+    from sweep import result as result_mod
+    from sweep import run_study
+    from sweep.runner import Interrupted
+
+    study, ref = small
+    out = work / "late_interrupt.nc"
+    real = result_mod.write_atomic
+
+    def interrupted_write(ds, path):
+        os.kill(os.getpid(), signal.SIGINT)
+        time.sleep(0.05)
+        real(ds, path)
+    monkeypatch.setattr(result_mod, "write_atomic", interrupted_write)
+    with pytest.raises(Interrupted) as e:
+        run_study(study, out, workers=0, progress=False)
+    assert (e.value.saved, e.value.total) == (6, 6) and str(e.value).startswith("interrupted: 6 of 6 scenes saved")
+    assert not partial_dir(out).exists()
+    xr.testing.assert_identical(comparable(open_result(out)), comparable(ref))
