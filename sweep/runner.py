@@ -64,8 +64,8 @@ class LostScenes(RuntimeError):
     """Some tasks were lost after their retries: no result; the other scenes are in the checkpoint."""
 
     def __init__(self, lost: int, saved: int, total: int, where):
-        super().__init__(f"{lost} scenes were lost (their tasks failed after the retries); {saved} of {total} "
-                         f"are saved in {where}; rerun with --resume")
+        kept = f"are saved in {where}; rerun with --resume" if where is not None else "were computed (out=None: no checkpoint)"
+        super().__init__(f"{lost} scenes were lost (their tasks failed after the retries); {saved} of {total} {kept}")
         self.lost, self.saved, self.total, self.where = lost, saved, total, where
 
 
