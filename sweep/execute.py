@@ -293,11 +293,14 @@ class Dask:
             if address is None:
                 # Everything on 127.0.0.1: scheduler, workers, and the scheduler's HTTP endpoint
                 # (/health, /metrics; it stays up without the dashboard) on a free port, not *:8787.
+                # Logs at CRITICAL only: what distributed logs at ERROR here are races of a close
+                # (a worker's heartbeat to a scheduler already gone, with a traceback; seen after
+                # 1 of 8 interrupts); a lost task and a failed scene are reported by us.
                 self.cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
                                             host="127.0.0.1", dashboard_address=None,
                                             scheduler_kwargs={"dashboard": False,
                                                               "dashboard_address": "127.0.0.1:0"},
-                                            worker_dashboard_address=None, silence_logs=40)
+                                            worker_dashboard_address=None, silence_logs=50)
                 try:
                     self.client = Client(self.cluster)
                 except BaseException:
@@ -372,23 +375,34 @@ class Dask:
         """
         import asyncio
         import contextlib
+        import logging
 
-        if self.cluster is not None and fast:
-            nannies = list(self.cluster.workers.values())
-
-            async def kill_all():
-                await asyncio.gather(*(n.kill(timeout=0.2, reason="sweep-interrupted") for n in nannies),
-                                     return_exceptions=True)
-            with contextlib.suppress(Exception):
-                self.cluster.sync(kill_all)
+        log = logging.getLogger("distributed")
+        level = log.level
+        if fast:
+            # The scheduler runs in this process and logs at ERROR what a stop by force entails,
+            # e.g. "Couldn't gather keys" for a result that was on its way from a killed worker
+            # (seen in 2 of 6 interrupts); on purpose here, so not shown.
+            log.setLevel(logging.CRITICAL)
         try:
-            if self.client is not None:
+            if self.cluster is not None and fast:
+                nannies = list(self.cluster.workers.values())
+
+                async def kill_all():
+                    await asyncio.gather(*(n.kill(timeout=0.2, reason="sweep-interrupted") for n in nannies),
+                                         return_exceptions=True)
                 with contextlib.suppress(Exception):
-                    self.client.close(timeout=CLOSE_TIMEOUT)
+                    self.cluster.sync(kill_all)
+            try:
+                if self.client is not None:
+                    with contextlib.suppress(Exception):
+                        self.client.close(timeout=CLOSE_TIMEOUT)
+            finally:
+                if self.cluster is not None:
+                    with contextlib.suppress(Exception):
+                        self.cluster.close(timeout=CLOSE_TIMEOUT)
         finally:
-            if self.cluster is not None:
-                with contextlib.suppress(Exception):
-                    self.cluster.close(timeout=CLOSE_TIMEOUT)
+            log.setLevel(level)
 
 
 def fan_out(scenes, todo, batch, executor, on_results, progress=None):

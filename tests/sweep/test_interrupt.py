@@ -21,10 +21,11 @@ import pytest
 from sweep.checkpoint import partial_dir
 from sweep.testing import REPO, open_result, sweep_cmd, wait_for_lines, write_study
 
-# 4 free-drying scenes of ~2.3 s each at 3200 cells (one per task): two busy workers when the
-# signal comes (both on their first or second scene)
-AXES = "fd_star = [inf]\nbeta = [1.5, 1.6, 1.75, 1.85]"
-M = 4
+# 6 free-drying scenes of ~2.3 s each at 3200 cells (one per task, 3 rounds on 2 workers): two
+# busy workers when the signal comes, after the first scene, with >= 2 rounds of margin (with 4
+# scenes a loaded machine once let the whole study finish before the signal)
+AXES = "fd_star = [inf]\nbeta = [1.5, 1.6, 1.7, 1.75, 1.8, 1.85]"
+M = 6
 EXIT_WITHIN = 6.0   # s from the signal to the exit of the client (measured 1.7-2.3 s, loaded machine)
 LINE = re.compile(r"interrupted: (\d+) of (\d+) scenes saved; rerun with --resume")
 OWN = re.compile(r"(test study: \d+ scenes to run .*|\[[#.]+\] \d+/\d+ scenes .*)")
@@ -108,17 +109,26 @@ def test_ctrl_c_mid_study_then_resume(tmp_path):
     assert np.isfinite(flat).all()
 
 
-def test_ctrl_c_before_the_first_scene_leaves_nothing(tmp_path):
-    """Interrupted once the workers are up but before any scene is saved: 0 of M, and no
-    checkpoint left behind (it would hold nothing), so a plain rerun is not refused."""
+def test_ctrl_c_while_the_cluster_starts_leaves_nothing(tmp_path):
+    """Interrupted as soon as the worker processes exist, while the LocalCluster is starting (it
+    used to end in an atexit AssertionError and a 10 s wait): the start completes, the workers are
+    stopped, 0 of M saved, and no checkpoint is left (it would hold nothing), so a plain rerun is
+    not refused."""
     study = write_study(tmp_path / "slow.toml", axes=AXES, batch=1, cells=3200, rtol=1e-3)
     out = tmp_path / "slow.nc"
     p = start(study, out)
 
-    def header():
-        line = p.stderr.readline()          # the header is printed once the cluster is up
-        assert line.startswith("test study:"), line
-    err, dt, workers = interrupt(p, header)
+    def workers_spawned():
+        t0 = time.monotonic()
+        while time.monotonic() - t0 < 120 and p.poll() is None:
+            for c in descendants(p.pid):
+                try:
+                    if any("spawn_main" in a for a in c.cmdline()):
+                        return
+                except Exception:  # noqa: BLE001 -- a process that just ended
+                    pass
+            time.sleep(0.02)
+    err, dt, workers = interrupt(p, workers_spawned)
     assert p.returncode == 130, err
     k, m = check_clean(err)
     assert (k, m) == (0, M)
