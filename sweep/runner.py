@@ -109,6 +109,17 @@ class _Signals:
             self.pending = False
             raise KeyboardInterrupt
 
+    @contextlib.contextmanager
+    def shielded(self):
+        """Like critical(), but a first signal meanwhile is dropped: the clean-up of a run that ends anyway."""
+        self.depth += 1
+        try:
+            yield
+        finally:
+            self.depth -= 1
+            if self.depth == 0:
+                self.pending = False
+
 
 class _Memory:
     """The checkpoint's interface, in memory (``out=None``: nothing is written)."""
@@ -131,7 +142,7 @@ class _Memory:
 
 
 def check_scheduler(address: str) -> str:
-    m = _ADDRESS.fullmatch(address.strip())
+    m = _ADDRESS.fullmatch(address.strip()) if isinstance(address, str) else None
     ok = m is not None and (m["scheme"] in (None, *SCHEDULER_SCHEMES)) and 1 <= int(m["port"]) <= 65535
     if not ok:
         raise RunError(f"--scheduler {address!r} is not a scheduler address; give SCHEME://HOST:PORT with "
@@ -181,7 +192,7 @@ def _existing_result(out: Path):
     except OSError as e:
         raise RunError(f"--out {out} exists and is not a netCDF file ({e.strerror or e}); it will not be "
                        "overwritten: choose another --out or remove it") from None
-    if "study_hash" not in attrs or not str(attrs.get("source", "")).startswith("gelsweep"):
+    if "study_hash" not in attrs:       # every result has it (sweep.result.build_dataset)
         raise RunError(f"--out {out} exists and is not a gelsweep result (no study_hash attribute); it will not "
                        "be overwritten: choose another --out or remove it")
     return attrs
@@ -216,8 +227,10 @@ def _note(log, text: str) -> None:
 
 def _commit_warning(log, old: dict, header: dict, what: str) -> None:
     if old is not None and old.get("git_commit") != header["git_commit"]:
+        tail = ("reused and new scenes may come from different code" if what == "checkpoint" else
+                "this code may compute other numbers (--restart recomputes it)")
         _note(log, f"warning: the {what} was made at commit {old.get('git_commit')}, this is "
-                   f"{header['git_commit']}: reused and new scenes may come from different code")
+                   f"{header['git_commit']}: {tail}")
 
 
 def _run(study_or_path, out, *, workers, scheduler, resume, restart, batch, progress, command, log):
@@ -235,10 +248,11 @@ def _run(study_or_path, out, *, workers, scheduler, resume, restart, batch, prog
         finally:
             store = st["store"]
             if store is not None and not st["written"]:
-                if store.created and not store.records:
-                    store.remove()     # a run that computed nothing leaves nothing
-                else:
-                    store.close()
+                with sig.shielded():
+                    if store.created and not store.records:
+                        store.remove()     # a run that computed nothing leaves nothing
+                    else:
+                        store.close()
 
 
 def _steps(st, sig, study_or_path, out, *, workers, scheduler, resume, restart, batch, progress, command, log):
