@@ -30,120 +30,24 @@ import difflib
 import json
 import math
 import os
-import shlex
 import signal
 import sys
 import time
 from pathlib import Path
 
+from . import fit_cli, lab_cli
 from . import scene as _scene
-from .scene import PARAMS, Scene, SceneError
+from .scene import PARAMS
+from .units import dimensional_twins
 
-SCENE_OPTIONS = tuple(PARAMS)
-# Options that take a value; a following token such as "-5e3" is joined to them ("--mu=-5e3")
-# because argparse would read it as an unknown option.
-VALUE_OPTIONS = {PARAMS[n].option for n in SCENE_OPTIONS} | {
-    "--trace", "--trace-rows", "--out", "--scheduler", "--workers", "--batch", "--compare"}
+from .cliargs import (  # noqa: F401  (re-exported: sweep.cli is where users and tests look)
+    SCENE_OPTIONS, VALUE_OPTIONS, InputError, allowed, fmt, from_jsonable, join_negative_values, jsonable, opt,
+    parse_number, scene_from_args)
+
+_fmt = fmt
+_parse_number = parse_number
 # A solve keeps at most MAX_STEPS accepted steps, plus the row of t = 0: more rows never fill.
 TRACE_ROWS_RANGE = (1, _scene.MAX_STEPS + 1)
-
-
-def allowed(name: str) -> str:
-    """The allowed set of a Scene parameter, short (quoted in CLI error messages); from PARAMS."""
-    return PARAMS[name].range_text()
-
-
-def opt(name: str) -> str:
-    return "--" + name.replace("_", "-")
-
-
-def join_negative_values(argv):
-    """["--mu", "-5e3"] -> ["--mu=-5e3"] for value-taking options (argparse rejects the first form)."""
-    out, i = [], 0
-    while i < len(argv):
-        tok = argv[i]
-        nxt = argv[i + 1] if i + 1 < len(argv) else None
-        if tok in VALUE_OPTIONS and nxt is not None and len(nxt) > 1 and nxt[0] == "-" and nxt[1] != "-":
-            out.append(f"{tok}={nxt}")
-            i += 2
-            continue
-        out.append(tok)
-        i += 1
-    return out
-
-
-class InputError(ValueError):
-    """Bad command-line input: reported on stderr, exit status 2, before any work."""
-
-
-def _parse_number(name, text, integer=False):
-    t = text.strip()
-    try:
-        v = float(t)
-    except ValueError:
-        raise InputError(f"{opt(name)}: {text!r} is not a number; allowed: {allowed(name)}") from None
-    if math.isnan(v):
-        raise InputError(f"{opt(name)}: NaN is not a number; allowed: {allowed(name)}")
-    if integer:
-        if math.isinf(v) or v != int(v):
-            raise InputError(f"{opt(name)}: {text!r} is not a whole number; allowed: {allowed(name)}")
-        return int(v)
-    return v
-
-
-def scene_from_args(args) -> Scene:
-    kw = {}
-    for name in SCENE_OPTIONS:
-        text = getattr(args, name)
-        if text is None:
-            continue
-        if name in ("method", "grid"):
-            kw[name] = text
-        elif name == "times":
-            parts = [p for p in text.split(",") if p.strip()]
-            kw[name] = tuple(_parse_number("times", p) for p in parts)
-        else:
-            kw[name] = _parse_number(name, text, integer=(name == "cells"))
-    try:
-        return Scene(**kw)
-    except SceneError as e:
-        msg = str(e)
-        first = msg.split(" ", 1)[0]
-        if first in SCENE_OPTIONS:
-            raise InputError(f"{opt(first)}: {msg}") from None
-        raise InputError(f"invalid scene: {msg}") from None
-
-
-def jsonable(x):
-    """inf/-inf/nan -> "inf"/"-inf"/"nan"; None stays null; numpy scalars -> Python."""
-    if isinstance(x, dict):
-        return {k: jsonable(v) for k, v in x.items()}
-    if isinstance(x, (list, tuple)):
-        return [jsonable(v) for v in x]
-    if hasattr(x, "item") and not isinstance(x, (str, bytes)):
-        x = x.item()
-    if isinstance(x, float) and not math.isfinite(x):
-        return "nan" if math.isnan(x) else ("inf" if x > 0 else "-inf")
-    return x
-
-
-def from_jsonable(x):
-    """Inverse of ``jsonable`` for floats: "inf"/"-inf"/"nan" -> float."""
-    if isinstance(x, dict):
-        return {k: from_jsonable(v) for k, v in x.items()}
-    if isinstance(x, list):
-        return [from_jsonable(v) for v in x]
-    if x in ("inf", "-inf", "nan"):
-        return float(x)
-    return x
-
-
-def _fmt(v):
-    if isinstance(v, float):
-        return f"{v:.6g}"
-    if isinstance(v, (list, tuple)):
-        return "[" + ", ".join(_fmt(x) for x in v) + "]"
-    return "-" if v is None else str(v)
 
 
 TRACE_HEADER = "t,a,F_d,phi_surface,max_r_s_theta,mu_surface,capped"
@@ -304,7 +208,7 @@ def _note(text: str) -> None:
 
 
 def cmd_scene(args) -> int:
-    scene = scene_from_args(args)
+    scene, scales = lab_cli.scene_from_lab_args(args)   # dimensionless options, or lab units (+ scales)
     trace_path = _trace_target(args)
     rows = args.trace_rows if trace_path is not None else 0
     est, what = estimated_seconds(scene, rows)
@@ -318,6 +222,8 @@ def cmd_scene(args) -> int:
     t_solve = time.perf_counter()
     result = _scene.run_scene(scene, trace_rows=rows)
     result["startup_s"] = t_solve - args.t_start
+    if scales is not None:   # lab units given: fd_star, tau_s and every dimensional twin (SI and mm, h, kPa)
+        result = dimensional_twins(result, scales, scene)
     for w in result.get("warnings", ()):   # the result does not meet rtol (also in the JSON: warnings)
         print(f"warning: {w}", file=sys.stderr)
     trace = result.pop("trace", None)
@@ -384,11 +290,20 @@ def _scene_help(p) -> str:
     return f"{p.meaning} [units: {p.units}]; default {p.default_words()}; allowed: {p.allowed()}".replace("%", "%%")
 
 
+def add_scene_options(parser, skip=()) -> None:
+    """The Scene parameters as options (meaning, units, default and range from sweep.scene.PARAMS)."""
+    for name, prm in PARAMS.items():
+        if name in skip:
+            continue
+        meta_ = "X|inf" if name == "fd_star" else "T1,T2,..." if name == "times" else name.upper()
+        parser.add_argument(prm.option, dest=name, metavar=meta_, help=_scene_help(prm))
+
+
 def build_parser() -> argparse.ArgumentParser:
     p = _Parser(prog="python -m sweep", description=__doc__.split("\n")[0],
                 epilog="exit status: 0 ok; 2 bad input (nothing run or written); 3 some scene(s) failed "
                        "or were lost (the others kept); 130 interrupted; 1 internal error")
-    sub = p.add_subparsers(dest="command", required=True, metavar="{scene,run,plot}")
+    sub = p.add_subparsers(dest="command", required=True, metavar="{scene,run,plot,critical,fit}")
 
     s = sub.add_parser("scene", help="run one scene and print its observables",
                        description="Run one scene and print its observables (the run_scene dict, plus "
@@ -396,9 +311,8 @@ def build_parser() -> argparse.ArgumentParser:
                        epilog="together: " + "; ".join(_scene.JOINT_RULES).replace("%", "%%") + ".  exit status: 0 "
                               "the scene's status is ok; 2 bad input (nothing run or written); 3 the scene's status "
                               "is not ok (its result is printed); 130 interrupted")
-    for name, prm in PARAMS.items():
-        meta_ = "X|inf" if name == "fd_star" else "T1,T2,..." if name == "times" else name.upper()
-        s.add_argument(prm.option, dest=name, metavar=meta_, help=_scene_help(prm))
+    add_scene_options(s)
+    lab_cli.add_scale_options(s)
     s.add_argument("--json", action="store_true", help="print one JSON object (inf/nan as strings, None as null)")
     s.add_argument("--trace", metavar="FILE.csv",
                    help=f"also write the time series per accepted step as CSV ({TRACE_HEADER})")
@@ -425,7 +339,9 @@ def build_parser() -> argparse.ArgumentParser:
     q.add_argument("--compare", action="append", metavar="OTHER.nc",
                    help="overlay another max-stress-curve result (e.g. the paper's grid); repeatable")
     q.set_defaults(func=cmd_plot)
-    p.subcommands = {"scene": s, "run": r, "plot": q}
+    c = lab_cli.add_critical_parser(sub, add_scene_options)
+    f = fit_cli.add_fit_parser(sub)
+    p.subcommands = {"scene": s, "run": r, "plot": q, "critical": c, "fit": f}
     return p
 
 
@@ -440,6 +356,10 @@ def _unrecognised(parser, command: str, extra) -> ArgError:
         hint = f" (did you mean {near[0]}?)" if near else ""
         return ArgError(sp.prog, f"unknown option {flag}{hint}; allowed: {', '.join(known)}")
     return ArgError(sp.prog, f"unexpected argument {tok!r}; see {sp.prog} --help")
+
+
+# every option that takes a value, of every subcommand (for join_negative_values)
+ALL_VALUE_OPTIONS = VALUE_OPTIONS | lab_cli.LAB_VALUE_OPTIONS | {"--free", "--fix", "--plot"}
 
 
 def _sigterm(signum, frame):
@@ -464,7 +384,7 @@ def main(argv=None) -> int:
     argv = list(sys.argv[1:] if argv is None else argv)
     parser = build_parser()
     try:
-        args, extra = parser.parse_known_args(join_negative_values(argv))
+        args, extra = parser.parse_known_args(join_negative_values(argv, ALL_VALUE_OPTIONS))
         if extra:
             raise _unrecognised(parser, args.command, extra)
     except ArgError as e:

@@ -1,8 +1,7 @@
 """``python -m sweep fit DATA.csv [DATA2.csv ...] --free NAMES [--fix NAME=VALUE ...] [--json] [--plot FIT.png]``.
 
 Fits the model to measured a(t) curves (sweep.fit): see ``python -m sweep fit --help`` and the
-README section "Fitting a measured bead".  To be wired into sweep.cli (``add_fit_parser(sub)``);
-until then ``python -m sweep.fit_cli fit ...`` runs it.
+README section "Fitting a measured bead".  ``sweep.cli`` adds it as ``python -m sweep fit``.
 
 Exit status (the CLI's policy): 0 the fit converged (warnings, e.g. about identifiability, are
 part of a good result); 2 bad input (parameters, conditions, units, files, data): one line on
@@ -13,13 +12,11 @@ unexpected internal error.
 """
 from __future__ import annotations
 
-import argparse
 import json
 import sys
-import types
 from pathlib import Path
 
-from . import cli as _cli   # attributes read inside functions (sweep.cli may import this module)
+from . import cliargs as _cli
 from .fit import ALLOWED_WORDS, EXAMPLES, MAX_SOLVES, PARAMS, FitInputError, fit, load_experiment, parse_value
 from .units import Scales, UnitsError, quantity
 
@@ -40,11 +37,6 @@ def _dest(option):
     return "opt_" + option.lstrip("-").replace("-", "_")
 
 
-def _one_line_error(self, message):
-    """argparse errors as one line (the CLI's rule), exit status 2."""
-    self.exit(2, f"{self.prog}: error: {message}; see {self.prog} --help\n")
-
-
 def add_fit_parser(subparsers):
     """The ``fit`` subcommand."""
     p = subparsers.add_parser(
@@ -53,7 +45,6 @@ def add_fit_parser(subparsers):
                     "against time, by bounded least squares on the model's a(t) at the data times. Data: CSV with a "
                     "header naming each column and its unit, e.g. 'time [min], radius [mm]' (or diameter; optional "
                     "sigma [mm]); conditions and per-bead values may also sit in DATA.toml beside DATA.csv.")
-    p.error = types.MethodType(_one_line_error, p)
     p.add_argument("data", nargs="+", metavar="DATA.csv")
     p.add_argument("--free", required=True, metavar="NAMES", help=HELP_FREE)
     p.add_argument("--fix", action="append", default=[], metavar="NAME=VALUE",
@@ -264,35 +255,3 @@ def plot_fit(result, out: Path) -> None:
     fig.tight_layout()
     fig.savefig(out, dpi=120)
     plt.close(fig)
-
-
-def build_parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(prog="python -m sweep", description=__doc__.split("\n")[0])
-    p.error = types.MethodType(_one_line_error, p)
-    sub = p.add_subparsers(dest="command", required=True, metavar="{fit}")
-    add_fit_parser(sub)
-    return p
-
-
-def main(argv=None) -> int:
-    from .lab_cli import join_negative_values
-
-    argv = list(sys.argv[1:] if argv is None else argv)
-    parser = build_parser()
-    args, extra = parser.parse_known_args(join_negative_values(argv))
-    if extra:   # reported by the subcommand, as the CLI's one-line rule has it
-        print(f"python -m sweep {args.command}: error: unrecognized arguments: {' '.join(extra)}; see "
-              f"python -m sweep {args.command} --help", file=sys.stderr)
-        return 2
-    try:
-        return args.func(args)
-    except _cli.InputError as e:
-        print(f"python -m sweep {args.command}: error: {e}", file=sys.stderr)
-        return 2
-    except KeyboardInterrupt:
-        print("\ninterrupted", file=sys.stderr)
-        return 130
-
-
-if __name__ == "__main__":
-    raise SystemExit(main())

@@ -1,4 +1,4 @@
-"""Lab-unit command-line options and the ``critical`` command (to be wired into sweep.cli).
+"""Lab-unit command-line options (of ``scene`` and ``critical``) and the ``critical`` command.
 
 Scale options (``add_scale_options``), each a quantity with its unit ("0.76mm" or "0.76 mm"):
   --a-d LENGTH | --a-swollen LENGTH   dry radius, or the radius in pure water (a_d = a_swollen/a_eq(mu*=0))
@@ -15,20 +15,16 @@ Exit status (the CLI's policy): 0 everything ok (a verdict critical / cracks-at-
 never-cracks; for ``scene``, the scene's status is ok); 2 bad input, one line on stderr, nothing
 run; 3 the work ran but failed (``critical``: verdict "failed", e.g. a scene failed or no bracket
 was found; ``scene``: the scene's status is not ok); 130 interrupted; 1 an unexpected internal error.
-
-Until sweep.cli wires this module in, ``python -m sweep.lab_cli critical|scene ...`` runs it
-with sweep.cli's own scene options.
 """
 from __future__ import annotations
 
 import argparse
 import copy
 import json
-import sys
 from dataclasses import fields
 
-from . import cli as _cli   # attributes are read inside functions: sweep.cli may import this module
-from .units import Scales, UnitsError, a_d_from_swollen, dimensional_twins, mu_from_rh, quantity, relative_humidity
+from . import cliargs as _cli
+from .units import Scales, UnitsError, a_d_from_swollen, mu_from_rh, quantity, relative_humidity
 
 # option -> (dest, kind, metavar, help)
 SCALE_OPTIONS = {
@@ -137,9 +133,9 @@ def base_kwargs_from_args(args) -> dict:
         if name in ("method", "grid"):
             kw[name] = text
         elif name == "times":
-            kw[name] = tuple(_cli._parse_number("times", p) for p in text.split(",") if p.strip())
+            kw[name] = tuple(_cli.parse_number("times", p) for p in text.split(",") if p.strip())
         else:
-            kw[name] = _cli._parse_number(name, text, integer=(name == "cells"))
+            kw[name] = _cli.parse_number(name, text, integer=(name == "cells"))
     return kw
 
 
@@ -214,58 +210,6 @@ def cmd_critical(args) -> int:
     else:
         width = max(len(k) for k in CRITICAL_TABLE)
         for k in CRITICAL_TABLE:
-            print(f"{k:<{width}}  {_fmt(r[k])}")
+            print(f"{k:<{width}}  {_cli.fmt(r[k])}")
         print(r["message"])
     return 0 if r["verdict"] != "failed" else 3
-
-
-def _fmt(v):
-    if isinstance(v, float):
-        return f"{v:.6g}"
-    return "-" if v is None else str(v)
-
-
-def cmd_scene(args) -> int:
-    """``scene`` with lab options: the run_scene dict, plus fd_star, tau_s and every dimensional twin."""
-    from . import scene as _scene
-
-    scene, scales = scene_from_lab_args(args)
-    result = _scene.run_scene(scene)
-    if scales is not None:
-        result = dimensional_twins(result, scales, scene)
-    if args.json:
-        print(json.dumps(_cli.jsonable(result), allow_nan=False))
-    else:
-        width = max(len(k) for k in result)
-        for k, v in result.items():
-            print(f"{k:<{width}}  {_cli._fmt(v)}")
-    return 0 if result.get("status_code", 0) == 0 else 3
-
-
-def build_parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(prog="python -m sweep.lab_cli", description=__doc__.split("\n")[0])
-    sub = p.add_subparsers(dest="command", required=True, metavar="{critical,scene}")
-    add_critical_parser(sub)
-    s = sub.add_parser("scene", help="run one scene with lab-unit options and print its observables with twins")
-    add_scene_options(s)
-    add_scale_options(s)
-    s.add_argument("--json", action="store_true", help="print one JSON object")
-    s.set_defaults(func=cmd_scene)
-    return p
-
-
-def main(argv=None) -> int:
-    argv = list(sys.argv[1:] if argv is None else argv)
-    args = build_parser().parse_args(join_negative_values(argv))
-    try:
-        return args.func(args)
-    except _cli.InputError as e:
-        print(f"python -m sweep {args.command}: error: {e}", file=sys.stderr)
-        return 2
-    except KeyboardInterrupt:
-        print("\ninterrupted", file=sys.stderr)
-        return 130
-
-
-if __name__ == "__main__":
-    raise SystemExit(main())

@@ -1,4 +1,4 @@
-"""`python -m sweep.lab_cli critical|scene` (the lab-unit options and the critical command, run as
+"""`python -m sweep critical|scene` (the lab-unit options and the critical command, run as
 real processes where the test says so): the JSON contract, one-line errors with exit 2 before any
 work, exit 3 when the query ran but failed."""
 import json
@@ -7,7 +7,7 @@ import sys
 
 import pytest
 
-from sweep import critical, lab_cli, meta
+from sweep import cli, critical, meta
 from sweep import scene as scene_mod
 from sweep.critical import critical_rate
 from sweep.scene import Scene
@@ -20,7 +20,7 @@ CONTRACT = ("verdict", "critical_fd_star", "critical_fd_star_err", "critical_rat
 
 
 def lab(*args):
-    return subprocess.run([sys.executable, "-m", "sweep.lab_cli", *map(str, args)], capture_output=True, text=True,
+    return subprocess.run([sys.executable, "-m", "sweep", *map(str, args)], capture_output=True, text=True,
                           cwd=REPO, timeout=300)
 
 
@@ -67,7 +67,7 @@ def test_scene_with_lab_units_reports_fd_star_tau_and_every_twin_in_a_real_proce
 
 
 def run_main(capsys, argv):
-    rc = lab_cli.main([str(a) for a in argv])
+    rc = cli.main([str(a) for a in argv])
     out, err = capsys.readouterr()
     return rc, out, err
 

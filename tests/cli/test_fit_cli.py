@@ -1,4 +1,4 @@
-"""`python -m sweep.fit_cli fit ...` (the ``fit`` command of ``python -m sweep`` once wired), run as
+"""`python -m sweep fit ...`, run as
 real processes where the test says so: the issue's two interface lines with --json (SI values, unit
 fields, the parameters recovered from engine data), --plot, one-line errors with exit 2 before any
 work and nothing written, exit 3 when the fit ran but did not converge."""
@@ -9,7 +9,7 @@ import sys
 import numpy as np
 import pytest
 
-from sweep import fit_cli
+from sweep import cli
 from sweep.fit import fit
 from sweep.scene import Scene, run_scene
 from sweep.testing import REPO
@@ -45,7 +45,7 @@ def data(tmp_path_factory):
 
 
 def sweep_fit(*args):
-    return subprocess.run([sys.executable, "-m", "sweep.fit_cli", "fit", *map(str, args)], capture_output=True,
+    return subprocess.run([sys.executable, "-m", "sweep", "fit", *map(str, args)], capture_output=True,
                           text=True, cwd=REPO, timeout=300)
 
 
@@ -123,7 +123,7 @@ def test_bad_input_in_a_real_process_one_line_exit_2_nothing_written(data, tmp_p
 
 
 def run_main(capsys, argv):
-    rc = fit_cli.main(["fit", *map(str, argv)])
+    rc = cli.main(["fit", *map(str, argv)])
     out, err = capsys.readouterr()
     return rc, out, err
 
@@ -145,7 +145,7 @@ def run_main(capsys, argv):
     (["--free", "omega_ratio,k0", "--a-d", "0.80mm", "--cells", "2.5"], ["--cells", "whole number"]),
     (["--free", "omega_ratio,k0", "--a-d", "0.80mm", "--temperature", "20 m"], ["--temperature", "not a temperature"]),
     (["--free", "omega_ratio,k0", "--a-d", "0.80mm", "--start", "chi=0.3"], ["--start chi", "not free"]),
-    (["--free", "omega_ratio,k0", "--a-d", "0.80mm", "--bogus"], ["unrecognized arguments: --bogus"]),
+    (["--free", "omega_ratio,k0", "--a-d", "0.80mm", "--bogus"], ["unknown option --bogus"]),
 ])
 def test_bad_options_one_line_exit_2(data, tmp_path, capsys, monkeypatch, argv, expected):
     monkeypatch.chdir(tmp_path)
@@ -166,9 +166,7 @@ def test_missing_file_and_an_existing_plot_not_overwritten(data, tmp_path, capsy
 
 
 def test_missing_free_is_one_line_exit_2(data, capsys):
-    with pytest.raises(SystemExit) as e:
-        fit_cli.main(["fit", str(data["swelling"]), "--a-d", "0.80mm"])
-    assert e.value.code == 2
+    assert cli.main(["fit", str(data["swelling"]), "--a-d", "0.80mm"]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and err[0].startswith("python -m sweep fit: error: ") and "--free" in err[0]
 
