@@ -295,7 +295,7 @@ def no_solves(monkeypatch):
     ("omega_ratio,k0", {"a_d": "0.8"}, SWELL, ["no unit"]),
     ("omega_ratio,k0", {"zeta": 1.0}, SWELL, ["'zeta' is not a parameter"]),
     ("omega_ratio,k0", {}, SWELL, ["the dry radius a_d is needed"]),
-    ("omega_ratio,k0", {"a_d": A_D, "chi": 0.9}, SWELL, ["chi = 0.9 is outside the allowed range"]),
+    ("omega_ratio,k0", {"a_d": A_D, "chi": 0.9}, SWELL, ["chi = 0.9 is at or above 0.565246"]),
     ("omega_ratio,k0", {"a_d": A_D, "fd_star": 40.0, "drying_rate": "1 mm/h"}, SWELL, ["free or fix one of them"]),
     ("omega_ratio,drying_rate", {"a_d": A_D}, SWELL, ["no curve dries"]),
     ("omega_ratio,k0", {"a_d": A_D}, DRY, ["the radius grows", "give drying"]),

@@ -412,7 +412,7 @@ def test_failed_scene_exits_3_and_the_result_is_written(work):
     assert r.returncode == 3, r.stderr
     assert "1 failed" in r.stderr and "Traceback" not in r.stderr
     ds = open_result(out)
-    bad, good = ds.sel(fd_star=1e-6, beta=1.5), ds.sel(fd_star=math.inf, beta=1.5)
+    bad, good = ds.sel(fd_star=1e-6, beta=1.5), ds.isel(fd_star=ds.free_drying.values).sel(beta=1.5).squeeze()
     assert int(bad.status) != 0 and "t_max" in str(bad.message.values) and int(good.status) == 0
     assert int(ds.attrs["failed_scenes"]) == 1 and not partial_dir(out).exists()
     # reusing that result with --resume reports the same state: exit 3, nothing recomputed
