@@ -40,7 +40,7 @@ REF_SETTINGS = dict(levels=(200, 400, 800), rtol=1e-10, atol_over_rtol=1e-3, gri
 # not yet asymptotic; the default ladder itself goes to 1408 cells there).
 REF_LEVELS = {"dry_1e6": (400, 800, 1600)}
 # Scenes whose max_s_theta and t_crossover come from the skin grid (kernels.grid.skin_faces, r_skin
-# of sweep.scene.skin_radius): on the clustered grid they converge at order ~1.3 up to 3200 cells
+# of solver.resolution.skin_radius): on the clustered grid they converge at order ~1.3 up to 3200 cells
 # at F_d* = 1e6 (the last session's check: reference uncertain to ~7e-4), on the skin grid at ~2.
 REF_SKIN = {"dry_1e6": (400, 800, 1600)}
 # --quick without a cached full reference: cheap enough for a few minutes, not a yardstick for 1e-3.

@@ -78,9 +78,10 @@ def compute_reference(name: str, settings: dict, log) -> dict:
     _extrapolate_into(out, levels, ("max_s_theta", "t_crossover", "t99"))
     if settings.get("skin_levels"):
         # the stress peak and t_c from the skin grid; the clustered values are kept for comparison
-        from sweep.scene import resolve, skin_radius
+        from solver.policy import DEFAULT_POLICY as P
+        from solver.resolution import skin_radius, solve_with, time_tolerance
 
-        r_skin = skin_radius(sc, resolve(sc)[2])[0]
+        r_skin = skin_radius(solve_with(P), sc, time_tolerance(sc, P), P)[0]
         skin = []
         for cells in settings["skin_levels"]:
             t0 = time.perf_counter()

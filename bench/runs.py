@@ -57,20 +57,16 @@ def available_methods() -> list:
 def run_budgeted(scene, max_steps: int) -> dict:
     """``run_scene(scene)`` with a budget of ``max_steps`` steps per grid instead of the solver's own.
 
-    The one place where the benchmark changes a solver setting.  sweep.scene still reads its
-    numerics constants as module globals, so the budget is set for this call only and put back;
-    once the resolution layer's frozen policy lands (issue #10) the body is the one line
-        return run_scene(scene, policy=replace(DEFAULT_POLICY, max_steps=max_steps))
-    A run that exhausts it gets status "budget": the benchmark's budget, not the solver's default.
+    The one place where the benchmark changes a solver setting: the budget is a field of the
+    numerics policy (solver.policy), passed to this call only.  A run that exhausts it gets
+    status "budget": the benchmark's budget, not the solver's default.
     """
-    import sweep.scene as scene_mod
+    from dataclasses import replace
 
-    saved = scene_mod.MAX_STEPS
-    scene_mod.MAX_STEPS = max_steps
-    try:
-        r = scene_mod.run_scene(scene)
-    finally:
-        scene_mod.MAX_STEPS = saved
+    from solver.policy import DEFAULT_POLICY
+    from sweep.scene import run_scene
+
+    r = run_scene(scene, policy=replace(DEFAULT_POLICY, max_steps=max_steps))
     if r["status"] == "max_steps":
         r["status"] = "budget"
     return r

@@ -36,6 +36,8 @@ import sys
 import time
 from pathlib import Path
 
+from solver.policy import DEFAULT_POLICY
+
 from . import scene as _scene
 from .scene import PARAMS, Scene, SceneError
 
@@ -44,8 +46,9 @@ SCENE_OPTIONS = tuple(PARAMS)
 # because argparse would read it as an unknown option.
 VALUE_OPTIONS = {PARAMS[n].option for n in SCENE_OPTIONS} | {
     "--trace", "--trace-rows", "--out", "--scheduler", "--workers", "--batch", "--compare"}
-# A solve keeps at most MAX_STEPS accepted steps, plus the row of t = 0: more rows never fill.
-TRACE_ROWS_RANGE = (1, _scene.MAX_STEPS + 1)
+# A solve keeps at most max_steps (solver.policy) accepted steps, plus the row of t = 0: more rows
+# never fill.
+TRACE_ROWS_RANGE = (1, DEFAULT_POLICY.max_steps + 1)
 
 
 def allowed(name: str) -> str:
@@ -162,7 +165,7 @@ def _trace_target(args):
     n = args.trace_rows = int(x)
     if not lo <= n <= hi:
         why = ("a trace needs at least one row" if n < lo else
-               f"a solve keeps at most {_scene.MAX_STEPS} accepted steps, plus t = 0")
+               f"a solve keeps at most {DEFAULT_POLICY.max_steps} accepted steps, plus t = 0")
         raise InputError(f"--trace-rows {n} is {'below' if n < lo else 'above'} {lo if n < lo else hi} ({why}); "
                          f"{allowed_rows}")
     if args.trace is None:
@@ -195,18 +198,16 @@ def _write_trace(path: Path, trace) -> None:
 
 
 def _quasi_static_path(scene, trace_rows: int) -> bool:
-    """run_scene takes the closed-form quasi-static model for this scene (its rule, restated)."""
-    s = _scene
-    if scene.grid == "paper" or scene.method != "auto" or scene.cells is not None or trace_rows:
-        return False
-    e = s.quasi_static_error(scene)
-    return e is not None and s.QS_SAFETY * e <= scene.rtol
+    """run_scene takes the closed-form quasi-static model for this scene (its one rule)."""
+    from solver.resolution import uses_quasi_static
+
+    return uses_quasi_static(scene, trace_rows, DEFAULT_POLICY)
 
 
 # Work model of one solve on N cells at time tolerance tol, measured here (one core, default
 # material, free drying: the most steps; a finite F_d* takes 2-15x fewer):
 #   seconds ~ US * 1e-6 * N * n,   n = N100 (N/100)**PN (tol/1e-3)**-PR
-# with n the steps (ROS34PW2, ROS2, Heun; at most MAX_STEPS) or the right-hand-side evaluations
+# with n the steps (ROS34PW2, ROS2, Heun; at most max_steps) or the right-hand-side evaluations
 # (RKC2, whose stages grow with N, and the paper's scheme).  Within 1.4x of the measured wall at
 # 400 cells/1e-10 (19 s), 1600/1e-6 (8.4 s) and 6400/1e-3 (4.3 s) for ROS34PW2.
 WORK_MODEL = {  # method: (US per cell and n, N100, PN, PR)
@@ -222,25 +223,27 @@ WARN_SECONDS = 30.0
 def estimated_seconds(scene, trace_rows: int = 0):
     """(seconds, what): a rough estimate of the solve's wall time on one core, and what it
     assumes, in words.  With cells=None the ladder's finest grid is the larger of the two-level
-    ladder's (sqrt of cost_hint) and 2 BASE_CELLS (rtol/1e-3)**-0.5 (second order: the grid
-    that meets rtol when 2 BASE_CELLS meets 1e-3, as for free drying), at most MAX_CELLS; the
-    coarser levels add ~60 % (the cost grows like N**1.35: 1/(1 - 2**-1.35) = 1.65 for a long
+    ladder's (sqrt of cost_hint) and 2 base_cells (rtol/1e-3)**-0.5 (second order: the grid
+    that meets rtol when 2 base_cells meets 1e-3, as for free drying), at most max_cells (the
+    default solver.policy); the coarser levels add ~60 % (the cost grows like N**1.35: 1/(1 - 2**-1.35) = 1.65 for a long
     ladder, 1.4 for two levels)."""
-    s = _scene
+    from solver.resolution import cost_hint, resolve
+
+    p = DEFAULT_POLICY
     if _quasi_static_path(scene, trace_rows):
         return 0.0, "the closed-form quasi-static model"
-    method, _, tol = s.resolve(scene)
+    method, _, tol = resolve(scene, p)
     if scene.grid == "paper":
-        key, n_cells, tol, ladder = "paper", scene.cells or s.PAPER_GRID_CELLS, scene.rtol, 1.0
+        key, n_cells, tol, ladder = "paper", scene.cells or p.paper_cells, scene.rtol, 1.0
     elif scene.cells is not None:
         key, n_cells, ladder = method, scene.cells, 1.0
     else:
-        n_cells = max(math.sqrt(s.cost_hint(scene)), 2 * s.BASE_CELLS * (scene.rtol / 1e-3) ** -0.5)
-        key, n_cells, ladder = method, min(n_cells, s.MAX_CELLS), 1.6
+        n_cells = max(math.sqrt(cost_hint(scene, p)), 2 * p.base_cells * (scene.rtol / 1e-3) ** -0.5)
+        key, n_cells, ladder = method, min(n_cells, p.max_cells), 1.6
     us, n100, pn, pr = WORK_MODEL[key]
     n = n100 * (n_cells / 100.0) ** pn * (tol / 1e-3) ** -pr
     if key in ("rosenbrock", "ros2", "explicit"):
-        n = min(n, s.MAX_STEPS)
+        n = min(n, p.max_steps)
     grid = f"{int(n_cells)} cells" if scene.cells is not None or key == "paper" else \
         f"a grid ladder to ~{int(n_cells)} cells"
     how = "the paper's scheme" if key == "paper" else f"method {method}"
@@ -279,8 +282,9 @@ def cold_solver(scene, trace_rows: int = 0):
 
             return None if _compiled(paper_grid.solve_loop) else "the paper-grid scheme, ~10 s"
         from kernels import solve
+        from solver.driver import method_of
 
-        _, code, _ = _scene.resolve(scene)
+        _, code = method_of(scene)
         if code == solve.M_ROS34:
             return None if _compiled(solve.solve_scene, "none") else "the ROS34PW2 solver, ~25 s"
         return None if _compiled(solve.solve_scene, "int64") else "the solver with every method, ~20-45 s"
@@ -292,7 +296,9 @@ def _warm_up(scene, trace_rows: int) -> None:
     """Load (or compile) the kernels this scene calls, with their argument types, so that the
     timed solve's first call is a steady-state one."""
     if _quasi_static_path(scene, trace_rows):
-        _scene.run_quasi_static(scene)   # closed form: microseconds once loaded
+        from solver.driver import run_quasi_static
+
+        run_quasi_static(scene, DEFAULT_POLICY)   # closed form: microseconds once loaded
         return
     from .execute import warm
 

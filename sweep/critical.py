@@ -36,7 +36,7 @@ from .units import Scales, UnitsError
 VERDICTS = ("critical", "cracks-at-any-rate", "never-cracks", "failed")
 
 FD_MIN = 1e-3      # bracket search range of F_d*: below FD_MIN the stress is quasi-static to < 1e-6 relative
-FD_MAX = 1e8       # above 1e7 the default scene's ladder reaches MAX_CELLS (1 s at 1e7, unresolved beyond)
+FD_MAX = 1e8       # above 1e7 the default scene's ladder reaches max_cells (1 s at 1e7, unresolved beyond)
 FD_FIRST = 1e3     # first guess when the quasi-static error model does not apply
 XTOL_FACTOR = 0.25  # root tolerance: F_d* to rtol/4 relative (inside the propagated error bar, see below)
 SLOPE_STEP = 0.02  # the secant for the slope: F_d* (1 +- 2 %), points from 1 % to 5 % away reused
@@ -84,11 +84,11 @@ def quasi_static_max(scene: Scene) -> float:
 
 
 def _first_guess(scene: Scene, s_f: float, s_qs: float) -> float:
-    """F_d* from the linear quasi-static error model s = s_qs (1 + QS_C F/D(J*)) (sweep.scene),
+    """F_d* from the linear quasi-static error model s = s_qs (1 + qs_c F/D(J*)) (solver.physics),
     which holds for small excess stress; FD_FIRST where it does not apply."""
-    from . import scene as sc
+    from solver.physics import quasi_static_error
 
-    e1 = sc.quasi_static_error(scene.replace(fd_star=1.0))   # QS_C / D(J*)
+    e1 = quasi_static_error(scene.replace(fd_star=1.0))   # qs_c / D(J*)
     if e1 is None or not e1 > 0:
         return FD_FIRST
     return min(max((s_f / s_qs - 1.0) / e1, 10 * FD_MIN), FD_MAX / 10)

@@ -13,6 +13,8 @@ import time
 
 import numpy as np
 
+from solver.resolution import cost_hint
+
 from . import meta
 from . import scene as _scene
 
@@ -226,7 +228,7 @@ def run_study(scenes, todo, batch, executor, on_results, progress=None):
               f"({type(exc).__name__}: {exc}); rerun with --resume to compute them", file=sys.stderr)
 
     # longest first (LPT): the expensive fast-drying scenes start at once instead of forming the tail
-    order = sorted(todo, key=lambda i: -_scene.cost_hint(scenes[i]))
+    order = sorted(todo, key=lambda i: -cost_hint(scenes[i]))
     work = ((i, scenes[i]) for i in order)
     executor.map(chunks_of(work, batch), got, gone)
     return lost

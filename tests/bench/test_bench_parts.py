@@ -6,10 +6,10 @@ from pathlib import Path
 
 import pytest
 
-import sweep.scene as S
 from bench import reference, report, runs
 from bench.config import DOCS, REF_SETTINGS, RUNS_PATH, SCENES
-from sweep.scene import Scene
+from solver.policy import DEFAULT_POLICY
+from sweep.scene import Scene, run_scene
 
 ROOT = Path(__file__).resolve().parents[2]
 
@@ -28,15 +28,16 @@ def test_cached_reference_is_keyed_by_todays_settings_and_scenes():
 
 def test_step_budget_applies_to_the_one_call_only():
     """run_budgeted stops at its budget (status "budget"), gives the same result as run_scene when
-    the budget is ample, and leaves the solver's own budget as it was."""
+    the budget is ample, and leaves the solver's own budget as it was (the default policy and
+    the next plain run_scene)."""
     sc = Scene(mu0=-5e3, mu=-4.3e3, cells=24, rtol=1e-2)
-    own = S.MAX_STEPS
+    own = DEFAULT_POLICY.max_steps
     assert runs.run_budgeted(sc, 3)["status"] == "budget"
-    assert S.MAX_STEPS == own
-    ample, plain = runs.run_budgeted(sc, 60_000), S.run_scene(sc)
+    assert DEFAULT_POLICY.max_steps == own and run_scene(sc)["status"] == "ok"
+    ample, plain = runs.run_budgeted(sc, 60_000), run_scene(sc)
     assert ample["status"] == "ok" and ample["steps"] < 60_000
     assert ample["max_s_theta"] == plain["max_s_theta"] and ample["t99"] == plain["t99"]
-    assert S.MAX_STEPS == own
+    assert DEFAULT_POLICY.max_steps == own
 
 
 def test_a_run_without_compile_or_throughput_still_renders():

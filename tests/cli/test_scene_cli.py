@@ -140,8 +140,15 @@ def test_trace_csv_is_the_time_series_of_the_scene(capsys, tmp_path):
 # --- exit status, trace writing, what the CLI says before a long solve, timing (issue #9) ---
 
 def test_a_scene_whose_status_is_not_ok_exits_3_and_still_prints_its_result(capsys, monkeypatch):
-    """Exit status 3: the work ran, the scene failed (here: a real solve out of step budget)."""
-    monkeypatch.setattr(scene_mod, "MAX_STEPS", 20)
+    """Exit status 3: the work ran, the scene failed (here: a real solve out of step budget, a
+    policy of 20 steps handed to the CLI's run_scene)."""
+    from dataclasses import replace
+
+    from solver.policy import DEFAULT_POLICY
+
+    real = scene_mod.run_scene
+    budget = replace(DEFAULT_POLICY, max_steps=20)
+    monkeypatch.setattr(scene_mod, "run_scene", lambda scene, trace_rows=0: real(scene, trace_rows, policy=budget))
     rc, out, err = run_main(capsys, ["scene", *FAST, "--json"])
     r = strict_json(out)
     assert r["status"] == "max_steps" and r["status_code"] != 0

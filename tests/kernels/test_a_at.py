@@ -14,7 +14,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from sweep.scene import Scene, resolve, run_scene, solve_on_grid
+from solver.driver import solve_on_grid
+from solver.resolution import resolve
+from sweep.scene import Scene, run_scene
 
 ROOT = Path(__file__).resolve().parents[2]
 LATE = (1e3, 3e5, 1e6)   # all well after t99 (< 1 for these scenes)

@@ -1,9 +1,20 @@
-"""Hard cases: each must finish without NaN, J <= 1 or blow-up, and settle at a_eq."""
+"""Hard cases: each runs the solver (never the closed-form shortcut), finishes with status ok
+without NaN, J <= 1 or blow-up, settles at a_eq, and is resolved to rtol or says honestly how
+far it is from it.
+
+"Resolved or an honest estimate": on the grid ladder (cells not given) either resolved = 1 and
+every target's error estimate is below rtol, or resolved = 0 with the estimates reported and a
+warning naming the shortfall; one grid as asked (cells given) has resolved = -1, no estimate and
+a warning saying so.  F_d* = 0.1 is inside the quasi-static shortcut's range, so it asks for
+method "rosenbrock" to run the solver (the shortcut has its own tests: tests/kernels/
+test_quasistatic.py, test_quasi_static_shortcut_is_used_only_within_tolerance).
+"""
 import math
 
 import pytest
 
-from sweep.scene import SETTLE, Scene, run_scene
+from solver.policy import DEFAULT_POLICY
+from sweep.scene import Scene, run_scene
 
 HARD = {
     "free drying, 20 cells": dict(cells=20),
@@ -14,31 +25,44 @@ HARD = {
     "beta = 2.5": dict(beta=2.5),
     "w = 5e-5": dict(omega_ratio=5e-5),
     "w = 5e-4": dict(omega_ratio=5e-4),
-    "F_d* = 0.1": dict(fd_star=0.1),
+    "F_d* = 0.1": dict(fd_star=0.1, method="rosenbrock"),
     "F_d* = 1e7": dict(fd_star=1e7),
     "capped swelling is never limited": dict(mu0=-5e3, mu=0.0, fd_star=10.0),
 }
+KEYS = ("a_final", "t_final", "max_s_theta", "t_max_s_theta", "r_max_s_theta", "t50", "t90", "t99")
 
 
 @pytest.mark.parametrize("name", list(HARD))
 def test_hard_case_settles_cleanly(name):
-    r = run_scene(Scene(**HARD[name]))
-    # 'unresolved': settled, but the grid ladder's error estimate is still above rtol at its
-    # finest grid (F_d* >= ~3e6: the skin at the time of the maximum is thinner than 800 cells
-    # resolve); the estimate must then be reported
-    assert r["status"] in ("ok", "unresolved"), r["message"]
-    if r["status"] == "unresolved":
-        assert r["max_s_theta_err"] is not None and 0 < r["max_s_theta_err"] < 0.05 * r["max_s_theta"]
+    sc = Scene(**HARD[name])
+    r = run_scene(sc)
+    assert r["status"] == "ok" and r["status_code"] == 0, r["message"]
+    assert r["method"] == "rosenbrock" and r["steps"] > 0        # the solver ran
     assert r["min_J"] > 1.0
-    for key in ("a_final", "t_final", "max_s_theta", "t_max_s_theta", "r_max_s_theta", "t50", "t90", "t99"):
+    for key in KEYS:
         assert r[key] is not None and math.isfinite(r[key]), key
-    assert abs(r["a_final"] - r["a_eq"]) <= SETTLE * abs(r["a0"] - r["a_eq"]) * (1 + 1e-9)
+    settle = DEFAULT_POLICY.settle
+    assert abs(r["a_final"] - r["a_eq"]) <= settle * abs(r["a0"] - r["a_eq"]) * (1 + 1e-9)
     assert r["t50"] < r["t90"] < r["t99"] <= r["t_final"]
     # the evaporation limit, once released, never re-engages in a converged run
     assert r["recaps"] == 0
     if r["t_crossover"] is not None and not r["extrapolated"]:
         assert r["t_crossover_last"] == r["t_crossover"]
     assert 0.0 <= r["r_max_s_theta"] <= max(r["a0"], r["a_eq"]) * (1 + 1e-12)
+    # resolved to rtol, or an honest estimate
+    if sc.cells is not None:
+        assert r["resolved"] == -1 and r["max_s_theta_err"] is None and len(r["warnings"]) == 1
+        return
+    assert r["resolved"] in (0, 1) and r["extrapolated"] and len(r["levels"]) >= 2
+    estimates = {k: r[k + "_err"] for k in ("max_s_theta", "t_crossover", "t99")}
+    assert estimates["max_s_theta"] is not None and estimates["t99"] is not None
+    assert (estimates["t_crossover"] is None) == (r["t_crossover"] is None)
+    met = all(e <= sc.rtol * abs(r[k]) for k, e in estimates.items() if e is not None)
+    if r["resolved"] == 1:
+        assert met and r["warnings"] == []
+    else:
+        assert not met and r["warnings"] and "does not meet rtol" in r["warnings"][0]
+        assert all(e < 0.05 * abs(r[k]) for k, e in estimates.items() if e is not None)
 
 
 def test_swelling_is_never_evaporation_limited():

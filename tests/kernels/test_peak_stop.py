@@ -1,8 +1,8 @@
 """The stop rule of peak-only drying runs (kernels.solve._peak_final, solve_scene peak_drop > 0).
 
 The rule is not a theorem: it stops a drying run once the limit has released (or never bound),
-the outflow is well below the limit, and max_r s_t is falling and PEAK_DROP below its running
-maximum.  These tests are its specification: on every scene of a box over the drying speed and
+the outflow is well below the limit, and max_r s_t is falling and PEAK_DROP (the policy's
+peak_drop, solver.policy) below its running maximum.  These tests are its specification: on every scene of a box over the drying speed and
 the material, on coarse and fine grids and at two tolerances, the stopped run reports exactly
 (bit for bit) the same stress maximum, its time and place, and t_crossover as the run to
 equilibrium, because up to the stop both runs take identical steps.
@@ -12,7 +12,11 @@ import math
 
 import pytest
 
-from sweep.scene import PEAK_DROP, Scene, SceneError, solve_on_grid
+from solver.driver import solve_on_grid
+from solver.policy import DEFAULT_POLICY
+from sweep.scene import Scene, SceneError
+
+PEAK_DROP = DEFAULT_POLICY.peak_drop
 
 PEAK_KEYS = ("max_s_theta", "t_max_s_theta", "r_max_s_theta", "max_at_surface", "t_crossover", "fd_initial")
 

@@ -1,10 +1,13 @@
 """Quasi-static limit (appendix Quasi-static model): tiny F_d* keeps the sphere uniform."""
 import math
+from dataclasses import replace
 
 import numpy as np
 import pytest
 
 from kernels.quasistatic import quasistatic_scene
+from solver.physics import quasi_static_error
+from solver.policy import DEFAULT_POLICY
 from sweep.scene import Scene, run_scene
 
 QS_MAX = 2.0 / (3.0 * math.sqrt(3.0))
@@ -49,9 +52,7 @@ MATERIALS = [dict(), dict(beta=2.5), dict(beta=1.0), dict(omega_ratio=5e-4), dic
 
 @pytest.mark.parametrize("kw", MATERIALS, ids=lambda kw: ",".join(f"{k}={v}" for k, v in kw.items()) or "default")
 def test_quasi_static_error_model_predicts_the_measured_error(kw):
-    """The shortcut's criterion rests on err = QS_C F_d*/D(J*): check it against the full model."""
-    from sweep.scene import quasi_static_error
-
+    """The shortcut's criterion rests on err = qs_c F_d*/D(J*) (solver.policy): check it against the full model."""
     sc = Scene(fd_star=3.0, rtol=1e-5, method="rosenbrock", **kw)
     full = run_scene(sc)
     measured = abs(qs(sc, full["a0"], full["a_eq"])[0] / full["max_s_theta"] - 1)
@@ -61,10 +62,8 @@ def test_quasi_static_error_model_predicts_the_measured_error(kw):
 
 @pytest.mark.parametrize("kw", MATERIALS, ids=lambda kw: ",".join(f"{k}={v}" for k, v in kw.items()) or "default")
 def test_quasi_static_shortcut_is_used_only_within_tolerance(kw):
-    from sweep.scene import QS_SAFETY, quasi_static_error
-
     probe = Scene(fd_star=1.0, **kw)
-    fd_edge = probe.rtol / (QS_SAFETY * quasi_static_error(probe))  # largest F_d* the shortcut takes
+    fd_edge = probe.rtol / (DEFAULT_POLICY.qs_safety * quasi_static_error(probe))  # largest F_d* the shortcut takes
     inside = Scene(fd_star=0.99 * fd_edge, **kw)
     r = run_scene(inside)
     assert r["method"] == "quasi-static"
@@ -73,3 +72,12 @@ def test_quasi_static_shortcut_is_used_only_within_tolerance(kw):
         assert r[key] == pytest.approx(full[key], rel=inside.rtol), key
     outside = run_scene(Scene(fd_star=1.5 * fd_edge, **kw))
     assert outside["method"] == "rosenbrock"
+
+
+def test_the_shortcut_follows_the_policy():
+    """The shortcut's range is the policy's (qs_c, qs_safety): with qs_c = 0 (an estimate of no
+    error) run_scene takes the closed form even at F_d* = 1e4, where the default policy solves."""
+    sc = Scene(fd_star=1e4)
+    assert run_scene(sc)["method"] == "rosenbrock"
+    r = run_scene(sc, policy=replace(DEFAULT_POLICY, qs_c=0.0))
+    assert r["method"] == "quasi-static" and r["steps"] == 0 and r["max_s_theta_err"] == 0.0

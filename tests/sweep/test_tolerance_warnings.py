@@ -2,18 +2,20 @@
 
 Every run_scene result carries `warnings` (a list of strings), empty exactly when
 `resolved == 1`; `resolved` is -1 without an error estimate (one grid as asked: `cells` given
-or `grid = "paper"`; a failed scene) and 0 when the grid ladder stopped at MAX_CELLS above
+or `grid = "paper"`; a failed scene) and 0 when the grid ladder stopped at max_cells above
 rtol.  The quasi-static shortcut meets rtol (resolved 1, no warning).  `scene` prints each
 warning as a line on stderr; a study result keeps them per scene (variable `warnings`) and
 counts the unresolved scenes (attribute `unresolved_scenes`).
 """
 import json
 import subprocess
+from dataclasses import replace
 
 import pytest
 
+from solver.physics import drying_peclet
+from solver.policy import DEFAULT_POLICY
 from sweep import cli
-from sweep import scene as S
 from sweep.scene import Scene, run_scene
 from sweep.testing import REPO, open_result, sweep_cmd, write_study
 
@@ -40,26 +42,23 @@ def test_fixed_cells_say_they_do_not_meet_rtol():
     assert r["resolved"] == -1 and "cells = 24" in r["warnings"][0]
 
 
-def test_ladder_stopped_at_its_finest_grid_says_so(monkeypatch):
-    monkeypatch.setattr(S, "MAX_CELLS", 48)
-    r = run_scene(Scene(fd_star=1e3, rtol=1e-6))
+def test_ladder_stopped_at_its_finest_grid_says_so():
+    r = run_scene(Scene(fd_star=1e3, rtol=1e-6), policy=replace(DEFAULT_POLICY, max_cells=48))
     consistent(r)
     assert r["resolved"] == 0 and r["levels"] == [24, 48]
     assert "48 cells" in r["warnings"][0] and "max_s_theta ~" in r["warnings"][0]
 
 
-def test_fast_drying_split_ladders_stopped_above_rtol_say_so(monkeypatch):
-    monkeypatch.setattr(S, "MAX_CELLS", 48)
+def test_fast_drying_split_ladders_stopped_above_rtol_say_so():
     sc = Scene(fd_star=1e6, rtol=1e-5)
-    assert S.drying_peclet(sc) >= S.PE_SPLIT
-    r = run_scene(sc)
+    assert drying_peclet(sc) >= DEFAULT_POLICY.pe_split
+    r = run_scene(sc, policy=replace(DEFAULT_POLICY, max_cells=48))
     consistent(r)
     assert r["resolved"] == 0 and "time course" in r["warnings"][0]
 
 
-def test_a_failed_scene_warns(monkeypatch):
-    monkeypatch.setattr(S, "MAX_STEPS", 5)
-    r = run_scene(Scene(fd_star=1e4, cells=24))
+def test_a_failed_scene_warns():
+    r = run_scene(Scene(fd_star=1e4, cells=24), policy=replace(DEFAULT_POLICY, max_steps=5))
     consistent(r)
     assert r["status"] == "max_steps" and "did not finish" in r["warnings"][0]
 

@@ -1,0 +1,85 @@
+"""Physics estimates of a scene, in closed form or from the constitutive laws (kernels.laws).
+
+A "scene" here is any object with sweep.scene.Scene's attributes (mu0, mu, fd_star, beta,
+omega_ratio, alpha, chi, rtol, drying).  The kernels are imported inside the functions: importing
+this module (as Scene validation does) does not load numba.
+"""
+from __future__ import annotations
+
+import math
+from functools import lru_cache
+
+from .policy import DEFAULT_POLICY, Policy
+
+
+def chi_critical(alpha: float) -> float:
+    """Flory-Huggins critical chi: (1 + alpha**-0.5)**2 / 2.
+
+    Above it the mixing free energy is non-convex (spinodal), the effective diffusivity turns
+    negative for some J and the equilibrium need not be unique: the model is ill-posed.
+    """
+    return 0.5 * (1.0 + alpha ** -0.5) ** 2
+
+
+@lru_cache(maxsize=65536)
+def _n_equilibria(mu, w, alpha, chi):
+    # a study validates every grid point up front: thousands of scenes share these four numbers
+    from kernels.laws import count_equilibria
+
+    return int(count_equilibria(mu, w, alpha, chi))
+
+
+def equilibrium_problem(scene):
+    """Why the scene's material has no usable equilibrium at mu0 or at mu, in words (None if it has
+    one at both): numerically dry (J - 1 < 1e-12) or not unique.  Scene validation raises it."""
+    for name in ("mu0", "mu"):
+        m = getattr(scene, name)
+        n = _n_equilibria(m, scene.omega_ratio, scene.alpha, scene.chi)
+        if n == 0:
+            return (f"{name} = {m:g} with omega_ratio = {scene.omega_ratio:g} puts the equilibrium at J - 1 < 1e-12 "
+                    f"(numerically dry, RH = exp(omega_ratio*{name}) = {math.exp(scene.omega_ratio * m):.3g}); "
+                    f"raise {name} or lower omega_ratio")
+        if n != 1:
+            return (f"material parameters omega_ratio = {scene.omega_ratio:g}, alpha = {scene.alpha:g}, "
+                    f"chi = {scene.chi:g} give {n} equilibria at {name} = {m:g}; a unique equilibrium is "
+                    "required (lower chi or omega_ratio)")
+    return None
+
+
+def drying_peclet(scene):
+    """Pe = F_d* / D(J_eq) of a drying scene with a finite limit, else None."""
+    from kernels.laws import a_eq as a_eq_fn
+    from kernels.laws import effective_diffusivity
+
+    if not (scene.drying and math.isfinite(scene.fd_star)):
+        return None
+    w, al, ch = scene.omega_ratio, scene.alpha, scene.chi
+    J_eq = a_eq_fn(scene.mu, w, al, ch) ** 3
+    return scene.fd_star / effective_diffusivity(J_eq, w, al, ch, scene.beta)
+
+
+def quasi_static_error(scene, policy: Policy = DEFAULT_POLICY):
+    """Estimated relative error of the closed-form max_s_theta, policy.qs_c F_d* / D(3 sqrt 3)
+    (solver.policy: its calibration), or None where it does not apply (swelling; a quasi-static
+    maximum not at a = sqrt 3 inside the path; free drying)."""
+    from kernels.laws import a_eq as a_eq_fn
+    from kernels.laws import effective_diffusivity
+
+    if not scene.drying or not math.isfinite(scene.fd_star):
+        return None
+    w, al, ch = scene.omega_ratio, scene.alpha, scene.chi
+    a0 = a_eq_fn(scene.mu0, w, al, ch)
+    aeq = a_eq_fn(scene.mu, w, al, ch)
+    if not (aeq < math.sqrt(3.0) < a0):
+        return None
+    D = effective_diffusivity(3.0 * math.sqrt(3.0), w, al, ch, scene.beta)
+    return policy.qs_c * scene.fd_star / D
+
+
+def skin_front_radius(a0: float, a_stop: float, a_eq: float) -> float:
+    """Reference radius R_s of a sharp drying front once the radius has gone from a0 to a_stop
+    (on the way to a_eq), by the skin mass balance: the shell [R_s, 1] has dried to J_eq and the
+    core kept J0, so R_s**3 = 1 - (a0**3 - a_stop**3) / (a0**3 - a_eq**3) (0 past the end)."""
+    a0c, aeqc = a0 ** 3, a_eq ** 3
+    rs3 = 1.0 - (a0c - a_stop ** 3) / (a0c - aeqc)
+    return max(rs3, 0.0) ** (1.0 / 3.0)

@@ -1,0 +1,124 @@
+"""The numerics policy: every calibrated constant of the resolution rules, with its reason.
+
+``Policy`` is frozen data, passed explicitly to the functions that use it (solver.resolution,
+solver.driver); nothing reads a module global.  To change a constant for one call, replace it:
+
+    run_scene(scene, policy=dataclasses.replace(DEFAULT_POLICY, max_cells=800))
+
+(the benchmark's step budget and the tests' small cell budgets do exactly that).  The rules
+themselves are in solver/resolution.py; docs/numerics.md "Resolution policy" has the
+measurements behind each number.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+
+@dataclass(frozen=True)
+class Policy:
+    """Calibrated constants of the grid ladder, the time tolerance, the fast-drying split, the
+    skin grid, the peak stop and the quasi-static shortcut (units: cells, or dimensionless)."""
+
+    # --- Grid ladder (measured: docs/numerics.md "Grid convergence").  With cells=None a scene is
+    # solved on a ladder of grids N0, 2 N0, 4 N0, ... and the observables that converge smoothly
+    # (``extrapolated``) are Richardson-extrapolated (order 2, the measured asymptotic order) from
+    # the two finest grids (the last one may be max_cells itself, a ratio r in [1.5, 2):
+    # resolution.next_cells, /(r**2 - 1)).  The ladder stops when the error estimate of every
+    # target observable is below rtol, or at max_cells with resolved = 0 (the values and their
+    # error estimates are still reported):
+    #   |x_2N - x_N| / 3 of the last pair (the estimated error of the fine grid, an upper bound for
+    #   the extrapolated value in the asymptotic range), or, from three levels on, the change of the
+    #   extrapolated value between the last two pairs when that is smaller (an estimate of the error
+    #   of the previous extrapolation, so again an upper bound of the last one's when converging).
+    # The first grid grows with the drying Peclet number Pe = F_d* / D(J_eq) (D: effective
+    # diffusivity at the equilibrium state, i.e. in the dry skin that carries the maximum) and with
+    # 1/sqrt(rtol): N0 = grid_c Pe**grid_q (rtol / 1e-3)**-0.5.  Calibrated on 108 drying scenes
+    # (F_d* 1e2..1e6 x beta 1..2.5, chi 0/0.4, w 5e-5..5e-4, mu* -5e3/-2e4): the smallest N whose
+    # pair (N, 2N) meets 1e-3 on both targets fits 39 Pe**0.40 (log residual std 0.21); grid_c = 45
+    # is 1.15x that, so most scenes stop after two levels (tests/sweep/test_resolution.py: >= 80 %
+    # of F_d* 1e3..1e5).  Too coarse a start costs a third level (~4x); too fine ~N^2 (the drying
+    # front crosses every cell, so steps grow like N).  Free drying and swelling use base_cells
+    # (the free-drying maximum sits at the surface at t = 0+ and needs no skin resolution).
+    base_cells: int = 48
+    grid_c: float = 45.0
+    grid_q: float = 0.4
+    min_cells: int = 24
+    max_cells: int = 1600
+    # a last level at max_cells only if it refines by at least this much (test_last_level_uses_the_cell_budget)
+    last_ratio_min: float = 1.5
+    targets: tuple = ("max_s_theta", "t_crossover")          # the accuracy target of a scene
+    extrapolated: tuple = ("max_s_theta", "t_crossover", "t50", "t90", "t99")
+
+    # --- Time tolerance.  rtol * time_tol_factor so that grid differences dominate, and rtol itself
+    # for fast drying (Pe >= pe_loose_time): there the steps are set by the drying front crossing
+    # the cells more than by the tolerance: on the fracture-map workload (F_d* 6.8e4..1e6 x 3 beta)
+    # going from tol = rtol/4 to rtol moved max_s_theta by <= 2.6e-5, t_crossover by <= 1.1e-5 and
+    # t99 by <= 1.3e-4, for 25 % fewer steps; below, slow near-uniform drying makes the maximum
+    # sensitive to the time tolerance (it moved by up to 6e-4 at F_d* ~ 2e2 on 24/48 cells).
+    time_tol_factor: float = 0.25
+    pe_loose_time: float = 10.0
+
+    # --- One run: it has settled when |a - a_eq| <= settle |a0 - a_eq|, every cell's
+    # |J - J_eq| <= settle |J0 - J_eq|, the limit is released and all requested times are passed
+    # (docs/numerics.md "Time integration"; there is no fixed end time); t_max and max_steps end a
+    # run that does not settle (status t_max, max_steps).  The benchmark's step budget replaces
+    # max_steps (bench/runs.run_budgeted).
+    settle: float = 1e-5
+    t_max: float = 1e6
+    max_steps: int = 2_000_000
+
+    # --- Peak stop: peak-only runs stop once max_r s_t is falling and 5 % below its maximum
+    # (kernels.solve._peak_final; tests/kernels/test_peak_stop.py: bit for bit the full run's peak).
+    peak_drop: float = 0.05
+
+    # --- Fast drying (Pe >= pe_split): each group of observables gets the resolution it needs.
+    # The stress peak and t_crossover need fine grids but only the start of the run (the peak
+    # stop), the time course (t50..t99, a(t), a_final) the whole run but coarse grids (its error is
+    # set by the bulk, not the skin).  Two ladders: peak runs stopped at the peak from the first
+    # grid, and full runs from time_first_grid with their own error estimates on time_reported,
+    # stopping on time_targets (t50, t90 get estimates but no criterion).  Below pe_split one
+    # ladder of full runs serves both: measured (wall of the single ladder / the split, beta 1.5
+    # and 1.85): 0.62-0.97 at Pe 15-35 (the extra coarse runs cost more than the stopped tails
+    # save), 0.85 and 1.19 at Pe ~50, 1.07-1.82 at Pe 71-164 (F_d* 5e5-1e6).
+    pe_split: float = 60.0
+    time_first_grid: int = 48
+    time_targets: tuple = ("t99",)            # the drying time
+    time_reported: tuple = ("t50", "t90", "t99")
+
+    # --- The skin grid of the peak ladder (docs/numerics.md "Skin grid").  Before the stress peak of
+    # fast drying the dry skin grows from the surface to a depth set by the solvent lost, and the
+    # error of max_s_theta and t_crossover is set by the cell width where the drying front passes,
+    # not at the surface nor in the core (at F_d* = 1e6, beta 1.5: the same values on grids with
+    # 8x-2048x surface clustering at equal N, and on skin grids with equal skin widths and
+    # different cores).  So the peak ladder puts skin_fraction of its cells, uniformly, in
+    # [r_skin, 1]: r_skin from a coarse pilot peak run, by the mass balance of a sharp front at the
+    # pilot's stop (solver.physics.skin_front_radius):
+    #     R_s^3 = 1 - (a0^3 - a_stop^3) / (a0^3 - a_eq^3),   1 - r_skin = skin_margin (1 - R_s),
+    # clipped to skin_r_range, repeated once on the pilot's own skin grid (the first pilot's skin
+    # may be a cell or two); margins 1.1-1.6 differ by less than rtol
+    # (test_skin_radius_margin_does_not_move_the_result_beyond_rtol).  Pilots on skin_pilot_cells
+    # cells, or half the first skin grid when that is smaller (loose rtol: 24-cell pilots place
+    # r_skin within 2-4 % of 1 - r_skin of the 48-cell ones, well inside the margin).  First grid
+    # skin_c Pe**grid_q (rtol/1e-3)**-0.5: calibrated on 13 scenes (F_d* 4.6e5..3e6 x beta
+    # 1.5..2.5, chi 0, w 5e-4, mu* -2e4, alpha 100), whose smallest two-level N lay at 0.6..1.1 of
+    # 20 Pe**0.4; at equal accuracy the skin grid needs ~1/2 to 1/3 of the clustered grid's cells.
+    skin_fraction: float = 0.9
+    skin_margin: float = 1.1
+    skin_c: float = 22.0
+    skin_pilot_cells: int = 48
+    skin_r_range: tuple = (0.02, 0.995)
+
+    # --- Quasi-static shortcut (appendix Quasi-static model).  Its error on max_s_theta is linear in
+    # F_d* and, across materials, qs_c * F_d* / D(J*) with D the effective diffusivity at the state
+    # of the quasi-static maximum J* = 3 sqrt 3 (a = sqrt 3): qs_c = 0.345 +- 2 % measured for
+    # beta 1..2.5, w 5e-5..5e-4, chi 0..0.4, mu -5e3..-2e4 (tests/kernels/test_quasistatic.py
+    # re-measures it).  It is used, for method "auto" with cells=None, when qs_safety times that
+    # estimate is below rtol.
+    qs_c: float = 0.345
+    qs_safety: float = 2.0
+
+    # --- grid = "paper": the paper's N (appendix Numerical scheme) when cells is not given.
+    paper_cells: int = 100
+
+
+DEFAULT_POLICY = Policy()
