@@ -76,7 +76,7 @@ import numpy as np
 
 from .scene import Scene, SceneError, chi_critical
 from .scene import run_scene as _run_scene
-from .units import Scales, UnitsError, _parse, mu_from_rh, quantity, relative_humidity
+from .units import Scales, UnitsError, parse_quantity, mu_from_rh, quantity, relative_humidity
 
 MIN_POINTS = 5                   # per file: fewer cannot show a time course
 A_RTOL_RANGE = (1e-5, 1e-3)      # scene tolerance on a(t): 1e-5 needs ~400 cells in swelling (measured)
@@ -169,7 +169,7 @@ def _signed_time(value, option: str) -> float:
     if isinstance(value, (int, float)):
         v = float(value)
     else:
-        q = _parse(value, "time", option) if isinstance(value, str) else value
+        q = parse_quantity(value, "time", option) if isinstance(value, str) else value
         try:
             v = float(q.m_as("s"))
         except Exception:  # noqa: BLE001  (pint DimensionalityError, or not a Quantity)
@@ -333,7 +333,7 @@ def read_curve(path) -> Curve:
 def _read_header(where, ln, header):
     """[(role, shown name, unit)] of the header cells; one-line errors naming the column."""
     from .units import UREG
-    from .units import _DIM_OF, _kind_words
+    from .units import DIM_OF, kind_words
 
     if len(header) < 2:
         cell = header[0].strip()[:40] if header else ""
@@ -365,8 +365,8 @@ def _read_header(where, ln, header):
             raise CurveError(f"{where} line {ln}, {name}: {unit!r} is not a unit pint knows; give "
                              f"{'s, min or h' if kind == 'time' else 'm, mm or um'}, "
                              f"e.g. '{m.group(1)} [{example}]'") from None
-        if u.dimensionality != _DIM_OF[kind]:
-            raise CurveError(f"{where} line {ln}, {name}: {unit!r} is {_kind_words(u.dimensionality)}, not "
+        if u.dimensionality != DIM_OF[kind]:
+            raise CurveError(f"{where} line {ln}, {name}: {unit!r} is {kind_words(u.dimensionality)}, not "
                              f"{'a time' if kind == 'time' else 'a length'}; give "
                              f"{'s, min or h' if kind == 'time' else 'm, mm or um'}, e.g. '{m.group(1)} [{example}]'")
         seen[role] = j + 1

@@ -39,7 +39,8 @@ class PlotError(ValueError):
     pass
 
 
-def _mpl():
+def pyplot():
+    """matplotlib.pyplot on the Agg backend (files only, no display)."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -260,7 +261,7 @@ def _out_of_range(stresses, verdict, y):
 def fracture_map(ds, out):
     """Stress field over (F_d*, beta) with the critical-rate curves, the crossover-time field below it
     (shared axes), and, when the file has them, the critical rate and the drying time at it against beta."""
-    plt = _mpl()
+    plt = pyplot()
     from matplotlib import patheffects
     from matplotlib.colors import LogNorm
 
@@ -477,7 +478,7 @@ def _overlay(ax, other):
 
 
 def max_stress_curve(ds, out, others=()):
-    plt = _mpl()
+    plt = pyplot()
     if "max_s_theta" not in ds:
         raise PlotError("a max-stress curve needs variable 'max_s_theta'")
     ok = ds["status"] == 0

@@ -415,7 +415,7 @@ def run_study(study_or_path, out=None, *, workers=2, scheduler=None, resume=Fals
 
 def cli_run(args) -> int:
     """``python -m sweep run``: run_study with the command line's options; the exit status above."""
-    from .cli import InputError
+    from .cliargs import InputError
 
     if args.workers is not None and args.scheduler:
         raise InputError("--workers and --scheduler exclude each other (the scheduler's cluster has its workers)")

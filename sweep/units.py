@@ -50,7 +50,7 @@ DIMENSIONS = {
     "entropy": ("J/K", "an energy per temperature", "1.38e-23 J/K"),
     "fraction": ("", "a dimensionless fraction", "40 %"),
 }
-_DIM_OF = {k: UREG.parse_units(u).dimensionality for k, (u, _, _) in DIMENSIONS.items()}
+DIM_OF = {k: UREG.parse_units(u).dimensionality for k, (u, _, _) in DIMENSIONS.items()}
 
 # A leading number, then a unit expression: "0.76mm", "1e5 Pa", "-5 degC", "40%".
 _NUMBER = re.compile(r"\s*([+-]?(?:\d+\.?\d*|\.\d+)(?:[eE][+-]?\d+)?|[+-]?(?:inf|nan))(.*)\Z", re.I | re.S)
@@ -67,14 +67,14 @@ def _want(kind: str) -> str:
     return f"give {words} with its unit, e.g. {example!r}"
 
 
-def _kind_words(dimensionality) -> str:
-    for k, d in _DIM_OF.items():
+def kind_words(dimensionality) -> str:
+    for k, d in DIM_OF.items():
         if d == dimensionality:
             return DIMENSIONS[k][1]
     return f"of dimension {dimensionality}"
 
 
-def _parse(text: str, kind: str, option: str):
+def parse_quantity(text: str, kind: str, option: str):
     """text -> pint Quantity (not yet checked for dimension)."""
     words, want = DIMENSIONS[kind][1], _want(kind)
     if len(text) > MAX_TEXT:
@@ -117,7 +117,7 @@ def quantity(value, dimension: str, option: str) -> float:
         v = float(value)
     else:
         if isinstance(value, str):
-            q = _parse(value, dimension, option)
+            q = parse_quantity(value, dimension, option)
         elif isinstance(value, UREG.Quantity):
             q = value
         else:
@@ -125,7 +125,7 @@ def quantity(value, dimension: str, option: str) -> float:
         try:
             v = float(q.m_as(si)) if si else float(q.m_as(UREG.dimensionless))
         except pint.DimensionalityError:
-            raise UnitsError(f"{option}: {str(shown)!r} is {_kind_words(q.dimensionality)}, not {words}; "
+            raise UnitsError(f"{option}: {str(shown)!r} is {kind_words(q.dimensionality)}, not {words}; "
                              f"{want}") from None
     if not (math.isfinite(v) and v > 0.0):
         raise UnitsError(f"{option}: {str(shown)!r} must be finite and > 0 ({v!r} {si or '(fraction)'}); {want}")
