@@ -1,4 +1,4 @@
-"""The tight reference: SciPy BDF (kernels.reference.solve_reference) on fine grids, extrapolated.
+"""The tight reference: SciPy BDF (solver.schemes.solve_reference) on fine grids, extrapolated.
 
 Per scene: rtol 1e-10 on three clustered grids (200, 400, 800 cells; finer where config.REF_LEVELS
 says), Richardson-extrapolated with the observed order when that order is ~2 (else the finest
@@ -56,7 +56,7 @@ def _extrapolate_into(out: dict, levels: list, keys) -> None:
 
 
 def _solve(sc, cells, settings, **grid):
-    from kernels.reference import solve_reference
+    from solver.schemes import solve_reference
 
     return solve_reference(sc, cells=cells, rtol=settings["rtol"], atol=settings["rtol"] * settings["atol_over_rtol"],
                            settle=settings["settle"], **grid)

@@ -82,7 +82,7 @@ def one_run(method: str, name: str, cells, tol: float) -> dict:
 
         return run_scene(make_scene(name, rtol=tol))
     if method == "scipy-bdf":
-        from kernels.reference import solve_reference
+        from solver.schemes import solve_reference
 
         return solve_reference(make_scene(name), cells=cells, rtol=tol, atol=tol * 1e-3, max_wall=PEER_WALL_BUDGET)
     return run_budgeted(make_scene(name, cells=cells, rtol=tol, method=method), STEP_BUDGET)
@@ -185,7 +185,7 @@ def compile_times(methods) -> dict:
         f"for m in {compiled!r}:\n"
         "    t = time.perf_counter(); run_scene(Scene(mu0=-5e3, mu=-4.3e3, cells=20, method=m))\n"
         "    out[m] = time.perf_counter() - t\n"
-        "t = time.perf_counter(); from kernels.reference import solve_reference\n"
+        "t = time.perf_counter(); from solver.schemes import solve_reference\n"
         "solve_reference(Scene(mu0=-5e3, mu=-4.3e3), cells=20, rtol=1e-3); out['scipy-bdf'] = time.perf_counter() - t\n"
         "out['total_s'] = time.perf_counter() - t0\n"
         "print(json.dumps(out))\n"

@@ -16,8 +16,9 @@ import math
 import numpy as np
 from numba import njit
 
-from .laws import _surface_residual_x, osmotic_pressure, permeability_J, surface_J
-from .roots import illinois_update
+from .laws import _surface_residual_x, mixing_bracket, permeability_J, permeability_phi_J, surface_J
+from .roots import DONE, falling_root_next, falling_root_start
+from .state import Surf, Work
 from .vecmath import vexp, vlog
 
 THIRD = 1.0 / 3.0
@@ -25,22 +26,24 @@ THIRD = 1.0 / 3.0
 
 @njit(cache=True)
 def work_rows(work):
-    """The cell-state rows of a (8, N) work array: J, r_c, ln r_c, m = s_r - Pi, g = s_r - s_t, k,
-    s_t, Q (the layout rhs_mode fills and analytic_jacobian and the observers read)."""
-    return work[0], work[1], work[2], work[3], work[4], work[5], work[6], work[7]
+    """The cell-state rows of a (state.N_WORK_ROWS, N) work array (kernels.state.Work): J, r_c,
+    ln r_c, m = s_r - Pi, g = s_r - s_t, k, s_t, Q (the layout rhs_mode fills and
+    analytic_jacobian and the observers read)."""
+    return (work[Work.J], work[Work.RC], work[Work.LNR], work[Work.M], work[Work.G], work[Work.K],
+            work[Work.ST], work[Work.Q])
 
 
 @njit(cache=True, error_model="numpy")
 def cell_states(v, dvref, Rc, w, alpha, chi, beta, work):
-    """Cell J, centre radius, s_r - Pi, s_r - s_t, k and s_t into work[0..6]   (eq:J_to_u,
+    """Cell J, centre radius, s_r - Pi, s_r - s_t, k and s_t into the work rows J..ST   (eq:J_to_u,
     eq:sigprime, eq:PiMix_nondim).
 
-    work rows: 0 J, 1 r_c, 2 ln r_c, 3 m = s_r - Pi, 4 g = s_r - s_t, 5 k, 6 s_t (7: Q, scratch
-    here).  Array passes around one vectorised log (of 1.5 (v_lo + v_hi), u = 1 - 1/J and J: rows
-    2-4 as one array) and one exp (rows 6-7), kernels/vecmath, with rows not yet needed as their
-    int64 scratch: ln r_c = ln(1.5 (v_lo + v_hi))/3, r_c = e^(ln r_c), J^beta = e^(beta ln J),
-    ln(1 - 1/J) from ln u with the log1p correction.  Returns 0, or 1 if some J is not > 1 (the
-    state is outside the model's domain).
+    work rows (kernels.state.Work): J, RC = r_c, LNR = ln r_c, M = s_r - Pi, G = s_r - s_t, K = k,
+    ST = s_t (Q: scratch here).  Array passes around one vectorised log (of 1.5 (v_lo + v_hi),
+    u = 1 - 1/J and J: rows LNR..G as one array) and one exp (rows ST..Q), kernels/vecmath, with
+    rows not yet needed as their int64 scratch: ln r_c = ln(1.5 (v_lo + v_hi))/3, r_c = e^(ln r_c),
+    J^beta = e^(beta ln J), ln(1 - 1/J) from ln u with the log1p correction.  Returns 0, or 1 if
+    some J is not > 1 (the state is outside the model's domain).
     """
     n = v.shape[0]
     J, rc, lnr, m, g, k, st, q = work_rows(work)
@@ -57,14 +60,14 @@ def cell_states(v, dvref, Rc, w, alpha, chi, beta, work):
         g[i] = Ji
     if not ok:
         return 1
-    logs = work[2:5].reshape(3 * n)
-    vlog(logs, logs, work[5:8].reshape(3 * n).view(np.int64))   # ln(1.5 (v_lo + v_hi)), ln u, ln J
+    logs = work[Work.LNR:Work.G + 1].reshape(3 * n)
+    vlog(logs, logs, work[Work.K:Work.Q + 1].reshape(3 * n).view(np.int64))   # ln(1.5 (v_lo + v_hi)), ln u, ln J
     for i in range(n):
         lnr[i] = THIRD * lnr[i]
         st[i] = lnr[i]
         q[i] = beta * g[i]
-    exps = work[6:8].reshape(2 * n)
-    vexp(exps, exps, work[4:6].reshape(2 * n).view(np.int64))   # r_c, J^beta
+    exps = work[Work.ST:Work.Q + 1].reshape(2 * n)
+    vexp(exps, exps, work[Work.G:Work.K + 1].reshape(2 * n).view(np.int64))   # r_c, J^beta
     ia = 1.0 / alpha
     iw = 1.0 / w
     for i in range(n):
@@ -73,7 +76,7 @@ def cell_states(v, dvref, Rc, w, alpha, chi, beta, work):
         u = 1.0 - x
         # ln(1 - x) = log1p(-x) from ln u, u = fl(1 - x): corrected for the rounding of u
         l1p = m[i] - ((u - 1.0) + x) / u if u != 1.0 else -x
-        pi = -(x + l1p - x * ia + chi * x * x) * iw              # osmotic_pressure(J)
+        pi = -mixing_bracket(x, l1p, x * ia, chi) * iw            # laws.osmotic_pressure(J)
         r_c = st[i]
         rc[i] = r_c
         lam_t = r_c / Rc[i]
@@ -83,7 +86,7 @@ def cell_states(v, dvref, Rc, w, alpha, chi, beta, work):
         stt = (lt2 - 1.0) * x
         m[i] = sr - pi
         g[i] = sr - stt
-        k[i] = u * q[i]                                           # permeability_J(J, beta)
+        k[i] = permeability_phi_J(u, q[i])                        # laws.permeability_J(J, beta)
         st[i] = stt
     return 0
 
@@ -97,11 +100,17 @@ def surface_flux(mu_s, a, J_N, rc_N, lnr_N, m_N, g_N, k_N, w, alpha, chi, beta, 
     Writes out[0] = J_s and returns Q.
     """
     Js = surface_J(a, mu_s, w, alpha, chi, Js_guess)
+    out[0] = Js
+    return _outflow(Js, mu_s, a, rc_N, lnr_N, m_N, g_N, k_N, beta)
+
+
+@njit(cache=True, error_model="numpy")
+def _outflow(Js, mu_s, a, rc_N, lnr_N, m_N, g_N, k_N, beta):
+    """Q through r = a between the last cell's centre and the surface state (J_s, mu_s)."""
     lam_r = Js / (a * a)
     g_s = (lam_r * lam_r - a * a) / Js
     dmu = mu_s - m_N + (g_N + g_s) * (math.log(a) - lnr_N)
     kf = 0.5 * (k_N + permeability_J(Js, beta))
-    out[0] = Js
     return -a * a * kf * dmu / (a - rc_N)
 
 
@@ -142,8 +151,9 @@ def rhs_mode(v, dvref, Rc, w, alpha, chi, beta, mu_star, fd_star, mode, work, su
     The surface sees max(mu_star, mu_d(t)), i.e. the outflow is min(Q(mu_star), a^2 F_d*).  The
     driver integrates each mode with its own smooth right-hand side and switches at located
     events (FREE/CAPPED), which avoids chattering at the kink; AUTO takes the min pointwise.
-    surf: [F_free = Q(mu_star)/a^2, capped (0/1), J_s of the free state (also the Newton guess),
-    a, scratch...].  work: (8, N) cell-state scratch.  Returns 0, or 1 if some J <= 1.
+    surf (kernels.state.Surf): F_FREE = Q(mu_star)/a^2, CAPPED (0/1), JS = J_s of the free state
+    (also the Newton guess), A = a, SCRATCH.  work: (state.N_WORK_ROWS, N) cell-state scratch.
+    Returns 0, or 1 if some J <= 1.
     """
     n = v.shape[0]
     J, rc, lnr, m, g, k, _, Q = work_rows(work)
@@ -151,18 +161,18 @@ def rhs_mode(v, dvref, Rc, w, alpha, chi, beta, mu_star, fd_star, mode, work, su
         return 1
     interior_fluxes(v, rc, lnr, m, g, k, Q, dvdt.view(np.int64))  # dvdt: scratch until the end
     a = (3.0 * v[n - 1]) ** THIRD
-    tmp = surf[4:5]
+    tmp = surf[Surf.SCRATCH:Surf.SCRATCH + 1]
     Qs = surface_flux(mu_star, a, J[n - 1], rc[n - 1], lnr[n - 1], m[n - 1], g[n - 1], k[n - 1],
-                      w, alpha, chi, beta, surf[2], tmp)
-    surf[2] = tmp[0]
-    surf[0] = Qs / (a * a)
-    surf[3] = a
+                      w, alpha, chi, beta, surf[Surf.JS], tmp)
+    surf[Surf.JS] = tmp[0]
+    surf[Surf.F_FREE] = Qs / (a * a)
+    surf[Surf.A] = a
     cap = a * a * fd_star
     if mode == CAPPED or (mode == AUTO and Qs > cap):
         Qs = cap
-        surf[1] = 1.0
+        surf[Surf.CAPPED] = 1.0
     else:
-        surf[1] = 0.0
+        surf[Surf.CAPPED] = 0.0
     Q[n - 1] = Qs
     for i in range(n):
         dvdt[i] = -Q[i]
@@ -182,33 +192,17 @@ def capped_surface_mu(a, fd_star, mu_star, J_N, rc_N, lnr_N, m_N, g_N, k_N, w, a
     The nested form (a surface solve for J_s inside each iterate in mu); the observers use
     capped_surface_state, the same root found in J_s directly, and tests compare the two.
 
-    Called only when the free outflow exceeds the limit.  The flux falls as mu_s rises (drying
-    slows as the surface is wetter); Illinois regula falsi on the bracket [mu_star, hi].
-    Writes out[0] = J_s and returns mu_d.
+    Called only when the free outflow exceeds the limit (else it returns mu_star).  The flux
+    falls as mu_s rises (drying slows as the surface is wetter): kernels.roots' falling-root
+    search in mu from mu_star.  Writes out[0] = J_s and returns mu_d.
     """
     target = a * a * fd_star
-    lo = mu_star
-    flo = surface_flux(lo, a, J_N, rc_N, lnr_N, m_N, g_N, k_N, w, alpha, chi, beta, Js_guess, out) - target
-    step = max(1.0, abs(m_N - mu_star))
-    hi = mu_star + step
-    fhi = surface_flux(hi, a, J_N, rc_N, lnr_N, m_N, g_N, k_N, w, alpha, chi, beta, out[0], out) - target
-    it = 0
-    while fhi > 0.0 and it < 60:
-        lo = hi
-        flo = fhi
-        step *= 2.0
-        hi = mu_star + step
-        fhi = surface_flux(hi, a, J_N, rc_N, lnr_N, m_N, g_N, k_N, w, alpha, chi, beta, out[0], out) - target
-        it += 1
-    side = 0
-    x = hi
-    for _ in range(200):
-        x = (lo * fhi - hi * flo) / (fhi - flo)
-        fx = surface_flux(x, a, J_N, rc_N, lnr_N, m_N, g_N, k_N, w, alpha, chi, beta, out[0], out) - target
-        if abs(fx) <= 1e-13 * target or abs(hi - lo) <= 1e-15 * (abs(lo) + abs(hi)):
-            break
-        lo, hi, flo, fhi, side = illinois_update(x, fx, lo, hi, flo, fhi, side)
-    return x
+    out[0] = Js_guess   # each surface solve starts from the last one's J_s
+    s = falling_root_start(mu_star, max(1.0, abs(m_N - mu_star)), True)
+    while s.phase != DONE:
+        q = surface_flux(s.x, a, J_N, rc_N, lnr_N, m_N, g_N, k_N, w, alpha, chi, beta, out[0], out)
+        s = falling_root_next(s, q - target, 60, 1e-13 * target, 200)
+    return s.x
 
 
 @njit(cache=True, error_model="numpy")
@@ -219,13 +213,9 @@ def _flux_at_surface_z(z, a, rc_N, lnr_N, m_N, g_N, k_N, w, alpha, chi, beta, ou
     x = math.exp(z)
     Js = 1.0 + x
     mu_s = _surface_residual_x(x, a, 0.0, w, alpha, chi)
-    lam_r = Js / (a * a)
-    g_s = (lam_r * lam_r - a * a) / Js
-    dmu = mu_s - m_N + (g_N + g_s) * (math.log(a) - lnr_N)
-    kf = 0.5 * (k_N + permeability_J(Js, beta))
     out[0] = Js
     out[1] = mu_s
-    return -a * a * kf * dmu / (a - rc_N)
+    return _outflow(Js, mu_s, a, rc_N, lnr_N, m_N, g_N, k_N, beta)
 
 
 @njit(cache=True, error_model="numpy")
@@ -233,33 +223,15 @@ def capped_surface_state(a, fd_star, J_N, rc_N, lnr_N, m_N, g_N, k_N, w, alpha, 
     """The evaporation-limited surface state: J_s > J_s(mu_star) with outflow a^2 F_d*, and its
     mu_d = s_r - Pi > mu_star   (appendix Evaporation-limited drying).
 
-    One scalar root in z = ln(J_s - 1), Illinois on a bracket grown upward from the free state
-    (the outflow falls as the surface gets wetter): mu_s is explicit in J_s, so there is no inner
-    surface solve (capped_surface_mu, the nested form in mu, costs ~4 rhs calls at 48 cells).
-    Called only when the free outflow exceeds the limit.  Writes out[0] = J_s, returns mu_d.
+    One scalar root in z = ln(J_s - 1), kernels.roots' falling-root search (Illinois on a bracket
+    grown upward from the free state: the outflow falls as the surface gets wetter): mu_s is
+    explicit in J_s, so there is no inner surface solve (capped_surface_mu, the nested form in
+    mu, costs ~4 rhs calls at 48 cells).  Called only when the free outflow exceeds the limit
+    (else it returns the free state's mu_s).  Writes out[0] = J_s, returns mu_d.
     """
     target = a * a * fd_star
-    lo = math.log(Js_free - 1.0)
-    flo = _flux_at_surface_z(lo, a, rc_N, lnr_N, m_N, g_N, k_N, w, alpha, chi, beta, out) - target
-    if not (flo > 0.0):
-        return out[1]
-    step = 0.25
-    hi = lo + step
-    fhi = _flux_at_surface_z(hi, a, rc_N, lnr_N, m_N, g_N, k_N, w, alpha, chi, beta, out) - target
-    it = 0
-    while fhi > 0.0 and it < 80:
-        lo = hi
-        flo = fhi
-        step *= 2.0
-        hi = lo + step
-        fhi = _flux_at_surface_z(hi, a, rc_N, lnr_N, m_N, g_N, k_N, w, alpha, chi, beta, out) - target
-        it += 1
-    side = 0
-    x = hi
-    for _ in range(200):
-        x = (lo * fhi - hi * flo) / (fhi - flo)
-        fx = _flux_at_surface_z(x, a, rc_N, lnr_N, m_N, g_N, k_N, w, alpha, chi, beta, out) - target
-        if abs(fx) <= 1e-13 * target or abs(hi - lo) <= 1e-15 * (abs(lo) + abs(hi)):
-            break
-        lo, hi, flo, fhi, side = illinois_update(x, fx, lo, hi, flo, fhi, side)
+    s = falling_root_start(math.log(Js_free - 1.0), 0.25, False)
+    while s.phase != DONE:
+        q = _flux_at_surface_z(s.x, a, rc_N, lnr_N, m_N, g_N, k_N, w, alpha, chi, beta, out)
+        s = falling_root_next(s, q - target, 80, 1e-13 * target, 200)
     return out[1]

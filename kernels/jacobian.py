@@ -8,18 +8,19 @@ from numba import njit
 
 from .fv import AUTO, CAPPED, face_r2, rhs_mode, work_rows
 from .laws import osmotic_stiffness, permeability_J, permeability_J_slope, surface_J_slope
+from .state import Surf, Work
 
 
 @njit(cache=True, error_model="numpy")
 def fd_jacobian(v, f0, dvref, Rc, w, alpha, chi, beta, mu_star, fd_star, mode, work, surf,
                 delta, vp, fp, lo, di, up):
-    """lo/di/up of d(dv/dt)/dv at v (f0 = rhs(v), whose call left the cell J in work[0]).
+    """lo/di/up of d(dv/dt)/dv at v (f0 = rhs(v), whose call left the cell J in work[Work.J]).
 
     Column j perturbs v[j] by 1e-7 of the smaller fluid volume of its two cells, which keeps
     both cells' J > 1.  Columns j, j+3, j+6, ... share one RHS call.  Returns 0 or rhs status.
     """
     n = v.shape[0]
-    J = work[0]
+    J = work[Work.J]
     for j in range(n):
         fl_lo = (J[j] - 1.0) * dvref[j]
         fl_hi = (J[j + 1] - 1.0) * dvref[j + 1] if j < n - 1 else fl_lo
@@ -28,16 +29,16 @@ def fd_jacobian(v, f0, dvref, Rc, w, alpha, chi, beta, mu_star, fd_star, mode, w
         lo[i] = 0.0
         di[i] = 0.0
         up[i] = 0.0
-    guess = surf[2]
+    guess = surf[Surf.JS]
     for colour in range(3):
         for j in range(n):
             vp[j] = v[j]
         for j in range(colour, n, 3):
             vp[j] = v[j] + delta[j]
-        surf[2] = guess
+        surf[Surf.JS] = guess
         st = rhs_mode(vp, dvref, Rc, w, alpha, chi, beta, mu_star, fd_star, mode, work, surf, fp)
         if st != 0:
-            surf[2] = guess
+            surf[Surf.JS] = guess
             return st
         for j in range(colour, n, 3):
             inv = 1.0 / delta[j]
@@ -46,7 +47,7 @@ def fd_jacobian(v, f0, dvref, Rc, w, alpha, chi, beta, mu_star, fd_star, mode, w
                 up[j - 1] = (fp[j - 1] - f0[j - 1]) * inv
             if j < n - 1:
                 lo[j + 1] = (fp[j + 1] - f0[j + 1]) * inv
-    surf[2] = guess
+    surf[Surf.JS] = guess
     return 0
 
 
@@ -83,13 +84,13 @@ def _cell_face_partials(Ji, r_c, k_i, Rc_i, dvref_i, w, alpha, chi, beta):
 def analytic_jacobian(v, f0, dvref, Rc, w, alpha, chi, beta, mu_star, fd_star, mode, work, surf, lo, di, up):
     """lo/di/up of d(dv/dt)/dv at v by the chain rule through rhs_mode   (eq:darcy, eq:mustar).
 
-    Precondition: rhs_mode(v, ..., mode, work, surf, f0) was the last call, so work[0..7] hold
-    J, rc, lnr, m, g, k, st, Q and surf[2], surf[3] the free surface J_s and a; work and surf
+    Precondition: rhs_mode(v, ..., mode, work, surf, f0) was the last call, so the work rows hold
+    J, rc, lnr, m, g, k, st, Q and surf[Surf.JS], surf[Surf.A] the free surface J_s and a; work and surf
     are only read (f0 is unused: the signature is fd_jacobian's).
     Cell i moves with v[i-1], v[i]: dJ/dv = -+1/dvref, dr_c/dv = 1/(2 r_c^2).
     Face i < N-1: Q = -C dmu, C = r_f^2 k_f/(r_c[i+1] - r_c[i]), so dQ = Q dlnC - C d(dmu).
     Surface, FREE: as surface_flux, with da/dv = 1/a^2 and dJ_s/da from surface_J_slope;
-    CAPPED (AUTO while surf[1] = 1): Q = a^2 F_d*, dQ/dv[N-1] = 2 F_d*/a.
+    CAPPED (AUTO while surf[Surf.CAPPED] = 1): Q = a^2 F_d*, dQ/dv[N-1] = 2 F_d*/a.
     lo[i] = df_i/dv_{i-1}, di[i] = df_i/dv_i, up[i] = df_i/dv_{i+1} (lo[0] = up[N-1] = 0).
     Returns 0, or 1 if some J is not > 1.
     """
@@ -140,13 +141,13 @@ def analytic_jacobian(v, f0, dvref, Rc, w, alpha, chi, beta, mu_star, fd_star, m
     # the surface face (cell A = N-1)
     i = n - 1
     up[i] = 0.0
-    a = surf[3]
-    if mode == CAPPED or (mode == AUTO and surf[1] > 0.5):
+    a = surf[Surf.A]
+    if mode == CAPPED or (mode == AUTO and surf[Surf.CAPPED] > 0.5):
         if i > 0:
             lo[i] = 0.0
         di[i] = -2.0 * fd_star / a
         return 0
-    Js = surf[2]
+    Js = surf[Surf.JS]
     p = 1.0 / (a * a)  # da/dv[N-1]
     dJs = surface_J_slope(Js, a, w, alpha, chi) * p  # dJ_s/dv[N-1] at fixed mu_star
     a4 = a * a * a * a

@@ -8,10 +8,20 @@ from numba import njit
 
 
 @njit(cache=True, error_model="numpy")
+def mixing_bracket(x, ln_1mx, x_alpha, chi):
+    """The bracket of eq:PiMix_nondim at x = 1/J, x + ln(1 - x) - x/alpha + chi x^2, so that
+    Pi = -bracket/w.  Callers pass ln(1 - x) and x/alpha in the form they have at hand (log1p;
+    ln x - ln(1 + x) near dry; the vectorised log and 1/alpha of kernels.fv.cell_states): the law
+    is stated once, and each caller keeps its own rounding (a shared form would move results by
+    an ulp, and a scalar log1p per cell costs the cell loop its vectorised log)."""
+    return x + ln_1mx - x_alpha + chi * x * x
+
+
+@njit(cache=True, error_model="numpy")
 def osmotic_pressure(J, w, alpha, chi):
     """Pi(J) = -(1/w) [1/J + ln(1 - 1/J) - 1/(alpha J) + chi/J^2]   (eq:PiMix_nondim)."""
     x = 1.0 / J
-    return -(x + math.log1p(-x) - x / alpha + chi * x * x) / w
+    return -mixing_bracket(x, math.log1p(-x), x / alpha, chi) / w
 
 
 @njit(cache=True, error_model="numpy")
@@ -39,9 +49,16 @@ def permeability(phi, beta):
 
 
 @njit(cache=True, error_model="numpy")
+def permeability_phi_J(phi, J_beta):
+    """k = phi/(1 - phi)^beta = phi J^beta from phi and J^beta = 1/(1 - phi)^beta   (eq:permeability,
+    eq:J_to_phi); kernels.fv.cell_states has J^beta from its vectorised exp."""
+    return phi * J_beta
+
+
+@njit(cache=True, error_model="numpy")
 def permeability_J(J, beta):
     """k as a function of J: phi = 1 - 1/J, so k = (1 - 1/J) J^beta   (eq:permeability, eq:J_to_phi)."""
-    return (1.0 - 1.0 / J) * math.exp(beta * math.log(J))  # J^beta; exp/log is cheaper than pow
+    return permeability_phi_J(1.0 - 1.0 / J, math.exp(beta * math.log(J)))  # J^beta; exp/log is cheaper than pow
 
 
 @njit(cache=True, error_model="numpy")
@@ -62,7 +79,7 @@ def _surface_residual_x(x, a, mu_s, w, alpha, chi):
     """surface_residual in x = J - 1 > 0, with ln(1 - 1/J) = ln x - ln(1 + x) exact near dry."""
     J = 1.0 + x
     iJ = 1.0 / J
-    Pi = -(iJ + (math.log(x) - math.log1p(x)) - iJ / alpha + chi * iJ * iJ) / w
+    Pi = -mixing_bracket(iJ, math.log(x) - math.log1p(x), iJ / alpha, chi) / w
     return J / (a * a * a * a) - iJ - Pi - mu_s
 
 

@@ -1,9 +1,11 @@
-"""Observers computed on the fly from the accepted states (no field storage)."""
+"""Observers computed on the fly from the accepted states (no field storage), and the settling rule."""
 import math
 
+import numpy as np
 from numba import njit
 
 from .fv import capped_surface_state
+from .state import Work
 
 
 @njit(cache=True, error_model="numpy")
@@ -79,19 +81,53 @@ def surface_state(a, capped, Js_free, mu_star, fd_star, work, w, alpha, chi, bet
     if capped < 0.5:
         return Js_free, mu_star
     n = work.shape[1]
-    mu_d = capped_surface_state(a, fd_star, work[0, n - 1], work[1, n - 1], work[2, n - 1], work[3, n - 1],
-                                work[4, n - 1], work[5, n - 1], w, alpha, chi, beta, Js_free, tmp)
+    mu_d = capped_surface_state(a, fd_star, work[Work.J, n - 1], work[Work.RC, n - 1], work[Work.LNR, n - 1],
+                                work[Work.M, n - 1], work[Work.G, n - 1], work[Work.K, n - 1], w, alpha, chi, beta,
+                                Js_free, tmp)
     return tmp[0], mu_d
 
 
 @njit(cache=True, error_model="numpy")
-def max_cell_stress(work):
-    """(max_i s_t, index) over cell centres (work[6] = s_t)."""
-    st = work[6]
+def max_index(x):
+    """(max_i x_i, its first index i); (-inf, 0) if empty or all NaN."""
     best = -math.inf
     ib = 0
-    for i in range(st.shape[0]):
-        if st[i] > best:
-            best = st[i]
+    for i in range(x.shape[0]):
+        if x[i] > best:
+            best = x[i]
             ib = i
     return best, ib
+
+
+@njit(cache=True, error_model="numpy")
+def max_cell_stress(work):
+    """(max_i s_t, index) over cell centres (the work row ST)."""
+    return max_index(work[Work.ST])
+
+
+@njit(cache=True, error_model="numpy")
+def settled(v, dvref, a, a0, a_eq, settle):
+    """The settling rule of every Lagrangian run (kernels.solve, kernels.reference): |a - a_eq|
+    and max |J - J_eq| within settle of their initial distances."""
+    if abs(a - a_eq) > settle * abs(a0 - a_eq):
+        return False
+    Jeq = a_eq * a_eq * a_eq
+    J0 = a0 * a0 * a0
+    lim = settle * abs(J0 - Jeq)
+    vlo = 0.0
+    for i in range(v.shape[0]):
+        J = (v[i] - vlo) / dvref[i]
+        if abs(J - Jeq) > lim:
+            return False
+        vlo = v[i]
+    return True
+
+
+@njit(cache=True, error_model="numpy")
+def reset(obs, init):
+    """Every field of the 1-element record array obs set to its initial value (init: a
+    kernels.state Layout's ``init``, in field order); returns the record."""
+    flat = obs.view(np.float64)
+    for i in range(len(init)):
+        flat[i] = init[i]
+    return obs[0]

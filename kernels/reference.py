@@ -8,8 +8,10 @@ grouped finite differences: 3 RHS calls, like kernels/jacobian.py).  Two uses:
 * the error yardstick ("tight reference": rtol ~1e-9 on a fine grid), and
 * the peer a researcher would otherwise write ("tuned peer": the loosest rtol that meets 1e-3).
 
-Observables are those of ``kernels.solve.solve_scene`` / ``sweep.scene.run_scene``, taken from
-the accepted steps and the solver's dense output:
+``integrate`` takes the grid and the scene's numbers (the driver that builds them from a scene
+and the result dict is solver.schemes.solve_reference).  Observables are those of
+``kernels.solve.solve_scene`` / ``sweep.scene.run_scene``, taken from the accepted steps and the
+solver's dense output:
 
 * ``max_s_theta``: max over accepted steps of max(surface s_t, max cell s_t) (as ``_observe``),
   then refined by a bounded scalar maximisation on the dense output over the two steps either
@@ -20,7 +22,7 @@ the accepted steps and the solver's dense output:
   restarted on the event, as kernels.solve does; ``modes=False`` integrates the pointwise
   min(F_free, F_d*) (rhs_mode AUTO, a kink at t_c) and only locates the event.
 * ``t50/t90/t99``: events a(t) = a0 + f (a_eq - a0); ``a_at``: dense output at ``times``.
-* stops when settled by the rule of kernels.solve (``_settled``), after the crossover, the
+* stops when settled by the rule of kernels.solve (``kernels.observe.settled``), after the crossover, the
   fractions and the last requested time.
 
 States with some J <= 1 (rhs status 1) get a NaN derivative: the Newton iteration then fails to
@@ -37,31 +39,26 @@ import scipy.sparse as sp
 from scipy.integrate import BDF
 from scipy.optimize import brentq, minimize_scalar
 
-from . import grid as grid_mod
 from .fv import AUTO, CAPPED, FREE, rhs_mode
-from .laws import a_eq as a_eq_fn
-from .observe import max_cell_stress, surface_state
-from .solve import _settled
-
-STATUS_WORDS = {0: "ok", 1: "domain", 2: "max_steps", 3: "t_max", 4: "step_underflow", 5: "linear_solve",
-                6: "budget"}
-
+from .observe import max_cell_stress, settled, surface_state
+from .state import N_SURF, N_WORK_ROWS, Surf, Work
+from .status import S_BUDGET, S_DOMAIN, S_HMIN, S_LINEAR, S_MAXSTEPS, S_OK, S_TMAX
 
 def tridiagonal_sparsity(n: int):
     """n x n sparse 0/1 matrix of the tridiagonal Jacobian structure of kernels.fv.rhs."""
     return sp.diags([np.ones(n - 1), np.ones(n), np.ones(n - 1)], [-1, 0, 1], format="csc")
 
 
-class _Model:
+class Model:
     """The compiled RHS with its scratch arrays, and the observables of one state."""
 
     def __init__(self, dvref, Rc, w, alpha, chi, beta, mu_star, fd_star):
         self.n = dvref.shape[0]
         self.args = (dvref, Rc, w, alpha, chi, beta, mu_star, fd_star)
         self.p = (w, alpha, chi, beta, mu_star, fd_star)
-        self.work = np.zeros((8, self.n))
-        self.surf = np.zeros(8)
-        self.surf[2] = 2.0
+        self.work = np.zeros((N_WORK_ROWS, self.n))
+        self.surf = np.zeros(N_SURF)
+        self.surf[Surf.JS] = 2.0
         self.tmp = np.zeros(2)
         self.nfev = 0
         self.mode = AUTO
@@ -82,13 +79,13 @@ class _Model:
         if rhs_mode(y, *self.args, self.mode, self.work, self.surf, out) != 0:
             return None
         w, al, ch, be, mu, fd = self.p
-        a = self.surf[3]
-        capped = self.surf[1]
-        F_free = self.surf[0]
-        Js, _ = surface_state(a, capped, self.surf[2], mu, fd, self.work, w, al, ch, be, self.tmp)
+        a = self.surf[Surf.A]
+        capped = self.surf[Surf.CAPPED]
+        F_free = self.surf[Surf.F_FREE]
+        Js, _ = surface_state(a, capped, self.surf[Surf.JS], mu, fd, self.work, w, al, ch, be, self.tmp)
         st_surf = (a * a - 1.0) / Js
         st_cell, ic = max_cell_stress(self.work)
-        return a, capped, F_free, -out[-1] / (a * a), st_surf, st_cell, self.work[1, ic]
+        return a, capped, F_free, -out[-1] / (a * a), st_surf, st_cell, self.work[Work.RC, ic]
 
 
 def _stress(model, y):
@@ -101,30 +98,20 @@ def _stress(model, y):
     return st_surf, a, True
 
 
-def solve_reference(scene, cells: int = 400, rtol: float = 1e-9, atol: float | None = None,
-                    grid: str | None = None, settle: float = 1e-5, t_max: float = 1e6,
-                    first_step: float = 1e-14, max_steps: int = 2_000_000, max_wall: float = math.inf,
-                    modes: bool = True, max_restarts: int = 20, r_skin: float | None = None) -> dict:
-    """Integrate one scene with SciPy BDF; returns run_scene's keys (method = "scipy-bdf").
+def integrate(dvref, Rc, y0, w, al, ch, be, mu, fd, a0, aeq, times, rtol: float, atol: float,
+              settle: float = 1e-5, t_max: float = 1e6, first_step: float = 1e-14, max_steps: int = 2_000_000,
+              max_wall: float = math.inf, modes: bool = True, max_restarts: int = 20) -> dict:
+    """Integrate one scene with SciPy BDF from the state y0 on the grid (dvref, Rc).
 
-    ``scene`` is any object with the attributes of sweep.scene.Scene (mu0, mu, fd_star, beta,
-    omega_ratio, alpha, chi, times, grid).  ``atol`` defaults to rtol * 1e-3 (state v = r^3/3 is
-    O(0.01..70)).  ``max_wall`` (s) aborts with status "budget".  ``r_skin``: the skin grid of
-    kernels.grid.skin_faces instead of ``grid``.
+    Material (w, al, ch, be), ambient mu, limit fd, initial and equilibrium radii a0, aeq;
+    ``times``: the a(t) report times (any order).  ``max_wall`` (s) aborts with status S_BUDGET.
+    Returns the observables as plain numbers (NaN where a time never came; ``a_at`` in the order
+    of ``times``) with the status code; solver.schemes.solve_reference builds the result dict.
     """
-    w, al, ch, be = scene.omega_ratio, scene.alpha, scene.chi, scene.beta
-    mu, fd = scene.mu, scene.fd_star
-    kind = grid or scene.grid
-    a0 = a_eq_fn(scene.mu0, w, al, ch)
-    aeq = a_eq_fn(mu, w, al, ch)
-    R_f = grid_mod.reference_faces(cells, kind) if r_skin is None else grid_mod.skin_faces(cells, r_skin)
-    dvref, Rc = grid_mod.geometry(R_f)
-    y0 = grid_mod.uniform_state(R_f, a0 ** 3)
-    n = cells
-    model = _Model(dvref, Rc, w, al, ch, be, mu, fd)
-    atol = rtol * 1e-3 if atol is None else atol
+    n = dvref.shape[0]
+    model = Model(dvref, Rc, w, al, ch, be, mu, fd)
     sparsity = tridiagonal_sparsity(n)
-    times = np.asarray(scene.times, dtype=float)
+    times = np.asarray(times, dtype=float)
     order = np.argsort(times, kind="stable")
     ts = times[order]
     a_at = np.full(ts.shape, np.nan)
@@ -151,7 +138,7 @@ def solve_reference(scene, cells: int = 400, rtol: float = 1e-9, atol: float | N
     t_cross = math.nan
     events = 0
     restarts = 0
-    min_J = float(model.work[0].min())
+    min_J = float(model.work[Work.J].min())
 
     def make_solver(t0, y, h):
         return BDF(model.f, t0, y, t_max, rtol=rtol, atol=atol, jac_sparsity=sparsity, first_step=h)
@@ -160,15 +147,15 @@ def solve_reference(scene, cells: int = 400, rtol: float = 1e-9, atol: float | N
     step_t = [0.0]
     step_sol = [None]  # dense output of the step ending at step_t[k]
     steps = 0
-    status = 0
+    status = S_OK
     t = 0.0
     y = y0.copy()
     while True:
         if steps >= max_steps:
-            status = 2
+            status = S_MAXSTEPS
             break
         if time.perf_counter() - wall0 > max_wall:
-            status = 6
+            status = S_BUDGET
             break
         try:
             msg = solver.step()
@@ -176,24 +163,24 @@ def solve_reference(scene, cells: int = 400, rtol: float = 1e-9, atol: float | N
             # a trial state left the domain (NaN derivative) and poisoned the Jacobian: restart BDF from
             # the last accepted state with a 10x smaller first step, at most max_restarts times
             if restarts >= max_restarts:
-                status = 5
+                status = S_LINEAR
                 break
             restarts += 1
             h_last = solver.step_size if solver.step_size and math.isfinite(solver.step_size) else first_step
             solver = make_solver(t, y, max(0.1 * h_last, 1e-14 * max(t, 1e-300), 1e-300))
             continue
         if solver.status == "failed":
-            status = 4 if "step size" in (msg or "") else 1
+            status = S_HMIN if "step size" in (msg or "") else S_DOMAIN
             break
         t_new = solver.t
         y_new = solver.y.copy()
         sol = solver.dense_output()
         s = model.state(y_new)
         if s is None:  # cannot happen for a converged step unless at the very edge
-            status = 1
+            status = S_DOMAIN
             break
         a_new, capped_new, F_free_new, fd_new, st_surf, st_cell, r_cell = s
-        min_J = min(min_J, float(model.work[0].min()))
+        min_J = min(min_J, float(model.work[Work.J].min()))
         restart = False
         mode_step = model.mode  # the RHS this step integrated
         switch = math.isfinite(fd) and ((capped > 0.5 and F_free_new <= fd) if modes else
@@ -216,7 +203,7 @@ def solve_reference(scene, cells: int = 400, rtol: float = 1e-9, atol: float | N
                 restart = True
                 s = model.state(y_new)
                 if s is None:
-                    status = 1
+                    status = S_DOMAIN
                     break
                 a_new, capped_new, F_free_new, fd_new, st_surf, st_cell, r_cell = s
         steps += 1
@@ -245,10 +232,10 @@ def solve_reference(scene, cells: int = 400, rtol: float = 1e-9, atol: float | N
             ever_capped = True
         if restart and t < t_max:
             solver = make_solver(t, y, max(solver.step_size or first_step, 1e-14 * max(t, 1e-300)))
-        if capped < 0.5 and t >= t_need and nfr == 3 and _settled(y, dvref, a, a0, aeq, settle):
+        if capped < 0.5 and t >= t_need and nfr == 3 and settled(y, dvref, a, a0, aeq, settle):
             break
         if t >= t_max:
-            status = 3
+            status = S_TMAX
             break
 
     # refine the maximum on the dense output of the steps either side of the best step end
@@ -269,41 +256,11 @@ def solve_reference(scene, cells: int = 400, rtol: float = 1e-9, atol: float | N
 
     a_at_out = np.empty_like(a_at)
     a_at_out[order] = a_at
-    nan2none = lambda x: None if not np.isfinite(x) else float(x)  # noqa: E731
     return {
-        "a0": float(a0),
-        "a_eq": float(aeq),
-        "a_final": float(a),
-        "t_final": float(t),
-        "max_s_theta": float(m0),
-        "t_max_s_theta": float(tb),
-        "r_max_s_theta": float(rb),
-        "max_at_surface": bool(at_surf),
-        "t_crossover": nan2none(t_cross),
-        "t50": nan2none(t_frac[0]),
-        "t90": nan2none(t_frac[1]),
-        "t99": nan2none(t_frac[2]),
-        "a_at": [nan2none(x) for x in a_at_out],
-        "fd_initial": float(fd0),
-        "fd_max": float(fd_max),
-        "steps": int(steps),
-        "rejected": 0,  # not exposed by scipy's BDF
-        "rhs_evals": int(model.nfev),
-        "wall_s": wall,
-        "method": "scipy-bdf",
-        "cells": int(cells),
-        "grid": kind,
-        "status": STATUS_WORDS.get(status, "error"),
-        "status_code": int(status),
-        "message": {0: "settled at equilibrium", 1: "a state left the model's domain",
-                    2: "step budget exhausted", 3: "did not settle before t_max",
-                    4: "step size underflow", 5: "SciPy's sparse LU failed (singular iteration matrix)",
-                    6: "wall-time budget exhausted"}.get(status, ""),
-        "rtol": float(rtol),
-        "atol": float(atol),
-        "events": int(events),
-        "lu_restarts": int(restarts),
-        "min_J": float(min_J),
-        "ever_capped": bool(ever_capped),
-        "jac_evals": int(getattr(solver, "njev", 0)),
+        "a_final": float(a), "t_final": float(t), "max_s_theta": float(m0), "t_max_s_theta": float(tb),
+        "r_max_s_theta": float(rb), "max_at_surface": bool(at_surf), "t_crossover": t_cross,
+        "t50": t_frac[0], "t90": t_frac[1], "t99": t_frac[2], "a_at": a_at_out, "fd_initial": float(fd0),
+        "fd_max": float(fd_max), "steps": int(steps), "rhs_evals": int(model.nfev), "wall_s": wall,
+        "status_code": int(status), "events": int(events), "lu_restarts": int(restarts), "min_J": float(min_J),
+        "ever_capped": bool(ever_capped), "jac_evals": int(getattr(solver, "njev", 0)),
     }

@@ -25,7 +25,9 @@ driver reuses it as F_0 of the next step: s + 1 RHS calls per attempted step, s 
 net of that reuse.  The estimate is O(h^3) per step: control h with exponent 1/3.
 
 One recursion kernel (``_rkc2_core``) serves the model RHS (``kernels.fv.rhs_mode``, problem 0) and a
-linear tridiagonal test operator F(y) = A y (problem 1, ``rkc2_step_tridiag``) for the tests.
+linear tridiagonal test operator F(y) = A y (problem 1, ``rkc2_step_tridiag``) for the tests.  Its
+pieces (``rkc2_start``, ``rkc2_stage``, ``rkc2_first``, ``rkc2_combine``, ``rkc2_error``) are public:
+the paper's scheme (kernels/eulerian/steps.py) runs the same recursion over its own RHS.
 """
 import math
 
@@ -42,7 +44,7 @@ P_TRIDIAG = 1
 
 
 @njit(cache=True)
-def _cheb(s, w0):
+def chebyshev(s, w0):
     """T_s(w0), T_s'(w0), T_s''(w0) by the three-term recurrences."""
     t0, t1 = 1.0, w0
     d0, d1 = 0.0, 1.0
@@ -59,11 +61,72 @@ def _cheb(s, w0):
     return t1, d1, e1
 
 
+# ---- the recursion's pieces, shared by every RKC2 step (this module's, over kernels.fv, and the
+# paper's scheme's, kernels/eulerian/steps.py, over its own RHS): a step is
+#     w0, w1, mt1, cs = rkc2_start(s)
+#     rkc2_first(y, f0, mt1, h, Y_0, Y_1)
+#     for j in 2..s:  F(Y_{j-1});  mu, nu, mt, gt, cs = rkc2_stage(j, w0, w1, cs);
+#                     rkc2_combine(mu, nu, mt, gt, h, y, Y_{j-1}, Y_{j-2}, F(Y_{j-1}), f0, Y_j)
+#     F(Y_s);  rkc2_error(y, Y_s, f0, F(Y_s), h, errv)
+
+@njit(cache=True)
+def rkc2_start(s):
+    """(w0, w1, mt_1, cs) of an s-stage step (s >= 2): cs = (T_0, T_1, T_0', T_1', T_0'', T_1'',
+    b_0, b_1, a_1) at w0, the recursion's state before stage 2 (b_0 = b_1 = b_2)."""
+    w0 = 1.0 + EPS_DAMP / (s * s)
+    _, ds, es = chebyshev(s, w0)
+    w1 = ds / es
+    d2 = 4.0 * w0
+    b2 = 4.0 / (d2 * d2)          # T_2''/T_2'^2
+    return w0, w1, b2 * w1, (1.0, w0, 0.0, 1.0, 0.0, 0.0, b2, b2, 1.0 - b2 * w0)
+
+
+@njit(cache=True)
+def rkc2_stage(j, w0, w1, cs):
+    """(mu_j, nu_j, mt_j, gt_j) of stage j >= 2 (module docstring) and the state shifted to j."""
+    t_jm2, t_jm1, d_jm2, d_jm1, e_jm2, e_jm1, b_jm2, b_jm1, a_jm1 = cs
+    if j == 2:
+        t_j, d_j, e_j = 2.0 * w0 * w0 - 1.0, 4.0 * w0, 4.0
+    else:
+        t_j = 2.0 * w0 * t_jm1 - t_jm2
+        d_j = 2.0 * t_jm1 + 2.0 * w0 * d_jm1 - d_jm2
+        e_j = 4.0 * d_jm1 + 2.0 * w0 * e_jm1 - e_jm2
+    b_j = e_j / (d_j * d_j)
+    mu = 2.0 * w0 * b_j / b_jm1
+    nu = -b_j / b_jm2
+    mt = 2.0 * w1 * b_j / b_jm1
+    gt = -a_jm1 * mt
+    return mu, nu, mt, gt, (t_jm1, t_j, d_jm1, d_j, e_jm1, e_j, b_jm1, b_j, 1.0 - b_j * t_j)
+
+
+@njit(cache=True)
+def rkc2_first(y, f0, mt1, h, y0, y1):
+    """Y_0 = y into y0 and Y_1 = y + mt_1 h F_0 into y1."""
+    for i in range(y.shape[0]):
+        y0[i] = y[i]
+        y1[i] = y[i] + mt1 * h * f0[i]
+
+
+@njit(cache=True)
+def rkc2_combine(mu, nu, mt, gt, h, y, yjm1, yjm2, fy, f0, out):
+    """Y_j = (1 - mu - nu) y + mu Y_{j-1} + nu Y_{j-2} + mt h F(Y_{j-1}) + gt h F_0 into out."""
+    c0 = 1.0 - mu - nu
+    for i in range(y.shape[0]):
+        out[i] = c0 * y[i] + mu * yjm1[i] + nu * yjm2[i] + h * (mt * fy[i] + gt * f0[i])
+
+
+@njit(cache=True)
+def rkc2_error(y, ynew, f0, fnew, h, errv):
+    """The SSV98 estimate 0.8 (y_n - y_{n+1}) + 0.4 h (F_n + F_{n+1}) into errv."""
+    for i in range(y.shape[0]):
+        errv[i] = 0.8 * (y[i] - ynew[i]) + 0.4 * h * (f0[i] + fnew[i])
+
+
 @njit(cache=True)
 def rkc2_beta(s):
     """Real stability boundary beta(s) = (1 + w0) T_s''(w0)/T_s'(w0) of RKC2 with eps = 2/13."""
     w0 = 1.0 + EPS_DAMP / (s * s)
-    _, d, e = _cheb(s, w0)
+    _, d, e = chebyshev(s, w0)
     return (1.0 + w0) * e / d
 
 
@@ -107,57 +170,24 @@ def _rkc2_core(problem, v, f0, h, s, lo, di, up, dvref, Rc, w, alpha, chi, beta,
     n = v.shape[0]
     if s < 2:
         s = 2
-    w0 = 1.0 + EPS_DAMP / (s * s)
-    _, ds, es = _cheb(s, w0)
-    w1 = ds / es
-    # Chebyshev values at j = 0, 1, 2 and b_j (b_0 = b_1 = b_2)
-    t_jm2, t_jm1 = 1.0, w0            # T_0, T_1
-    d_jm2, d_jm1 = 0.0, 1.0
-    e_jm2, e_jm1 = 0.0, 0.0
-    t2 = 2.0 * w0 * w0 - 1.0
-    d2 = 4.0 * w0
-    e2 = 4.0
-    b2 = e2 / (d2 * d2)
-    b_jm2 = b2                        # b_0
-    b_jm1 = b2                        # b_1
-    a_jm1 = 1.0 - b_jm1 * t_jm1       # a_1
+    w0, w1, mt1, cs = rkc2_start(s)
     # stage 1: yjm1 = Y_1, yjm2 = Y_0
-    mt1 = b_jm1 * w1
-    for i in range(n):
-        yjm2[i] = v[i]
-        yjm1[i] = v[i] + mt1 * h * f0[i]
+    rkc2_first(v, f0, mt1, h, yjm2, yjm1)
     # rotate three buffers (yjm2, yjm1, ycur) without copying; ycur starts as vnew
     ycur = vnew
     which = 1  # buffer holding yjm1: 0 = the caller's yjm2, 1 = yjm1, 2 = vnew
     for j in range(2, s + 1):
-        if j == 2:
-            t_j, d_j, e_j = t2, d2, e2
-        else:
-            t_j = 2.0 * w0 * t_jm1 - t_jm2
-            d_j = 2.0 * t_jm1 + 2.0 * w0 * d_jm1 - d_jm2
-            e_j = 4.0 * d_jm1 + 2.0 * w0 * e_jm1 - e_jm2
-        b_j = e_j / (d_j * d_j)
-        mu = 2.0 * w0 * b_j / b_jm1
-        nu = -b_j / b_jm2
-        mt = 2.0 * w1 * b_j / b_jm1
-        gt = -a_jm1 * mt
         st = _f(problem, yjm1, lo, di, up, dvref, Rc, w, alpha, chi, beta, mu_star, fd_star, mode, work, surf, fy)
         if st != 0:
             return 1
-        c0 = 1.0 - mu - nu
-        for i in range(n):
-            ycur[i] = c0 * v[i] + mu * yjm1[i] + nu * yjm2[i] + h * (mt * fy[i] + gt * f0[i])
+        mu, nu, mt, gt, cs = rkc2_stage(j, w0, w1, cs)
+        rkc2_combine(mu, nu, mt, gt, h, v, yjm1, yjm2, fy, f0, ycur)
         # shift j -> j + 1
         tmp = yjm2
         yjm2 = yjm1
         yjm1 = ycur
         ycur = tmp
         which = (which + 1) % 3
-        t_jm2, t_jm1 = t_jm1, t_j
-        d_jm2, d_jm1 = d_jm1, d_j
-        e_jm2, e_jm1 = e_jm1, e_j
-        b_jm2, b_jm1 = b_jm1, b_j
-        a_jm1 = 1.0 - b_j * t_j
     # Y_s is in yjm1 (which is vnew, yjm1 or yjm2 depending on the parity of s)
     if which != 2:
         for i in range(n):
@@ -165,8 +195,7 @@ def _rkc2_core(problem, v, f0, h, s, lo, di, up, dvref, Rc, w, alpha, chi, beta,
     st = _f(problem, vnew, lo, di, up, dvref, Rc, w, alpha, chi, beta, mu_star, fd_star, mode, work, surf, fnew)
     if st != 0:
         return 1
-    for i in range(n):
-        errv[i] = 0.8 * (v[i] - vnew[i]) + 0.4 * h * (f0[i] + fnew[i])
+    rkc2_error(v, vnew, f0, fnew, h, errv)
     return 0
 
 

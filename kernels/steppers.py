@@ -3,19 +3,29 @@
 * ``ros2_step``: the second-order L-stable Rosenbrock method ROS2 (Verwer, Spee, Blom &
   Hundsdorfer, SIAM J. Sci. Comput. 20, 1999), gamma = 1 + 1/sqrt(2), with a first-order
   embedded solution for the error estimate.  Order 2 holds for any approximation of the
-  Jacobian (W-method property), so the finite-difference tridiagonal Jacobian is enough.
+  Jacobian (W-method property).
 * ``ros34pw2_step``: ROS34PW2 (Rang & Angermann, BIT 45, 2005): four stages, order 3 with an
   embedded order-2 solution, stiffly accurate, L-stable, and a W-method (order 3 with any
-  Jacobian approximation: checked in tests/kernels/test_steppers.py).  Form (Hairer-Wanner):
+  Jacobian approximation, by the method's construction).  Form (Hairer-Wanner):
   (I - g h A) k_i = h f(y + sum_j a_ij k_j) + h A sum_j g_ij k_j;  y+ = y + sum_i b_i k_i.
 * ``heun_step``: explicit Heun (RK2) with embedded Euler: the baseline, run at its stability
   limit h <= 2/rho (rho: Gershgorin bound of the tridiagonal Jacobian).
+
+kernels.solve passes the exact tridiagonal Jacobian (kernels.jacobian.analytic_jacobian, fresh
+every step), so the W-method property is not relied on; it is what would allow a frozen or
+approximate one (reusing it was measured and rejected: kernels/solve.py).  The time order of
+both Rosenbrock methods is checked through the solver: tests/kernels/test_solver.py
+``test_time_step_refinement_converges_and_error_follows_the_tolerance``.
+
+Returns: 0, S_DOMAIN (a stage left the model's domain) or S_LINEAR (singular matrix), the codes
+of kernels/status.py.
 """
 import math
 
 from numba import njit
 
 from .fv import rhs_mode
+from .status import S_DOMAIN, S_LINEAR
 from .tridiag import factor_shifted, thomas_solve, tridiag_matvec
 
 GAMMA_ROS2 = 1.0 + 1.0 / math.sqrt(2.0)
@@ -26,16 +36,16 @@ def ros2_step(v, f0, h, lo, di, up, dvref, Rc, w, alpha, chi, beta, mu_star, fd_
               mlo, mdi, mup, c, d, k1, k2, y2, vnew, errv):
     """ROS2: (I - g h A) k1 = f(y); (I - g h A) k2 = f(y + h k1) - 2 k1; y+ = y + h(3 k1 + k2)/2.
 
-    errv = y+ - (y + h k1).  Returns 0, 1 (stage outside the domain) or 5 (singular matrix).
+    errv = y+ - (y + h k1).  Returns 0, S_DOMAIN (a stage outside the domain) or S_LINEAR (singular matrix).
     """
     n = v.shape[0]
     if factor_shifted(lo, di, up, GAMMA_ROS2 * h, mlo, mdi, mup, c, d) != 0:
-        return 5
+        return S_LINEAR
     thomas_solve(mlo, c, d, f0, k1)
     for i in range(n):
         y2[i] = v[i] + h * k1[i]
     if rhs_mode(y2, dvref, Rc, w, alpha, chi, beta, mu_star, fd_star, mode, work, surf, k2) != 0:
-        return 1
+        return S_DOMAIN
     for i in range(n):
         k2[i] -= 2.0 * k1[i]
     thomas_solve(mlo, c, d, k2, k2)
@@ -47,12 +57,12 @@ def ros2_step(v, f0, h, lo, di, up, dvref, Rc, w, alpha, chi, beta, mu_star, fd_
 
 @njit(cache=True, error_model="numpy")
 def heun_step(v, f0, h, dvref, Rc, w, alpha, chi, beta, mu_star, fd_star, mode, work, surf, y2, f2, vnew, errv):
-    """Heun: y+ = y + h (f(y) + f(y + h f(y)))/2; errv = y+ - (y + h f(y)).  Returns 0 or 1."""
+    """Heun: y+ = y + h (f(y) + f(y + h f(y)))/2; errv = y+ - (y + h f(y)).  Returns 0 or S_DOMAIN."""
     n = v.shape[0]
     for i in range(n):
         y2[i] = v[i] + h * f0[i]
     if rhs_mode(y2, dvref, Rc, w, alpha, chi, beta, mu_star, fd_star, mode, work, surf, f2) != 0:
-        return 1
+        return S_DOMAIN
     for i in range(n):
         vnew[i] = v[i] + 0.5 * h * (f0[i] + f2[i])
         errv[i] = 0.5 * h * (f2[i] - f0[i])
@@ -120,11 +130,11 @@ R34_BH4 = 2.1793326075422950e-1
 @njit(cache=True, error_model="numpy")
 def ros34pw2_step(v, f0, h, lo, di, up, dvref, Rc, w, alpha, chi, beta, mu_star, fd_star, mode, work, surf,
                   mlo, mdi, mup, c, d, k1, k2, k3, k4, y2, tmp, vnew, errv):
-    """One ROS34PW2 step; errv = y+ - y^ (order-2 embedded).  Returns 0, 1 (stage outside the
-    domain) or 5 (singular matrix).  Scratch: k1..k4, y2, tmp (N each)."""
+    """One ROS34PW2 step; errv = y+ - y^ (order-2 embedded).  Returns 0, S_DOMAIN (a stage outside
+    the domain) or S_LINEAR (singular matrix).  Scratch: k1..k4, y2, tmp (N each)."""
     n = v.shape[0]
     if factor_shifted(lo, di, up, R34_G * h, mlo, mdi, mup, c, d) != 0:
-        return 5
+        return S_LINEAR
     # stage 1
     for i in range(n):
         k1[i] = h * f0[i]
@@ -133,7 +143,7 @@ def ros34pw2_step(v, f0, h, lo, di, up, dvref, Rc, w, alpha, chi, beta, mu_star,
     for i in range(n):
         y2[i] = v[i] + R34_A21 * k1[i]
     if rhs_mode(y2, dvref, Rc, w, alpha, chi, beta, mu_star, fd_star, mode, work, surf, k2) != 0:
-        return 1
+        return S_DOMAIN
     for i in range(n):
         y2[i] = R34_G21 * k1[i]
     tridiag_matvec(lo, di, up, y2, tmp)
@@ -144,7 +154,7 @@ def ros34pw2_step(v, f0, h, lo, di, up, dvref, Rc, w, alpha, chi, beta, mu_star,
     for i in range(n):
         y2[i] = v[i] + R34_A31 * k1[i] + R34_A32 * k2[i]
     if rhs_mode(y2, dvref, Rc, w, alpha, chi, beta, mu_star, fd_star, mode, work, surf, k3) != 0:
-        return 1
+        return S_DOMAIN
     for i in range(n):
         y2[i] = R34_G31 * k1[i] + R34_G32 * k2[i]
     tridiag_matvec(lo, di, up, y2, tmp)
@@ -155,7 +165,7 @@ def ros34pw2_step(v, f0, h, lo, di, up, dvref, Rc, w, alpha, chi, beta, mu_star,
     for i in range(n):
         y2[i] = v[i] + k3[i]
     if rhs_mode(y2, dvref, Rc, w, alpha, chi, beta, mu_star, fd_star, mode, work, surf, k4) != 0:
-        return 1
+        return S_DOMAIN
     for i in range(n):
         y2[i] = R34_G41 * k1[i] + R34_G42 * k2[i] + R34_G43 * k3[i]
     tridiag_matvec(lo, di, up, y2, tmp)

@@ -275,9 +275,9 @@ def cold_solver(scene, trace_rows: int = 0):
         if _quasi_static_path(scene, trace_rows):
             return None   # the closed form compiles in about a second
         if scene.grid == "paper":
-            from kernels import paper_grid
+            from kernels.eulerian import loop
 
-            return None if _compiled(paper_grid.solve_loop) else "the paper-grid scheme, ~10 s"
+            return None if _compiled(loop.solve_loop) else "the paper-grid scheme, ~10 s"
         from kernels import solve
 
         _, code, _ = _scene.resolve(scene)

@@ -17,6 +17,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from kernels import status as _status
+
 
 @dataclass(frozen=True)
 class Var:
@@ -109,11 +111,16 @@ OBSERVABLES: dict[str, Var] = {
                   dtype="i8"),
     "min_J": Var("1", "smallest cell Jacobian J over every accepted state", "eq:J_to_phi",
                  comment="> 1 by construction"),
+    "phi_s_crossover": Var("1", "surface porosity phi_f at the crossover time t_c", "app:drying_constrained; eq:J_to_phi",
+                           comment="1 - 1/J_s of the surface state at the first release of the evaporation limit, "
+                                   "on the finest grid (not extrapolated); the paper finds t_c where the surface "
+                                   "porosity reaches its equilibrium value; NaN: never evaporation-limited"),
 }
 
 # Bookkeeping, always written.  run_scene key -> dataset name where they differ.
 BOOKKEEPING: dict[str, Var] = {
-    "status": Var("1", "scene status code", dtype="i8", comment="0 = ok; see flag_values/flag_meanings"),
+    "status": Var("1", "scene status code", dtype="i8", comment="0 = ok; see flag_values/flag_meanings",
+                  flags=tuple((code, word) for code, word, _ in _status.ROWS)),   # the one table, kernels/status.py
     "message": Var("", "status message of the scene", dtype="str",
                    comment="how the run ended, for every scene (ok ones too)"),
     "warnings": Var("", "accuracy warnings of the scene", dtype="str",
@@ -145,9 +152,10 @@ COORDS: dict[str, Var] = {
                        flags=((0, "evaporation_limited"), (1, "free_drying"))),
 }
 
-# Status codes the sweep layer itself assigns (run_scene's own codes are >= 0).
-STATUS_EXCEPTION = -1
-STATUS_WORDS = {0: "ok", STATUS_EXCEPTION: "exception"}
+# Status codes: one table for every solver and the sweep layer (kernels/status.py); the sweep layer
+# itself assigns only STATUS_EXCEPTION (a scene that raised).
+STATUS_EXCEPTION = _status.S_EXCEPTION
+STATUS_WORDS = dict(_status.WORDS)
 
 # Fields that differ between two otherwise identical runs (tests and comparisons drop them).
 VOLATILE_VARS = ("wall_s",)

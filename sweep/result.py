@@ -136,14 +136,6 @@ def build_dataset(study, records: dict, info: dict) -> xr.Dataset:
         v = meta.BOOKKEEPING[name]
         fill = FLOAT_FILL if v.dtype == "f8" else INT_FILL
         data[name] = (dims, _col(study, records, key, v.dtype, fill), meta.attrs_of(name))
-    words = dict(meta.STATUS_WORDS)
-    for i in range(n):
-        c, w = records[i].get("status_code"), records[i].get("status")
-        if c is not None and w:
-            words.setdefault(int(c), str(w).replace(" ", "_"))
-    st = data["status"][2]
-    st["flag_values"] = np.array(sorted(words), dtype="i8")
-    st["flag_meanings"] = " ".join(words[k] for k in sorted(words))
     ds = xr.Dataset(data, coords=coords)
 
     if study.scales is not None:

@@ -215,7 +215,7 @@ JOINT_RULES = (
 )
 
 METHODS = PARAMS["method"].values
-GRIDS = PARAMS["grid"].values  # paper: the paper's Eulerian scheme (kernels/paper_grid.py)
+GRIDS = PARAMS["grid"].values  # paper: the paper's Eulerian scheme (kernels/eulerian, solver.schemes.solve_paper)
 # the numeric ranges as (lo, hi) pairs, for callers that want the numbers
 MU_RANGE = (PARAMS["mu"].lo, PARAMS["mu"].hi)
 BETA_RANGE = (PARAMS["beta"].lo, PARAMS["beta"].hi)
@@ -312,18 +312,6 @@ class Scene:
         return Scene(**kw)
 
 
-STATUS_WORDS = {0: "ok", 1: "domain", 2: "max_steps", 3: "t_max", 4: "step_underflow", 5: "linear_solve",
-                6: "method"}
-STATUS_MESSAGES = {
-    0: "settled at equilibrium",
-    1: "a state left the model's domain (J <= 1) and no smaller step helped",
-    2: "step budget exhausted before the scene settled",
-    3: "did not settle before t_max",
-    4: "step size underflow",
-    5: "singular linear system in the implicit step",
-    6: "the solver was compiled for ROS34PW2 only (steppers=None) and asked for another method",
-}
-
 # Resolution policy (measured: docs/numerics.md "Grid convergence").  With cells=None a scene is
 # solved on a ladder of grids N0, 2 N0, 4 N0, ... and the observables that converge smoothly are
 # Richardson-extrapolated (order 2, the measured asymptotic order) from the two finest grids
@@ -384,7 +372,7 @@ def solve_on_grid(scene: Scene, cells: int, tol: float, trace_rows: int = 0, pea
     (``a_stop``, ``t_stop``: where the run ended, either way).  ``times`` overrides scene.times
     (the a(t) report times).  ``r_skin``: the skin grid (kernels.grid.skin_faces) instead of
     scene.grid."""
-    from kernels import grid, solve
+    from kernels import grid, solve, state, status
     from kernels.laws import a_eq as a_eq_fn
 
     method, code, _ = resolve(scene)
@@ -399,60 +387,37 @@ def solve_on_grid(scene: Scene, cells: int, tol: float, trace_rows: int = 0, pea
     order = np.argsort(times, kind="stable")
     times = times[order]
     a_at = np.full(times.shape, np.nan)
-    trace = np.zeros((trace_rows, solve.NTRACE_COLS))
-    obs = np.zeros(solve.NOBS)
-    work = np.zeros((8, cells))
-    vec = np.zeros((solve.NVEC, cells))
-    surf = np.zeros(8)
-    tmp = np.zeros(2)
+    trace = np.zeros((trace_rows, state.NTRACE_COLS))
+    obs = state.OBS.new()
+    work, vec, surf, tmp = state.scratch(cells)
     h0 = 1e-14
     t0 = time.perf_counter()
-    status = solve.solve_scene(code, v, dvref, Rc, w, al, ch, scene.beta, scene.mu, scene.fd_star, a0, aeq,
-                               tol, h0, T_MAX, MAX_STEPS, SETTLE, times, a_at, trace, obs, work, vec, surf, tmp,
-                               peak_drop, None if code == solve.M_ROS34 else 1)  # None: the default stepper only
+    st = solve.solve_scene(code, v, dvref, Rc, w, al, ch, scene.beta, scene.mu, scene.fd_star, a0, aeq,
+                           tol, h0, T_MAX, MAX_STEPS, SETTLE, times, a_at, trace, obs, work, vec, surf, tmp,
+                           peak_drop, None if code == solve.M_ROS34 else 1)  # None: the default stepper only
     wall = time.perf_counter() - t0
     a_at_out = np.empty_like(a_at)
     a_at_out[order] = a_at
-    nan2none = lambda x: None if not np.isfinite(x) else float(x)  # noqa: E731
-    a_at_list = [nan2none(x) for x in a_at_out]
-    own = _a_at_own_err(times_in, a_at_list, a0, aeq, obs[solve.O_A_FINAL], obs[solve.O_T_FINAL], tol)
+    a_at_list = [state.nan2none(x) for x in a_at_out]
+    rb = state.OBS.readback(obs, trace if trace_rows else None)
+    own = _a_at_own_err(times_in, a_at_list, a0, aeq, rb["a_final"], rb["t_final"], tol)
     out = {
         "a0": float(a0),
         "a_eq": float(aeq),
-        "a_final": float(obs[solve.O_A_FINAL]),
-        "t_final": float(obs[solve.O_T_FINAL]),
-        "max_s_theta": float(obs[solve.O_MAX_ST]),
-        "t_max_s_theta": float(obs[solve.O_T_MAX]),
-        "r_max_s_theta": float(obs[solve.O_R_MAX]),
-        "max_at_surface": bool(obs[solve.O_MAX_AT_SURFACE] > 0.5),
-        "t_crossover": nan2none(obs[solve.O_T_CROSS]),
-        "t50": nan2none(obs[solve.O_T50]),
-        "t90": nan2none(obs[solve.O_T90]),
-        "t99": nan2none(obs[solve.O_T99]),
+        **rb,
         "a_at": a_at_list,
         # one grid: no estimate of its grid error, so a bound only where a_at = a_eq (after t_final)
-        "a_at_err": [e if (t <= 0.0 or t > obs[solve.O_T_FINAL]) else None for t, e in zip(times_in, own)],
-        "fd_initial": float(obs[solve.O_FD0]),
-        "min_J": float(obs[solve.O_MIN_J]),
-        "events": int(obs[solve.O_EVENTS]),
-        "t_crossover_last": nan2none(obs[solve.O_T_CROSS_LAST]),
-        "recaps": int(obs[solve.O_RECAPS]),
-        "zooms": int(obs[solve.O_ZOOMS]),
-        "fd_max": float(obs[solve.O_FD_MAX]),
-        "steps": int(obs[solve.O_STEPS]),
-        "rejected": int(obs[solve.O_REJECT]),
-        "rhs_evals": int(obs[solve.O_RHS]),
+        "a_at_err": [e if (t <= 0.0 or t > rb["t_final"]) else None for t, e in zip(times_in, own)],
         "wall_s": wall,
         "method": method,
         "cells": cells,
         "grid": scene.grid if r_skin is None else "skin",
         "r_skin": None if r_skin is None else float(r_skin),
-        "a_stop": float(obs[solve.O_A_FINAL]),
-        "t_stop": float(obs[solve.O_T_FINAL]),
-        "status": STATUS_WORDS.get(int(status), "error"),
-        "status_code": int(status),
-        "message": STATUS_MESSAGES.get(int(status), f"status {status}"),
-        "stopped": "peak" if obs[solve.O_STOP] > 0.5 else "settled",
+        "a_stop": rb["a_final"],
+        "t_stop": rb["t_final"],
+        "status": status.word(st),
+        "status_code": int(st),
+        "message": status.message(st),
     }
     if out["stopped"] == "peak":
         out["message"] = "stopped once the stress peak and t_crossover were final"
@@ -460,8 +425,6 @@ def solve_on_grid(scene: Scene, cells: int, tol: float, trace_rows: int = 0, pea
             out[k] = None
         out["a_at"] = [None] * len(out["a_at"])
         out["a_at_err"] = [None] * len(out["a_at"])
-    if trace_rows:
-        out["trace"] = trace[: int(obs[solve.O_NTRACE])].copy()
     return out
 
 
@@ -635,6 +598,11 @@ def run_quasi_static(scene: Scene) -> dict:
         # measured: the quasi-static t_c is ~100x closer to the full model than its max stress
         "t_crossover_err": float(dt_c),
         "extrapolated": False, "resolved": 1, "levels": [], "warnings": [],   # meets rtol: tolerance_warnings
+        # the other keys of a solver run (tests/kernels/test_state.py): the uniform sphere has its
+        # maximum everywhere and reaches equilibrium, its surface too, at t_eq
+        "phi_s_crossover": float(1.0 - 1.0 / aeq ** 3), "ever_capped": True, "max_s_theta_surface": float(o[0]),
+        "max_s_theta_cells": float(o[0]), "jac_evals": 0, "rejected_domain": 0, "stopped": "settled",
+        "a_stop": float(aeq), "t_stop": float(t_eq), "r_skin": None, "t50_err": None, "t90_err": None, "t99_err": None,
     }
 
 
@@ -652,9 +620,9 @@ def run_scene(scene: Scene, trace_rows: int = 0) -> dict:
     if scene.grid == "paper":
         # the paper's uniformly stretched Eulerian grid, for comparison with its figures: one grid,
         # no extrapolation (its values depend on the grid; docs/numerics.md)
-        from kernels.paper_grid import solve_paper_grid
+        from solver.schemes import solve_paper
 
-        out = solve_paper_grid(scene, scene.cells or PAPER_GRID_CELLS, rtol=scene.rtol)
+        out = solve_paper(scene, scene.cells or PAPER_GRID_CELLS, rtol=scene.rtol)
         out.setdefault("levels", [out["cells"]])
         out.setdefault("a_at", [None] * len(scene.times))  # the paper grid does not report a(t)
         out.setdefault("a_at_err", [None] * len(scene.times))

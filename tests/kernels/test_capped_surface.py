@@ -5,9 +5,10 @@ import math
 import numpy as np
 import pytest
 
-from kernels import grid, solve
+from kernels import grid, solve, state
 from kernels.fv import CAPPED, _flux_at_surface_z, capped_surface_mu, capped_surface_state, rhs_mode, surface_flux
 from kernels.laws import a_eq, surface_residual
+from kernels.state import Surf, Work
 
 W, ALPHA, CHI = 1.28e-4, 250.0, 0.4
 
@@ -18,14 +19,14 @@ def capped_state(fd_star, beta, cells, t_end):
     R_f = grid.reference_faces(cells)
     dvref, Rc = grid.geometry(R_f)
     v = grid.uniform_state(R_f, a0 ** 3)
-    obs = np.zeros(solve.NOBS)
     solve.solve_scene(solve.M_ROS34, v, dvref, Rc, W, ALPHA, CHI, beta, -5e3, fd_star, a0, aeq, 1e-4, 1e-14,
-                      t_end, 10 ** 6, 1e-5, np.zeros(0), np.zeros(0), np.zeros((0, 7)), obs,
-                      np.zeros((8, cells)), np.zeros((solve.NVEC, cells)), np.zeros(8), np.zeros(2))
-    work, surf, f = np.zeros((8, cells)), np.zeros(8), np.zeros(cells)
-    surf[2] = 2.0
+                      t_end, 10 ** 6, 1e-5, np.zeros(0), np.zeros(0), np.zeros((0, state.NTRACE_COLS)), state.OBS.new(),
+                      *state.scratch(cells))
+    work, _, surf, _ = state.scratch(cells)
+    f = np.zeros(cells)
+    surf[Surf.JS] = 2.0
     assert rhs_mode(v, dvref, Rc, W, ALPHA, CHI, beta, -5e3, fd_star, CAPPED, work, surf, f) == 0
-    assert surf[0] > fd_star  # still capped: the free outflow exceeds the limit
+    assert surf[Surf.F_FREE] > fd_star  # still capped: the free outflow exceeds the limit
     return work, surf
 
 
@@ -37,8 +38,8 @@ def test_direct_and_nested_capped_surface_agree(fd_star, frac, beta):
     cells = 48
     work, surf = capped_state(fd_star, beta, cells, frac * t_c_guess * (0.5 if beta < 1.5 else 1.0))
     n = cells - 1
-    a, Js_free = surf[3], surf[2]
-    args = (work[0, n], work[1, n], work[2, n], work[3, n], work[4, n], work[5, n], W, ALPHA, CHI, beta)
+    a, Js_free = surf[Surf.A], surf[Surf.JS]
+    args = tuple(work[row, n] for row in (Work.J, Work.RC, Work.LNR, Work.M, Work.G, Work.K)) + (W, ALPHA, CHI, beta)
     out1, out2 = np.zeros(2), np.zeros(2)
     mu_direct = capped_surface_state(a, fd_star, *args, Js_free, out1)
     mu_nested = capped_surface_mu(a, fd_star, -5e3, *args, Js_free, out2)

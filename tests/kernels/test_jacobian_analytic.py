@@ -5,10 +5,12 @@ import math
 import numpy as np
 import pytest
 
-from kernels import grid, solve
+from kernels import grid, solve, state
 from kernels.fv import AUTO, CAPPED, FREE, rhs_mode
 from kernels.jacobian import analytic_jacobian, fd_jacobian
 from kernels.laws import a_eq, permeability_J, permeability_J_slope, surface_J, surface_J_slope
+from kernels.state import Surf
+from kernels.status import S_MAXSTEPS, S_OK
 
 W, ALPHA, MU, FD_STAR = 1.28e-4, 250.0, -5e3, 1e4
 
@@ -37,27 +39,27 @@ def _solve(cells, chi, beta, fd_star, steps):
     R_f, dvref, Rc = geometry(cells)
     a0, aeq = a_eq(0.0, W, ALPHA, chi), a_eq(MU, W, ALPHA, chi)
     v = grid.uniform_state(R_f, a0**3)
-    obs = np.zeros(solve.NOBS)
+    obs = state.OBS.new()
     st = solve.solve_scene(solve.M_ROS34, v, dvref, Rc, W, ALPHA, chi, beta, MU, fd_star, a0, aeq, 1e-3, 1e-14,
-                           1e6, steps, 1e-5, np.zeros(0), np.zeros(0), np.zeros((0, solve.NTRACE_COLS)), obs,
-                           np.zeros((8, cells)), np.zeros((solve.NVEC, cells)), np.zeros(8), np.zeros(2))
-    return st, v, (a0 - (3.0 * v[-1]) ** (1.0 / 3.0)) / (a0 - aeq), int(obs[solve.O_STEPS])
+                           1e6, steps, 1e-5, np.zeros(0), np.zeros(0), np.zeros((0, state.NTRACE_COLS)), obs,
+                           *state.scratch(cells))
+    return st, v, (a0 - (3.0 * v[-1]) ** (1.0 / 3.0)) / (a0 - aeq), int(obs[0]["steps"])
 
 
 @functools.lru_cache(maxsize=None)
 def _drying_state(cells, chi, beta, fd_star):
     st, _, _, steps = _solve(cells, chi, beta, fd_star, 10**6)
-    assert st == solve.S_OK
+    assert st == S_OK
     lo, hi = 1, steps  # bisect the step budget for the first state at least half-way to a_eq
     while hi - lo > 1:
         mid = (lo + hi) // 2
         st, _, frac, _ = _solve(cells, chi, beta, fd_star, mid)
-        if st == solve.S_OK or frac >= 0.5:
+        if st == S_OK or frac >= 0.5:
             hi = mid
         else:
             lo = mid
     st, v, frac, _ = _solve(cells, chi, beta, fd_star, hi)
-    assert st == solve.S_MAXSTEPS and 0.5 <= frac < 0.95
+    assert st == S_MAXSTEPS and 0.5 <= frac < 0.95
     return v
 
 
@@ -69,8 +71,9 @@ def drying_state(cells, chi, beta, fd_star):
 
 def rhs_at(v, dvref, Rc, chi, beta, mode, fd_star=FD_STAR):
     n = v.shape[0]
-    work, surf, f = np.zeros((8, n)), np.zeros(8), np.zeros(n)
-    surf[2] = 2.0
+    work, _, surf, _ = state.scratch(n)
+    f = np.zeros(n)
+    surf[Surf.JS] = 2.0
     assert rhs_mode(v, dvref, Rc, W, ALPHA, chi, beta, MU, fd_star, mode, work, surf, f) == 0
     return f, work, surf
 
@@ -168,7 +171,7 @@ def test_auto_follows_the_state_mode():
     f_free = rhs_at(v, dvref, Rc, chi, beta, FREE)[2][0]
     for fd_star, as_mode in ((0.5 * f_free, CAPPED), (2.0 * f_free, FREE)):
         _, _, surf = rhs_at(v, dvref, Rc, chi, beta, AUTO, fd_star)
-        assert surf[1] == (1.0 if as_mode == CAPPED else 0.0)
+        assert surf[Surf.CAPPED] == (1.0 if as_mode == CAPPED else 0.0)
         auto = analytic(v, dvref, Rc, chi, beta, AUTO, fd_star)
         same = analytic(v, dvref, Rc, chi, beta, as_mode, fd_star)
         for x, y in zip(auto, same):

@@ -1,4 +1,4 @@
-"""The paper's Eulerian scheme on its uniformly stretched grid (kernels/paper_grid.py).
+"""The paper's Eulerian scheme on its uniformly stretched grid (kernels/eulerian, solver.schemes.solve_paper).
 
 An independent second discretisation; these tests check its own properties (conservation to
 its truncation level, positivity, fixed point, the grid-dependence of the free-drying flux,
@@ -9,8 +9,10 @@ import math
 import numpy as np
 import pytest
 
-from kernels import paper_grid as pg
+from kernels.eulerian import model as pg
+from kernels.fv import CAPPED, FREE
 from kernels.laws import a_eq
+from solver.schemes import solve_paper
 from sweep.scene import Scene
 
 W, ALPHA, CHI, BETA = 1.28e-4, 250.0, 0.4, 1.5
@@ -18,17 +20,17 @@ W, ALPHA, CHI, BETA = 1.28e-4, 250.0, 0.4, 1.5
 
 @pytest.fixture(scope="module")
 def free20():
-    return pg.solve_paper_grid(Scene(), 20, rtol=1e-3)
+    return solve_paper(Scene(), 20, rtol=1e-3)
 
 
 @pytest.fixture(scope="module")
 def free40():
-    return pg.solve_paper_grid(Scene(), 40, rtol=1e-3)
+    return solve_paper(Scene(), 40, rtol=1e-3)
 
 
 @pytest.fixture(scope="module")
 def free80():
-    return pg.solve_paper_grid(Scene(), 80, rtol=1e-3)
+    return solve_paper(Scene(), 80, rtol=1e-3)
 
 
 def _state(n, a, phi):
@@ -44,11 +46,11 @@ def test_semidiscrete_scheme_conserves_solid_to_round_off():
     xf, xc, vol = pg.geometry(n)
     rng = np.random.default_rng(1)
     y = _state(n, 4.0, 0.2 + 0.79 * rng.random(n))
-    work = np.zeros((pg.NWORK, n))
-    surf = np.zeros(pg.NSURF)
-    surf[pg.S_JS] = 2.0
+    work = np.zeros((pg.N_WORK_ROWS, n))
+    surf = np.zeros(pg.N_SURF)
+    surf[pg.Surf.JS] = 2.0
     f = np.zeros(n + 1)
-    for mode, fd in ((pg.FREE, math.inf), (pg.CAPPED, 3e4)):
+    for mode, fd in ((FREE, math.inf), (CAPPED, 3e4)):
         assert pg.rhs(y, mode, xf, xc, vol, W, ALPHA, CHI, BETA, -5e3, fd, work, surf, f) == 0
         a = y[n]
         dsolid = -a**3 * np.sum(vol * f[:n]) + 3.0 * a**2 * f[n] * np.sum(vol * (1.0 - y[:n]))
@@ -64,7 +66,7 @@ def test_solid_drift_is_small_and_shrinks_with_n(free20, free40, free80):
     assert all(x < 1e-3 for x in d)
     assert d[0] > d[1] > d[2]
     # and it is a time error: a tighter tolerance reduces it
-    tight = pg.solve_paper_grid(Scene(), 20, rtol=1e-4)
+    tight = solve_paper(Scene(), 20, rtol=1e-4)
     assert tight["solid_drift"] < 0.5 * d[0]
 
 
@@ -86,14 +88,14 @@ def test_uniform_equilibrium_is_a_fixed_point():
     for mu in (0.0, -5e3):
         a = a_eq(mu, W, ALPHA, CHI)
         y = _state(n, a, 1.0 - 1.0 / a**3)
-        work = np.zeros((pg.NWORK, n))
-        surf = np.zeros(pg.NSURF)
-        surf[pg.S_JS] = a**3
+        work = np.zeros((pg.N_WORK_ROWS, n))
+        surf = np.zeros(pg.N_SURF)
+        surf[pg.Surf.JS] = a**3
         f = np.zeros(n + 1)
-        assert pg.rhs(y, pg.FREE, xf, xc, vol, W, ALPHA, CHI, BETA, mu, math.inf, work, surf, f) == 0
+        assert pg.rhs(y, FREE, xf, xc, vol, W, ALPHA, CHI, BETA, mu, math.inf, work, surf, f) == 0
         # scale: the same state driven out of equilibrium by a drop of mu_star by 1
         g = np.zeros(n + 1)
-        pg.rhs(y, pg.FREE, xf, xc, vol, W, ALPHA, CHI, BETA, mu - 1.0, math.inf, work, surf, g)
+        pg.rhs(y, FREE, xf, xc, vol, W, ALPHA, CHI, BETA, mu - 1.0, math.inf, work, surf, g)
         assert np.max(np.abs(g)) > 1.0
         assert np.max(np.abs(f)) <= 1e-9 * np.max(np.abs(g))
 
@@ -113,24 +115,24 @@ def test_cap_above_the_grid_initial_flux_is_free_drying_at_t0(free20):
     """F_d* between the grid's F_d(0+) and its peak: not capped at t = 0+, so the surface sees
     mu_star at once and the maximum is the free-drying one; the cap binds later (two switches)."""
     fd = 0.5 * (free20["fd_initial"] + free20["fd_max"])
-    r = pg.solve_paper_grid(Scene(fd_star=fd), 20, rtol=1e-3)
+    r = solve_paper(Scene(fd_star=fd), 20, rtol=1e-3)
     assert r["status"] == "ok", r["message"]
     assert not r["capped_at_start"]
     assert r["max_s_theta"] == pytest.approx(free20["max_s_theta"], rel=1e-12)
     assert r["events"] >= 2
     assert r["fd_max"] <= fd * (1.0 + 2e-3)
-    below = pg.solve_paper_grid(Scene(fd_star=0.9 * free20["fd_initial"]), 20, rtol=1e-3)
+    below = solve_paper(Scene(fd_star=0.9 * free20["fd_initial"]), 20, rtol=1e-3)
     assert below["capped_at_start"]
     # just below the grid's F_d(0+) the surface sees mu_d > mu_star: lower (17.88 measured), and
     # continuous as F_d* -> F_d(0+) (mu_d -> mu_star), but steep: the paper's "jump"
     assert below["max_s_theta"] < 0.75 * r["max_s_theta"]
-    nearer = pg.solve_paper_grid(Scene(fd_star=0.99 * free20["fd_initial"]), 20, rtol=1e-3)
+    nearer = solve_paper(Scene(fd_star=0.99 * free20["fd_initial"]), 20, rtol=1e-3)
     assert below["max_s_theta"] < nearer["max_s_theta"] < r["max_s_theta"]
 
 
 def test_quasi_static_limit():
     """F_d* = 1: stress ~ uniform (a^2 - 1)/a^3, max 2/(3 sqrt 3) = 0.3849 at a = sqrt 3."""
-    r = pg.solve_paper_grid(Scene(fd_star=1.0), 20, rtol=1e-3)
+    r = solve_paper(Scene(fd_star=1.0), 20, rtol=1e-3)
     assert r["status"] == "ok", r["message"]
     assert r["max_s_theta"] == pytest.approx(2.0 / (3.0 * math.sqrt(3.0)), abs=1e-2)
     assert r["t_crossover"] is not None

@@ -1,4 +1,4 @@
-"""The SciPy-BDF reference path (kernels/reference.py) against the compiled scene solver.
+"""The SciPy-BDF reference path (kernels/reference.py, solver.schemes.solve_reference) against the compiled solver.
 
 Same grid (30 cells), so the spatial error is common and only the time integration differs.
 Measured (this machine, lead's solver of 2026-12-14): with run_scene at rtol 1e-6 the two agree
@@ -11,7 +11,8 @@ import math
 import numpy as np
 import pytest
 
-from kernels.reference import _Model, solve_reference, tridiagonal_sparsity
+from kernels.reference import Model, tridiagonal_sparsity
+from solver.schemes import solve_reference
 from sweep.scene import Scene, run_scene
 
 CASES = {
@@ -71,7 +72,7 @@ def test_domain_exit_gives_nan_derivative():
 
     R_f = grid.reference_faces(10, "uniform")
     dvref, Rc = grid.geometry(R_f)
-    m = _Model(dvref, Rc, 1.28e-4, 250.0, 0.4, 1.5, -5e3, math.inf)
+    m = Model(dvref, Rc, 1.28e-4, 250.0, 0.4, 1.5, -5e3, math.inf)
     v = grid.uniform_state(R_f, 2.0)
     assert np.all(np.isfinite(m.f(0.0, v)))
     v[3] = v[2]  # cell 3 has no fluid and no solid volume: J = 0

@@ -11,7 +11,9 @@ import math
 import numpy as np
 import pytest
 
+from kernels import state
 from kernels.rkc import S_MAX, rkc2_beta, rkc2_h_max, rkc2_stages, rkc2_step, rkc2_step_tridiag
+from kernels.state import Surf
 
 N = 50
 DX = 1.0 / (N + 1)
@@ -164,9 +166,8 @@ def test_model_rhs_step_agrees_with_fine_heun():
     R_f = grid.reference_faces(n, "clustered")
     dvref, Rc = grid.geometry(R_f)
     v = grid.uniform_state(R_f, a_eq(mu0, w, al, ch) ** 3)
-    work = np.zeros((8, n))
-    surf = np.zeros(8)
-    surf[2] = 2.0
+    work, _, surf, _ = state.scratch(n)
+    surf[Surf.JS] = 2.0
     f0 = np.zeros(n)
     lo, di, up, delta, vp, fp, y2, f2, yn, e = (np.zeros(n) for _ in range(10))
 
@@ -195,10 +196,10 @@ def test_model_rhs_step_agrees_with_fine_heun():
         assert s >= 9  # really beyond the explicit limit
         assert rkc2_step(v, f0, h, s, dvref, Rc, w, al, ch, be, mu, fd, AUTO, work, surf,
                          ym1, ym2, fy, vnew, fnew, errv) == 0
-        a_new = surf[3]
+        a_new = surf[Surf.A]
         f_of(vnew, fchk)
         np.testing.assert_allclose(fnew, fchk, rtol=1e-12, atol=1e-12 * np.abs(fchk).max())
-        assert a_new == surf[3]
+        assert a_new == surf[Surf.A]
         y = v.copy()
         f = f0.copy()
         m = 4000

@@ -7,6 +7,8 @@ import pytest
 from kernels import grid, solve
 from kernels.fv import FREE, rhs_mode
 from kernels.laws import a_eq, surface_J
+from kernels.state import NTRACE_COLS, OBS, scratch
+from kernels.status import S_METHOD, S_OK, S_TMAX
 from sweep.scene import Scene, run_scene
 
 W, ALPHA, CHI, BETA = 1.28e-4, 250.0, 0.4, 1.5
@@ -22,7 +24,8 @@ def test_uniform_equilibrium_is_a_fixed_point_of_the_discrete_model():
     for mu in (0.0, -5e3):
         a = a_eq(mu, W, ALPHA, CHI)
         v, dvref, Rc = state(50, a**3)
-        work, surf, f = np.zeros((8, 50)), np.zeros(8), np.zeros(50)
+        work, _, surf, _ = scratch(50)
+        f = np.zeros(50)
         assert rhs_mode(v, dvref, Rc, W, ALPHA, CHI, BETA, mu, math.inf, FREE, work, surf, f) == 0
         # |dv/dt| relative to the fluxes the same state sees out of equilibrium
         f_off = np.zeros(50)
@@ -35,14 +38,14 @@ def test_scene_started_at_equilibrium_stays_there():
     cells = 30
     v, dvref, Rc = state(cells, a**3)
     v0 = v.copy()
-    obs = np.zeros(solve.NOBS)
+    obs = OBS.new()
     times = np.array([1e-3, 1.0])
     a_at = np.zeros(2)
     st = solve.solve_scene(solve.M_ROS2, v, dvref, Rc, W, ALPHA, CHI, BETA, -5e3, math.inf, a, a + 1e-3,
-                           1e-3, 1e-6, 10.0, 10000, 1e-5, times, a_at, np.zeros((0, 7)), obs,
-                           np.zeros((8, cells)), np.zeros((solve.NVEC, cells)), np.zeros(8), np.zeros(2))
+                           1e-3, 1e-6, 10.0, 10000, 1e-5, times, a_at, np.zeros((0, NTRACE_COLS)), obs,
+                           *scratch(cells))
     # a_eq passed as a + 1e-3 so the loop cannot 'settle': it must run to t_max and stay put
-    assert st == solve.S_TMAX
+    assert st == S_TMAX
     assert np.max(np.abs(v - v0) / v0) < 1e-10
     assert np.allclose(a_at, a, rtol=1e-10)
 
@@ -57,11 +60,11 @@ def test_free_drying_conserves_solid_and_keeps_J_above_one():
     aeq = a_eq(-5e3, W, ALPHA, CHI)
     a0 = a_eq(0.0, W, ALPHA, CHI)
     v = grid.uniform_state(R_f, a0**3)
-    obs = np.zeros(solve.NOBS)
+    obs = OBS.new()
     st = solve.solve_scene(solve.M_ROS2, v, dvref, Rc, W, ALPHA, CHI, BETA, -5e3, math.inf, a0, aeq, 1e-3,
-                           1e-14, 1e6, 10**6, 1e-5, np.zeros(0), np.zeros(0), np.zeros((0, 7)), obs,
-                           np.zeros((8, 60)), np.zeros((solve.NVEC, 60)), np.zeros(8), np.zeros(2))
-    assert st == solve.S_OK
+                           1e-14, 1e6, 10**6, 1e-5, np.zeros(0), np.zeros(0), np.zeros((0, NTRACE_COLS)), obs,
+                           *scratch(60))
+    assert st == S_OK
     r3 = np.concatenate(([0.0], 3.0 * v))          # r^3 at faces
     cell_vol = (r3[1:] - r3[:-1]) / 3.0            # current volume / 4 pi
     J = cell_vol / dvref
@@ -77,11 +80,10 @@ def _kernel_run(method, steppers, fd_star=1e4, cells=40):
     dvref, Rc = grid.geometry(R_f)
     aeq, a0 = a_eq(-5e3, W, ALPHA, CHI), a_eq(0.0, W, ALPHA, CHI)
     v = grid.uniform_state(R_f, a0**3)
-    obs = np.zeros(solve.NOBS)
+    obs = OBS.new()
     st = solve.solve_scene(method, v, dvref, Rc, W, ALPHA, CHI, BETA, -5e3, fd_star, a0, aeq, 1e-3,
-                           1e-14, 1e6, 10**6, 1e-5, np.zeros(0), np.zeros(0), np.zeros((0, 7)), obs,
-                           np.zeros((8, cells)), np.zeros((solve.NVEC, cells)), np.zeros(8), np.zeros(2),
-                           0.0, steppers)
+                           1e-14, 1e6, 10**6, 1e-5, np.zeros(0), np.zeros(0), np.zeros((0, NTRACE_COLS)), obs,
+                           *scratch(cells), 0.0, steppers)
     return st, v, obs
 
 
@@ -89,11 +91,11 @@ def test_default_stepper_only_build_is_the_same_solver():
     # steppers=None compiles ROS34PW2 alone (the cold start of a default scene); same numbers
     st1, v1, o1 = _kernel_run(solve.M_ROS34, 1)
     st0, v0, o0 = _kernel_run(solve.M_ROS34, None)
-    assert st1 == st0 == solve.S_OK
+    assert st1 == st0 == S_OK
     np.testing.assert_array_equal(v0, v1)
     np.testing.assert_array_equal(o0, o1)
     # ... and refuses another method instead of silently using ROS34PW2
-    assert _kernel_run(solve.M_ROS2, None)[0] == solve.S_METHOD
+    assert _kernel_run(solve.M_ROS2, None)[0] == S_METHOD
 
 
 def test_free_drying_maximum_is_at_the_surface_at_t0():

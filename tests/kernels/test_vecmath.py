@@ -4,7 +4,7 @@ import math
 import numpy as np
 import pytest
 
-from kernels import fv, grid
+from kernels import fv, grid, state
 from kernels.laws import osmotic_pressure, permeability_J
 from kernels.vecmath import vexp, vlog
 
@@ -69,9 +69,9 @@ def test_cell_states_match_the_scalar_laws():
     J = np.concatenate((np.full(150, 215.0), np.geomspace(200.0, 1.0 + 1e-6, 150)))
     v = np.cumsum(J * dvref)
     w, al, ch, be = 1.28e-4, 250.0, 0.4, 1.5
-    work = np.zeros((8, n))
+    work = np.zeros((state.N_WORK_ROWS, n))
     assert fv.cell_states(v, dvref, Rc, w, al, ch, be, work) == 0
-    Jc, rc, lnr, m, g, k, st = work[:7]
+    Jc, rc, lnr, m, g, k, st = work[: state.Work.Q]  # the rows J..ST
     vlo = np.concatenate(([0.0], v[:-1]))
     J_ref = (v - vlo) / dvref
     rc_ref = (1.5 * (vlo + v)) ** (1.0 / 3.0)
@@ -102,5 +102,5 @@ def test_cell_states_still_reject_states_outside_the_domain():
     J = np.full(n, 50.0)
     J[7] = 0.999
     v = np.cumsum(J * dvref)
-    work = np.zeros((8, n))
+    work = np.zeros((state.N_WORK_ROWS, n))
     assert fv.cell_states(v, dvref, Rc, 1.28e-4, 250.0, 0.4, 1.5, work) == 1
