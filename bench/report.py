@@ -156,7 +156,7 @@ def _how(run):
         f"of {c['peer_wall_budget_s']:.0f} s; a run that exhausts it is listed "
         "with status `budget` (skipped: budget) and the error it had reached; it is never counted as meeting a "
         "target.\n"
-        "- **scipy-bdf** is the peer: `kernels.reference.solve_reference`, SciPy's BDF on the same compiled RHS "
+        "- **scipy-bdf** is the peer: `solver.schemes.solve_reference`, SciPy's BDF on the same compiled RHS "
         "with the tridiagonal `jac_sparsity`, atol = rtol*1e-3, events on dense output.\n"]
 
 
