@@ -16,7 +16,7 @@ import math
 import numpy as np
 from numba import njit
 
-from .laws import _surface_residual_x, mixing_bracket, permeability_J, permeability_phi_J, surface_J
+from .laws import mixing_bracket, permeability_J, permeability_phi_J, surface_J, surface_residual_x
 from .roots import DONE, falling_root_next, falling_root_start
 from .state import Surf, Work
 from .vecmath import vexp, vlog
@@ -206,13 +206,13 @@ def capped_surface_mu(a, fd_star, mu_star, J_N, rc_N, lnr_N, m_N, g_N, k_N, w, a
 
 
 @njit(cache=True, error_model="numpy")
-def _flux_at_surface_z(z, a, rc_N, lnr_N, m_N, g_N, k_N, w, alpha, chi, beta, out):
+def flux_at_surface_z(z, a, rc_N, lnr_N, m_N, g_N, k_N, w, alpha, chi, beta, out):
     """Outflow through r = a for the surface state J_s = 1 + e^z, whose chemical potential is then
     explicit, mu_s = s_r(J_s, a) - Pi(J_s)   (eq:sigrstar, eq:mustar; as surface_flux).
     Writes out[0] = J_s, out[1] = mu_s and returns Q."""
     x = math.exp(z)
     Js = 1.0 + x
-    mu_s = _surface_residual_x(x, a, 0.0, w, alpha, chi)
+    mu_s = surface_residual_x(x, a, 0.0, w, alpha, chi)
     out[0] = Js
     out[1] = mu_s
     return _outflow(Js, mu_s, a, rc_N, lnr_N, m_N, g_N, k_N, beta)
@@ -232,6 +232,6 @@ def capped_surface_state(a, fd_star, J_N, rc_N, lnr_N, m_N, g_N, k_N, w, alpha, 
     target = a * a * fd_star
     s = falling_root_start(math.log(Js_free - 1.0), 0.25, False)
     while s.phase != DONE:
-        q = _flux_at_surface_z(s.x, a, rc_N, lnr_N, m_N, g_N, k_N, w, alpha, chi, beta, out)
+        q = flux_at_surface_z(s.x, a, rc_N, lnr_N, m_N, g_N, k_N, w, alpha, chi, beta, out)
         s = falling_root_next(s, q - target, 80, 1e-13 * target, 200)
     return out[1]

@@ -77,7 +77,7 @@ def surface_residual(J, a, mu_s, w, alpha, chi):
 
 
 @njit(cache=True, error_model="numpy")
-def _surface_residual_x(x, a, mu_s, w, alpha, chi):
+def surface_residual_x(x, a, mu_s, w, alpha, chi):
     """surface_residual in x = J - 1 > 0, with ln(1 - 1/J) = ln x - ln(1 + x) exact near dry."""
     J = 1.0 + x
     iJ = 1.0 / J
@@ -102,7 +102,7 @@ def surface_J(a, mu_s, w, alpha, chi, J_guess):
     dz_old = zhi - zlo
     for _ in range(300):
         x = math.exp(z)
-        f = _surface_residual_x(x, a, mu_s, w, alpha, chi)
+        f = surface_residual_x(x, a, mu_s, w, alpha, chi)
         if f == 0.0:
             break
         if f > 0.0:

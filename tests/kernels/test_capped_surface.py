@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from kernels import grid, solve, state
-from kernels.fv import CAPPED, _flux_at_surface_z, capped_surface_mu, capped_surface_state, rhs_mode, surface_flux
+from kernels.fv import CAPPED, capped_surface_mu, capped_surface_state, flux_at_surface_z, rhs_mode, surface_flux
 from kernels.laws import a_eq, surface_residual
 from kernels.state import Surf, Work
 
@@ -50,7 +50,7 @@ def test_direct_and_nested_capped_surface_agree(fd_star, frac, beta):
     assert abs(surface_residual(out1[0], a, mu_direct, W, ALPHA, CHI)) < 1e-8 * max(1.0, abs(mu_direct))
     # The outflow is a small difference (mu_s - m_N ~ 1e-2 of mu's size), so it is ~100x more
     # sensitive than J_s: J_s to 1e-10 (above) means the flux to ~1e-8, for both solvers.
-    q = _flux_at_surface_z(math.log(out1[0] - 1.0), a, *args[1:], np.zeros(2))
+    q = flux_at_surface_z(math.log(out1[0] - 1.0), a, *args[1:], np.zeros(2))
     assert q == pytest.approx(a * a * fd_star, rel=1e-7)
     q2 = surface_flux(mu_direct, a, *args, out1[0], np.zeros(2))
     assert q2 == pytest.approx(a * a * fd_star, rel=1e-7)
