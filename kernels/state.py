@@ -10,10 +10,11 @@ sweep/meta.py and that the quasi-static result carries the same keys as a solver
 an observable is one ``Field`` here (and its update in the loop) plus one ``sweep.meta`` entry.
 
 Why a record and not integer slots: numba compiles record fields to loads and stores at a fixed
-offset, exactly as ``obs[<constant>]``, and caches such functions (``cache=True``) like any
-other; measured on the fracture-map workload (114 scenes in one process, alternating runs) the
-record form runs as fast as the slot form it replaced (issue #10: numbers in the commit message
-and docs/numerics.md).  The record is a 1-element array of float64 fields, so the loop resets
+offset, exactly as ``obs[<constant>]``, and caches such functions (``cache=True``: a second
+process loads solve_scene and the paper's loop from the cache) like any other.  Measured on the
+fracture-map workload (114 scenes in one process, 6 alternating runs each, issue #10): CPU time
+median 5.75 s with the hand-counted slots, 5.77 s with this record (and solve_scene split into
+its parts); the same 104559 steps.  The record is a 1-element array of float64 fields, so the loop resets
 every field from ``Layout.init`` through its float64 view (kernels.observe.reset).
 
 Scratch arrays (``Surf``, ``Work``, ``Vec``, ``Trace``): named slots, an ``IntEnum`` generated from
