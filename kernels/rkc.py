@@ -204,10 +204,11 @@ def rkc2_step(v, f0, h, s, dvref, Rc, w, alpha, chi, beta, mu_star, fd_star, mod
               yjm1, yjm2, fy, vnew, fnew, errv):
     """One RKC2 step of dv/dt = kernels.fv.rhs_mode(v, ..., mode) with s stages (s >= 2; from ``rkc2_stages``).
 
-    f0 = rhs_mode(v) in the same mode (given).  mode: kernels.fv FREE, CAPPED or AUTO.  Scratch: yjm1, yjm2, fy (N each).  Outputs: vnew = y_{n+1},
-    fnew = rhs_mode(vnew) (so work/surf hold the state of vnew on return), errv = the SSV98 estimate
-    0.8 (v - vnew) + 0.4 h (f0 + fnew).  RHS calls: s (s - 1 stages + fnew).  Returns 0, or 1 if
-    a stage or vnew leaves the model's domain (rhs returned nonzero).
+    f0 = rhs_mode(v) in the same mode (given).  mode: kernels.fv FREE, CAPPED or AUTO.  Scratch:
+    yjm1, yjm2, fy (N each).  Outputs: vnew = y_{n+1}, fnew = rhs_mode(vnew) (so work/surf hold
+    the state of vnew on return), errv = the SSV98 estimate 0.8 (v - vnew) + 0.4 h (f0 + fnew).
+    RHS calls: s (s - 1 stages + fnew).  Returns 0, or 1 if a stage or vnew leaves the model's
+    domain (rhs returned nonzero).
     """
     return _rkc2_core(P_MODEL, v, f0, h, s, f0, f0, f0, dvref, Rc, w, alpha, chi, beta, mu_star, fd_star, mode,
                       work, surf, yjm1, yjm2, fy, vnew, fnew, errv)

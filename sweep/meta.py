@@ -111,7 +111,8 @@ OBSERVABLES: dict[str, Var] = {
                   dtype="i8"),
     "min_J": Var("1", "smallest cell Jacobian J over every accepted state", "eq:J_to_phi",
                  comment="> 1 by construction"),
-    "phi_s_crossover": Var("1", "surface porosity phi_f at the crossover time t_c", "app:drying_constrained; eq:J_to_phi",
+    "phi_s_crossover": Var("1", "surface porosity phi_f at the crossover time t_c",
+                           "app:drying_constrained; eq:J_to_phi",
                            comment="1 - 1/J_s of the surface state at the first release of the evaporation limit, "
                                    "on the finest grid (not extrapolated); the paper finds t_c where the surface "
                                    "porosity reaches its equilibrium value; NaN: never evaporation-limited"),

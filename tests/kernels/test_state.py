@@ -25,7 +25,7 @@ from sweep.scene import Scene, resolve, run_quasi_static, run_scene, solve_on_gr
 
 
 def _meta_names():
-    return set(meta.OBSERVABLES) | {k for k in meta.BOOKKEEPING} | set(meta.RENAMED)
+    return set(meta.OBSERVABLES) | set(meta.BOOKKEEPING) | set(meta.RENAMED)
 
 
 def test_every_observable_is_read_back_declared_and_in_the_quasi_static_result():
