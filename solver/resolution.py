@@ -18,11 +18,10 @@ from __future__ import annotations
 import functools
 import math
 
-from kernels.paper_grid import solve_paper_grid
-
 from .driver import TIME_COURSE, a_at_ladder, method_of, run_quasi_static, solve_on_grid
 from .physics import drying_peclet, quasi_static_error, skin_front_radius
 from .policy import DEFAULT_POLICY, Policy
+from .schemes import solve_paper
 
 
 def time_tolerance(scene, policy: Policy = DEFAULT_POLICY) -> float:
@@ -289,7 +288,7 @@ def run(scene, trace_rows: int = 0, policy: Policy = DEFAULT_POLICY, solve=None)
     if scene.grid == "paper":
         # the paper's uniformly stretched Eulerian grid, for comparison with its figures: one grid,
         # no extrapolation (its values depend on the grid; docs/numerics.md)
-        out = solve_paper_grid(scene, scene.cells or policy.paper_cells, rtol=scene.rtol)
+        out = solve_paper(scene, scene.cells or policy.paper_cells, rtol=scene.rtol)
         out.setdefault("levels", [out["cells"]])
         out.setdefault("a_at", [None] * len(scene.times))  # the paper grid does not report a(t)
         out.setdefault("a_at_err", [None] * len(scene.times))

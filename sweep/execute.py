@@ -87,7 +87,7 @@ def kernels_need_compiling(scenes) -> bool:
     """True when ``warm(scenes)`` will compile kernels rather than load them from numba's cache.
 
     Reads the cache index of the solver entry points (``kernels.solve.solve_scene``, whose cache
-    entry holds every kernel it calls, and ``kernels.paper_grid.solve_loop`` for grid = "paper")
+    entry holds every kernel it calls, and ``kernels.eulerian.loop.solve_loop`` for grid = "paper")
     through the dispatcher's own cache object, which checks the source stamp and the CPU; an
     entry counts only if its key equals the one this process would look up.  Measured here: 13 s
     of compilation on a cold cache, 15-64 s for the first explicit-method study (a second
@@ -96,7 +96,8 @@ def kernels_need_compiling(scenes) -> bool:
     missed.
     """
     try:
-        from kernels import paper_grid, solve
+        from kernels import solve
+        from kernels.eulerian import loop as paper_loop
 
         def cached_kinds(disp):
             cache = disp._cache
@@ -112,7 +113,7 @@ def kernels_need_compiling(scenes) -> bool:
             have = cached_kinds(solve.solve_scene)
             if not {k for paper, k in need if not paper} <= have:
                 return True
-        if any(paper for paper, _ in need) and not cached_kinds(paper_grid.solve_loop):
+        if any(paper for paper, _ in need) and not cached_kinds(paper_loop.solve_loop):
             return True
         return False
     except Exception:  # noqa: BLE001 -- a private numba API; see the docstring

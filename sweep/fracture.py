@@ -26,7 +26,6 @@ client (``map``); the hook takes ``info["map"]`` for an execution layer that kee
 from __future__ import annotations
 
 import itertools
-import math
 import time
 
 import numpy as np

@@ -209,7 +209,7 @@ JOINT_RULES = (
 )
 
 METHODS = PARAMS["method"].values
-GRIDS = PARAMS["grid"].values  # paper: the paper's Eulerian scheme (kernels/paper_grid.py)
+GRIDS = PARAMS["grid"].values  # paper: the paper's Eulerian scheme (kernels/eulerian, solver.schemes.solve_paper)
 # the numeric ranges as (lo, hi) pairs, for callers that want the numbers
 MU_RANGE = (PARAMS["mu"].lo, PARAMS["mu"].hi)
 BETA_RANGE = (PARAMS["beta"].lo, PARAMS["beta"].hi)

@@ -18,16 +18,6 @@ ROOT = Path(__file__).resolve().parents[1]
 PACKAGES = ("kernels", "solver", "sweep", "bench")
 LAYER = {p: i for i, p in enumerate(PACKAGES)}   # a module imports only from its own layer or below
 
-# Private imports inside kernels/ that the kernels half of issue #10 (branch i10-kernels) removes;
-# listed so this branch stays green until that lands.  Each entry must still exist (the test fails
-# on a stale one): the lead deletes this set when merging both halves.
-PENDING_KERNELS_HALF = {
-    ("kernels.reference", "kernels.solve", "_settled"),
-    ("kernels.paper_grid", "kernels.rkc", "_cheb"),
-    ("kernels.fv", "kernels.laws", "_surface_residual_x"),
-}
-
-
 def module_files(root: Path, packages=PACKAGES) -> dict:
     """{dotted module name: path} of every .py file under the packages."""
     out = {}
@@ -125,9 +115,7 @@ def test_layers_import_only_downwards():
 
 
 def test_no_private_imports_across_modules():
-    found = private_imports(import_graph())
-    assert found - PENDING_KERNELS_HALF == set()
-    assert PENDING_KERNELS_HALF <= found, f"fixed, delete from PENDING_KERNELS_HALF: {PENDING_KERNELS_HALF - found}"
+    assert private_imports(import_graph()) == set()
 
 
 def test_the_checker_sees_local_relative_and_private_imports(tmp_path):
