@@ -47,7 +47,7 @@ REF_SKIN = {"dry_1e6": (400, 800, 1600)}
 QUICK_REF_SETTINGS = dict(levels=(100, 200, 400), rtol=1e-9, atol_over_rtol=1e-3, grid="clustered", settle=1e-5)
 # The kernel sources that define the model: their hash is the cache key's code part.
 REF_SOURCES = ("kernels/fv.py", "kernels/laws.py", "kernels/grid.py", "kernels/observe.py", "kernels/reference.py",
-               "kernels/vecmath.py")
+               "kernels/vecmath.py", "kernels/state.py", "solver/schemes.py")
 
 # ----------------------------------------------------------------------------- ladders
 CELLS = (50, 100, 200, 400)
