@@ -155,6 +155,20 @@ def _sample(t_from, v_from, f_from, hz, method, mode, dvref, Rc, w, alpha, chi, 
     return m, 1 + nc
 
 
+@njit(cache=True, error_model="numpy")
+def _snapshot(t, t_new, v, vnew, f, fnew, snap_t, snap_v, k):
+    """Dense output for the requested field times in (t, t_new]: per face, the cubic Hermite of v
+    from the values and right-hand sides at both ends of the accepted step (as a(t) is
+    interpolated), slopes limited to a monotone interpolant (observe.monotone_slopes: why).
+    The step sequence is the one a run without snapshots takes, bit for bit.  Returns the next k."""
+    while k < snap_t.shape[0] and snap_t[k] <= t_new:
+        for i in range(v.shape[0]):
+            d0, d1 = monotone_slopes(t, t_new, v[i], vnew[i], f[i], fnew[i])
+            snap_v[k, i] = hermite(t, t_new, v[i], vnew[i], d0, d1, snap_t[k])
+        k += 1
+    return k
+
+
 # The stop rule of peak-only drying scenes (solve_scene with peak_drop > 0).  Not a theorem: a
 # rule checked on every scene of tests/kernels/test_peak_stop.py (F_d* 1e2..1e7 and free drying,
 # beta 1..2.5, chi 0/0.4, w 5e-5..5e-4, mu* -5e3/-2e4, several grids and tolerances), where the
@@ -247,7 +261,7 @@ def _trial(method, mode, h, v, f0, lo, di, up, dvref, Rc, w, alpha, chi, beta, m
 @njit(cache=True, error_model="numpy")
 def solve_scene(method, v, dvref, Rc, w, alpha, chi, beta, mu_star, fd_star, a0, a_eq,
                 tol, h0, t_max, max_steps, settle, times, a_at, trace, obs, work, vec, surf, tmp,
-                peak_drop=0.0, steppers=1):
+                peak_drop=0.0, steppers=1, snap_t=None, snap_v=None):
     """Integrate one scene from the state v (overwritten with the final state) until it settles.
 
     The surface is in one of two modes, FREE (mu_star) or CAPPED (outflow a^2 F_d*), each with a
@@ -260,6 +274,8 @@ def solve_scene(method, v, dvref, Rc, w, alpha, chi, beta, mu_star, fd_star, a0,
     rule of _peak_final (obs[O_STOP] = 1); the time-course observables are then incomplete.
     steppers: any int (default) compiles every stepper and uses ``method``; None compiles the
     default ROS34PW2 only (a cold start ~7 s shorter) and refuses any other method (S_METHOD).
+    snap_t (sorted), snap_v (len(snap_t), N): the state v at those times (dense output, _snapshot),
+    the final state after t_final, NaN rows after a peak stop; None (default) compiles none of it.
     """
     if steppers is None and method != M_ROS34:
         return S_METHOD
@@ -293,6 +309,14 @@ def solve_scene(method, v, dvref, Rc, w, alpha, chi, beta, mu_star, fd_star, a0,
         a_at[it_times] = a0
         it_times += 1
     t_need = times[times.shape[0] - 1] if times.shape[0] > 0 else 0.0
+    it_snap = 0
+    if snap_t is not None:
+        snap_v[:, :] = math.nan
+        while it_snap < snap_t.shape[0] and snap_t[it_snap] <= 0.0:
+            snap_v[it_snap, :] = v
+            it_snap += 1
+        if snap_t.shape[0] > 0:
+            t_need = max(t_need, snap_t[snap_t.shape[0] - 1])
     # Requested times after the gel has settled are not integrated to.  Until issue #9 the run went
     # on to t_need: the state stayed at a_eq to round-off (|a - a_eq| ~ 2e-16: the uniform state
     # is an exact fixed point and the steps are L-stable), but the error estimate there is ~0, so
@@ -494,6 +518,8 @@ def solve_scene(method, v, dvref, Rc, w, alpha, chi, beta, mu_star, fd_star, a0,
         # slopes limited to a monotone interpolant of the step (observe.monotone_slopes: why), for
         # a_at and the crossings t50..t99 alike (unchanged, bit for bit, where already monotone)
         da_old, da_new = monotone_slopes(t, t_new, a, a_new, f0[n - 1] / (a * a), fnew[n - 1] / (a_new * a_new))
+        if snap_t is not None:
+            it_snap = _snapshot(t, t_new, v, vnew, f0, fnew, snap_t, snap_v, it_snap)
         while it_times < times.shape[0] and times[it_times] <= t_new:
             a_at[it_times] = min(a_hi, max(a_lo, hermite(t, t_new, a, a_new, da_old, da_new, times[it_times])))
             it_times += 1
@@ -590,6 +616,10 @@ def solve_scene(method, v, dvref, Rc, w, alpha, chi, beta, mu_star, fd_star, a0,
         while it_times < times.shape[0]:
             a_at[it_times] = a_eq  # after t_final: settled (see a_done above)
             it_times += 1
+        if snap_t is not None:
+            while it_snap < snap_t.shape[0]:
+                snap_v[it_snap, :] = v  # after t_final: the settled final state
+                it_snap += 1
     obs[O_A_FINAL] = a
     obs[O_T_FINAL] = t
     obs[O_STEPS] = steps

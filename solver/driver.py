@@ -44,14 +44,17 @@ def method_of(scene):
 
 
 def solve_on_grid(scene, cells: int, tol: float, trace_rows: int = 0, peak_drop: float = 0.0,
-                  times=None, r_skin=None, policy: Policy = DEFAULT_POLICY) -> dict:
+                  times=None, r_skin=None, policy: Policy = DEFAULT_POLICY, fields_at=None) -> dict:
     """One solve of the scene on one grid of ``cells`` cells (no extrapolation).
 
     peak_drop > 0 (drying): stop once the stress peak and t_crossover are final (kernels.solve
     _peak_final); the time-course keys (t50..t99, a_at, a_final, t_final) are then None
     (``a_stop``, ``t_stop``: where the run ended, either way).  ``times`` overrides scene.times
     (the a(t) report times).  ``r_skin``: the skin grid (kernels.grid.skin_faces) instead of
-    scene.grid.  ``policy``: settle, t_max, max_steps and skin_fraction of the run."""
+    scene.grid.  ``policy``: settle, t_max, max_steps and skin_fraction of the run.  ``fields_at``
+    (sorted times): also the state at those times (dense output, kernels.solve._snapshot) as
+    ``snap_t``, ``snap_v`` (times, cells) and the grid's faces ``R_f`` (solver.fields turns them
+    into fields); None: the kernel is called without them (a study scene pays nothing)."""
     method, code = method_of(scene)
     w, al, ch = scene.omega_ratio, scene.alpha, scene.chi
     a0 = a_eq_fn(scene.mu0, w, al, ch)
@@ -72,11 +75,18 @@ def solve_on_grid(scene, cells: int, tol: float, trace_rows: int = 0, peak_drop:
     surf = np.zeros(8)
     tmp = np.zeros(2)
     h0 = 1e-14
+    snap = ()
+    if fields_at is not None:
+        snap_t = np.asarray(fields_at, dtype=float)
+        if np.any(np.diff(snap_t) < 0.0):
+            raise ValueError("fields_at must be sorted")
+        snap = (snap_t, np.full((snap_t.shape[0], cells), np.nan))
     t0 = time.perf_counter()
     status = solve.solve_scene(code, v, dvref, Rc, w, al, ch, scene.beta, scene.mu, scene.fd_star, a0, aeq,
                                tol, h0, policy.t_max, policy.max_steps, policy.settle, times, a_at, trace, obs,
                                work, vec, surf, tmp,
-                               peak_drop, None if code == solve.M_ROS34 else 1)  # None: the default stepper only
+                               peak_drop, None if code == solve.M_ROS34 else 1,  # None: the default stepper only
+                               *snap)
     wall = time.perf_counter() - t0
     a_at_out = np.empty_like(a_at)
     a_at_out[order] = a_at
@@ -129,6 +139,8 @@ def solve_on_grid(scene, cells: int, tol: float, trace_rows: int = 0, peak_drop:
         out["a_at_err"] = [None] * len(out["a_at"])
     if trace_rows:
         out["trace"] = trace[: int(obs[solve.O_NTRACE])].copy()
+    if snap:
+        out["snap_t"], out["snap_v"], out["R_f"] = snap[0], snap[1], R_f
     return out
 
 

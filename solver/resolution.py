@@ -20,6 +20,7 @@ import math
 
 from kernels.paper_grid import solve_paper_grid
 
+from .fields import FIELD_TRACE_ROWS
 from .driver import TIME_COURSE, a_at_ladder, method_of, run_quasi_static, solve_on_grid
 from .physics import drying_peclet, quasi_static_error, skin_front_radius
 from .policy import DEFAULT_POLICY, Policy
@@ -281,10 +282,33 @@ def solve_with(policy: Policy):
     return functools.partial(solve_on_grid, policy=policy)
 
 
-def run(scene, trace_rows: int = 0, policy: Policy = DEFAULT_POLICY, solve=None) -> dict:
+def with_snapshots(solve, fields_at, runs: list, trace_rows: int):
+    """``solve`` with state snapshots at fields_at and a trace of trace_rows in every full run
+    (peak_drop = 0), each result appended to ``runs`` (solver.fields takes the finest two).  A
+    trace on every level costs only its rows' writes, and spares the ladder a repeated finest run
+    for the trace."""
+    def snap_solve(scene, cells, tol, **kw):
+        if kw.get("peak_drop", 0.0) > 0.0:
+            return solve(scene, cells, tol, **kw)
+        kw["trace_rows"] = max(kw.get("trace_rows", 0), trace_rows)
+        r = solve(scene, cells, tol, fields_at=fields_at, **kw)
+        runs.append(r)
+        return r
+    return snap_solve
+
+
+def run(scene, trace_rows: int = 0, policy: Policy = DEFAULT_POLICY, solve=None, fields_at=None) -> dict:
     """run_scene (sweep.scene): solve one scene as the policy says; ``solve`` defaults to
-    solve_with(policy)."""
+    solve_with(policy).  ``fields_at`` (sorted times): the full model (a trace asked for too, so
+    never the quasi-static shortcut nor the split ladder), and the result's ``field_runs`` holds
+    the full runs with their state snapshots, in order (solver.fields)."""
     solve = solve_with(policy) if solve is None else solve
+    if fields_at is not None:
+        runs = []
+        rows = max(trace_rows, FIELD_TRACE_ROWS)
+        out = run(scene, rows, policy, with_snapshots(solve, fields_at, runs, rows))
+        out["field_runs"] = runs
+        return out
     tol = time_tolerance(scene, policy)
     if scene.grid == "paper":
         # the paper's uniformly stretched Eulerian grid, for comparison with its figures: one grid,

@@ -200,6 +200,58 @@ CRITICAL: dict[str, Var] = {
                                        "app:QSmodel; ss:fracture; eq:sigprime"),
 }
 
+# Space-time fields of one scene (sweep.fields: python -m sweep fields), on (time, R) unless said.
+# R: the dry (Lagrangian) radius, cell centres then the surface R = 1.
+FIELD_ERR_COMMENT = ("|fine - coarse| r/(r**2 - 1) of the ladder's two finest grids (r their cell ratio; the coarse "
+                     "field linearly interpolated in R), as solver.driver.a_at_ladder bounds a(t); near a sharp front "
+                     "the interpolation dominates and overstates it; absent on one grid (cells given)")
+FIELDS: dict[str, Var] = {
+    "R": Var("1", "dry (Lagrangian) radius of the cell centres and the surface", "app:Lagrangian", twin="length"),
+    "R_face": Var("1", "dry (Lagrangian) radius of the cell faces", "app:Lagrangian", twin="length"),
+    "t_step": Var("1", "time of an accepted time step", "eq:tau", twin="time"),
+    "level": Var("1", "porosity level of an isoline", "eq:J_to_phi"),
+    "r": Var("1", "current radius r of the material point R", "eq:J_to_u", twin="length"),
+    "r_face": Var("1", "current radius of the cell faces", "eq:J_to_u", twin="length"),
+    "J": Var("1", "local volume ratio J = lam_r lam_theta**2", "eq:J_to_u"),
+    "phi_f": Var("1", "porosity phi_f = 1 - 1/J", "eq:J_to_phi"),
+    "u_s": Var("1", "solid displacement u_s = r - R", "eq:J_to_u", twin="length"),
+    "s_r": Var("1", "radial effective stress s_r", "eq:sigprime", twin="stress"),
+    "s_theta": Var("1", "azimuthal effective stress s_theta", "eq:sigprime", twin="stress"),
+    "p": Var("1", "pore pressure p", "eq:pdef", twin="stress"),
+    "mu_f": Var("1", "chemical potential of the fluid mu_f = p - Pi", "eq:pdef", twin="stress"),
+    "Pi": Var("1", "osmotic pressure Pi(J)", "eq:PiMix_nondim", twin="stress"),
+    "sigma_r": Var("1", "radial total stress sigma_r = s_r - p", "eq:sigdef; eq:equilibrium", twin="stress",
+                   comment="from sigma_r(a) = 0 by the scheme's trapezoid of 2 (s_r - s_theta)/r in ln r"),
+    "sigma_theta": Var("1", "azimuthal total stress sigma_theta = s_theta - p", "eq:sigdef", twin="stress"),
+    "sigma_mean": Var("1", "mean total stress (sigma_r + sigma_theta)/2", "app:stressmap", twin="stress"),
+    "sigma_shear": Var("1", "shear stress |sigma_r - sigma_theta|/2", "app:stressmap", twin="stress"),
+    "F_d_at": Var("1", "drying flux F_d = -da/dt at the field times (finest grid)", "app:drying_constrained",
+                  twin="flux"),
+    "capped_at": Var("1", "whether the evaporation limit binds at the field times", "app:drying_constrained",
+                     dtype="i8", flags=((0, "free"), (1, "evaporation_limited"))),
+    # along t_step: every accepted step of the finest grid
+    "a": Var("1", "outer radius a", "eq:J_to_u", twin="length"),
+    "F_d": Var("1", "drying flux F_d = -da/dt", "app:drying_constrained", twin="flux"),
+    "phi_s": Var("1", "porosity at the surface phi_f(a, t)", "eq:J_to_phi"),
+    "max_r_s_theta": Var("1", "maximum over r of the azimuthal effective stress (the surface counts)",
+                         "eq:sigprime; ss:fracture", twin="stress"),
+    "mu_s": Var("1", "chemical potential at the surface (mu* or mu_d > mu* while evaporation-limited)",
+                "eq:mustar; app:drying_constrained", twin="stress"),
+    "capped": Var("1", "whether the evaporation limit binds at the step", "app:drying_constrained", dtype="i8",
+                  flags=((0, "free"), (1, "evaporation_limited"))),
+    # derived views
+    "r_phi": Var("1", "current radius of the porosity isoline phi_f = level", "eq:J_to_phi; app:coreshell",
+                 twin="length", comment="outermost crossing, linear in R between points; NaN where the level "
+                                        "is not crossed"),
+    "a_core": Var("1", "radius of the core-shell interface (or drying front)", "app:coreshell",
+                  twin="length", comment="the porosity isoline (phi_0 + phi_eq)/2, outermost crossing; NaN where "
+                                         "not crossed; the paper thresholds a shadowgraph (app:coreshell)"),
+}
+for _name in ("J", "phi_f", "u_s", "s_r", "s_theta", "p", "mu_f", "Pi", "sigma_r", "sigma_theta", "sigma_mean",
+              "sigma_shear"):
+    _v = FIELDS[_name]
+    FIELDS[_name + "_err"] = Var(_v.units, "error estimate of " + _name, twin=_v.twin, comment=FIELD_ERR_COMMENT)
+
 COORDS: dict[str, Var] = {
     "time": Var("1", "requested output time", "eq:tau", scale=TWIN_SCALE["time"]),
     "free_drying": Var("1", "free drying (no evaporation limit, F_d* = inf)", "app:freedrying", dtype="bool",
@@ -239,12 +291,14 @@ def twin_base(name: str):
         base = name[: -len(suffix)]
         if name.endswith(suffix) and base in OBSERVABLES and OBSERVABLES[base].twin == kind:
             return base, kind
+        if name.endswith(suffix) and base in FIELDS and FIELDS[base].twin == kind:
+            return base, kind
     return None, None
 
 
 def attrs_of(name: str) -> dict:
     """CF attributes of a variable or coordinate, including dimensional twins (``*_pa``, ``*_s``, ``*_m``)."""
-    for table in (PARAMETERS, OBSERVABLES, BOOKKEEPING, SCALES, COORDS, CRITICAL):
+    for table in (PARAMETERS, OBSERVABLES, BOOKKEEPING, SCALES, COORDS, CRITICAL, FIELDS):
         if name in table:
             v = table[name]
             scale = TWIN_SCALE[v.twin] if v.twin else v.scale
@@ -252,7 +306,7 @@ def attrs_of(name: str) -> dict:
     base, kind = twin_base(name)
     if base is None:
         raise KeyError(f"no metadata declared for variable {name!r} (add it to sweep/meta.py)")
-    v = OBSERVABLES[base]
+    v = OBSERVABLES[base] if base in OBSERVABLES else FIELDS[base]
     scale_eq = TWIN_EQUATION[kind]
     eq = v.equation
     if eq and scale_eq and scale_eq not in eq:

@@ -305,7 +305,7 @@ class Scene:
         return Scene(**kw)
 
 
-def run_scene(scene: Scene, trace_rows: int = 0, policy: Policy = DEFAULT_POLICY) -> dict:
+def run_scene(scene: Scene, trace_rows: int = 0, policy: Policy = DEFAULT_POLICY, fields_at=None):
     """Solve one scene; returns the observables as a flat dict (the ``--json`` keys).
 
     With ``scene.cells`` given: one grid, as asked.  With ``cells=None`` (the default): the
@@ -316,7 +316,16 @@ def run_scene(scene: Scene, trace_rows: int = 0, policy: Policy = DEFAULT_POLICY
     ``trace`` (of the finest grid): per accepted step t, a, F_d, phi_s, max_r s_t, mu_s, capped.
     No fields are stored otherwise.  ``policy``: the numerics constants, e.g.
     ``dataclasses.replace(DEFAULT_POLICY, max_cells=800)`` for a smaller cell budget.
+
+    ``fields_at`` (times >= 0): returns an ``xarray.Dataset`` instead, the space-time fields at
+    exactly those times and the time series of every accepted step (sweep.fields.scene_fields:
+    the layout), with the scalars as attributes.  Asking for fields runs the full model (never
+    the quasi-static shortcut) and records every accepted step.
     """
+    if fields_at is not None:
+        from sweep.fields import scene_fields
+
+        return scene_fields(scene, fields_at, policy=policy)
     # imported here, not at the top: the solver's modules load numba and the kernels (~0.7 s),
     # which --help, the bad-input checks before validation and the plot command do not need
     from solver.resolution import run

@@ -1,0 +1,166 @@
+"""Space-time fields of one scene (issue #12): run_scene(scene, fields_at=TIMES) -> xarray.Dataset.
+
+Specified: the fields agree with the scene's scalars (the peak of s_theta, a(t), the solid
+volume, the final equilibrium); the times are exactly the requested ones, by dense output that
+leaves the run itself unchanged; the paper's qualitative statements on free swelling (Sec. IV.A),
+free drying (Sec. V.A) and evaporation-limited drying (the crossover, Sec. V.C) hold on the fields.
+Small scenes at rtol 1e-2 (grid ladders of 24-96 cells): nothing here depends on accuracy.
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from kernels.laws import a_eq
+from sweep import meta
+from sweep.fields import FieldsError, log_times
+from sweep.scene import Scene, run_scene
+
+SWELL = Scene(mu0=-5e3, mu=0.0, rtol=1e-2)
+DRY = Scene(mu0=0.0, mu=-5e3, rtol=1e-2)
+LIMITED = Scene(mu0=0.0, mu=-5e3, fd_star=1e4, rtol=1e-2)
+SWELL_TIMES = list(log_times(1e-6, 1e-1, 6)) + [1e4]
+
+
+@pytest.fixture(scope="module")
+def swell():
+    return run_scene(SWELL, fields_at=SWELL_TIMES)
+
+
+@pytest.fixture(scope="module")
+def dry():
+    return run_scene(DRY, fields_at=log_times(1e-9, 1e-3, 7))
+
+
+def test_times_are_exactly_the_requested_ones_and_the_run_is_the_run_without_fields(swell):
+    """The time coordinate is the requested times (sorted, once each); asking for fields does not
+    change the run: the scalars equal those of run_scene without fields, bit for bit."""
+    assert swell.time.values.tolist() == sorted(set(float(t) for t in SWELL_TIMES))
+    plain = run_scene(SWELL)
+    for k in ("max_s_theta", "t_max_s_theta", "t99", "a_final", "t_final"):
+        assert swell.attrs[k] == plain[k], k
+
+
+def test_dense_output_at_an_accepted_step_is_that_step(swell):
+    """Requested at accepted step times of the finest grid, the fields are those states: the
+    surface radius equals the trace's a to round-off (the Hermite interpolant ends on the step)."""
+    steps = swell.t_step.values[[5, 20, 40]]
+    ds = run_scene(SWELL, fields_at=steps)
+    a = swell.a.sel(t_step=steps).values
+    np.testing.assert_allclose(ds.r.isel(R=-1).values, a, rtol=1e-14, atol=0)
+
+
+def test_surface_radius_is_a_at_within_its_error(swell):
+    """r(time, R = 1) = a(t), the ladder's a_at, within a_at_err."""
+    r_s = swell.r.sel(R=1.0).values
+    assert np.all(np.abs(r_s - swell.a_at.values) <= swell.a_at_err.values)
+
+
+def test_solid_volume_of_the_field_is_the_dry_volume(swell, dry):
+    """sum over cells of (1 - phi_f) d(r**3)/3 = 1/3 (the dry sphere) to round-off, every time."""
+    for ds in (swell, dry):
+        solid = ((1.0 - ds.phi_f.isel(R=slice(0, -1)).values) * np.diff(ds.r_face.values ** 3, axis=1) / 3.0).sum(1)
+        np.testing.assert_allclose(solid, 1.0 / 3.0, rtol=1e-13)
+
+
+def test_late_fields_are_the_uniform_equilibrium(swell):
+    """At t -> infinity: J = a_eq**3 everywhere (within the settling tolerance 1e-5 |J0 - J_eq|),
+    s_r = s_theta = (a_eq**2 - 1)/a_eq**3, sigma_r = sigma_theta = 0 and mu_f = mu*."""
+    late = swell.sel(time=1e4)
+    ae = a_eq(SWELL.mu, SWELL.omega_ratio, SWELL.alpha, SWELL.chi)
+    a0 = swell.attrs["a0"]
+    Jeq = ae ** 3
+    dJ = 1e-5 * abs(a0 ** 3 - Jeq)
+    assert np.all(np.abs(late.J.values - Jeq) <= dJ)
+    s_eq = (ae ** 2 - 1.0) / Jeq
+    for name in ("s_r", "s_theta"):
+        np.testing.assert_allclose(late[name].values, s_eq, rtol=1e-4)
+    for name in ("sigma_r", "sigma_theta"):
+        assert np.all(np.abs(late[name].values) <= 1e-4 * s_eq)
+    assert np.all(np.abs(late.mu_f.values - SWELL.mu) <= 1e-6 * abs(SWELL.mu0 - SWELL.mu))
+
+
+def test_free_swelling_as_the_paper_says(swell):
+    """Sec. IV.A: u_s > 0 (t > 0, R > 0), both effective stresses tensile everywhere, the total
+    azimuthal stress compressive in the outer region while swelling goes on (t <= t90; by t = 0.1
+    the gel is at equilibrium to 1e-6, where every total stress is ~0)."""
+    during = swell.sel(time=slice(1e-7, 1e-1))
+    assert np.all(during.u_s.values > 0.0)
+    assert np.all(during.s_r.values > 0.0) and np.all(during.s_theta.values > 0.0)
+    during = during.sel(time=slice(None, swell.attrs["t90"]))
+    assert during.time.size >= 4
+    assert np.all(during.sigma_theta.sel(R=1.0).values < 0.0)
+    # and the outer region, not only the surface: the outer tenth of the current radius (measured:
+    # compressive from r/a = 0.89, 0.83, 0.78, 0.72 at t = 1e-6..1e-3)
+    outer = during.sigma_theta.where(during.r > 0.9 * during.r.isel(R=-1))
+    assert np.all(outer.max("R").values < 0.0)
+
+
+def test_free_drying_front_moves_in_ahead_of_a_quiescent_core_at_rising_pressure(dry):
+    """Sec. V.A: a drying front moves inward (the core-shell interface a_core falls); ahead of it
+    the core keeps its initial J (and so its effective stresses) while the pressure rises,
+    uniformly across the core and monotonically in time."""
+    before = dry.sel(time=slice(1e-9, 1e-6))   # the front is still outside R = 0.5 (it reaches R ~ 0.55 at 1e-5)
+    core = before.where(before.R < 0.5, drop=True)
+    J0 = dry.attrs["a0"] ** 3
+    np.testing.assert_allclose(core.J.values, J0, rtol=1e-9)
+    p = core.p.values
+    np.testing.assert_allclose(p, np.broadcast_to(p[:, :1], p.shape), rtol=1e-9)     # uniform across the core
+    p0 = dry.p.sel(time=0.0).values[0]
+    assert np.all(np.diff(np.concatenate(([p0], p[:, 0]))) > 0.0)
+    front = dry.a_core.sel(time=slice(1e-9, 1e-4)).values
+    assert np.all(np.diff(front) < 0.0)
+
+
+def test_peak_of_the_field_is_max_s_theta():
+    """max over R of s_theta at t_max_s_theta equals max_s_theta within max_s_theta_err plus the
+    field's own error estimate there (evaporation-limited drying, F_d* = 1e4: an interior-time peak)."""
+    plain = run_scene(LIMITED)
+    ds = run_scene(LIMITED, fields_at=[plain["t_max_s_theta"]])
+    st = ds.s_theta.isel(time=0)
+    i = int(np.argmax(st.values))
+    err = ds.attrs["max_s_theta_err"] + float(ds.s_theta_err.isel(time=0).values[i])
+    assert abs(float(st.values[i]) - plain["max_s_theta"]) <= err
+
+
+def test_crossover_is_when_the_surface_porosity_reaches_equilibrium():
+    """Sec. V.C: t_crossover agrees (within 2 %) with the first accepted step at which the surface
+    porosity phi_s comes within 1 % of its total change of the equilibrium porosity."""
+    ds = run_scene(LIMITED, fields_at=[0.0])
+    phi0 = 1.0 - 1.0 / ds.attrs["a0"] ** 3
+    phi_eq = 1.0 - 1.0 / ds.attrs["a_eq"] ** 3
+    near = ds.phi_s.values - phi_eq <= 0.01 * (phi0 - phi_eq)
+    t_near = float(ds.t_step.values[np.argmax(near)])
+    assert near.any()
+    assert abs(t_near - ds.attrs["t_crossover"]) <= 0.02 * ds.attrs["t_crossover"]
+
+
+def test_every_field_variable_has_declared_units_and_names(swell):
+    """Units, long_name (no units in it) from sweep.meta, twins from Scales in their units."""
+    for name in list(swell.data_vars) + list(swell.coords):
+        assert "long_name" in swell[name].attrs, name
+        assert swell[name].attrs["units"] == meta.attrs_of(name)["units"], name
+
+
+def test_dimensional_twins_with_scales():
+    """With Scales (a_d given): stress fields in Pa = value * kB T/Omega_p, lengths in m, times in s."""
+    from sweep.fields import scene_fields
+    from sweep.units import Scales
+
+    sc = Scales(a_d=0.76e-3)
+    ds = scene_fields(SWELL, [0.0, 1e-3], scales=sc)
+    k = sc.stress_scale(SWELL.omega_ratio)
+    np.testing.assert_allclose(ds.s_theta_pa.values, ds.s_theta.values * k, rtol=1e-15)
+    np.testing.assert_allclose(ds.r_m.values, ds.r.values * 0.76e-3, rtol=1e-15)
+    np.testing.assert_allclose(ds.time_s.values, ds.time.values * sc.tau(SWELL.omega_ratio), rtol=1e-15)
+    assert ds.s_theta_pa.attrs["units"] == "Pa" and ds.r_m.attrs["units"] == "m"
+
+
+@pytest.mark.parametrize("times, words", [([], "no field times"), ([-1.0], "not finite and >= 0"),
+                                          ([math.nan], "not finite"), (["x"], "must be numbers")])
+def test_bad_times_are_refused_before_any_work(times, words):
+    with pytest.raises(FieldsError, match=words):
+        run_scene(SWELL, fields_at=times)
+
