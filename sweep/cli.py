@@ -1,4 +1,4 @@
-"""Command line: ``python -m sweep scene|run|plot``.
+"""Command line: ``python -m sweep scene|run|plot|critical|fit|fields``.
 
 Exit status, one policy for every command:
   0    everything ok;
@@ -285,6 +285,58 @@ def cmd_plot(args) -> int:
     return 3 if failed else 0
 
 
+def _field_times(args, scene):
+    """The --times (scene.times, parsed and checked with the scene) or --log-times of ``fields``
+    (exactly one), checked (sweep.fields.check_times)."""
+    from .fields import FieldsError, check_times, log_times
+
+    if (args.times is None) == (args.log_times is None):
+        raise InputError("give exactly one of --times T1,T2,... and --log-times A,B,N; allowed: times >= 0, or "
+                         "0 < A < B and N in [2, 1999] (t = 0 and N log-spaced times)")
+    try:
+        if args.times is not None:
+            return check_times(scene.times)
+        parts = [x for x in args.log_times.split(",")]
+        if len(parts) != 3:
+            raise InputError(f"--log-times {args.log_times}: give A,B,N; allowed: 0 < A < B and N in [2, 1999]")
+        try:
+            a, b, n = float(parts[0]), float(parts[1]), float(parts[2])
+        except ValueError:
+            raise InputError(f"--log-times {args.log_times}: A, B and N must be numbers; allowed: 0 < A < B and "
+                             "N in [2, 1999]") from None
+        if not (math.isfinite(n) and n == int(n)):
+            raise InputError(f"--log-times {args.log_times}: N is not a whole number; allowed: N in [2, 1999]")
+        return check_times(log_times(a, b, int(n)))
+    except FieldsError as e:
+        raise InputError(str(e)) from None
+
+
+def cmd_fields(args) -> int:
+    """Exit status: 0 the fields file is written and the scene's status is ok; 2 bad input (scene
+    options, times, --out): one line, nothing run or written; 3 the file is written but the
+    scene's status is not ok (its fields hold the states the run reached, NaN after)."""
+    from .fields import FieldsError, check_out, scene_fields
+    from .result import write_atomic
+
+    scene, scales = lab_cli.scene_from_lab_args(args)
+    times = _field_times(args, scene)
+    try:
+        if scene.grid == "paper":
+            raise FieldsError("--grid paper has no fields (the paper's Eulerian scheme keeps no snapshots); "
+                              "allowed: --grid clustered or uniform")
+        check_out(args.out)
+    except FieldsError as e:
+        raise InputError(str(e)) from None
+    ds = scene_fields(scene, times, scales=scales)
+    ds.attrs["history"] = "python -m sweep fields " + " ".join(args.argv)
+    for w in filter(None, ds.attrs.get("warnings", "").split("; ")):
+        print(f"warning: {w}", file=sys.stderr)
+    write_atomic(ds, args.out)
+    print(f"wrote {args.out} ({ds.sizes['time']} times, {ds.sizes['R']} points, {ds.sizes['t_step']} steps)",
+          file=sys.stderr)
+    return 0 if ds.attrs.get("status_code", 0) == 0 else 3
+
+
 class ArgError(Exception):
     """An argparse error of the parser ``prog``: printed by main() as one line, exit status 2."""
 
@@ -318,7 +370,7 @@ def build_parser() -> argparse.ArgumentParser:
     p = _Parser(prog="python -m sweep", description=__doc__.split("\n")[0],
                 epilog="exit status: 0 ok; 2 bad input (nothing run or written); 3 some scene(s) failed "
                        "or were lost (the others kept); 130 interrupted; 1 internal error")
-    sub = p.add_subparsers(dest="command", required=True, metavar="{scene,run,plot,critical,fit}")
+    sub = p.add_subparsers(dest="command", required=True, metavar="{scene,run,plot,critical,fit,fields}")
 
     s = sub.add_parser("scene", help="run one scene and print its observables",
                        description="Run one scene and print its observables (the run_scene dict, plus "
@@ -356,7 +408,18 @@ def build_parser() -> argparse.ArgumentParser:
     q.set_defaults(func=cmd_plot)
     c = lab_cli.add_critical_parser(sub, add_scene_options)
     f = fit_cli.add_fit_parser(sub)
-    p.subcommands = {"scene": s, "run": r, "plot": q, "critical": c, "fit": f}
+    d = sub.add_parser("fields", help="space-time fields of one scene into a netCDF file",
+                       description="Solve one scene and write its fields (phi_f, J, u_s, s_r, s_theta, p, mu_f, "
+                                   "total stresses) at exactly the given times, and its time series per accepted "
+                                   "step, as netCDF (sweep.fields: the layout).  Plot with python -m sweep plot.",
+                       epilog="exit status: 0 written, the scene's status is ok; 2 bad input (nothing run or "
+                              "written); 3 written, the scene's status is not ok; 130 interrupted")
+    add_scene_options(d)   # its --times are the field times (and the times of a_at)
+    lab_cli.add_scale_options(d)
+    d.add_argument("--log-times", metavar="A,B,N", help="t = 0 and N times log-spaced from A to B")
+    d.add_argument("--out", required=True, metavar="SCENE.nc")
+    d.set_defaults(func=cmd_fields)
+    p.subcommands = {"scene": s, "run": r, "plot": q, "critical": c, "fit": f, "fields": d}
     return p
 
 

@@ -240,3 +240,32 @@ def _twin_attrs(name: str, kind: str) -> dict:
         return {"units": "s", "long_name": "requested output time", "paper_equation": "eq:tau"}
     return meta.attrs_of(name + meta.TWIN[kind][0])
 
+
+
+def check_out(out) -> None:
+    """Refuse an --out for the fields file before any work: not .nc, a directory, a parent that is
+    missing or not writable, or an existing file that is not a fields result (never overwritten;
+    an existing fields result is replaced, atomically, as a figure is)."""
+    import os
+    from pathlib import Path
+
+    out = Path(out)
+    if out.suffix != ".nc":
+        raise FieldsError(f"--out {out}: the fields file is netCDF; give a name ending in .nc")
+    if out.is_dir():
+        raise FieldsError(f"--out {out}: is a directory; give a file name such as {out / 'scene.nc'}")
+    parent = out.parent
+    if not parent.is_dir():
+        raise FieldsError(f"--out {out}: directory {parent} does not exist; create it or give a path in an "
+                          "existing directory")
+    if not os.access(parent, os.W_OK | os.X_OK):
+        raise FieldsError(f"--out {out}: directory {parent} is not writable; give a path in a writable directory")
+    if out.exists():
+        try:
+            with xr.open_dataset(out) as old:
+                kind = old.attrs.get("plot_kind")
+        except Exception:   # noqa: BLE001  (any unreadable file: not ours, so not overwritten)
+            kind = None
+        if kind != PLOT_KIND:
+            raise FieldsError(f"--out {out} exists and is not a gelsweep fields file; it will not be overwritten: "
+                              "choose another --out or remove it")

@@ -27,11 +27,12 @@ import xarray as xr
 
 from . import meta
 
-KINDS = ("fracture_map", "max_stress_curve")
+KINDS = ("fracture_map", "max_stress_curve", "profiles")
 NEEDS = {   # per plot kind: dimensions, and variables (alternatives: the first present is used)
     "fracture_map": (("fd_star", "beta"), (("status",), ("max_s_theta_pa", "max_s_theta"),
                                            ("t_crossover_s", "t_crossover"))),
     "max_stress_curve": (("fd_star",), (("status",), ("max_s_theta",))),
+    "profiles": (("time", "R"), (("phi_f",), ("s_r",), ("p",), ("u_s",), ("s_theta",), ("mu_f",))),
 }
 
 
@@ -103,7 +104,9 @@ def load_result(path, option: str = "", kinds=KINDS) -> xr.Dataset:
         raise PlotError(f"{name}: not a netCDF file ({type(e).__name__}); {allowed}") from None
     with ds:
         a = ds.attrs
-        if not (str(a.get("source", "")).startswith("gelsweep") and "study_hash" in a and "plot_kind" in a):
+        # a study result carries its study_hash; a scene's fields file (sweep.fields) has no study
+        ours = "study_hash" in a or a.get("plot_kind") == "profiles"
+        if not (str(a.get("source", "")).startswith("gelsweep") and ours and "plot_kind" in a):
             raise PlotError(f"{name}: a netCDF file but not a gelsweep result (no gelsweep source, study_hash, "
                             f"plot_kind attributes); {allowed}")
         kind = a["plot_kind"]
@@ -542,6 +545,45 @@ def max_stress_curve(ds, out, others=()):
     plt.close(fig)
 
 
+PROFILE_PANELS = (("phi_f", "porosity $\\phi_f$"), ("s_r", "radial effective stress $s_r$"),
+                  ("p", "pressure $p$"), ("u_s", "displacement $u_s$"),
+                  ("s_theta", "azimuthal effective stress $s_\\theta$"), ("mu_f", "chemical potential $\\mu_f$"))
+
+
+def profiles(ds, out, title=None) -> None:
+    """The paper's six-panel profile figure (Figs. 2, 4): phi_f, s_r, p, u_s, s_theta, mu_f
+    against the current radius r at each field time, light to dark red as time goes on (t = 0
+    in grey).  Dimensionless, as the paper's."""
+    plt = pyplot()
+    fig, axes = plt.subplots(2, 3, figsize=(13, 7.2), constrained_layout=True)
+    t = ds["time"].values
+    later = t[t > 0]
+    cmap = plt.get_cmap("Reds")
+    for ax, (name, label) in zip(axes.flat, PROFILE_PANELS):
+        for k, tk in enumerate(t):
+            r = ds["r"].isel(time=k).values
+            y = ds[name].isel(time=k).values
+            if tk <= 0:
+                ax.plot(r, y, color="0.55", lw=1.2, ls="--", label="t = 0")
+            else:
+                j = int(np.searchsorted(later, tk))
+                c = cmap(0.3 + 0.7 * j / max(len(later) - 1, 1))
+                ax.plot(r, y, color=c, lw=1.3, label=f"t = {tk:.3g}")
+        ax.set_xlabel("r (current radius, dry radius a_d = 1)")
+        ax.set_title(label, fontsize=10)
+        ax.set_xlim(0, None)
+    axes.flat[0].legend(fontsize=7, loc="best")
+    a = ds.attrs
+    fd = a.get("fd_star", math.inf)
+    head = title or (f"mu*_0 = {a.get('mu0'):g} -> mu* = {a.get('mu'):g}, "
+                     + ("free" if not math.isfinite(fd) else f"F_d* = {fd:g}")
+                     + f"; omega = {a.get('omega_ratio'):g}, alpha = {a.get('alpha'):g}, chi = {a.get('chi'):g}, "
+                     f"beta = {a.get('beta'):g}; {a.get('cells_fields')} cells")
+    fig.suptitle(head, fontsize=10)
+    _save(fig, out)
+    plt.close(fig)
+
+
 def plot_result(path, out, compare=()) -> list:
     """Check every input, then draw ``path`` into ``out``.  Returns [(file, failed scenes, scenes)]
     for the inputs that hold failed scenes (they are left out of the figure)."""
@@ -553,6 +595,9 @@ def plot_result(path, out, compare=()) -> list:
     check_out(out, inputs=[path, *compare])
     if kind == "fracture_map":
         fracture_map(ds, out)
+    elif kind == "profiles":
+        profiles(ds, out)
+        return [] if int(ds.attrs.get("status_code", 0)) == 0 else [(str(path), 1, 1)]
     else:
         max_stress_curve(ds, out, others)
     failed = []
