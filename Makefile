@@ -3,7 +3,7 @@
 PY      := .venv/bin/python
 STAMP   := .venv/.installed
 
-.PHONY: test bench fracture-map max-stress-curve clean venv
+.PHONY: test bench fracture-map max-stress-curve paper-figures clean venv
 
 venv: $(STAMP)
 
@@ -28,6 +28,17 @@ max-stress-curve: $(STAMP)
 	$(PY) -m sweep run studies/max_stress_curve_paper.toml --out results/max_stress_curve_paper.nc --resume
 	$(PY) -m sweep plot results/max_stress_curve.nc --compare results/max_stress_curve_paper.nc \
 		--out results/max_stress_curve.png
+
+# The paper's model figures that are done so far (docs/figures.md lists each, and those not done).
+FIG := docs/figures
+paper-figures: $(STAMP)
+	$(PY) -m sweep fields --mu0 -5e3 --mu 0 --log-times 1e-6,1e-1,6 --out $(FIG)/free_swelling.nc
+	$(PY) -m sweep plot $(FIG)/free_swelling.nc --out $(FIG)/free_swelling.png
+	$(PY) -m sweep fields --mu0 0 --mu -5e3 --log-times 1e-12,1e-3,10 --out $(FIG)/free_drying.nc
+	$(PY) -m sweep plot $(FIG)/free_drying.nc --out $(FIG)/free_drying.png
+	$(PY) -m sweep fields --mu0 0 --mu -5e3 --fd-star 1e4 --log-times 1e-6,1e-2,5 --out $(FIG)/limited_drying_1e4.nc
+	$(PY) -m sweep plot $(FIG)/limited_drying_1e4.nc --out $(FIG)/limited_drying_1e4.png
+	rm -f $(FIG)/*.nc
 
 # Drops the numba caches too: edits in one kernel file can leave a stale cached caller.
 clean:
