@@ -52,6 +52,11 @@ NTRACE_COLS = 7
 
 NVEC = 27
 
+# Position of ``steppers`` in solve_scene's signature (the compiled-build kind: none = ROS34PW2 only,
+# int64 = every stepper): cache readers (sweep.cli, sweep.execute) look it up there, not at the
+# last argument, which the optional snapshot arrays follow.
+STEPPERS_ARG = 26
+
 # The step control holds the error of the radius a per step below A_TOL_FACTOR tol min(a, |a0 - a_eq|)
 # (steppers.error_norm); the same scale says when a is at a_eq "to the solver's tolerance".
 A_TOL_FACTOR = 0.1

@@ -174,7 +174,10 @@ def _duration(sec: float) -> str:
 def _compiled(disp, last_arg=None) -> bool:
     """The numba dispatcher has an overload (whose last argument has type ``last_arg``) loaded
     in this process or in its on-disk cache index for this machine and source."""
-    ok = lambda sig: last_arg is None or str(sig[-1]) == last_arg  # noqa: E731
+    from kernels.solve import STEPPERS_ARG
+
+    # the steppers argument of solve_scene (the last one before the optional snapshot arrays)
+    ok = lambda sig: last_arg is None or (len(sig) > STEPPERS_ARG and str(sig[STEPPERS_ARG]) == last_arg)  # noqa: E731
     if any(ok(sig) for sig in disp.overloads):
         return True
     cache = disp._cache

@@ -104,7 +104,7 @@ def kernels_need_compiling(scenes) -> bool:
             kinds = set()
             for key in cache._cache_file._load_index():
                 if key == cache._index_key(key[0], codegen):
-                    kinds.add(str(key[0][-1]))
+                    kinds.add(str(key[0][solve.STEPPERS_ARG]) if len(key[0]) > solve.STEPPERS_ARG else "")
             return kinds
 
         need = {(s.grid == "paper", _stepper_kind(s.method)) for s in scenes}
