@@ -71,6 +71,11 @@ ZOOM_PASSES = 2
 
 FRACTIONS = (0.5, 0.9, 0.99)   # of the change a0 -> a_eq: t50, t90, t99
 
+# Position of ``steppers`` in solve_scene's signature (the compiled-build kind: none = ROS34PW2 only,
+# int64 = every stepper): cache readers (sweep.cli, sweep.execute) look it up there, not at the
+# last argument, which the optional snapshot arrays follow.
+STEPPERS_ARG = 26
+
 # The step control holds the error of the radius a per step below A_TOL_FACTOR tol min(a, |a0 - a_eq|)
 # (steppers.error_norm); the same scale says when a is at a_eq "to the solver's tolerance".
 A_TOL_FACTOR = 0.1
@@ -449,6 +454,20 @@ def _zoom(tA, mA, vA, fA, tB, mB, vB, fB, t, m_cur, method, mode, dvref, Rc, w, 
 
 
 @njit(cache=True, error_model="numpy")
+def _snapshot(t, t_new, v, vnew, f, fnew, snap_t, snap_v, k):
+    """Dense output for the requested field times in (t, t_new]: per face, the cubic Hermite of v
+    from the values and right-hand sides at both ends of the accepted step (as a(t) is
+    interpolated), slopes limited to a monotone interpolant (observe.monotone_slopes: why).
+    The step sequence is the one a run without snapshots takes, bit for bit.  Returns the next k."""
+    while k < snap_t.shape[0] and snap_t[k] <= t_new:
+        for i in range(v.shape[0]):
+            d0, d1 = monotone_slopes(t, t_new, v[i], vnew[i], f[i], fnew[i])
+            snap_v[k, i] = hermite(t, t_new, v[i], vnew[i], d0, d1, snap_t[k])
+        k += 1
+    return k
+
+
+@njit(cache=True, error_model="numpy")
 def _push(vA, fA, vB, fB, v, f):
     """The two-state history moves on: A <- B <- (v, f)."""
     for i in range(v.shape[0]):
@@ -478,7 +497,7 @@ def _peak_final(mode, o, fd, fd_star, m_cur, m_prev, peak_drop):
 @njit(cache=True, error_model="numpy")
 def solve_scene(method, v, dvref, Rc, w, alpha, chi, beta, mu_star, fd_star, a0, a_eq,
                 tol, h0, t_max, max_steps, settle, times, a_at, trace, obs, work, vec, surf, tmp,
-                peak_drop=0.0, steppers=1):
+                peak_drop=0.0, steppers=1, snap_t=None, snap_v=None):
     """Integrate one scene from the state v (overwritten with the final state) until it settles.
 
     The surface is in one of two modes, FREE (mu_star) or CAPPED (outflow a^2 F_d*), each with a
@@ -494,6 +513,8 @@ def solve_scene(method, v, dvref, Rc, w, alpha, chi, beta, mu_star, fd_star, a0,
     rule of _peak_final (the field ``stop`` = 1); the time-course observables are then incomplete.
     steppers: any int (default) compiles every stepper and uses ``method``; None compiles the
     default ROS34PW2 only (a cold start ~7 s shorter) and refuses any other method (S_METHOD).
+    snap_t (sorted), snap_v (len(snap_t), N): the state v at those times (dense output, _snapshot),
+    the final state after t_final, NaN rows after a peak stop; None (default) compiles none of it.
     """
     if steppers is None and method != M_ROS34:
         return S_METHOD
@@ -512,6 +533,14 @@ def solve_scene(method, v, dvref, Rc, w, alpha, chi, beta, mu_star, fd_star, a0,
         a_at[it_times] = a0
         it_times += 1
     t_need = times[times.shape[0] - 1] if times.shape[0] > 0 else 0.0
+    it_snap = 0
+    if snap_t is not None:
+        snap_v[:, :] = math.nan
+        while it_snap < snap_t.shape[0] and snap_t[it_snap] <= 0.0:
+            snap_v[it_snap, :] = v
+            it_snap += 1
+        if snap_t.shape[0] > 0:
+            t_need = max(t_need, snap_t[snap_t.shape[0] - 1])
     # Requested times after the gel has settled are not integrated to.  Until issue #9 the run went
     # on to t_need: the state stayed at a_eq to round-off (|a - a_eq| ~ 2e-16: the uniform state
     # is an exact fixed point and the steps are L-stable), but the error estimate there is ~0, so
@@ -653,6 +682,8 @@ def solve_scene(method, v, dvref, Rc, w, alpha, chi, beta, mu_star, fd_star, a0,
         # slopes limited to a monotone interpolant of the step (observe.monotone_slopes: why), for
         # a_at and the crossings t50..t99 alike (unchanged, bit for bit, where already monotone)
         da_old, da_new = monotone_slopes(t, t_new, a, a_new, f0[n - 1] / (a * a), fnew[n - 1] / (a_new * a_new))
+        if snap_t is not None:
+            it_snap = _snapshot(t, t_new, v, vnew, f0, fnew, snap_t, snap_v, it_snap)
         it_times = _report(t, t_new, a, a_new, da_old, da_new, times, it_times, a_at, a_lo, a_hi)
         nfr = _fractions(o, nfr, a0, a_eq, t, t_new, a, a_new, da_old, da_new)
         for i in range(n):
@@ -697,6 +728,10 @@ def solve_scene(method, v, dvref, Rc, w, alpha, chi, beta, mu_star, fd_star, a0,
         while it_times < times.shape[0]:
             a_at[it_times] = a_eq  # after t_final: settled (see a_done above)
             it_times += 1
+        if snap_t is not None:
+            while it_snap < snap_t.shape[0]:
+                snap_v[it_snap, :] = v  # after t_final: the settled final state
+                it_snap += 1
     o.a_final = a
     o.t_final = t
     o.steps = steps
