@@ -5,7 +5,12 @@ STAMP   := .venv/.installed
 
 .PHONY: test bench fracture-map max-stress-curve clean venv
 
-venv: $(STAMP)
+# WARM: the kernels compiled into numba's cache (python -m sweep.warm, ~25-75 s once, ~2 s when
+# warm), so that a user's first `scene`, `run` or test starts solving at once.  Numba's cache
+# directory is keyed by a hash of kernels/*.py (kernels/__init__.py), so the stamp depends on them.
+WARM    := .numba-cache/.warm-stamp
+
+venv: $(STAMP) $(WARM)
 
 $(STAMP): pyproject.toml
 	test -x $(PY) || python3 -m venv .venv
@@ -13,17 +18,21 @@ $(STAMP): pyproject.toml
 	$(PY) -m pip install --quiet -e '.[test]'
 	touch $(STAMP)
 
-test: $(STAMP)
+$(WARM): $(STAMP) $(wildcard kernels/*.py)
+	$(PY) -m sweep.warm
+	mkdir -p $(dir $(WARM)) && touch $(WARM)
+
+test: $(STAMP) $(WARM)
 	$(PY) -m pytest -q
 
-bench: $(STAMP)
+bench: $(STAMP) $(WARM)
 	$(PY) -m bench.run
 
-fracture-map: $(STAMP)
+fracture-map: $(STAMP) $(WARM)
 	$(PY) -m sweep run studies/fracture_map.toml --out results/fracture_map.nc --resume
 	$(PY) -m sweep plot results/fracture_map.nc --out results/fracture_map.png
 
-max-stress-curve: $(STAMP)
+max-stress-curve: $(STAMP) $(WARM)
 	$(PY) -m sweep run studies/max_stress_curve.toml --out results/max_stress_curve.nc --resume
 	$(PY) -m sweep run studies/max_stress_curve_paper.toml --out results/max_stress_curve_paper.nc --resume
 	$(PY) -m sweep plot results/max_stress_curve.nc --compare results/max_stress_curve_paper.nc \

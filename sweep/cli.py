@@ -251,6 +251,12 @@ def cmd_run(args) -> int:
     return cli_run(args)
 
 
+def cmd_cluster_script(args) -> int:
+    from .runner import cli_cluster_script
+
+    return cli_cluster_script(args)
+
+
 def cmd_plot(args) -> int:
     """Exit status: 0 the figure is written; 2 bad input (a file that is not a plottable gelsweep
     result, an --out that cannot be written): one line naming the file, nothing written; 3 the
@@ -303,7 +309,7 @@ def build_parser() -> argparse.ArgumentParser:
     p = _Parser(prog="python -m sweep", description=__doc__.split("\n")[0],
                 epilog="exit status: 0 ok; 2 bad input (nothing run or written); 3 some scene(s) failed "
                        "or were lost (the others kept); 130 interrupted; 1 internal error")
-    sub = p.add_subparsers(dest="command", required=True, metavar="{scene,run,plot,critical,fit}")
+    sub = p.add_subparsers(dest="command", required=True, metavar="{scene,run,plot,critical,fit,cluster-script}")
 
     s = sub.add_parser("scene", help="run one scene and print its observables",
                        description="Run one scene and print its observables (the run_scene dict, plus "
@@ -331,7 +337,14 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--restart", action="store_true", help="discard an existing checkpoint and start over")
     r.add_argument("--batch", type=int, metavar="K", help="scenes per task (default: the study's, else 16)")
     r.add_argument("--quiet", action="store_true", help="no progress bar")
+    r.add_argument("--cluster", metavar="FILE.toml",
+                   help="run on an HPC job queue: a [cluster] table (docs/cluster.md); overrides the study's")
     r.set_defaults(func=cmd_run)
+
+    k = sub.add_parser("cluster-script", help="print the HPC job script `run` would submit (docs/cluster.md)")
+    k.add_argument("study", metavar="STUDY.toml")
+    k.add_argument("--cluster", metavar="FILE.toml", help="a [cluster] table; overrides the study's")
+    k.set_defaults(func=cmd_cluster_script)
 
     q = sub.add_parser("plot", help="plot a result (kind chosen from its attributes)")
     q.add_argument("result", metavar="RESULT.nc")
@@ -341,7 +354,7 @@ def build_parser() -> argparse.ArgumentParser:
     q.set_defaults(func=cmd_plot)
     c = lab_cli.add_critical_parser(sub, add_scene_options)
     f = fit_cli.add_fit_parser(sub)
-    p.subcommands = {"scene": s, "run": r, "plot": q, "critical": c, "fit": f}
+    p.subcommands = {"scene": s, "run": r, "plot": q, "critical": c, "fit": f, "cluster-script": k}
     return p
 
 

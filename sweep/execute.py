@@ -25,6 +25,7 @@ import numpy as np
 
 from . import meta
 from . import scene as _scene
+from .checkpoint import pack
 
 TASK_RETRIES = 3   # a task whose worker dies is retried by the scheduler
 
@@ -55,6 +56,40 @@ def run_one(scene) -> dict:
         out = _failure(scene, exc)
         out["wall_s"] = time.perf_counter() - t0
         return out
+
+
+def _run_raw(scene) -> dict:
+    """run_one without the conversion to plain Python (sweep.checkpoint.pack converts)."""
+    t0 = time.perf_counter()
+    try:
+        return _scene.run_scene(scene)
+    except Exception as exc:  # noqa: BLE001 -- any solver error becomes a recorded status
+        out = _failure(scene, exc)
+        out["wall_s"] = time.perf_counter() - t0
+        return out
+
+
+def run_task(task):
+    """Task body of a study run: (study.scenes, flat indices, checkpoint.Schema) -> checkpoint.Batch.
+
+    The scenes are built here from the study's axes (``sweep.study.Scenes``: nothing per scene
+    travels to the worker but its index) and the results go back as one array per recorded key
+    (not a dict per scene).  Like run_chunk: ``run_batch`` when the solver offers it, else (or if
+    it raises) scene by scene, so that only a failing scene is marked."""
+    scenes, idx, schema = task
+    todo = [scenes[int(i)] for i in idx]
+    results = None
+    batch = getattr(_scene, "run_batch", None)
+    if batch is not None:
+        try:
+            results = list(batch(todo))
+            if len(results) != len(todo):
+                results = None
+        except Exception:  # noqa: BLE001 -- isolate the failing scene below
+            results = None
+    if results is None:
+        results = [_run_raw(s) for s in todo]
+    return pack(idx, results, schema)
 
 
 def run_chunk(chunk):
@@ -125,8 +160,17 @@ def warm(scenes) -> None:
     scene per distinct (method, grid) -- default material, free drying, 16 cells -- is enough;
     the study's own first scene could be slow (small fd_star runs long).
     """
-    for method, grid in sorted({(s.method, s.grid) for s in scenes}):
+    kinds = sorted({(s.method, s.grid) for s in scenes})
+    for method, grid in kinds:
         run_one(_scene.Scene(fd_star=math.inf, cells=16, rtol=1e-2, method=method, grid=grid))
+    if any(m == "auto" and g != "paper" for m, g in kinds):
+        run_one(_scene.Scene(fd_star=0.5, rtol=1e-2))    # the closed-form quasi-static model (its own kernel)
+
+
+def representatives(kinds) -> list:
+    """One cheap Scene per (method, grid) pair (``Scenes.kinds()``): what warm and
+    kernels_need_compiling look at, without building a study's scenes."""
+    return [_scene.Scene(fd_star=math.inf, cells=16, rtol=1e-2, method=m, grid=g) for m, g in kinds]
 
 
 LOAD_BALANCE = 4   # tasks per worker at least, when the study is small enough to need it
@@ -239,9 +283,10 @@ class InProcess:
     name = "in-process"
     nthreads = 1
 
-    def map(self, chunks, on_result, on_lost):
+    def map(self, chunks, on_result, on_lost, fn=None):
+        fn = fn or run_chunk
         for c in chunks:
-            on_result(run_chunk(c))
+            on_result(fn(c))
 
     def close(self, fast: bool = False):
         pass
@@ -284,13 +329,30 @@ def _sigint_blocked():
 class Dask:
     """dask.distributed: a LocalCluster of worker processes, or an existing scheduler."""
 
-    def __init__(self, address: str | None = None, workers: int = 2, window: int | None = None):
+    def __init__(self, address: str | None = None, workers: int = 2, window: int | None = None,
+                 jobqueue: dict | None = None):
         from distributed import Client, LocalCluster
 
         self.cluster = None
         self.client = None
+        self.local = False
+        expected = None
         with _sigint_blocked():
-            if address is None:
+            if jobqueue is not None:
+                # an HPC job queue (sweep.cluster): the scheduler runs here, the jobs are submitted now
+                # and their workers arrive when the queue starts them; tasks wait for them meanwhile
+                from . import cluster as _cluster
+
+                self.cluster = _cluster.start(jobqueue)
+                try:
+                    self.client = Client(self.cluster)
+                except BaseException:
+                    self.cluster.close()
+                    raise
+                expected = _cluster.workers_expected(jobqueue)
+                self.name = f"dask-jobqueue {_cluster.describe(jobqueue)}"
+            elif address is None:
+                self.local = True
                 # Everything on 127.0.0.1: scheduler, workers, and the scheduler's HTTP endpoint
                 # (/health, /metrics; it stays up without the dashboard) on a free port, not *:8787.
                 # Logs at CRITICAL only: what distributed logs at ERROR here are races of a close
@@ -327,17 +389,18 @@ class Dask:
                 finally:
                     log.setLevel(level)
                 self.name = f"dask scheduler {address}"
-        self.nthreads = sum(self.client.nthreads().values()) or 1
+        self.nthreads = expected or sum(self.client.nthreads().values()) or 1
         self.window = window or max(4, 3 * self.nthreads)
 
-    def map(self, chunks, on_result, on_lost):
+    def map(self, chunks, on_result, on_lost, fn=None):
         from distributed import as_completed
 
+        fn = fn or run_chunk
         it = iter(chunks)
         pending = {}   # key -> (future, chunk)
 
         def submit(c):
-            f = self.client.submit(run_chunk, c, retries=TASK_RETRIES, pure=False)
+            f = self.client.submit(fn, c, retries=TASK_RETRIES, pure=False)
             pending[f.key] = (f, c)
             return f
 
@@ -385,7 +448,7 @@ class Dask:
             # (seen in 2 of 6 interrupts); on purpose here, so not shown.
             log.setLevel(logging.CRITICAL)
         try:
-            if self.cluster is not None and fast:
+            if self.cluster is not None and fast and self.local:
                 nannies = list(self.cluster.workers.values())
 
                 async def kill_all():
@@ -427,6 +490,50 @@ def fan_out(scenes, todo, batch, executor, on_results, progress=None):
     order = sorted(todo, key=lambda i: -_scene.cost_hint(scenes[i]))
     work = ((i, scenes[i]) for i in order)
     executor.map(chunks_of(work, batch), got, gone)
+    return lost
+
+
+SAMPLES = 4   # scenes per task whose cost_hint orders the tasks (cost_hint takes ~16 us a scene here)
+
+
+def make_tasks(scenes, todo, batch: int) -> list:
+    """The flat indices ``todo`` (sorted) cut into tasks of ``batch`` consecutive ones, longest first.
+
+    A task is a sorted run of the flat order, so the checkpoint's records each cover a narrow
+    range of indices (the assembly reads a block of the result from few records).  Tasks are
+    ordered by the summed cost_hint of SAMPLES scenes spread over each (LPT on tasks; every scene
+    when batch <= SAMPLES, i.e. exactly the per-scene order of fan_out for batch 1), so that
+    the expensive fast-drying scenes still start first: ~0.07 s for 1e6 scenes in 977 tasks,
+    against 16 s for a cost_hint per scene (and a Scene object each, ~0.5 KB)."""
+    todo = np.sort(np.asarray(todo, dtype=np.int64))
+    tasks = [todo[k:k + batch] for k in range(0, len(todo), batch)]
+    cost = np.empty(len(tasks))
+    for k, t in enumerate(tasks):
+        pos = np.unique(np.linspace(0, len(t) - 1, min(SAMPLES, len(t))).round().astype(np.int64))
+        cost[k] = len(t) * np.mean([_scene.cost_hint(scenes[int(t[p])]) for p in pos])
+    return [tasks[k] for k in np.argsort(-cost, kind="stable")]
+
+
+def fan_out_study(scenes, todo, batch, executor, schema, on_batch, progress=None):
+    """Run the study's scenes ``scenes[i]`` for i in ``todo`` in tasks of ``batch`` (``make_tasks``);
+    ``on_batch(checkpoint.Batch)`` in the client for every finished task.  Returns lost indices.
+
+    The study's path (sweep.run_study): a task is (scenes, indices, schema), its result a Batch of
+    arrays; the client handles one Batch at a time and keeps nothing once on_batch returns."""
+    lost = []
+
+    def got(b):
+        on_batch(b)
+        if progress is not None:
+            progress.update(len(b))
+
+    def gone(task, exc):
+        lost.extend(int(i) for i in task[1])
+        print(f"\nwarning: a task of {len(task[1])} scenes was lost after {TASK_RETRIES} retries "
+              f"({type(exc).__name__}: {exc}); rerun with --resume to compute them", file=sys.stderr)
+
+    work = ((scenes, idx, schema) for idx in make_tasks(scenes, todo, batch))
+    executor.map(work, got, gone, fn=run_task)
     return lost
 
 

@@ -23,11 +23,12 @@ import numpy as np
 import xarray as xr
 
 from . import fracture, meta
-from .checkpoint import fsync_dir
+from .checkpoint import BOOKKEEPING_KEYS, fsync_dir
 
 FLOAT_FILL = np.nan
 INT_FILL = -1
 FREE_DRYING_STANDIN_MIN = 1e8
+COMPRESSION = {"zlib": True, "complevel": 1, "shuffle": True}
 
 
 def free_drying_standin(values) -> float:
@@ -85,13 +86,8 @@ def _with_attrs(da: xr.DataArray, name: str) -> xr.DataArray:
     return da
 
 
-def build_dataset(study, records: dict, info: dict) -> xr.Dataset:
-    """``records``: flat index -> run_scene dict, complete.  ``info``: command, executor, and optionally
-    ``map`` (a map function for the critical-curve tasks of a fracture map, sweep.fracture; default ``map``)."""
-    n = int(np.prod(study.shape))
-    missing = [i for i in range(n) if i not in records]
-    if missing:
-        raise ValueError(f"{len(missing)} of {n} scenes have no result (first: {missing[0]})")
+def _coords(study):
+    """(dims, coords, free-drying stand-in or None) of a study's result."""
     dims = list(study.axes)
     coords = {}
     standin = None
@@ -114,11 +110,29 @@ def build_dataset(study, records: dict, info: dict) -> xr.Dataset:
     times = tuple(study.fixed.get("times") or ())
     if times:
         coords["time"] = ("time", np.array(times, dtype="f8"), meta.attrs_of("time"))
+    return dims, coords, standin
+
+
+def _observables(study):
+    # `resolved` is always written: whether a value meets rtol is part of the value
+    return list(study.observables) + ([] if "resolved" in study.observables else ["resolved"])
+
+
+def build_dataset(study, records: dict, info: dict) -> xr.Dataset:
+    """``records``: flat index -> run_scene dict, complete.  ``info``: command, executor, and optionally
+    ``map`` (a map function for the critical-curve tasks of a fracture map, sweep.fracture; default ``map``).
+
+    The in-memory build from one dict per scene (small studies, tests); ``run_study`` assembles its
+    result from the checkpoint's columns instead (``dataset_from_reader``), to the same dataset."""
+    n = int(np.prod(study.shape))
+    missing = [i for i in range(n) if i not in records]
+    if missing:
+        raise ValueError(f"{len(missing)} of {n} scenes have no result (first: {missing[0]})")
+    dims, coords, standin = _coords(study)
+    times = tuple(study.fixed.get("times") or ())
 
     data = {}
-    # `resolved` is always written: whether a value meets rtol is part of the value
-    observables = list(study.observables) + ([] if "resolved" in study.observables else ["resolved"])
-    for name in observables:
+    for name in _observables(study):
         if name in ("a_at", "a_at_err"):
             arr = np.full(study.shape + (len(times),), FLOAT_FILL)
             flat = arr.reshape(n, len(times))
@@ -131,8 +145,7 @@ def build_dataset(study, records: dict, info: dict) -> xr.Dataset:
             dt = meta.OBSERVABLES[name].dtype
             data[name] = (dims, _col(study, records, name, dt, FLOAT_FILL if dt == "f8" else INT_FILL),
                           meta.attrs_of(name))
-    for key in ("status_code", "message", "warnings", "wall_s", "steps", "rejected", "rhs_evals", "cells", "method",
-                "grid"):
+    for key in BOOKKEEPING_KEYS:
         name = meta.RENAMED.get(key, key)
         v = meta.BOOKKEEPING[name]
         fill = FLOAT_FILL if v.dtype == "f8" else INT_FILL
@@ -142,10 +155,15 @@ def build_dataset(study, records: dict, info: dict) -> xr.Dataset:
         c, w = records[i].get("status_code"), records[i].get("status")
         if c is not None and w:
             words.setdefault(int(c), str(w).replace(" ", "_"))
-    st = data["status"][2]
+    ds = xr.Dataset(data, coords=coords)
+    return _finish(study, ds, words, standin, info, records)
+
+
+def _finish(study, ds: xr.Dataset, words: dict, standin, info: dict, records) -> xr.Dataset:
+    """Flag meanings, dimensional twins, global attributes and a fracture map's critical curves."""
+    st = ds["status"].attrs
     st["flag_values"] = np.array(sorted(words), dtype="i8")
     st["flag_meanings"] = " ".join(words[k] for k in sorted(words))
-    ds = xr.Dataset(data, coords=coords)
 
     if study.scales is not None:
         sc = study.scales
@@ -169,6 +187,7 @@ def build_dataset(study, records: dict, info: dict) -> xr.Dataset:
     cells_attr = study.fixed.get("cells")
     if "cells" in study.axes:
         cells_attr = ", ".join(str(c) for c in study.axes["cells"]) + (" (refinement pair)" if study.refine else "")
+    n = int(np.prod(study.shape))
     attrs = {
         "title": study.title,
         "Conventions": "CF-1.8",
@@ -208,13 +227,150 @@ def build_dataset(study, records: dict, info: dict) -> xr.Dataset:
     return ds
 
 
+# --- the streaming path: the dataset from the checkpoint's columns, in chunks ---------------------
+
+CHUNK_SCENES = 65536   # scenes per chunk of the assembly: 0.5 MB per float variable, ~U(width) x 4 per string
+
+
+def contiguous_chunks(shape, target: int = CHUNK_SCENES) -> tuple:
+    """dask chunks of a C-order array of ``shape`` whose every block is one contiguous run of the flat
+    order (so a block is one range of the checkpoint's flat indices) of about ``target`` elements."""
+    shape = tuple(int(s) for s in shape)
+    for k in range(len(shape)):
+        rest = int(np.prod(shape[k + 1:], dtype=np.int64))
+        if rest <= target:
+            step = max(1, target // max(rest, 1))
+            along = tuple(min(step, shape[k] - j) for j in range(0, shape[k], step)) or (0,)
+            return tuple((1,) * shape[j] for j in range(k)) + (along,) + tuple((s,) for s in shape[k + 1:])
+    return tuple((s,) for s in shape)
+
+
+class _Column:
+    """One recorded key of every scene as an array-like over the study's shape (for dask.from_array):
+    a block reads the checkpoint records around its range of flat indices (checkpoint.Reader)."""
+
+    def __init__(self, reader, key, kind, shape, ntimes):
+        self.reader, self.key, self.kind, self.ntimes = reader, key, kind, ntimes
+        self.scene_shape = tuple(shape)
+        self.shape = self.scene_shape + ((ntimes,) if kind == "times" else ())
+        self.ndim = len(self.shape)
+        if kind == "str":
+            self.dtype = np.dtype(f"U{max(1, reader.longest.get(key, 0))}")
+        elif kind == "times":
+            self.dtype = np.dtype("f8")
+        else:
+            self.dtype = np.dtype(kind)
+
+    def __getitem__(self, key):
+        if not isinstance(key, tuple):
+            key = (key,)
+        key = key + (slice(None),) * (self.ndim - len(key))
+        ranges = [range(*k.indices(n)) for k, n in zip(key, self.shape)]
+        scene_ranges = ranges[:len(self.scene_shape)]
+        out_shape = tuple(len(r) for r in ranges)
+        if 0 in out_shape:
+            return np.empty(out_shape, dtype=self.dtype)
+        grids = np.meshgrid(*[np.asarray(r, dtype=np.int64) for r in scene_ranges], indexing="ij")
+        flat = np.ravel_multi_index(grids, self.scene_shape).reshape(-1)
+        a, b = int(flat.min()), int(flat.max()) + 1
+        vals = self.reader.read(self.key, self.kind, a, b, self.ntimes)[flat - a]
+        if self.kind == "times":
+            vals = vals[:, np.asarray(ranges[-1], dtype=np.int64)]
+        return vals.reshape(out_shape).astype(self.dtype, copy=False)
+
+
+class _Seeds:
+    """flat index -> the keys critical_rate reads from a seeded grid scene (sweep.fracture.seed_memo),
+    from the checkpoint's columns: what build_dataset's records give for those keys (None for NaN)."""
+
+    def __init__(self, reader, n):
+        from .checkpoint import SEED_KEYS
+
+        self.n = n
+        self.status = reader.read("status_code", "i8", 0, n)
+        self.cols = {k: reader.read(k, "f8", 0, n) for k in SEED_KEYS}
+        self.made = []
+
+    def __len__(self):
+        return self.n
+
+    def get(self, i, default=None):
+        if not 0 <= i < self.n:
+            return default
+        r = {"status_code": int(self.status[i])}
+        for k, col in self.cols.items():
+            v = float(col[i])
+            r[k] = None if math.isnan(v) else v
+        self.made.append(r)
+        return r
+
+    def forget(self):
+        """Drop these partial records from critical_rate's process-wide memo again (a later
+        critical_rate call in this process may want a whole run_scene dict)."""
+        from . import critical
+
+        made = {id(r) for r in self.made}
+        for s in [s for s, r in critical._MEMO.items() if id(r) in made]:
+            del critical._MEMO[s]
+
+
+def dataset_from_reader(study, reader, info: dict) -> xr.Dataset:
+    """The result dataset of ``study`` with dask-backed variables that read the checkpoint's columns
+    (``checkpoint.Reader``) chunk by chunk: nothing per scene in memory, ~CHUNK_SCENES scenes of one
+    variable at a time while it is written.  Equal to build_dataset's, number for number."""
+    import uuid
+
+    import dask.array as da
+
+    from .checkpoint import record_schema
+
+    n = int(np.prod(study.shape))
+    schema = record_schema(study)
+    kinds = dict(schema.columns)
+    dims, coords, standin = _coords(study)
+    shape = tuple(study.shape)
+    chunks = contiguous_chunks(shape)
+    token = uuid.uuid4().hex
+
+    def column(key):
+        col = _Column(reader, key, kinds[key], shape, schema.ntimes)
+        ch = chunks + (((schema.ntimes,),) if kinds[key] == "times" else ())
+        return da.from_array(col, chunks=ch, asarray=False, lock=False, name=f"gelsweep-{key}-{token}",
+                             meta=np.empty((0,) * col.ndim, dtype=col.dtype))
+
+    data = {}
+    for name in _observables(study):
+        d = dims + (["time"] if name in ("a_at", "a_at_err") else [])
+        data[name] = (d, column(name), meta.attrs_of(name))
+    for key in BOOKKEEPING_KEYS:
+        name = meta.RENAMED.get(key, key)
+        # strings stay fixed-width unicode here (xarray encodes those lazily; they read back as str)
+        data[name] = (dims, column(key), meta.attrs_of(name))
+    words = dict(meta.STATUS_WORDS)
+    for c, w in reader.words.items():
+        words.setdefault(int(c), w)
+    ds = xr.Dataset(data, coords=coords)
+    seeds = _Seeds(reader, n) if fracture.applies(study) else None
+    try:
+        return _finish(study, ds, words, standin, info, seeds)
+    finally:
+        if seeds is not None:
+            seeds.forget()
+
+
 def write_atomic(ds: xr.Dataset, out) -> None:
     """Write ``out`` as temp file + fsync + ``os.replace``: readers see the old file or the new one."""
     out = Path(out)
     out.parent.mkdir(parents=True, exist_ok=True)
     tmp = out.with_name(f".{out.name}.tmp{os.getpid()}")
-    # strings as CF character arrays (cfchecker 4.1 refuses netCDF-4 vlen strings); read back as str
-    encoding = {name: {"dtype": "S1"} for name, v in ds.variables.items() if v.dtype == object}
+    # strings as CF character arrays (cfchecker 4.1 refuses netCDF-4 vlen strings); read back as str.
+    # Compressed (zlib level 1 + shuffle, netCDF's default chunking): MEASURE-COMPRESSION
+    encoding = {}
+    for name, v in ds.variables.items():
+        if v.dtype == object or v.dtype.kind == "U":
+            encoding[name] = {"dtype": "S1"}
+        if name in ds.data_vars and v.ndim:
+            encoding.setdefault(name, {}).update(COMPRESSION)
     try:
         ds.to_netcdf(tmp, engine="netcdf4", encoding=encoding)
         fd = os.open(tmp, os.O_RDONLY)

@@ -121,26 +121,6 @@ class _Signals:
                 self.pending = False
 
 
-class _Memory:
-    """The checkpoint's interface, in memory (``out=None``: nothing is written)."""
-
-    dir = None
-    created = True
-    old_header = None
-
-    def __init__(self):
-        self.records = {}
-
-    def append(self, pairs):
-        self.records.update(pairs)
-
-    def close(self):
-        pass
-
-    def remove(self):
-        pass
-
-
 def check_scheduler(address: str) -> str:
     m = _ADDRESS.fullmatch(address.strip()) if isinstance(address, str) else None
     ok = m is not None and (m["scheme"] in (None, *SCHEDULER_SCHEMES)) and 1 <= int(m["port"]) <= 65535
@@ -233,29 +213,43 @@ def _commit_warning(log, old: dict, header: dict, what: str) -> None:
                    f"{header['git_commit']}: {tail}")
 
 
-def _run(study_or_path, out, *, workers, scheduler, resume, restart, batch, progress, command, log):
+def _run(study_or_path, out, *, workers, scheduler, resume, restart, batch, progress, command, log, cluster=None):
     """Returns (dataset, reused); see run_study."""
     st = {"total": None, "store": None, "written": False}
     sig = _Signals()
     with sig:
         try:
             return _steps(st, sig, study_or_path, out, workers=workers, scheduler=scheduler, resume=resume,
-                          restart=restart, batch=batch, progress=progress, command=command, log=log)
+                          restart=restart, batch=batch, progress=progress, command=command, log=log,
+                          cluster=cluster)
         except KeyboardInterrupt:
             store = st["store"]
-            saved = st["total"] if st["written"] else (len(store.records) if store is not None else 0)
+            saved = st["total"] if st["written"] else (store.count if store is not None else 0)
             raise Interrupted(saved, st["total"]) from None
         finally:
             store = st["store"]
             if store is not None and not st["written"]:
                 with sig.shielded():
-                    if store.created and not store.records:
+                    if store.created and not store.count:
                         store.remove()     # a run that computed nothing leaves nothing
                     else:
                         store.close()
 
 
-def _steps(st, sig, study_or_path, out, *, workers, scheduler, resume, restart, batch, progress, command, log):
+def _cluster_config(cluster, study):
+    """The [cluster] to run on: ``cluster`` (--cluster FILE.toml, or a dict) over the study's own; None."""
+    from .cluster import ClusterError, load_cluster_file, parse_cluster
+
+    if cluster is None:
+        return study.cluster
+    try:
+        return parse_cluster(cluster) if isinstance(cluster, dict) else load_cluster_file(cluster)
+    except ClusterError as e:
+        raise RunError(str(e)) from None
+
+
+def _steps(st, sig, study_or_path, out, *, workers, scheduler, resume, restart, batch, progress, command, log,
+           cluster=None):
     from .study import Study, StudyError, load_study
 
     # -- everything that can be refused is refused here, before any work (and before the heavy
@@ -278,13 +272,19 @@ def _steps(st, sig, study_or_path, out, *, workers, scheduler, resume, restart, 
             study = load_study(study_or_path)
         except StudyError as e:
             raise RunError(f"{study_or_path}: {e}") from None
+    jobqueue = _cluster_config(cluster, study)
+    if jobqueue is not None and scheduler is not None:
+        raise RunError("--scheduler and a [cluster] (the study's, or --cluster) exclude each other: the job "
+                       "queue's scheduler runs here")
     m = st["total"] = len(study.scenes)
     plan = "new" if out is None else _plan_existing(out, study, resume, restart)
 
-    from .checkpoint import Checkpoint, CheckpointError
-    from .execute import (Dask, InProcess, Progress, SchedulerError, choose_batch, fan_out,
-                          kernels_need_compiling, warm)
-    from .result import build_dataset, provenance, write_atomic
+    import numpy as np
+
+    from .checkpoint import Checkpoint, CheckpointError, Memory, record_schema
+    from .execute import (Dask, InProcess, Progress, SchedulerError, choose_batch, fan_out_study,
+                          kernels_need_compiling, representatives, warm)
+    from .result import dataset_from_reader, provenance, write_atomic
 
     header = {"study_hash": study.hash, "study_file": str(study.path), "title": study.title, "scenes": m,
               "normalised_study": study.normalised(), **provenance()}
@@ -292,7 +292,7 @@ def _steps(st, sig, study_or_path, out, *, workers, scheduler, resume, restart, 
     if plan == "reuse":
         import xarray as xr
 
-        ds = xr.load_dataset(out, engine="netcdf4")
+        ds = xr.open_dataset(out, engine="netcdf4", chunks={})   # lazily: a million scenes stay on disk
         _note(log, f"reused {m} of {m} scenes: {out} is complete")
         _commit_warning(log, {"git_commit": ds.attrs.get("git_commit")}, header, "result")
         return ds, True
@@ -300,21 +300,23 @@ def _steps(st, sig, study_or_path, out, *, workers, scheduler, resume, restart, 
     # -- the work
     with sig.critical():
         try:
-            store = st["store"] = _Memory() if out is None else Checkpoint(out, header, resume=resume, restart=restart)
+            store = st["store"] = Memory(m) if out is None else Checkpoint(out, header, resume=resume,
+                                                                           restart=restart, total=m)
         except CheckpointError as e:
             raise RunError(str(e)) from None
-    done = {i for i in store.records if 0 <= i < m}
+    done = store.done[:m]
     if resume:
-        _note(log, f"reused {len(done)} of {m} scenes")
+        _note(log, f"reused {int(done.sum())} of {m} scenes")
         _commit_warning(log, store.old_header, header, "checkpoint")
-    todo = [i for i in range(m) if i not in done]
+    todo = np.flatnonzero(~done)
     executor = None
-    if todo:
+    if len(todo):
         stopping = True   # until the fan-out returns; then the workers are idle and close gently
         try:
             with sig.critical():
                 try:
-                    executor = (InProcess() if scheduler is None and workers == 0 else
+                    executor = (Dask(jobqueue=jobqueue) if jobqueue is not None else
+                                InProcess() if scheduler is None and workers == 0 else
                                 Dask(address=scheduler) if scheduler else Dask(workers=workers))
                 except SchedulerError as e:
                     raise RunError(f"--scheduler: {e}") from None
@@ -325,18 +327,19 @@ def _steps(st, sig, study_or_path, out, *, workers, scheduler, resume, restart, 
                 n = executor.nthreads
                 _note(log, f"{study.title}: {len(todo)} scenes to run ({m} in the study) on {executor.name}, "
                            f"{nb} per task ({math.ceil(len(todo) / nb)} tasks for {n} worker{'s' if n != 1 else ''})")
-            scenes = [study.scenes[i] for i in todo]
-            if progress and kernels_need_compiling(scenes):
+            reps = representatives(study.scenes.kinds())
+            if progress and kernels_need_compiling(reps):
                 _note(log, "compiling kernels (first run only, ~20 s)")
-            warm(scenes)
-            bar = Progress(m, len(done), stream=log, enabled=progress)
+            warm(reps)
+            bar = Progress(m, m - len(todo), stream=log, enabled=progress)
             bar.start()
+            schema = record_schema(study)
 
-            def save(pairs):
+            def save(b):
                 with sig.critical():
-                    store.append(pairs)
+                    store.append(b)
             try:
-                lost = fan_out(study.scenes, todo, nb, executor, save, bar)
+                lost = fan_out_study(study.scenes, todo, nb, executor, schema, save, bar)
             finally:
                 bar.close()
             stopping = False
@@ -345,19 +348,38 @@ def _steps(st, sig, study_or_path, out, *, workers, scheduler, resume, restart, 
                 with sig.critical():
                     executor.close(fast=stopping)
         if lost:
-            raise LostScenes(len(lost), len(store.records), m, store.dir)
+            raise LostScenes(len(lost), store.count, m, store.dir)
     info = {"command": command, "executor": executor.name if executor else "reused"}
-    ds = build_dataset(study, store.records, info)
+    reader = store.reader()
+    try:
+        ds = dataset_from_reader(study, reader, info)
+        if out is None:
+            ds = _in_memory(ds)
+        else:
+            with sig.critical():
+                write_atomic(ds, out)
+                store.remove()
+                st["written"] = True
+    finally:
+        reader.close()
     if out is not None:
-        with sig.critical():
-            write_atomic(ds, out)
-            store.remove()
-            st["written"] = True
+        import xarray as xr
+
+        ds = xr.open_dataset(out, engine="netcdf4", chunks={})   # lazily: a million scenes stay on disk
     return ds, False
 
 
+def _in_memory(ds):
+    """The dask-backed dataset loaded, strings as str objects (as a result file reads back)."""
+    ds = ds.load()
+    for name, v in ds.data_vars.items():
+        if v.dtype.kind == "U":
+            ds[name] = v.astype(object)
+    return ds
+
+
 def run_study(study_or_path, out=None, *, workers=2, scheduler=None, resume=False, restart=False, batch=None,
-              progress=True):
+              progress=True, cluster=None):
     """Run every scene of a study and return the labelled result; the code path of ``python -m sweep run``.
 
     Parameters
@@ -386,10 +408,15 @@ def run_study(study_or_path, out=None, *, workers=2, scheduler=None, resume=Fals
     progress : bool, default True
         Print what is happening on stderr: the plan, a compile notice when numba must compile,
         and the progress line from ``0/M`` on.
+    cluster : str, os.PathLike or dict, optional
+        An HPC job queue (sweep.cluster, docs/cluster.md): a TOML file with a ``[cluster]`` table,
+        or its keys as a dict; overrides the study's own ``[cluster]``.  The scheduler runs in this
+        process and the jobs' workers connect to it; excludes ``scheduler``.
 
     Returns
     -------
     xarray.Dataset
+        With ``out``: the written result opened lazily (dask chunks; ``.load()`` reads it all).
         Dimensions are the study's axes; observables dimensionless (units ``"1"``) with
         dimensional twins (Pa, s, m) when the study has ``[scales]``; ``status`` 0 = ok per scene
         (a failed scene is recorded with its ``status`` and ``message``, the others go on);
@@ -409,7 +436,7 @@ def run_study(study_or_path, out=None, *, workers=2, scheduler=None, resume=Fals
                f"out={None if out is None else str(out)!r}, workers={workers!r}, scheduler={scheduler!r}, "
                f"resume={resume!r}, restart={restart!r}, batch={batch!r})")
     ds, _ = _run(study_or_path, out, workers=workers, scheduler=scheduler, resume=resume, restart=restart,
-                 batch=batch, progress=progress, command=command, log=sys.stderr)
+                 batch=batch, progress=progress, command=command, log=sys.stderr, cluster=cluster)
     return ds
 
 
@@ -419,11 +446,14 @@ def cli_run(args) -> int:
 
     if args.workers is not None and args.scheduler:
         raise InputError("--workers and --scheduler exclude each other (the scheduler's cluster has its workers)")
+    cluster = getattr(args, "cluster", None)
+    if cluster is not None and (args.workers is not None or args.scheduler):
+        raise InputError("--cluster excludes --workers and --scheduler (the job queue's jobs are the workers)")
     command = "python -m sweep " + " ".join(shlex.quote(a) for a in args.argv)
     try:
         ds, reused = _run(args.study, args.out, workers=2 if args.workers is None else args.workers,
-                  scheduler=args.scheduler, resume=args.resume, restart=args.restart, batch=args.batch,
-                          progress=not args.quiet, command=command, log=sys.stderr)
+                          scheduler=args.scheduler, resume=args.resume, restart=args.restart, batch=args.batch,
+                          progress=not args.quiet, command=command, log=sys.stderr, cluster=cluster)
     except RunError as e:
         raise InputError(str(e)) from None
     except Interrupted as e:
@@ -440,3 +470,27 @@ def cli_run(args) -> int:
     elif failed:
         print(f"{args.out}: {failed} of {m} scenes failed (see variables status, message)", file=sys.stderr)
     return 3 if failed else 0
+
+
+def cli_cluster_script(args) -> int:
+    """``python -m sweep cluster-script STUDY [--cluster FILE.toml]``: print the job script that
+    ``run`` would submit (dask-jobqueue's, for the study's [cluster] or FILE's), start nothing."""
+    from .cli import InputError
+    from .cluster import describe, job_script
+    from .study import StudyError, load_study
+
+    try:
+        study = load_study(args.study)
+    except StudyError as e:
+        raise InputError(f"{args.study}: {e}") from None
+    try:
+        c = _cluster_config(args.cluster, study)
+    except RunError as e:
+        raise InputError(str(e)) from None
+    if c is None:
+        raise InputError(f"{args.study} has no [cluster] section and no --cluster FILE.toml was given; add a "
+                         "[cluster] table (system, cores, memory, walltime, ...: docs/cluster.md)")
+    print(f"# {describe(c)}: the job script dask-jobqueue submits for {args.study} (SCHEDULER-ADDRESS and the "
+          "worker name are filled in at submission)")
+    print(job_script(c), end="")
+    return 0

@@ -13,9 +13,17 @@ Layout of a study file (every key is checked; unknown keys are errors)::
                   the result flags it with a coordinate free_drying, see sweep.result)
     [scales]      a_d [m], k0 [m^2], eta [Pa s], T [K], Omega_f [m^3], kB [J/K, optional], source
     [fracture]    stresses_pa = [...], source
+    [cluster]     where to run on an HPC job queue (sweep.cluster): system, cores, memory, walltime,
+                  queue, account, jobs or minimum/maximum, ...; not part of the study's hash
 
-Every grid point is built as a ``Scene`` before anything runs, so an invalid point is refused
-up front with a message naming the study key.
+Every grid point is checked before anything runs, so an invalid point is refused up front with a
+message naming the study key, but the grid is not built as a list of ``Scene`` objects: a Scene
+takes ~31 us to build and validate here (31 s and ~0.5 GB for a million scenes).  Scene checks
+each parameter alone except the few it checks together (``JOINT``: mu0, mu, omega_ratio, alpha,
+chi: mu differs from mu0, chi is below the critical value of alpha, one equilibrium), so the
+study validates each axis value alone and every combination of the JOINT axes only (usually a
+few hundred points), and ``study.scenes`` is a lazy sequence (``Scenes``) that builds a scene
+when asked, without checking it again.
 """
 from __future__ import annotations
 
@@ -45,10 +53,14 @@ SECTIONS = {
     "axes": AXIS_PARAMS,
     "scales": ("a_d", "k0", "eta", "T", "Omega_f", "kB", "source"),
     "fracture": ("stresses_pa", "source"),
+    "cluster": (),   # checked by sweep.cluster.parse_cluster
 }
 AXIS_KEYS = ("start", "stop", "num", "per_decade", "spacing", "extra", "values")
 SCALE_UNITS = {"a_d": "m", "k0": "m^2", "eta": "Pa s", "T": "K", "Omega_f": "m^3", "kB": "J/K"}
 DEFAULT_BATCH = 16
+# Parameters Scene.__post_init__ checks together (mu vs mu0, chi vs alpha's critical chi, the equilibrium
+# of (mu0 or mu, omega_ratio, alpha, chi), sweep.equilibrium); every other one is checked alone.
+JOINT = ("mu0", "mu", "omega_ratio", "alpha", "chi")
 
 
 class StudyError(ValueError):
@@ -69,7 +81,8 @@ class Study:
     scales: dict | None
     fracture: dict | None
     refine: bool
-    scenes: list = field(repr=False)   # flat, C order over the axes
+    scenes: "Scenes" = field(repr=False)   # flat, C order over the axes (a lazy sequence)
+    cluster: dict | None = field(default=None, repr=False)   # [cluster], sweep.cluster.parse_cluster
 
     @property
     def shape(self):
@@ -98,6 +111,62 @@ def _plain(x):
     if isinstance(x, (np.floating, np.integer)):
         return x.item()
     return x
+
+
+class Scenes:
+    """The study's grid as a lazy sequence of Scene objects, flat in C order over the axes.
+
+    ``scenes[i]`` builds the scene of flat index i from the axes and the fixed parameters without
+    validating it again (parse_study validated the grid: see the module docstring); it equals
+    ``Scene(**point)``.  Small and picklable: a task carries it to the worker with its indices."""
+
+    def __init__(self, axes: dict, fixed: dict):
+        self.names = tuple(axes)
+        self.values = tuple(tuple(v) for v in axes.values())
+        self.fixed = dict(fixed)
+        self.shape = tuple(len(v) for v in self.values)
+        self.n = int(np.prod(self.shape, dtype=np.int64)) if self.shape else 1
+
+    def __len__(self):
+        return self.n
+
+    def point(self, i: int) -> dict:
+        """The axis values of flat index i."""
+        idx = np.unravel_index(int(i), self.shape)
+        return {name: vals[k] for name, vals, k in zip(self.names, self.values, idx)}
+
+    def __getitem__(self, i):
+        if isinstance(i, slice):
+            return [self[k] for k in range(*i.indices(self.n))]
+        i = int(i)
+        if i < 0:
+            i += self.n
+        if not 0 <= i < self.n:
+            raise IndexError(f"scene {i} of {self.n}")
+        return trusted_scene({**self.fixed, **self.point(i)})
+
+    def __iter__(self):
+        for i in range(self.n):
+            yield self[i]
+
+    def __eq__(self, other):
+        return isinstance(other, Scenes) and (self.names, self.values, self.fixed) == (other.names, other.values,
+                                                                                        other.fixed)
+
+    def kinds(self) -> list:
+        """The (method, grid) pairs of the grid: what the compiled kernels depend on (sweep.execute.warm)."""
+        def vals(name):
+            return self.values[self.names.index(name)] if name in self.names else (self.fixed[name],)
+        return sorted({(m, g) for m in vals("method") for g in vals("grid")})
+
+
+def trusted_scene(kw: dict) -> Scene:
+    """A Scene from values that were validated already (a study's grid): built without __post_init__,
+    ~1.5 us instead of ~31 us.  tests/sweep/test_streaming.py checks it equals Scene(**kw) field for field."""
+    s = object.__new__(Scene)
+    for name in SCENE_FIELDS:
+        object.__setattr__(s, name, kw[name])
+    return s
 
 
 def _unknown(where: str, keys, allowed):
@@ -216,7 +285,8 @@ def parse_study(doc: dict, text: str = "", path: str = "<string>") -> Study:
         if sec in doc:
             if not isinstance(doc[sec], dict):
                 raise StudyError(f"{sec!r} must be a table [{sec}]")
-            _unknown(f"{sec}.", doc[sec], allowed)
+            if sec != "cluster":
+                _unknown(f"{sec}.", doc[sec], allowed)
     st = doc.get("study", {})
     if "title" not in st or not isinstance(st["title"], str):
         raise StudyError("study.title is required (a string)")
@@ -293,15 +363,27 @@ def parse_study(doc: dict, text: str = "", path: str = "<string>") -> Study:
             except SceneError as e:
                 if lead(e) == name or lead(e) not in axes:
                     raise StudyError(f"axes.{name}[{i}] = {v!r}: {e}") from None
-    scenes = []
-    names = list(axes)
-    for point in itertools.product(*axes.values()):
-        kw = dict(zip(names, point))
+    # every combination of the axes Scene checks together; the other axes at their first value
+    # (each of their values passed alone above)
+    joint = [n for n in axes if n in JOINT]
+    if len(joint) > 1:
+        first = {n: v[0] for n, v in axes.items() if n not in JOINT}
+        for point in itertools.product(*(axes[n] for n in joint)):
+            kw = dict(zip(joint, point))
+            try:
+                Scene(**fixed, **first, **kw)
+            except SceneError as e:
+                where = ", ".join(f"{k}={v!r}" for k, v in kw.items())
+                raise StudyError(f"grid point ({where}) of [axes]: {e}") from None
+    scenes = Scenes(axes, fixed)
+    cluster = None
+    if "cluster" in doc:
+        from .cluster import ClusterError, parse_cluster
+
         try:
-            scenes.append(Scene(**fixed, **kw))
-        except SceneError as e:
-            where = ", ".join(f"{k}={v!r}" for k, v in kw.items())
-            raise StudyError(f"grid point ({where}) of [axes]: {e}") from None
+            cluster = parse_cluster(doc["cluster"], where="cluster.")
+        except ClusterError as e:
+            raise StudyError(str(e)) from None
 
     scales = None
     if "scales" in doc:
@@ -336,4 +418,4 @@ def parse_study(doc: dict, text: str = "", path: str = "<string>") -> Study:
         raise StudyError("study.kind = \"max_stress_curve\" needs an fd_star axis")
     return Study(path=path, text=text, title=st["title"], kind=kind, description=str(st.get("description", "")),
                  fixed=fixed, axes=axes, observables=tuple(obs), batch=batch, scales=scales,
-                 fracture=fracture, refine=refine, scenes=scenes)
+                 fracture=fracture, refine=refine, scenes=scenes, cluster=cluster)

@@ -152,6 +152,23 @@ def wait_for_lines(path, n, proc, timeout=60.0) -> int:
     return k
 
 
+def wait_for_saved(out, n, proc, timeout=60.0) -> int:
+    """Wait until the checkpoint of the result ``out`` holds at least ``n`` finished scenes (or
+    ``proc`` exits); returns the count (sweep.checkpoint.peek)."""
+    from .checkpoint import peek
+
+    t0 = time.monotonic()
+    k = 0
+    while time.monotonic() - t0 < timeout:
+        k = peek(out)[1]
+        if k >= n:
+            return k
+        if proc.poll() is not None:
+            return k
+        time.sleep(0.02)
+    return k
+
+
 # --- CLI bad-input checks (tests/cli/test_bad_input.py; other commands add rows in their files) ---
 
 def snapshot(root) -> dict:

@@ -8,7 +8,6 @@ a few seconds (measured ~2 s here) and leaves no worker process behind; the chec
 consistent (no result file, or a complete one and no checkpoint); `--resume` then reuses
 exactly those K scenes, bit for bit.
 """
-import json
 import os
 import re
 import signal
@@ -18,8 +17,8 @@ import time
 import numpy as np
 import pytest
 
-from sweep.checkpoint import partial_dir
-from sweep.testing import REPO, open_result, sweep_cmd, wait_for_lines, write_study
+from sweep.checkpoint import partial_dir, saved_records
+from sweep.testing import REPO, open_result, sweep_cmd, wait_for_saved, write_study
 
 # 6 free-drying scenes of ~2.3 s each at 3200 cells (one per task, 3 rounds on 2 workers): two
 # busy workers when the signal comes, after the first scene, with >= 2 rounds of margin (with 4
@@ -85,12 +84,11 @@ def gone(procs, timeout=5.0):
 def test_ctrl_c_mid_study_then_resume(tmp_path):
     study = write_study(tmp_path / "slow.toml", axes=AXES, batch=1, cells=3200, rtol=1e-3)
     out = tmp_path / "slow.nc"
-    jsonl = partial_dir(out) / "results.jsonl"
     p = start(study, out)
-    err, dt, workers = interrupt(p, lambda: wait_for_lines(jsonl, 1, p, timeout=120))
+    err, dt, workers = interrupt(p, lambda: wait_for_saved(out, 1, p, timeout=120))
     assert p.returncode == 130, err
     k, m = check_clean(err)
-    on_disk = [json.loads(x) for x in jsonl.read_bytes().splitlines()]
+    on_disk = saved_records(out)
     assert m == M and k == len(on_disk) and 1 <= k < M, (k, len(on_disk), err)
     assert dt < EXIT_WITHIN, dt
     assert len(workers) >= 2 and gone(workers), [w.pid for w in workers]
@@ -104,8 +102,8 @@ def test_ctrl_c_mid_study_then_resume(tmp_path):
     ds = open_result(out)
     assert (ds.status == 0).all()
     flat = ds.max_s_theta.values.reshape(-1)
-    for rec in on_disk:
-        assert flat[rec["i"]] == rec["r"]["max_s_theta"]          # the saved scenes, bit for bit
+    for i, rec in on_disk.items():
+        assert flat[i] == rec["max_s_theta"]                      # the saved scenes, bit for bit
     assert np.isfinite(flat).all()
 
 

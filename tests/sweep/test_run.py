@@ -13,12 +13,12 @@ import xarray as xr
 
 from sweep import cli, meta
 from sweep import scene as scene_mod
-from sweep.checkpoint import Checkpoint, partial_dir
+from sweep.checkpoint import HEAD, LOG, Checkpoint, pack, partial_dir, peek, record_schema
 from sweep.execute import run_chunk
 from sweep.plot import free_drying_limit
 from sweep.result import build_dataset, write_atomic
 from sweep.study import load_study
-from sweep.testing import (REPO, comparable, dask_processes, free_port, open_result, sweep_cmd, wait_for_lines,
+from sweep.testing import (REPO, comparable, dask_processes, free_port, open_result, sweep_cmd, wait_for_saved,
                            write_study)
 
 SLOW_AXES = "fd_star = [1e5, inf]\nbeta = [1.5, 1.6, 1.7, 1.85]"   # 8 scenes of ~0.05-0.5 s at 800 cells
@@ -90,7 +90,7 @@ def test_worker_killed_mid_study_loses_nothing(slow, work, external):
     p = subprocess.Popen(sweep_cmd("run", study, "--out", out, "--scheduler", address), cwd=REPO,
                          stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     try:
-        n = wait_for_lines(partial_dir(out) / "results.jsonl", 1, p)
+        n = wait_for_saved(out, 1, p)
         assert p.poll() is None and n < 8, "study finished before a worker could be killed"
         assert workers[0].poll() is None
         workers[0].send_signal(signal.SIGKILL)
@@ -111,7 +111,7 @@ def test_sigkill_then_resume_equals_uninterrupted(slow, work):
     p = subprocess.Popen(sweep_cmd("run", study, "--out", out, "--workers", "0"), cwd=REPO,
                          stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True)
     try:
-        n = wait_for_lines(partial_dir(out) / "results.jsonl", 2, p)
+        n = wait_for_saved(out, 2, p)
         assert p.poll() is None and n < 8, "study finished before it could be killed"
         os.killpg(p.pid, signal.SIGKILL)      # the whole process group, at an arbitrary moment
         p.wait(30)
@@ -120,7 +120,7 @@ def test_sigkill_then_resume_equals_uninterrupted(slow, work):
             os.killpg(p.pid, signal.SIGKILL)
             p.wait()
     assert not out.exists()
-    saved = (partial_dir(out) / "results.jsonl").read_bytes().count(b"\n")
+    saved = peek(out)[1]
     assert saved >= 2
     r = subprocess.run(sweep_cmd("run", study, "--out", out, "--workers", "0", "--resume"), cwd=REPO,
                        capture_output=True, text=True, timeout=180)
@@ -140,13 +140,19 @@ def test_sigint_stops_cleanly_and_keeps_work(slow, work):
     p = subprocess.Popen(sweep_cmd("run", study, "--out", out, "--workers", "0"), cwd=REPO,
                          stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
                          preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
-    n = wait_for_lines(partial_dir(out) / "results.jsonl", 1, p)
+    n = wait_for_saved(out, 1, p)
     assert p.poll() is None and n < 8
     p.send_signal(signal.SIGINT)
     _, err = p.communicate(timeout=60)
     assert p.returncode == 130
     assert "Traceback" not in err and "--resume" in err
-    assert not out.exists() and (partial_dir(out) / "results.jsonl").read_bytes().count(b"\n") >= 1
+    assert not out.exists() and peek(out)[1] >= 1
+
+
+def _one_scene_batch(i, record, keys=("max_s_theta",)):
+    from sweep.checkpoint import Schema
+
+    return pack([i], [record], Schema([(k, "f8") for k in keys]))
 
 
 def test_checkpoint_of_another_study_is_refused(work, capsys):
@@ -155,7 +161,7 @@ def test_checkpoint_of_another_study_is_refused(work, capsys):
     study = write_study(work / "guard.toml")
     out = work / "guard.nc"
     ck = Checkpoint(out, {"study_hash": "0123456789abcdef", "study_file": "old.toml"}, resume=False, restart=False)
-    ck.append([(0, {"max_s_theta": 1.0})])
+    ck.append(_one_scene_batch(0, {"max_s_theta": 1.0}))
     ck.close()
     rc, err = run(["run", study, "--out", out, "--workers", "0", "--resume"], capsys)
     assert rc == 2 and "different study" in err and "0123456789abcdef" in err
@@ -167,22 +173,30 @@ def test_checkpoint_of_another_study_is_refused(work, capsys):
     assert rc == 0 and out.exists() and not partial_dir(out).exists()
 
 
-def test_torn_last_line_is_dropped(work):
+def test_torn_last_record_is_dropped(work):
+    """A record cut short by a SIGKILL in the middle of its write is dropped (and truncated away)
+    on resume; the records before it come back bit for bit (0.1 + 0.2, inf)."""
+    from sweep.checkpoint import encode, saved_records
+
     study = load_study(write_study(work / "torn.toml"))
     out = work / "torn.nc"
     hdr = {"study_hash": study.hash}
-    ck = Checkpoint(out, hdr, resume=False, restart=False)
-    ck.append([(0, {"max_s_theta": 0.1 + 0.2, "t_crossover": None, "x": math.inf})])
+    keys = ("max_s_theta", "t_crossover", "x")
+    ck = Checkpoint(out, hdr, resume=False, restart=False, total=6)
+    ck.append(_one_scene_batch(0, {"max_s_theta": 0.1 + 0.2, "t_crossover": None, "x": math.inf}, keys))
     ck.close()
-    with open(partial_dir(out) / "results.jsonl", "ab") as f:
-        f.write(b'{"i": 1, "r": {"max_s')          # SIGKILL in the middle of a write
-    ck = Checkpoint(out, hdr, resume=True, restart=False)
-    assert set(ck.records) == {0}
-    assert ck.records[0]["max_s_theta"] == 0.1 + 0.2 and math.isinf(ck.records[0]["x"])
-    ck.append([(1, {"max_s_theta": 2.0})])
+    log = partial_dir(out) / LOG
+    whole = log.stat().st_size
+    with open(log, "ab") as f:
+        f.write(encode(_one_scene_batch(1, {"max_s_theta": 2.0}))[:HEAD.size + 7])   # SIGKILL mid-write
+    ck = Checkpoint(out, hdr, resume=True, restart=False, total=6)
+    assert list(ck.done.nonzero()[0]) == [0] and ck.count == 1 and log.stat().st_size == whole
+    back = saved_records(out)[0]
+    assert back["max_s_theta"] == 0.1 + 0.2 and math.isnan(back["t_crossover"]) and math.isinf(back["x"])
+    ck.append(_one_scene_batch(1, {"max_s_theta": 2.0}))
     ck.close()
-    ck = Checkpoint(out, hdr, resume=True, restart=False)
-    assert set(ck.records) == {0, 1}
+    ck = Checkpoint(out, hdr, resume=True, restart=False, total=6)
+    assert list(ck.done.nonzero()[0]) == [0, 1]
     ck.close()
     ck.remove()
 
@@ -454,8 +468,9 @@ def test_resume_continues_the_checkpoint_of_a_restarted_run(small, work, capsys)
     out = work / "rerun.nc"
     out.write_bytes((work / "small_inproc.nc").read_bytes())
     st = load_study(study)
-    ck = Checkpoint(out, {"study_hash": st.hash, "study_file": str(study)}, resume=False, restart=True)
-    ck.append(run_chunk([(0, st.scenes[0])]))
+    ck = Checkpoint(out, {"study_hash": st.hash, "study_file": str(study)}, resume=False, restart=True,
+                    total=len(st.scenes))
+    ck.append(pack([0], [r for _, r in run_chunk([(0, st.scenes[0])])], record_schema(st)))
     ck.close()
     rc, err = run(["run", study, "--out", out, "--workers", "0", "--resume", "--quiet"], capsys)
     assert rc == 0 and "reused 1 of 6 scenes" in err and "wrote" in err
@@ -520,7 +535,6 @@ def test_progress_shows_from_the_start(work):
     study = write_study(work / "prog.toml", axes="fd_star = [inf]\nbeta = [1.5, 1.6]", batch=1, cells=3200,
                         rtol=1e-3)
     out = work / "prog.nc"
-    jsonl = partial_dir(out) / "results.jsonl"
     p = subprocess.Popen(sweep_cmd("run", study, "--out", out, "--workers", "0"), cwd=REPO,
                          stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
     try:
@@ -528,7 +542,7 @@ def test_progress_shows_from_the_start(work):
         for line in p.stderr:
             seen.append(line)
             if "0/2 scenes" in line:
-                saved = jsonl.read_bytes().count(b"\n") if jsonl.exists() else 0
+                saved = peek(out)[1]
                 break
         assert saved == 0, seen
         assert seen[0].startswith("test study: 2 scenes to run") and "1 per task" in seen[0]

@@ -1,0 +1,50 @@
+"""``python -m sweep.warm``: compile the kernels into numba's cache (or check they are there).
+
+Run by ``make venv`` after installing (and again whenever kernels/*.py change: numba's cache
+directory is keyed by a hash of the kernel sources, kernels/__init__.py), and at the start of
+every HPC job (sweep.cluster), so that the first ``scene``, ``run`` or test of a user starts
+solving at once instead of after ~25 s of silent compilation.  It compiles what a study can
+need: the default ROS34PW2 build, the all-steppers build (ros2, rkc, explicit share one
+specialisation), the paper's Eulerian grid and the closed-form quasi-static model, by solving
+one tiny scene of each (sweep.execute.warm).
+
+Prints one line: ``kernels compiled into numba's cache in 24.1 s (...)`` or ``kernels already in
+numba's cache (1.3 s to load ...)``; ``--quiet``: nothing unless it compiled.
+"""
+from __future__ import annotations
+
+import sys
+import time
+
+KINDS = (("auto", "clustered"), ("ros2", "clustered"), ("auto", "paper"))
+
+
+def main(argv=None) -> int:
+    argv = sys.argv[1:] if argv is None else argv
+    quiet = "--quiet" in argv
+    unknown = [a for a in argv if a != "--quiet"]
+    if unknown:
+        print(f"python -m sweep.warm: error: unknown argument {unknown[0]!r}; allowed: --quiet", file=sys.stderr)
+        return 2
+    t0 = time.perf_counter()
+    import numba
+
+    from .execute import kernels_need_compiling, representatives, warm
+
+    reps = representatives(KINDS)
+    cold = kernels_need_compiling(reps)
+    if cold:
+        print("compiling kernels into numba's cache (once per kernel change, ~25 s)", file=sys.stderr, flush=True)
+    warm(reps)
+    dt = time.perf_counter() - t0
+    where = numba.config.CACHE_DIR
+    what = "ROS34PW2, all steppers, paper grid, quasi-static"
+    if cold:
+        print(f"kernels compiled into numba's cache in {dt:.1f} s ({what}; {where})", file=sys.stderr)
+    elif not quiet:
+        print(f"kernels already in numba's cache ({dt:.1f} s to load {what}; {where})", file=sys.stderr)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
