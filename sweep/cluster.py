@@ -52,13 +52,13 @@ class ClusterError(ValueError):
 
 def _whole(where, key, v, lo):
     if isinstance(v, bool) or not isinstance(v, int) or v < lo:
-        raise ClusterError(f"{where}{key} = {v!r} must be a whole number >= {lo}")
+        raise ClusterError(f"{where}{key} = {v!r} is not a whole number >= {lo}; allowed: whole numbers >= {lo}")
     return v
 
 
 def _text(where, key, v):
     if not isinstance(v, str) or not v.strip():
-        raise ClusterError(f"{where}{key} = {v!r} must be a non-empty string")
+        raise ClusterError(f"{where}{key} = {v!r} is not a non-empty string; allowed: a non-empty string")
     return v.strip()
 
 
@@ -67,7 +67,7 @@ def parse_cluster(doc, where: str = "cluster.") -> dict:
     import difflib
 
     if not isinstance(doc, dict):
-        raise ClusterError(f"{where.rstrip('.')} must be a table [cluster]")
+        raise ClusterError(f"{where.rstrip('.')} is not a table; allowed: a [cluster] table")
     for k in doc:
         if k not in KEYS:
             near = difflib.get_close_matches(k, KEYS, n=1)
@@ -80,7 +80,7 @@ def parse_cluster(doc, where: str = "cluster.") -> dict:
         raise ClusterError(f"{where}system = {system!r} is not known; allowed: {', '.join(SYSTEMS)}")
     c = {"system": system, "cores": _whole(where, "cores", doc.get("cores", 1), 1)}
     if "memory" not in doc:
-        raise ClusterError(f"{where}memory is required (per job, e.g. \"4GB\")")
+        raise ClusterError(f"{where}memory is required; give the memory per job, e.g. \"4GB\"")
     mem = doc["memory"]
     if not isinstance(mem, str) or not _MEMORY.fullmatch(mem):
         raise ClusterError(f"{where}memory = {mem!r} is not a memory size; give e.g. \"4GB\", \"500MB\", \"16GiB\"")
@@ -103,7 +103,8 @@ def parse_cluster(doc, where: str = "cluster.") -> dict:
         c["jobs"] = _whole(where, "jobs", doc["jobs"], 1)
     elif adaptive:
         if "maximum" not in doc:
-            raise ClusterError(f"{where}minimum needs {where}maximum (the adaptive range of jobs)")
+            raise ClusterError(f"{where}minimum needs {where}maximum; give both (the adaptive range of jobs), "
+                               "or jobs")
         c["minimum"] = _whole(where, "minimum", doc.get("minimum", 0), 0)
         c["maximum"] = _whole(where, "maximum", doc["maximum"], 1)
         if c["minimum"] > c["maximum"]:
@@ -117,7 +118,7 @@ def parse_cluster(doc, where: str = "cluster.") -> dict:
     for k in ("prologue", "directives"):
         v = doc.get(k, [])
         if not isinstance(v, list) or not all(isinstance(x, str) for x in v):
-            raise ClusterError(f"{where}{k} must be a list of strings, got {v!r}")
+            raise ClusterError(f"{where}{k} = {v!r} is not a list of strings; allowed: a list of strings")
         c[k] = list(v)
     return c
 
@@ -136,7 +137,10 @@ def load_cluster_file(path) -> dict:
     if set(doc) != {"cluster"}:
         raise ClusterError(f"--cluster {path}: expected exactly one [cluster] table, found "
                            f"{', '.join(map(repr, doc)) or 'nothing'}; allowed keys: {', '.join(KEYS)}")
-    return parse_cluster(doc["cluster"], where=f"{path}: cluster.")
+    try:
+        return parse_cluster(doc["cluster"])
+    except ClusterError as e:
+        raise ClusterError(f"--cluster {path}: {e}") from None
 
 
 def job_kwargs(c: dict) -> dict:
@@ -161,8 +165,11 @@ def job_kwargs(c: dict) -> dict:
     if c["directives"] and c["system"] != "local":
         kw["job_extra_directives"] = list(c["directives"])
     if c["system"] == "local":
+        # dask_jobqueue.LocalCluster runs the script's words as one command, not through a shell: no
+        # prologue (the workers inherit this process's environment and find sweep installed, -e)
         kw.pop("walltime", None)
         kw.pop("queue", None)
+        kw["job_script_prologue"] = []
     return kw
 
 
@@ -192,6 +199,21 @@ def describe(c: dict) -> str:
     size = f"{c['jobs']} job{'s' if c['jobs'] != 1 else ''}" if "jobs" in c else \
         f"{c['minimum']}-{c['maximum']} jobs (adaptive)"
     return f"{c['system'].upper()} {size} x {c['cores']} worker{'s' if c['cores'] != 1 else ''}"
+
+
+SUBMIT = {"slurm": "sbatch", "pbs": "qsub", "sge": "qsub", "lsf": "bsub"}
+
+
+def check_submit(c: dict) -> None:
+    """ClusterError unless the queue's submit command is on PATH (run on the cluster's login node):
+    without it every job submission fails in the background and the run would wait for ever."""
+    import shutil
+
+    cmd = SUBMIT.get(c["system"])
+    if cmd is not None and shutil.which(cmd) is None:
+        raise ClusterError(f"cluster.system = {c['system']!r} submits jobs with {cmd}, which is not on PATH here; "
+                           "run on the cluster's login node (python -m sweep cluster-script STUDY prints the job "
+                           "script without submitting anything)")
 
 
 def start(c: dict):

@@ -6,8 +6,9 @@ Exit status of ``python -m sweep run`` (the CLI-wide policy):
   the same study is reused).
 - 2: bad input, reported in one line before any work; nothing is run, written or overwritten.
   That covers the study file, ``--out`` (suffix, a directory, a place that cannot be created or
-  written), the flags, the ``--scheduler`` address and a scheduler that cannot be reached, and
-  an existing result or checkpoint this run would overwrite (below).
+  written), the flags, the ``--scheduler`` address and a scheduler that cannot be reached, a
+  ``[cluster]`` (the study's or ``--cluster FILE.toml``) that is malformed or whose queue's submit
+  command is not on PATH, and an existing result or checkpoint this run would overwrite (below).
 - 3: the work ran but some scene failed (the result is written; ``status`` and ``message`` per
   scene) or was lost (its task failed after the retries: the others are kept in the checkpoint,
   no result is written; rerun with ``--resume``).
@@ -273,9 +274,16 @@ def _steps(st, sig, study_or_path, out, *, workers, scheduler, resume, restart, 
         except StudyError as e:
             raise RunError(f"{study_or_path}: {e}") from None
     jobqueue = _cluster_config(cluster, study)
-    if jobqueue is not None and scheduler is not None:
-        raise RunError("--scheduler and a [cluster] (the study's, or --cluster) exclude each other: the job "
-                       "queue's scheduler runs here")
+    if jobqueue is not None:
+        if scheduler is not None:
+            raise RunError("--scheduler and a [cluster] (the study's, or --cluster) exclude each other: the job "
+                           "queue's scheduler runs here")
+        from .cluster import ClusterError, check_submit
+
+        try:
+            check_submit(jobqueue)
+        except ClusterError as e:
+            raise RunError(str(e)) from None
     m = st["total"] = len(study.scenes)
     plan = "new" if out is None else _plan_existing(out, study, resume, restart)
 
@@ -448,7 +456,8 @@ def cli_run(args) -> int:
         raise InputError("--workers and --scheduler exclude each other (the scheduler's cluster has its workers)")
     cluster = getattr(args, "cluster", None)
     if cluster is not None and (args.workers is not None or args.scheduler):
-        raise InputError("--cluster excludes --workers and --scheduler (the job queue's jobs are the workers)")
+        raise InputError("--cluster excludes --workers and --scheduler; give one of them (the job queue's jobs "
+                         "are the workers)")
     command = "python -m sweep " + " ".join(shlex.quote(a) for a in args.argv)
     try:
         ds, reused = _run(args.study, args.out, workers=2 if args.workers is None else args.workers,
