@@ -6,6 +6,8 @@ For each N: a cut of studies/million_cheap.toml with N scenes (fewer values per 
 ``python -m sweep run CUT --out OUTDIR/cutN.nc --workers 2 --quiet --restart`` in a fresh process
 whose own peak RSS (getrusage RUSAGE_SELF: the client, with the dask scheduler it hosts, not the
 workers) and CPU time are printed with the wall time, one line of JSON per N.
+
+    .venv/bin/python docs/measure_scaling.py --parts OUTDIR [N]   # the client's work per scene, by part
 """
 import json
 import re
@@ -36,6 +38,8 @@ def cut(n: int, out: Path) -> Path:
 
 
 def main():
+    if sys.argv[1] == "--parts":
+        return parts(Path(sys.argv[2]), int(float(sys.argv[3])) if len(sys.argv) > 3 else 100_000)
     out = Path(sys.argv[1])
     out.mkdir(parents=True, exist_ok=True)
     for arg in sys.argv[2:]:
@@ -53,6 +57,59 @@ def main():
         print(json.dumps({"scenes": n, "wall_s": round(wall, 2), "client_peak_rss_mb": round(float(rss), 1),
                           "client_cpu_s": round(float(cpu), 2), "client_cpu_us_per_scene": round(float(cpu) / n * 1e6, 1),
                           "result_mb": round((out / f"cut{n}.nc").stat().st_size / 1e6, 2)}), flush=True)
+
+
+
+def parts(out: Path, n: int = 100_000):
+    """The client's work per scene, part by part, in this process (cheap scenes of the cut of n)."""
+    import pickle
+
+    import numpy as np
+
+    from sweep.checkpoint import Checkpoint, record_schema
+    from sweep.execute import make_tasks, run_task
+    from sweep.result import dataset_from_reader, write_atomic
+    from sweep.study import load_study
+
+    out.mkdir(parents=True, exist_ok=True)
+    path = cut(n, out)
+    load_study(path)                                   # imports and numba's cache, not timed
+    t = time.perf_counter()
+    study = load_study(path)
+    res = {"validation (load_study)": time.perf_counter() - t}
+    t = time.perf_counter()
+    tasks = make_tasks(study.scenes, np.arange(n), study.batch)
+    res["task packing (make_tasks)"] = time.perf_counter() - t
+    schema = record_schema(study)
+    t = time.perf_counter()
+    blobs = [pickle.dumps((study.scenes, idx, schema)) for idx in tasks]
+    res["task serialisation (pickle)"] = time.perf_counter() - t
+    t = time.perf_counter()
+    batches = [run_task(pickle.loads(b)) for b in blobs]
+    worker = time.perf_counter() - t
+    t = time.perf_counter()
+    got = [pickle.loads(pickle.dumps(b)) for b in batches]
+    res["result transfer (pickle of the Batch, both ways)"] = time.perf_counter() - t
+    del batches
+    header = {"study_hash": study.hash, "scenes": n}
+    ck = Checkpoint(out / "parts.nc", header, resume=False, restart=True)
+    t = time.perf_counter()
+    for b in got:
+        ck.append(b)
+    ck.sync()
+    res["checkpoint append (+ fsync every 1 s)"] = time.perf_counter() - t
+    del got
+    t = time.perf_counter()
+    reader = ck.reader()
+    ds = dataset_from_reader(study, reader, {"command": "parts"})
+    write_atomic(ds, out / "parts.nc")
+    res["assembly + compressed netCDF write"] = time.perf_counter() - t
+    reader.close()
+    ck.remove()
+    for k, v in res.items():
+        print(f"{k}: {v / n * 1e6:.2f} us/scene ({v:.2f} s)")
+    print(f"client total: {sum(res.values()) / n * 1e6:.2f} us/scene; worker (run_task: scenes built, solved, "
+          f"packed, one process): {worker / n * 1e6:.1f} us/scene")
 
 
 if __name__ == "__main__":

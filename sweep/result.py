@@ -29,6 +29,7 @@ FLOAT_FILL = np.nan
 INT_FILL = -1
 FREE_DRYING_STANDIN_MIN = 1e8
 COMPRESSION = {"zlib": True, "complevel": 1, "shuffle": True}
+CHUNK_CACHE_BYTES = 2 << 20   # per variable while writing (write_atomic)
 
 
 def free_drying_standin(values) -> float:
@@ -358,6 +359,31 @@ def dataset_from_reader(study, reader, info: dict) -> xr.Dataset:
             seeds.forget()
 
 
+def _chars_by_chunk(ds: xr.Dataset) -> xr.Dataset:
+    """Dask-backed strings (dataset_from_reader's) as UTF-8 bytes, encoded chunk by chunk.
+
+    xarray encodes a dask array of strings for netCDF by computing it whole (measured: 1e6 cheap
+    scenes, client peak 824 MB with the four string variables, 420 MB without); here each chunk
+    becomes its UTF-8 bytes padded to the longest string (what xarray does to an in-memory array:
+    the same char dimension string{N}, the same _Encoding attribute, the same str on reading)."""
+    import dask.array as da
+
+    out = ds
+    for name, v in ds.data_vars.items():
+        if v.dtype.kind != "U" or not isinstance(v.data, da.Array):
+            continue
+        w = v.dtype.itemsize // 4      # sized by the longest UTF-8 string in bytes (checkpoint.Reader)
+
+        def utf8(b, w=w):
+            return np.char.encode(b, "utf-8").astype(f"S{w}")
+        # fixed-width bytes: xarray splits those into characters lazily, block by block
+        data = v.data.map_blocks(utf8, dtype=f"S{w}")
+        if out is ds:
+            out = ds.copy()
+        out[name] = xr.Variable(v.dims, data, attrs={**v.attrs, "_Encoding": "utf-8"})
+    return out
+
+
 def write_atomic(ds: xr.Dataset, out) -> None:
     """Write ``out`` as temp file + fsync + ``os.replace``: readers see the old file or the new one."""
     out = Path(out)
@@ -365,12 +391,25 @@ def write_atomic(ds: xr.Dataset, out) -> None:
     tmp = out.with_name(f".{out.name}.tmp{os.getpid()}")
     # strings as CF character arrays (cfchecker 4.1 refuses netCDF-4 vlen strings); read back as str.
     # Compressed (zlib level 1 + shuffle, netCDF's default chunking): MEASURE-COMPRESSION
+    ds = _chars_by_chunk(ds)
     encoding = {}
     for name, v in ds.variables.items():
         if v.dtype == object or v.dtype.kind == "U":
             encoding[name] = {"dtype": "S1"}
         if name in ds.data_vars and v.ndim:
             encoding.setdefault(name, {}).update(COMPRESSION)
+            if v.chunks:
+                # netCDF chunks = the dask blocks, so that each block written fills whole chunks,
+                # which HDF5 compresses and can drop (netCDF's default put a 1e6-scene variable in
+                # one chunk, rewritten block by block); see the chunk cache below
+                block = tuple(c[0] for c in v.chunks) + ((v.dtype.itemsize,) if v.dtype.kind == "S" else ())
+                encoding[name]["chunksizes"] = block
+    import netCDF4
+
+    cache = netCDF4.get_chunk_cache()
+    # HDF5's per-variable chunk cache (64 MiB by default) kept every written chunk: the whole result,
+    # uncompressed, until the file closed (1e6 cheap scenes: client peak 568 MB, 399 MB with 2 MB)
+    netCDF4.set_chunk_cache(CHUNK_CACHE_BYTES, 101, 1.0)
     try:
         ds.to_netcdf(tmp, engine="netcdf4", encoding=encoding)
         fd = os.open(tmp, os.O_RDONLY)
@@ -381,6 +420,7 @@ def write_atomic(ds: xr.Dataset, out) -> None:
         os.replace(tmp, out)
         fsync_dir(out.parent)
     finally:
+        netCDF4.set_chunk_cache(*cache)
         if tmp.exists():
             tmp.unlink()
 
