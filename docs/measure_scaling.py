@@ -8,6 +8,11 @@ whose own peak RSS (getrusage RUSAGE_SELF: the client, with the dask scheduler i
 workers) and CPU time are printed with the wall time, one line of JSON per N.
 
     .venv/bin/python docs/measure_scaling.py --parts OUTDIR [N]   # the client's work per scene, by part
+    .venv/bin/python docs/measure_scaling.py --kill OUTDIR N      # SIGKILL at ~50 %, then --resume
+
+``--kill`` runs the cut of N scenes, kills the client's whole process group with SIGKILL once
+the checkpoint holds half of them, reruns with ``--resume`` and compares the result with
+OUTDIR/cutN.nc (an uninterrupted run of the same cut, from the first form) variable by variable.
 """
 import json
 import re
@@ -37,7 +42,56 @@ def cut(n: int, out: Path) -> Path:
     return p
 
 
+def _client(args, **kw):
+    return subprocess.Popen([sys.executable, "-c", CLIENT, *map(str, args)], cwd=REPO, stderr=subprocess.PIPE,
+                            text=True, **kw)
+
+
+def kill_resume(out: Path, n: int):
+    import os
+    import signal
+
+    import numpy as np
+    import xarray as xr
+
+    sys.path.insert(0, str(REPO))
+    from sweep.checkpoint import peek
+
+    study = cut(n, out)
+    res = out / f"killed{n}.nc"
+    argv = ["run", study, "--out", res, "--workers", "2", "--quiet", "--restart"]
+    t0 = time.perf_counter()
+    p = _client(argv, start_new_session=True)
+    while p.poll() is None and peek(res)[1] < n // 2:
+        time.sleep(0.2)
+    os.killpg(p.pid, signal.SIGKILL)
+    p.wait()
+    first = time.perf_counter() - t0
+    saved = peek(res)[1]
+    t0 = time.perf_counter()
+    p = _client(["run", study, "--out", res, "--workers", "2", "--quiet", "--resume"])
+    _, err = p.communicate()
+    wall = time.perf_counter() - t0
+    line = [x for x in err.splitlines() if x.startswith("CLIENT")]
+    reused = [x for x in err.splitlines() if x.startswith("reused")]
+    _, rc, _, rss, cpu = line[-1].split()
+    same = None
+    ref = out / f"cut{n}.nc"
+    if ref.exists():
+        with xr.open_dataset(res, chunks={}) as a, xr.open_dataset(ref, chunks={}) as b:
+            names = [v for v in a.data_vars if v not in ("wall_s",) and a[v].dtype.kind in "fiub"]
+            same = all(bool(((a[v] == b[v]) | (np.isnan(a[v]) & np.isnan(b[v])) if a[v].dtype.kind == "f"
+                             else (a[v] == b[v])).all()) for v in names)
+            same = same and bool((a["message"] == b["message"]).all())
+    print(json.dumps({"scenes": n, "killed_after_s": round(first, 1), "saved_at_kill": saved,
+                      "resume": reused[0] if reused else None, "resume_rc": int(rc), "resume_wall_s": round(wall, 1),
+                      "resume_client_peak_rss_mb": round(float(rss), 1), "resume_client_cpu_s": round(float(cpu), 1),
+                      "equals_uninterrupted": same}), flush=True)
+
+
 def main():
+    if sys.argv[1] == "--kill":
+        return kill_resume(Path(sys.argv[2]), int(float(sys.argv[3])))
     if sys.argv[1] == "--parts":
         return parts(Path(sys.argv[2]), int(float(sys.argv[3])) if len(sys.argv) > 3 else 100_000)
     out = Path(sys.argv[1])

@@ -341,11 +341,6 @@ def build_parser() -> argparse.ArgumentParser:
                    help="run on an HPC job queue: a [cluster] table (docs/cluster.md); overrides the study's")
     r.set_defaults(func=cmd_run)
 
-    k = sub.add_parser("cluster-script", help="print the HPC job script `run` would submit (docs/cluster.md)")
-    k.add_argument("study", metavar="STUDY.toml")
-    k.add_argument("--cluster", metavar="FILE.toml", help="a [cluster] table; overrides the study's")
-    k.set_defaults(func=cmd_cluster_script)
-
     q = sub.add_parser("plot", help="plot a result (kind chosen from its attributes)")
     q.add_argument("result", metavar="RESULT.nc")
     q.add_argument("--out", metavar="PNG")
@@ -354,6 +349,10 @@ def build_parser() -> argparse.ArgumentParser:
     q.set_defaults(func=cmd_plot)
     c = lab_cli.add_critical_parser(sub, add_scene_options)
     f = fit_cli.add_fit_parser(sub)
+    k = sub.add_parser("cluster-script", help="print the HPC job script `run` would submit (docs/cluster.md)")
+    k.add_argument("study", metavar="STUDY.toml")
+    k.add_argument("--cluster", metavar="FILE.toml", help="a [cluster] table; overrides the study's")
+    k.set_defaults(func=cmd_cluster_script)
     p.subcommands = {"scene": s, "run": r, "plot": q, "critical": c, "fit": f, "cluster-script": k}
     return p
 

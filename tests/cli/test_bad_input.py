@@ -62,7 +62,7 @@ SCENE_ROWS = [
 
 TOP_ROWS = [
     ([], "python -m sweep: error: the following arguments are required"),
-    (["simulate"], "python -m sweep: error: argument {scene,run,plot,critical,fit}: invalid choice: 'simulate'"),
+    (["simulate"], "python -m sweep: error: argument {scene,run,plot,critical,fit,cluster-script}: invalid choice: 'simulate'"),
 ]
 
 
