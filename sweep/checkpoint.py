@@ -15,7 +15,8 @@ arrays.  Floats are the arrays' own bytes, so numbers come back bit for bit.  A 
 written with one ``write`` as soon as its task returns, so a SIGKILL of the client keeps every
 finished task (the page cache belongs to the kernel), and is fsync'd at most every
 ``FSYNC_EVERY`` s and when the run stops (what a power cut can cost).  On resume the log is
-read once (CRC of every record; ~0.1 s per 100,000 cheap scenes here): a torn or garbled last
+read once (CRC of every record; 0.11 s for a million cheap scenes, 215 MB, from the page cache
+here): a torn or garbled last
 record (SIGKILL in the middle of a write) is dropped and truncated away, damage before it is an
 error (``--restart``).
 

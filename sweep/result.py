@@ -390,7 +390,8 @@ def write_atomic(ds: xr.Dataset, out) -> None:
     out.parent.mkdir(parents=True, exist_ok=True)
     tmp = out.with_name(f".{out.name}.tmp{os.getpid()}")
     # strings as CF character arrays (cfchecker 4.1 refuses netCDF-4 vlen strings); read back as str.
-    # Compressed (zlib level 1 + shuffle, netCDF's default chunking): MEASURE-COMPRESSION
+    # Compressed (zlib level 1 + shuffle): the 1e6-scene cheap result is 11.4 MB against 96.8 MB
+    # uncompressed (docs/scaling.md)
     ds = _chars_by_chunk(ds)
     encoding = {}
     for name, v in ds.variables.items():
