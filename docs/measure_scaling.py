@@ -109,7 +109,8 @@ def main():
             sys.exit(1)
         _, rc, inner, rss, cpu = line[-1].split()
         print(json.dumps({"scenes": n, "wall_s": round(wall, 2), "client_peak_rss_mb": round(float(rss), 1),
-                          "client_cpu_s": round(float(cpu), 2), "client_cpu_us_per_scene": round(float(cpu) / n * 1e6, 1),
+                          "client_cpu_s": round(float(cpu), 2),
+                          "client_cpu_us_per_scene": round(float(cpu) / n * 1e6, 1),
                           "result_mb": round((out / f"cut{n}.nc").stat().st_size / 1e6, 2)}), flush=True)
 
 

@@ -30,7 +30,6 @@ compile it, numba #4807) with the project on PYTHONPATH.
 """
 from __future__ import annotations
 
-import math
 import re
 import shlex
 import sys

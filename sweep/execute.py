@@ -1,8 +1,11 @@
 """Fan-out of scenes: one task function, two executors (in-process and dask.distributed).
 
-``run_chunk`` is the only code that runs on workers; both executors call it, so the serial
-and the parallel path compute the same numbers.  The client is the single writer: results
-come back to it and go to the checkpoint (``sweep.checkpoint``) as they arrive.
+``run_task`` (a study run: the study's axes and a run of flat indices in, one ``Batch`` of
+arrays out) and ``run_chunk`` (the older (index, Scene) pairs in, dicts out; bench/ and a few
+tests) are the only code that runs on workers; both executors call them, so the serial and the
+parallel path compute the same numbers.  The client is the single writer: results come back to
+it and go to the checkpoint (``sweep.checkpoint``) as they arrive; it keeps none of them.
+An HPC job queue (``Dask(jobqueue=...)``, sweep.cluster) is one more way to get workers.
 
 Worker processes never see Ctrl-C: a terminal sends SIGINT to its whole foreground process
 group, and LocalCluster's workers are in the client's group, so each used to die printing a
@@ -472,7 +475,7 @@ def fan_out(scenes, todo, batch, executor, on_results, progress=None):
     """Run ``scenes[i]`` for i in ``todo`` in tasks of ``batch`` scenes; returns lost indices.
 
     ``on_results([(i, result), ...])`` is called in the client for every finished task.
-    (``sweep.run_study`` is the public, file-to-dataset API built on this.)
+    (Dicts per scene, for bench/ and tests; ``sweep.run_study`` uses fan_out_study.)
     """
     lost = []
 

@@ -76,7 +76,8 @@ def test_cluster_script_cli_prints_the_study_s_script_and_file_overrides(tmp_pat
     r = subprocess.run(sweep_cmd("cluster-script", tmp_path / "c.toml"), cwd=REPO, capture_output=True, text=True,
                        timeout=120)
     assert r.returncode == 0, r.stderr
-    assert "#SBATCH --cpus-per-task=4" in r.stdout and "--nthreads 1" in r.stdout and r.stdout.startswith("# SLURM 3 jobs")
+    assert "#SBATCH --cpus-per-task=4" in r.stdout and "--nthreads 1" in r.stdout
+    assert r.stdout.startswith("# SLURM 3 jobs x 4 workers")
     (tmp_path / "pbs.toml").write_text(_toml(PBS))
     r = subprocess.run(sweep_cmd("cluster-script", tmp_path / "c.toml", "--cluster", tmp_path / "pbs.toml"),
                        cwd=REPO, capture_output=True, text=True, timeout=120)
