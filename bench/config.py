@@ -4,6 +4,7 @@ Plain constants, each with its reason.  ``SCENES`` and the reference settings ar
 cache key of docs/bench_reference.json (bench.reference): changing one of them, or its repr,
 recomputes that scene's reference (~15 min for all ten).
 """
+
 from __future__ import annotations
 
 import math
@@ -46,8 +47,16 @@ REF_SKIN = {"dry_1e6": (400, 800, 1600)}
 # --quick without a cached full reference: cheap enough for a few minutes, not a yardstick for 1e-3.
 QUICK_REF_SETTINGS = dict(levels=(100, 200, 400), rtol=1e-9, atol_over_rtol=1e-3, grid="clustered", settle=1e-5)
 # The kernel sources that define the model: their hash is the cache key's code part.
-REF_SOURCES = ("kernels/fv.py", "kernels/laws.py", "kernels/grid.py", "kernels/observe.py", "kernels/reference.py",
-               "kernels/vecmath.py", "kernels/state.py", "solver/schemes.py")
+REF_SOURCES = (
+    "kernels/fv.py",
+    "kernels/laws.py",
+    "kernels/grid.py",
+    "kernels/observe.py",
+    "kernels/reference.py",
+    "kernels/vecmath.py",
+    "kernels/state.py",
+    "solver/schemes.py",
+)
 
 # ----------------------------------------------------------------------------- ladders
 CELLS = (50, 100, 200, 400)
@@ -88,18 +97,24 @@ TARGET = 1e-3  # the accuracy the issue asks for on max_s_theta and t_crossover
 # ----------------------------------------------------------------------------- fracture-map throughput
 FM_FD = dict(start=1e2, stop=1e6, per_decade=6)  # the issue's throughput workload
 FM_BETA = (1.5, 1.75, 1.85)
-FM_WORKLOAD = (f"fd_star {FM_FD['start']:.0e}..{FM_FD['stop']:.0e}, {FM_FD['per_decade']} per decade, x beta "
-               "{" + ", ".join(map(str, FM_BETA)) + "}").replace("e+0", "e")  # "fd_star 1e2..1e6, ..."
-FM_WORKERS = 2     # the issue's measure is on two cores
-FM_REPEATS = 3     # two-worker passes (median): one pass is ~1.5 s and varies by ~10 %
-FM_BATCH = 4       # scenes per task, as `python -m sweep run` batches them
+FM_WORKLOAD = (
+    f"fd_star {FM_FD['start']:.0e}..{FM_FD['stop']:.0e}, {FM_FD['per_decade']} per decade, x beta "
+    "{" + ", ".join(map(str, FM_BETA)) + "}"
+).replace("e+0", "e")  # "fd_star 1e2..1e6, ..."
+FM_WORKERS = 2  # the issue's measure is on two cores
+FM_REPEATS = 3  # two-worker passes (median): one pass is ~1.5 s and varies by ~10 %
+FM_BATCH = 4  # scenes per task, as `python -m sweep run` batches them
 STUDY = ROOT / "studies" / "fracture_map.toml"
 STUDY_TIMEOUT = 900.0  # the 114-scene study took 10-30 s; a hang must not stop the benchmark
 
 # ----------------------------------------------------------------------------- report
 # Display names of the methods of sweep.scene.METHODS in the README headline.
-METHOD_LABELS = {"rosenbrock": "ROS34PW2", "ros2": "ROS2", "rkc": "RKC2 (stabilised explicit)",
-                 "explicit": "the explicit baseline"}
+METHOD_LABELS = {
+    "rosenbrock": "ROS34PW2",
+    "ros2": "ROS2",
+    "rkc": "RKC2 (stabilised explicit)",
+    "explicit": "the explicit baseline",
+}
 HISTORY_SHOWN = 3  # earlier runs quoted in the README headline (all are kept in docs/bench_runs.json)
 
 
@@ -120,7 +135,12 @@ def make_scene(name: str, **over):
 
 def run_config() -> dict:
     """The settings a report needs to describe a run (saved with the run, so an old run renders as measured)."""
-    return {"target": TARGET, "step_budget": STEP_BUDGET, "peer_wall_budget_s": PEER_WALL_BUDGET,
-            "ref_levels": {k: list(v) for k, v in REF_LEVELS.items()},
-            "ref_skin": {k: list(v) for k, v in REF_SKIN.items()}, "study_timeout_s": STUDY_TIMEOUT,
-            "fracture_map": FM_WORKLOAD}
+    return {
+        "target": TARGET,
+        "step_budget": STEP_BUDGET,
+        "peer_wall_budget_s": PEER_WALL_BUDGET,
+        "ref_levels": {k: list(v) for k, v in REF_LEVELS.items()},
+        "ref_skin": {k: list(v) for k, v in REF_SKIN.items()},
+        "study_timeout_s": STUDY_TIMEOUT,
+        "fracture_map": FM_WORKLOAD,
+    }

@@ -6,6 +6,7 @@ grid); max_s_theta and t_crossover from the skin grid where config.REF_SKIN says
 docs/bench_reference.json under a key of the settings, the scene and a hash of the kernel sources
 that define the model (config.REF_SOURCES); an entry is recomputed only when its key changes.
 """
+
 from __future__ import annotations
 
 import datetime as _dt
@@ -14,12 +15,23 @@ import json
 import math
 import time
 
-from .config import QUICK_REF_SETTINGS, REF_LEVELS, REF_PATH, REF_SETTINGS, REF_SKIN, REF_SOURCES, ROOT, SCENES, \
-    make_scene
+from .config import (
+    QUICK_REF_SETTINGS,
+    REF_LEVELS,
+    REF_PATH,
+    REF_SETTINGS,
+    REF_SKIN,
+    REF_SOURCES,
+    ROOT,
+    SCENES,
+    make_scene,
+)
 from .runs import versions
 
-DESCRIPTION = ("Tight references for the benchmark (bench/reference.py): SciPy BDF (kernels/reference.py) on three "
-               "clustered grids, Richardson-extrapolated in the cell count where the observed order is ~2.")
+DESCRIPTION = (
+    "Tight references for the benchmark (bench/reference.py): SciPy BDF (kernels/reference.py) on three "
+    "clustered grids, Richardson-extrapolated in the cell count where the observed order is ~2."
+)
 
 
 def source_hash() -> str:
@@ -31,8 +43,7 @@ def source_hash() -> str:
 
 def observables(r: dict) -> dict:
     """The benchmarked observables of a result dict."""
-    return {"max_s_theta": r["max_s_theta"], "t_crossover": r["t_crossover"], "t99": r["t99"],
-            "a_at": list(r["a_at"])}
+    return {"max_s_theta": r["max_s_theta"], "t_crossover": r["t_crossover"], "t99": r["t99"], "a_at": list(r["a_at"])}
 
 
 def richardson(vals):
@@ -58,8 +69,14 @@ def _extrapolate_into(out: dict, levels: list, keys) -> None:
 def _solve(sc, cells, settings, **grid):
     from solver.schemes import solve_reference
 
-    return solve_reference(sc, cells=cells, rtol=settings["rtol"], atol=settings["rtol"] * settings["atol_over_rtol"],
-                           settle=settings["settle"], **grid)
+    return solve_reference(
+        sc,
+        cells=cells,
+        rtol=settings["rtol"],
+        atol=settings["rtol"] * settings["atol_over_rtol"],
+        settle=settings["settle"],
+        **grid,
+    )
 
 
 def compute_reference(name: str, settings: dict, log) -> dict:
@@ -68,12 +85,15 @@ def compute_reference(name: str, settings: dict, log) -> dict:
     for cells in settings["levels"]:
         t0 = time.perf_counter()
         r = _solve(sc, cells, settings, grid=settings["grid"])
-        log(f"  reference {name:12s} {cells:4d} cells: {time.perf_counter() - t0:6.1f} s, status {r['status']}, "
-            f"max_s_theta {r['max_s_theta']:.7g}, t_c {r['t_crossover']}, t99 {r['t99']}")
+        log(
+            f"  reference {name:12s} {cells:4d} cells: {time.perf_counter() - t0:6.1f} s, status {r['status']}, "
+            f"max_s_theta {r['max_s_theta']:.7g}, t_c {r['t_crossover']}, t99 {r['t99']}"
+        )
         if r["status"] != "ok":
             raise RuntimeError(f"reference for {name} at {cells} cells failed: {r['message']}")
-        levels.append(dict(cells=cells, wall_s=r["wall_s"], steps=r["steps"], **observables(r), a0=r["a0"],
-                           a_eq=r["a_eq"]))
+        levels.append(
+            dict(cells=cells, wall_s=r["wall_s"], steps=r["steps"], **observables(r), a0=r["a0"], a_eq=r["a_eq"])
+        )
     out = {"levels": levels, "a0": levels[0]["a0"], "a_eq": levels[0]["a_eq"], "times": list(SCENES[name][1])}
     _extrapolate_into(out, levels, ("max_s_theta", "t_crossover", "t99"))
     if settings.get("skin_levels"):
@@ -86,16 +106,22 @@ def compute_reference(name: str, settings: dict, log) -> dict:
         for cells in settings["skin_levels"]:
             t0 = time.perf_counter()
             r = _solve(sc, cells, settings, r_skin=r_skin)
-            log(f"  reference {name:12s} {cells:4d} skin cells (r_skin {r_skin:.4f}): "
+            log(
+                f"  reference {name:12s} {cells:4d} skin cells (r_skin {r_skin:.4f}): "
                 f"{time.perf_counter() - t0:6.1f} s, "
-                f"status {r['status']}, max_s_theta {r['max_s_theta']:.7g}, t_c {r['t_crossover']}")
+                f"status {r['status']}, max_s_theta {r['max_s_theta']:.7g}, t_c {r['t_crossover']}"
+            )
             if r["status"] != "ok":
                 raise RuntimeError(f"skin reference for {name} at {cells} cells failed: {r['message']}")
-            skin.append(dict(cells=cells, wall_s=r["wall_s"], max_s_theta=r["max_s_theta"],
-                             t_crossover=r["t_crossover"]))
+            skin.append(
+                dict(cells=cells, wall_s=r["wall_s"], max_s_theta=r["max_s_theta"], t_crossover=r["t_crossover"])
+            )
         peak = ("max_s_theta", "t_crossover")
-        out["skin"] = {"r_skin": r_skin, "levels": skin,
-                       "clustered": {k: (out[k], out[k + "_unc"], out[k + "_order"]) for k in peak}}
+        out["skin"] = {
+            "r_skin": r_skin,
+            "levels": skin,
+            "clustered": {k: (out[k], out[k + "_unc"], out[k + "_order"]) for k in peak},
+        }
         _extrapolate_into(out, skin, peak)
     a_ext = [richardson([lv["a_at"][i] for lv in levels]) for i in range(len(out["times"]))]
     out["a_at"] = [x[0] for x in a_ext]
@@ -129,8 +155,15 @@ def stale(names, settings: dict, entries: dict | None = None, code: str | None =
     """The scenes whose cached reference does not match ``settings``, the scene and ``code`` (a source hash)."""
     entries = read_cache() if entries is None else entries
     code = code or source_hash()
-    return [n for n in names if not (entries.get(n) and entries[n].get("key") == cache_key(n, settings, code)
-                                     and entries[n].get("scene") == repr(SCENES[n]))]
+    return [
+        n
+        for n in names
+        if not (
+            entries.get(n)
+            and entries[n].get("key") == cache_key(n, settings, code)
+            and entries[n].get("scene") == repr(SCENES[n])
+        )
+    ]
 
 
 def settings_for(names, quick: bool) -> dict:
@@ -154,10 +187,16 @@ def load_references(names, settings: dict, log, recompute: bool = False) -> dict
         s = scene_settings(name, settings)
         t0 = time.perf_counter()
         ref = compute_reference(name, s, log)
-        entries[name] = {"key": cache_key(name, settings, code), "scene": repr(SCENES[name]), "settings": s,
-                         "source_hash": code,
-                         "computed": _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds"),
-                         "compute_s": time.perf_counter() - t0, "versions": versions(), "reference": ref}
+        entries[name] = {
+            "key": cache_key(name, settings, code),
+            "scene": repr(SCENES[name]),
+            "settings": s,
+            "source_hash": code,
+            "computed": _dt.datetime.now(_dt.UTC).isoformat(timespec="seconds"),
+            "compute_s": time.perf_counter() - t0,
+            "versions": versions(),
+            "reference": ref,
+        }
     if todo:
         log(f"reference computed for {', '.join(sorted(todo))}; cached in {REF_PATH.relative_to(ROOT)}")
         REF_PATH.parent.mkdir(exist_ok=True)

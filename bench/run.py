@@ -16,6 +16,7 @@ A full run restricted by --scenes or a --no-* option writes the same files with 
 budget is a result, listed with its status, so 3 is not used); 2 bad arguments (nothing run,
 nothing written); 130 interrupted; 1 an unexpected internal error.
 """
+
 from __future__ import annotations
 
 import argparse
@@ -38,8 +39,14 @@ def commit() -> str:
     if head == "unknown":
         return head
     try:
-        st = subprocess.run(["git", "status", "--porcelain", "--", "kernels", "sweep", "bench"], cwd=ROOT,
-                            capture_output=True, text=True, check=True, timeout=10).stdout.splitlines()
+        st = subprocess.run(
+            ["git", "status", "--porcelain", "--", "kernels", "sweep", "bench"],
+            cwd=ROOT,
+            capture_output=True,
+            text=True,
+            check=True,
+            timeout=10,
+        ).stdout.splitlines()
     except (OSError, subprocess.SubprocessError):
         st = []
     dirty = [ln[3:] for ln in st if ln.strip()]
@@ -65,8 +72,12 @@ def parse(argv):
     ap.add_argument("--scenes", nargs="+", metavar="NAME", help="restrict to these scenes (of bench.config.SCENES)")
     ap.add_argument("--no-compile", action="store_true", help="skip the cold/warm compile measurement")
     ap.add_argument("--no-throughput", action="store_true", help="skip the fracture-map throughput runs")
-    ap.add_argument("--no-study", dest="study", action="store_false",
-                    help="skip `python -m sweep run studies/fracture_map.toml` on 2 workers")
+    ap.add_argument(
+        "--no-study",
+        dest="study",
+        action="store_false",
+        help="skip `python -m sweep run studies/fracture_map.toml` on 2 workers",
+    )
     args = ap.parse_args(argv)
     unknown = [s for s in args.scenes or () if s not in SCENES]
     if unknown:
@@ -129,9 +140,16 @@ def main(argv=None):
     runs.warm_up(methods)
     rows = runs.work_precision(scenes, methods, refs, args.quick, log)
     thr = {} if args.no_throughput else runs.throughput(log, args.quick, args.study)
-    meta = dict(quick=args.quick, date=_dt.datetime.now(_dt.timezone.utc).strftime("%Y-%m-%d %H:%M UTC"),
-                commit=commit(), machine=runs.machine(), versions=runs.versions(), ref_settings=settings,
-                config=config.run_config(), total_s=time.perf_counter() - T0)
+    meta = dict(
+        quick=args.quick,
+        date=_dt.datetime.now(_dt.UTC).strftime("%Y-%m-%d %H:%M UTC"),
+        commit=commit(),
+        machine=runs.machine(),
+        versions=runs.versions(),
+        ref_settings=settings,
+        config=config.run_config(),
+        total_s=time.perf_counter() - T0,
+    )
     run = dict(meta=meta, scenes=scenes, methods=methods, rows=rows, throughput=thr, compile=comp, references=refs)
     run["headline"] = report.headline(run)
     save(run, sfx, log)

@@ -4,6 +4,7 @@ Everything here measures and returns plain data (dicts and lists of JSON types);
 turns that data into documents.  Walls are medians of repeated in-process runs, compile excluded
 (a warm-up call first); compile and cache load are measured apart in fresh subprocesses.
 """
+
 from __future__ import annotations
 
 import collections
@@ -18,8 +19,21 @@ import tempfile
 import time
 from pathlib import Path
 
-from .config import FM_BATCH, FM_BETA, FM_FD, FM_REPEATS, FM_WORKERS, PEER_WALL_BUDGET, ROOT, SCENES, STEP_BUDGET, \
-    STUDY, STUDY_TIMEOUT, ladder, make_scene
+from .config import (
+    FM_BATCH,
+    FM_BETA,
+    FM_FD,
+    FM_REPEATS,
+    FM_WORKERS,
+    PEER_WALL_BUDGET,
+    ROOT,
+    SCENES,
+    STEP_BUDGET,
+    STUDY,
+    STUDY_TIMEOUT,
+    ladder,
+    make_scene,
+)
 from .report import fmt_e
 
 
@@ -29,8 +43,12 @@ def versions() -> dict:
     import numpy
     import scipy
 
-    return {"python": platform.python_version(), "numba": numba.__version__, "numpy": numpy.__version__,
-            "scipy": scipy.__version__}
+    return {
+        "python": platform.python_version(),
+        "numba": numba.__version__,
+        "numpy": numpy.__version__,
+        "scipy": scipy.__version__,
+    }
 
 
 def machine() -> dict:
@@ -42,8 +60,12 @@ def machine() -> dict:
                 break
     except OSError:
         pass
-    return {"cpu": cpu, "cores": os.cpu_count(), "system": f"{platform.system()} {platform.release()}",
-            "machine": platform.machine()}
+    return {
+        "cpu": cpu,
+        "cores": os.cpu_count(),
+        "system": f"{platform.system()} {platform.release()}",
+        "machine": platform.machine(),
+    }
 
 
 def available_methods() -> list:
@@ -117,9 +139,11 @@ def _rel(x, ref):
 def errors(r: dict, ref: dict) -> dict:
     """Errors of a result against the reference: relative for the scalars, a(t) relative to |a0 - a_eq|;
     ``target`` = max over max_s_theta and t_crossover (the issue's accuracy), ``all`` = max of the four."""
-    e = {"max_s_theta": _rel(r["max_s_theta"], ref["max_s_theta"]),
-         "t_crossover": _rel(r["t_crossover"], ref["t_crossover"]),
-         "t99": _rel(r["t99"], ref["t99"])}
+    e = {
+        "max_s_theta": _rel(r["max_s_theta"], ref["max_s_theta"]),
+        "t_crossover": _rel(r["t_crossover"], ref["t_crossover"]),
+        "t99": _rel(r["t99"], ref["t99"]),
+    }
     span = abs(ref["a0"] - ref["a_eq"])  # a(t) error relative to the total change of radius
     ea = 0.0
     for x, y in zip(r["a_at"], ref["a_at"]):
@@ -150,23 +174,49 @@ def work_precision(scenes, methods, refs: dict, quick: bool, log) -> list:
                 except Exception as exc:  # a failing run is a result, not the end of the benchmark
                     log(f"{name} {mm} {cells} {tol:g}: {type(exc).__name__}: {exc}")
                     r = {k: None for k in ("max_s_theta", "t_crossover", "t99")}
-                    r.update(a_at=[None] * len(SCENES[name][1]), status=f"error: {type(exc).__name__}",
-                             steps=0, rhs_evals=0, levels=[])
+                    r.update(
+                        a_at=[None] * len(SCENES[name][1]),
+                        status=f"error: {type(exc).__name__}",
+                        steps=0,
+                        rhs_evals=0,
+                        levels=[],
+                    )
                     wall, reps = math.nan, 0
                 err = errors(r, refs[name])
-                row = dict(scene=name, method=mm, cells=cells, tol=tol, status=r["status"], wall_s=wall,
-                           reps=reps, err=err, steps=r["steps"], rhs_evals=r["rhs_evals"])
+                row = dict(
+                    scene=name,
+                    method=mm,
+                    cells=cells,
+                    tol=tol,
+                    status=r["status"],
+                    wall_s=wall,
+                    reps=reps,
+                    err=err,
+                    steps=r["steps"],
+                    rhs_evals=r["rhs_evals"],
+                )
                 if mm == "auto":
-                    row.update(levels=list(r.get("levels") or []), time_levels=list(r.get("time_levels") or []),
-                               grid=r.get("grid"), extrapolated=bool(r.get("extrapolated")),
-                               est=estimates(r), resolved=r.get("resolved"), used=r.get("method"))
+                    row.update(
+                        levels=list(r.get("levels") or []),
+                        time_levels=list(r.get("time_levels") or []),
+                        grid=r.get("grid"),
+                        extrapolated=bool(r.get("extrapolated")),
+                        est=estimates(r),
+                        resolved=r.get("resolved"),
+                        used=r.get("method"),
+                    )
                 rows.append(row)
                 cl = "-".join(map(str, row.get("levels", []))) if mm == "auto" else f"{cells:4d}"
-                log(f"{name:12s} {mm:11s} {cl:>4s} {tol:7.0e} {r['status']:9s} {1e3 * wall:9.2f} ms (n={reps}) "
+                log(
+                    f"{name:12s} {mm:11s} {cl:>4s} {tol:7.0e} {r['status']:9s} {1e3 * wall:9.2f} ms (n={reps}) "
                     f"err max {fmt_e(err['max_s_theta'])} tc {fmt_e(err['t_crossover'])} "
                     f"t99 {fmt_e(err['t99'])} a {fmt_e(err['a_at'])}"
-                    + (f" est max {fmt_e(row['est']['max_s_theta'])} tc {fmt_e(row['est']['t_crossover'])}"
-                       if mm == "auto" else ""))
+                    + (
+                        f" est max {fmt_e(row['est']['max_s_theta'])} tc {fmt_e(row['est']['t_crossover'])}"
+                        if mm == "auto"
+                        else ""
+                    )
+                )
     return rows
 
 
@@ -227,19 +277,32 @@ def fracture_map_in_process(log, quick: bool = False) -> dict:
     for sc in scenes:
         t1 = time.perf_counter()
         r = run_batch([sc])[0]
-        per.append(dict(fd_star=sc.fd_star, beta=sc.beta, wall_s=time.perf_counter() - t1, status=_status_word(r),
-                        finest=r["levels"][-1] if r.get("levels") else r.get("method")))
+        per.append(
+            dict(
+                fd_star=sc.fd_star,
+                beta=sc.beta,
+                wall_s=time.perf_counter() - t1,
+                status=_status_word(r),
+                finest=r["levels"][-1] if r.get("levels") else r.get("method"),
+            )
+        )
     wall = time.perf_counter() - t0
     by_decade = collections.defaultdict(float)
     for p in per:
         by_decade[int(math.floor(math.log10(p["fd_star"]) + 1e-9))] += p["wall_s"]
-    out = dict(scenes=len(scenes), wall_s=wall, scenes_per_s=len(scenes) / wall,
-               status=dict(collections.Counter(p["status"] for p in per)),
-               finest=dict(collections.Counter(str(p["finest"]) for p in per)),
-               wall_by_decade={f"1e{k}": v for k, v in sorted(by_decade.items())},
-               slowest=sorted(per, key=lambda p: -p["wall_s"])[:5])
-    log(f"fracture map in-process: {len(scenes)} scenes in {wall:.1f} s = {out['scenes_per_s']:.2f} scenes/s; "
-        f"status {out['status']}; finest grid {out['finest']}")
+    out = dict(
+        scenes=len(scenes),
+        wall_s=wall,
+        scenes_per_s=len(scenes) / wall,
+        status=dict(collections.Counter(p["status"] for p in per)),
+        finest=dict(collections.Counter(str(p["finest"]) for p in per)),
+        wall_by_decade={f"1e{k}": v for k, v in sorted(by_decade.items())},
+        slowest=sorted(per, key=lambda p: -p["wall_s"])[:5],
+    )
+    log(
+        f"fracture map in-process: {len(scenes)} scenes in {wall:.1f} s = {out['scenes_per_s']:.2f} scenes/s; "
+        f"status {out['status']}; finest grid {out['finest']}"
+    )
     return out
 
 
@@ -265,10 +328,13 @@ def fracture_map_two_workers(log, workers: int = FM_WORKERS, repeats: int = FM_R
     finally:
         ex.close()
     wall = statistics.median(walls)
-    out = dict(scenes=len(scenes), workers=workers, walls_s=walls, wall_s=wall, scenes_per_s=len(scenes) / wall,
-               status=status)
-    log(f"fracture map on {workers} workers: {len(scenes)} scenes, median {wall:.2f} s of {repeats} = "
-        f"{out['scenes_per_s']:.2f} scenes/s; status {status}")
+    out = dict(
+        scenes=len(scenes), workers=workers, walls_s=walls, wall_s=wall, scenes_per_s=len(scenes) / wall, status=status
+    )
+    log(
+        f"fracture map on {workers} workers: {len(scenes)} scenes, median {wall:.2f} s of {repeats} = "
+        f"{out['scenes_per_s']:.2f} scenes/s; status {status}"
+    )
     return out
 
 
@@ -281,8 +347,12 @@ def _study_status(path: Path) -> dict:
         if "status" not in ds:
             return {}
         st = ds["status"]
-        words = dict(zip((int(v) for v in np.atleast_1d(st.attrs.get("flag_values", []))),
-                         str(st.attrs.get("flag_meanings", "")).split()))
+        words = dict(
+            zip(
+                (int(v) for v in np.atleast_1d(st.attrs.get("flag_values", []))),
+                str(st.attrs.get("flag_meanings", "")).split(),
+            )
+        )
         return dict(collections.Counter(words.get(int(v), str(int(v))) for v in st.values.ravel()))
 
 
@@ -292,8 +362,18 @@ def fracture_map_study(log, workers: int = FM_WORKERS, study: Path = STUDY) -> d
 
     with tempfile.TemporaryDirectory(prefix="bench_study_") as d:
         out = Path(d) / "fracture_map.nc"
-        cmd = [sys.executable, "-m", "sweep", "run", str(study), "--out", str(out), "--workers", str(workers),
-               "--quiet"]
+        cmd = [
+            sys.executable,
+            "-m",
+            "sweep",
+            "run",
+            str(study),
+            "--out",
+            str(out),
+            "--workers",
+            str(workers),
+            "--quiet",
+        ]
         t0 = time.perf_counter()
         try:
             p = subprocess.run(cmd, cwd=ROOT, capture_output=True, text=True, timeout=STUDY_TIMEOUT)
@@ -308,11 +388,19 @@ def fracture_map_study(log, workers: int = FM_WORKERS, study: Path = STUDY) -> d
             except Exception as exc:  # the timing stands without the status counts
                 tail += f"\n(reading the result: {type(exc).__name__}: {exc})"
     total = len(load_study(study).scenes)
-    res = dict(command=f"python -m sweep run {study.relative_to(ROOT)} --workers {workers}", rc=rc, wall_s=wall,
-               scenes=total, scenes_per_s=(total / wall if (total and rc == 0) else None), status=status,
-               tail=tail if rc != 0 else "")
-    log(f"fracture map study on {workers} workers: rc {rc}, {total} scenes in {wall:.1f} s "
-        f"({res['scenes_per_s'] and round(res['scenes_per_s'], 2)} scenes/s); status {status}")
+    res = dict(
+        command=f"python -m sweep run {study.relative_to(ROOT)} --workers {workers}",
+        rc=rc,
+        wall_s=wall,
+        scenes=total,
+        scenes_per_s=(total / wall if (total and rc == 0) else None),
+        status=status,
+        tail=tail if rc != 0 else "",
+    )
+    log(
+        f"fracture map study on {workers} workers: rc {rc}, {total} scenes in {wall:.1f} s "
+        f"({res['scenes_per_s'] and round(res['scenes_per_s'], 2)} scenes/s); status {status}"
+    )
     return res
 
 

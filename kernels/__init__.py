@@ -13,6 +13,7 @@ numba links a callee's code into its caller's cache entry, so an edit in ``laws.
 otherwise leave a stale compiled ``fv.py`` behind (numba keys each file's cache on that file
 alone).
 """
+
 import hashlib
 import os
 from pathlib import Path

@@ -11,6 +11,7 @@ Cell index diagram (faces are where v lives):
     centre |-- cell 0 --|-- cell 1 --| ... |-- cell N-1 --| surface (r = a)
           v=0         v[0]         v[1]  v[N-2]         v[N-1]
 """
+
 import math
 
 import numpy as np
@@ -29,8 +30,16 @@ def work_rows(work):
     """The cell-state rows of a (state.N_WORK_ROWS, N) work array (kernels.state.Work): J, r_c,
     ln r_c, m = s_r - Pi, g = s_r - s_t, k, s_t, Q (the layout rhs_mode fills and
     analytic_jacobian and the observers read)."""
-    return (work[Work.J], work[Work.RC], work[Work.LNR], work[Work.M], work[Work.G], work[Work.K],
-            work[Work.ST], work[Work.Q])
+    return (
+        work[Work.J],
+        work[Work.RC],
+        work[Work.LNR],
+        work[Work.M],
+        work[Work.G],
+        work[Work.K],
+        work[Work.ST],
+        work[Work.Q],
+    )
 
 
 @njit(cache=True, error_model="numpy")
@@ -60,14 +69,14 @@ def cell_states(v, dvref, Rc, w, alpha, chi, beta, work):
         g[i] = Ji
     if not ok:
         return 1
-    logs = work[Work.LNR:Work.G + 1].reshape(3 * n)
-    vlog(logs, logs, work[Work.K:Work.Q + 1].reshape(3 * n).view(np.int64))   # ln(1.5 (v_lo + v_hi)), ln u, ln J
+    logs = work[Work.LNR : Work.G + 1].reshape(3 * n)
+    vlog(logs, logs, work[Work.K : Work.Q + 1].reshape(3 * n).view(np.int64))  # ln(1.5 (v_lo + v_hi)), ln u, ln J
     for i in range(n):
         lnr[i] = THIRD * lnr[i]
         st[i] = lnr[i]
         q[i] = beta * g[i]
-    exps = work[Work.ST:Work.Q + 1].reshape(2 * n)
-    vexp(exps, exps, work[Work.G:Work.K + 1].reshape(2 * n).view(np.int64))   # r_c, J^beta
+    exps = work[Work.ST : Work.Q + 1].reshape(2 * n)
+    vexp(exps, exps, work[Work.G : Work.K + 1].reshape(2 * n).view(np.int64))  # r_c, J^beta
     ia = 1.0 / alpha
     iw = 1.0 / w
     for i in range(n):
@@ -76,7 +85,7 @@ def cell_states(v, dvref, Rc, w, alpha, chi, beta, work):
         u = 1.0 - x
         # ln(1 - x) = log1p(-x) from ln u, u = fl(1 - x): corrected for the rounding of u
         l1p = m[i] - ((u - 1.0) + x) / u if u != 1.0 else -x
-        pi = -mixing_bracket(x, l1p, x * ia, chi) * iw            # laws.osmotic_pressure(J)
+        pi = -mixing_bracket(x, l1p, x * ia, chi) * iw  # laws.osmotic_pressure(J)
         r_c = st[i]
         rc[i] = r_c
         lam_t = r_c / Rc[i]
@@ -86,7 +95,7 @@ def cell_states(v, dvref, Rc, w, alpha, chi, beta, work):
         stt = (lt2 - 1.0) * x
         m[i] = sr - pi
         g[i] = sr - stt
-        k[i] = permeability_phi_J(u, q[i])                        # laws.permeability_J(J, beta)
+        k[i] = permeability_phi_J(u, q[i])  # laws.permeability_J(J, beta)
         st[i] = stt
     return 0
 
@@ -139,9 +148,9 @@ def interior_fluxes(v, rc, lnr, m, g, k, Q, ibuf):
 
 
 # surface modes of rhs_mode
-FREE = 0      # the surface sees mu_star
-CAPPED = 1    # the outflow is held at a^2 F_d* (the surface sees mu_d(t) > mu_star)
-AUTO = 2      # whichever gives the smaller outflow: min(Q(mu_star), a^2 F_d*)
+FREE = 0  # the surface sees mu_star
+CAPPED = 1  # the outflow is held at a^2 F_d* (the surface sees mu_d(t) > mu_star)
+AUTO = 2  # whichever gives the smaller outflow: min(Q(mu_star), a^2 F_d*)
 
 
 @njit(cache=True, error_model="numpy")
@@ -161,9 +170,23 @@ def rhs_mode(v, dvref, Rc, w, alpha, chi, beta, mu_star, fd_star, mode, work, su
         return 1
     interior_fluxes(v, rc, lnr, m, g, k, Q, dvdt.view(np.int64))  # dvdt: scratch until the end
     a = (3.0 * v[n - 1]) ** THIRD
-    tmp = surf[Surf.SCRATCH:Surf.SCRATCH + 1]
-    Qs = surface_flux(mu_star, a, J[n - 1], rc[n - 1], lnr[n - 1], m[n - 1], g[n - 1], k[n - 1],
-                      w, alpha, chi, beta, surf[Surf.JS], tmp)
+    tmp = surf[Surf.SCRATCH : Surf.SCRATCH + 1]
+    Qs = surface_flux(
+        mu_star,
+        a,
+        J[n - 1],
+        rc[n - 1],
+        lnr[n - 1],
+        m[n - 1],
+        g[n - 1],
+        k[n - 1],
+        w,
+        alpha,
+        chi,
+        beta,
+        surf[Surf.JS],
+        tmp,
+    )
     surf[Surf.JS] = tmp[0]
     surf[Surf.F_FREE] = Qs / (a * a)
     surf[Surf.A] = a
@@ -197,7 +220,7 @@ def capped_surface_mu(a, fd_star, mu_star, J_N, rc_N, lnr_N, m_N, g_N, k_N, w, a
     search in mu from mu_star.  Writes out[0] = J_s and returns mu_d.
     """
     target = a * a * fd_star
-    out[0] = Js_guess   # each surface solve starts from the last one's J_s
+    out[0] = Js_guess  # each surface solve starts from the last one's J_s
     s = falling_root_start(mu_star, max(1.0, abs(m_N - mu_star)), True)
     while s.phase != DONE:
         q = surface_flux(s.x, a, J_N, rc_N, lnr_N, m_N, g_N, k_N, w, alpha, chi, beta, out[0], out)

@@ -4,6 +4,7 @@ The state of the finite-volume scheme is the cumulative volume v_f = r_f**3 / 3 
 material face (see kernels/fv.py); the reference cell volumes ``dvref`` and the reference
 cell-centre radii ``Rc`` (volume midpoints) are all the kernels need of the geometry.
 """
+
 import numpy as np
 
 
@@ -42,7 +43,7 @@ def skin_faces(cells: int, r_skin: float, frac: float = 0.9) -> np.ndarray:
     else:
         # widths h q^k, k = n_core..1 (centre widest), summing to r_skin: bisection on q > 1
         lo, hi = 1.0, 2.0
-        total = lambda q: h * q * (q ** n_core - 1.0) / (q - 1.0)  # noqa: E731
+        total = lambda q: h * q * (q**n_core - 1.0) / (q - 1.0)  # noqa: E731
         while total(hi) < r_skin:
             hi *= 2.0
         for _ in range(200):
@@ -60,7 +61,7 @@ def skin_faces(cells: int, r_skin: float, frac: float = 0.9) -> np.ndarray:
 
 def geometry(R_f: np.ndarray):
     """Reference cell volumes dvref = (R_i^3 - R_{i-1}^3)/3 and volume-midpoint centres Rc."""
-    R3 = R_f ** 3
+    R3 = R_f**3
     dvref = (R3[1:] - R3[:-1]) / 3.0
     Rc = (0.5 * (R3[1:] + R3[:-1])) ** (1.0 / 3.0)
     return dvref, Rc

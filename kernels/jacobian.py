@@ -1,6 +1,7 @@
 """Tridiagonal Jacobian of kernels.fv.rhs_mode: by finite differences with three colours (3 RHS
 calls, ``fd_jacobian``) or exactly by the chain rule from the cell states of one RHS call
 (``analytic_jacobian``)."""
+
 import math
 
 import numpy as np
@@ -12,8 +13,7 @@ from .state import Surf, Work
 
 
 @njit(cache=True, error_model="numpy")
-def fd_jacobian(v, f0, dvref, Rc, w, alpha, chi, beta, mu_star, fd_star, mode, work, surf,
-                delta, vp, fp, lo, di, up):
+def fd_jacobian(v, f0, dvref, Rc, w, alpha, chi, beta, mu_star, fd_star, mode, work, surf, delta, vp, fp, lo, di, up):
     """lo/di/up of d(dv/dt)/dv at v (f0 = rhs(v), whose call left the cell J in work[Work.J]).
 
     Column j perturbs v[j] by 1e-7 of the smaller fluid volume of its two cells, which keeps
@@ -66,8 +66,13 @@ def _cell_partials(J, r_c, k, Rc, w, alpha, chi, beta):
     sr_r = -4.0 * lr2 * iJ / r_c
     st_J = -(lt2 - 1.0) * iJ * iJ
     st_r = 2.0 * lt2 * iJ / r_c
-    return (sr_J + osmotic_stiffness(J, w, alpha, chi), sr_r, sr_J - st_J, sr_r - st_r,
-            permeability_J_slope(J, k, beta))
+    return (
+        sr_J + osmotic_stiffness(J, w, alpha, chi),
+        sr_r,
+        sr_J - st_J,
+        sr_r - st_r,
+        permeability_J_slope(J, k, beta),
+    )
 
 
 @njit(cache=True, error_model="numpy")
@@ -127,8 +132,9 @@ def analytic_jacobian(v, f0, dvref, Rc, w, alpha, chi, beta, mu_star, fd_star, m
         lB = qB / rB
         if i > 0:
             lo[i] = C * (-mAL + gAL * L - G * lA) - Q * (kAL * ikf + qA * iD)
-        di[i] = (C * (mBL - mAR + (gAR + gBL) * L + G * (lB - lA))
-                 - Q * (2.0 / (3.0 * v[i]) + (kAR + kBL) * ikf - (qB - qA) * iD))
+        di[i] = C * (mBL - mAR + (gAR + gBL) * L + G * (lB - lA)) - Q * (
+            2.0 / (3.0 * v[i]) + (kAR + kBL) * ikf - (qB - qA) * iD
+        )
         up[i] = C * (mBR + gBR * L + G * lB) - Q * (kBR * ikf - qB * iD)
         rA = rB
         qA = qB
@@ -165,6 +171,7 @@ def analytic_jacobian(v, f0, dvref, Rc, w, alpha, chi, beta, mu_star, fd_star, m
     lA = qA / rA
     if i > 0:
         lo[i] = C * (-mAL + gAL * L - G * lA) - Q * (kAL * ikf + qA * iD)
-    di[i] = (C * (-mAR + (gAR + dgs) * L + G * (p / a - lA))
-             - Q * (2.0 * p / a + (kAR + permeability_J_slope(Js, ks, beta) * dJs) * ikf - (p - qA) * iD))
+    di[i] = C * (-mAR + (gAR + dgs) * L + G * (p / a - lA)) - Q * (
+        2.0 * p / a + (kAR + permeability_J_slope(Js, ks, beta) * dJs) * ikf - (p - qA) * iD
+    )
     return 0

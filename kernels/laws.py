@@ -2,6 +2,7 @@
 
 Stress scale kB T / Omega_p, lengths in dry radii.  ``w = Omega_f / Omega_p``.
 """
+
 import math
 
 from numba import njit
@@ -182,7 +183,7 @@ def count_equilibria(mu_star, w, alpha, chi):
     prev = 0.0
     for i in range(n + 1):
         z = -12.0 + 21.0 * i / n
-        J = 1.0 + 10.0 ** z
+        J = 1.0 + 10.0**z
         a = J ** (1.0 / 3.0)
         h = equilibrium_residual(a, mu_star, w, alpha, chi)
         if i > 0 and (h > 0.0) != (prev > 0.0):

@@ -1,4 +1,5 @@
 """Observers computed on the fly from the accepted states (no field storage), and the settling rule."""
+
 import math
 
 import numpy as np
@@ -41,8 +42,12 @@ def monotone_slopes(t0, t1, y0, y1, d0, d1):
     be = d1 / delta
     if al >= 0.0 and be >= 0.0:
         s = al + be - 2.0
-        if s <= 0.0 or 2.0 * al + be <= 3.0 or al + 2.0 * be <= 3.0 or (
-                al - (2.0 * al + be - 3.0) ** 2 / (3.0 * s) >= 0.0):
+        if (
+            s <= 0.0
+            or 2.0 * al + be <= 3.0
+            or al + 2.0 * be <= 3.0
+            or (al - (2.0 * al + be - 3.0) ** 2 / (3.0 * s) >= 0.0)
+        ):
             return d0, d1  # already monotone (Fritsch-Carlson's exact region): unchanged, bit for bit
     if not (al >= 0.0):
         al = 0.0
@@ -81,9 +86,22 @@ def surface_state(a, capped, Js_free, mu_star, fd_star, work, w, alpha, chi, bet
     if capped < 0.5:
         return Js_free, mu_star
     n = work.shape[1]
-    mu_d = capped_surface_state(a, fd_star, work[Work.J, n - 1], work[Work.RC, n - 1], work[Work.LNR, n - 1],
-                                work[Work.M, n - 1], work[Work.G, n - 1], work[Work.K, n - 1], w, alpha, chi, beta,
-                                Js_free, tmp)
+    mu_d = capped_surface_state(
+        a,
+        fd_star,
+        work[Work.J, n - 1],
+        work[Work.RC, n - 1],
+        work[Work.LNR, n - 1],
+        work[Work.M, n - 1],
+        work[Work.G, n - 1],
+        work[Work.K, n - 1],
+        w,
+        alpha,
+        chi,
+        beta,
+        Js_free,
+        tmp,
+    )
     return tmp[0], mu_d
 
 

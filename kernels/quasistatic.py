@@ -5,6 +5,7 @@ stress is s_qs = (a_qs^2 - 1)/a_qs^3 (eq. 29 with a_eq -> a_qs(t)), maximal 2/(3
 a = sqrt 3.  Valid when F_d* is far below the rate internal transport can supply (test:
 tests/kernels/test_quasistatic.py measures where it agrees with the full model).
 """
+
 import math
 
 from numba import njit

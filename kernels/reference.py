@@ -29,6 +29,7 @@ States with some J <= 1 (rhs status 1) get a NaN derivative: the Newton iteratio
 converge and BDF shrinks the step.  If the NaN reaches SciPy's sparse LU ("Factor is exactly
 singular"), BDF is restarted from the last accepted state with a 10x smaller step (``lu_restarts``).
 """
+
 from __future__ import annotations
 
 import math
@@ -43,6 +44,7 @@ from .fv import AUTO, CAPPED, FREE, rhs_mode
 from .observe import max_cell_stress, settled, surface_state
 from .state import N_SURF, N_WORK_ROWS, Surf, Work
 from .status import S_BUDGET, S_DOMAIN, S_HMIN, S_LINEAR, S_MAXSTEPS, S_OK, S_TMAX
+
 
 def tridiagonal_sparsity(n: int):
     """n x n sparse 0/1 matrix of the tridiagonal Jacobian structure of kernels.fv.rhs."""
@@ -98,9 +100,29 @@ def _stress(model, y):
     return st_surf, a, True
 
 
-def integrate(dvref, Rc, y0, w, al, ch, be, mu, fd, a0, aeq, times, rtol: float, atol: float,
-              settle: float = 1e-5, t_max: float = 1e6, first_step: float = 1e-14, max_steps: int = 2_000_000,
-              max_wall: float = math.inf, modes: bool = True, max_restarts: int = 20) -> dict:
+def integrate(
+    dvref,
+    Rc,
+    y0,
+    w,
+    al,
+    ch,
+    be,
+    mu,
+    fd,
+    a0,
+    aeq,
+    times,
+    rtol: float,
+    atol: float,
+    settle: float = 1e-5,
+    t_max: float = 1e6,
+    first_step: float = 1e-14,
+    max_steps: int = 2_000_000,
+    max_wall: float = math.inf,
+    modes: bool = True,
+    max_restarts: int = 20,
+) -> dict:
     """Integrate one scene with SciPy BDF from the state y0 on the grid (dvref, Rc).
 
     Material (w, al, ch, be), ambient mu, limit fd, initial and equilibrium radii a0, aeq;
@@ -183,11 +205,12 @@ def integrate(dvref, Rc, y0, w, al, ch, be, mu, fd, a0, aeq, times, rtol: float,
         min_J = min(min_J, float(model.work[Work.J].min()))
         restart = False
         mode_step = model.mode  # the RHS this step integrated
-        switch = math.isfinite(fd) and ((capped > 0.5 and F_free_new <= fd) if modes else
-                                        (capped > 0.5 and capped_new < 0.5))
+        switch = math.isfinite(fd) and (
+            (capped > 0.5 and F_free_new <= fd) if modes else (capped > 0.5 and capped_new < 0.5)
+        )
         into_capped = modes and math.isfinite(fd) and capped < 0.5 and F_free_new > fd
         if switch or into_capped:
-            g = lambda tt: model.state(sol(tt))[2] - fd  # noqa: E731
+            g = lambda tt: model.state(sol(tt))[2] - fd  # noqa: B023, E731
             g_lo, g_hi = g(t), g(t_new)
             if g_lo * g_hi < 0.0:
                 t_ev = brentq(g, t, t_new, xtol=1e-15 * t_new, rtol=4 * np.finfo(float).eps)
@@ -214,9 +237,12 @@ def integrate(dvref, Rc, y0, w, al, ch, be, mu, fd, a0, aeq, times, rtol: float,
         while nfr < 3:
             target = a0 + fracs[nfr] * (aeq - a0)
             if (a_new - target) * (aeq - a0) >= 0.0:
-                ga = lambda tt: (3.0 * sol(tt)[-1]) ** (1.0 / 3.0) - target  # noqa: E731
-                t_frac[nfr] = brentq(ga, t, t_new, xtol=1e-15 * t_new, rtol=4 * np.finfo(float).eps) \
-                    if ga(t) * ga(t_new) < 0.0 else t_new
+                ga = lambda tt: (3.0 * sol(tt)[-1]) ** (1.0 / 3.0) - target  # noqa: B023, E731
+                t_frac[nfr] = (
+                    brentq(ga, t, t_new, xtol=1e-15 * t_new, rtol=4 * np.finfo(float).eps)
+                    if ga(t) * ga(t_new) < 0.0
+                    else t_new
+                )
                 nfr += 1
             else:
                 break
@@ -246,8 +272,12 @@ def integrate(dvref, Rc, y0, w, al, ch, be, mu, fd, a0, aeq, times, rtol: float,
             if hi_t <= lo_t:
                 continue
             solk, model.mode = step_sol[k]
-            res = minimize_scalar(lambda tt: -_stress(model, solk(tt))[0], bounds=(lo_t, hi_t),
-                                  method="bounded", options={"xatol": 1e-12 * hi_t})
+            res = minimize_scalar(
+                lambda tt: -_stress(model, solk(tt))[0],  # noqa: B023 (called within this iteration)
+                bounds=(lo_t, hi_t),
+                method="bounded",
+                options={"xatol": 1e-12 * hi_t},
+            )
             val = -res.fun
             if val > m0:
                 _, rr, su = _stress(model, solk(res.x))
@@ -257,10 +287,26 @@ def integrate(dvref, Rc, y0, w, al, ch, be, mu, fd, a0, aeq, times, rtol: float,
     a_at_out = np.empty_like(a_at)
     a_at_out[order] = a_at
     return {
-        "a_final": float(a), "t_final": float(t), "max_s_theta": float(m0), "t_max_s_theta": float(tb),
-        "r_max_s_theta": float(rb), "max_at_surface": bool(at_surf), "t_crossover": t_cross,
-        "t50": t_frac[0], "t90": t_frac[1], "t99": t_frac[2], "a_at": a_at_out, "fd_initial": float(fd0),
-        "fd_max": float(fd_max), "steps": int(steps), "rhs_evals": int(model.nfev), "wall_s": wall,
-        "status_code": int(status), "events": int(events), "lu_restarts": int(restarts), "min_J": float(min_J),
-        "ever_capped": bool(ever_capped), "jac_evals": int(getattr(solver, "njev", 0)),
+        "a_final": float(a),
+        "t_final": float(t),
+        "max_s_theta": float(m0),
+        "t_max_s_theta": float(tb),
+        "r_max_s_theta": float(rb),
+        "max_at_surface": bool(at_surf),
+        "t_crossover": t_cross,
+        "t50": t_frac[0],
+        "t90": t_frac[1],
+        "t99": t_frac[2],
+        "a_at": a_at_out,
+        "fd_initial": float(fd0),
+        "fd_max": float(fd_max),
+        "steps": int(steps),
+        "rhs_evals": int(model.nfev),
+        "wall_s": wall,
+        "status_code": int(status),
+        "events": int(events),
+        "lu_restarts": int(restarts),
+        "min_J": float(min_J),
+        "ever_capped": bool(ever_capped),
+        "jac_evals": int(getattr(solver, "njev", 0)),
     }

@@ -29,6 +29,7 @@ linear tridiagonal test operator F(y) = A y (problem 1, ``rkc2_step_tridiag``) f
 pieces (``rkc2_start``, ``rkc2_stage``, ``rkc2_first``, ``rkc2_combine``, ``rkc2_error``) are public:
 the paper's scheme (kernels/eulerian/steps.py) runs the same recursion over its own RHS.
 """
+
 import math
 
 from numba import njit
@@ -69,6 +70,7 @@ def chebyshev(s, w0):
 #                     rkc2_combine(mu, nu, mt, gt, h, y, Y_{j-1}, Y_{j-2}, F(Y_{j-1}), f0, Y_j)
 #     F(Y_s);  rkc2_error(y, Y_s, f0, F(Y_s), h, errv)
 
+
 @njit(cache=True)
 def rkc2_start(s):
     """(w0, w1, mt_1, cs) of an s-stage step (s >= 2): cs = (T_0, T_1, T_0', T_1', T_0'', T_1'',
@@ -77,7 +79,7 @@ def rkc2_start(s):
     _, ds, es = chebyshev(s, w0)
     w1 = ds / es
     d2 = 4.0 * w0
-    b2 = 4.0 / (d2 * d2)          # T_2''/T_2'^2
+    b2 = 4.0 / (d2 * d2)  # T_2''/T_2'^2
     return w0, w1, b2 * w1, (1.0, w0, 0.0, 1.0, 0.0, 0.0, b2, b2, 1.0 - b2 * w0)
 
 
@@ -164,8 +166,33 @@ def _f(problem, y, lo, di, up, dvref, Rc, w, alpha, chi, beta, mu_star, fd_star,
 
 
 @njit(cache=True)
-def _rkc2_core(problem, v, f0, h, s, lo, di, up, dvref, Rc, w, alpha, chi, beta, mu_star, fd_star, mode,
-               work, surf, yjm1, yjm2, fy, vnew, fnew, errv):
+def _rkc2_core(
+    problem,
+    v,
+    f0,
+    h,
+    s,
+    lo,
+    di,
+    up,
+    dvref,
+    Rc,
+    w,
+    alpha,
+    chi,
+    beta,
+    mu_star,
+    fd_star,
+    mode,
+    work,
+    surf,
+    yjm1,
+    yjm2,
+    fy,
+    vnew,
+    fnew,
+    errv,
+):
     """The Chebyshev recursion (module docstring) with s >= 2 stages; see ``rkc2_step``."""
     n = v.shape[0]
     if s < 2:
@@ -200,8 +227,9 @@ def _rkc2_core(problem, v, f0, h, s, lo, di, up, dvref, Rc, w, alpha, chi, beta,
 
 
 @njit(cache=True)
-def rkc2_step(v, f0, h, s, dvref, Rc, w, alpha, chi, beta, mu_star, fd_star, mode, work, surf,
-              yjm1, yjm2, fy, vnew, fnew, errv):
+def rkc2_step(
+    v, f0, h, s, dvref, Rc, w, alpha, chi, beta, mu_star, fd_star, mode, work, surf, yjm1, yjm2, fy, vnew, fnew, errv
+):
     """One RKC2 step of dv/dt = kernels.fv.rhs_mode(v, ..., mode) with s stages (s >= 2; from ``rkc2_stages``).
 
     f0 = rhs_mode(v) in the same mode (given).  mode: kernels.fv FREE, CAPPED or AUTO.  Scratch:
@@ -210,8 +238,33 @@ def rkc2_step(v, f0, h, s, dvref, Rc, w, alpha, chi, beta, mu_star, fd_star, mod
     RHS calls: s (s - 1 stages + fnew).  Returns 0, or 1 if a stage or vnew leaves the model's
     domain (rhs returned nonzero).
     """
-    return _rkc2_core(P_MODEL, v, f0, h, s, f0, f0, f0, dvref, Rc, w, alpha, chi, beta, mu_star, fd_star, mode,
-                      work, surf, yjm1, yjm2, fy, vnew, fnew, errv)
+    return _rkc2_core(
+        P_MODEL,
+        v,
+        f0,
+        h,
+        s,
+        f0,
+        f0,
+        f0,
+        dvref,
+        Rc,
+        w,
+        alpha,
+        chi,
+        beta,
+        mu_star,
+        fd_star,
+        mode,
+        work,
+        surf,
+        yjm1,
+        yjm2,
+        fy,
+        vnew,
+        fnew,
+        errv,
+    )
 
 
 @njit(cache=True)
@@ -221,5 +274,30 @@ def rkc2_step_tridiag(v, f0, h, s, lo, di, up, work, surf, yjm1, yjm2, fy, vnew,
     For tests (linear diffusion with a known solution).  work (any 2-D float array) and surf
     are unused placeholders that keep one compiled recursion for both problems.
     """
-    return _rkc2_core(P_TRIDIAG, v, f0, h, s, lo, di, up, lo, lo, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0,
-                      work, surf, yjm1, yjm2, fy, vnew, fnew, errv)
+    return _rkc2_core(
+        P_TRIDIAG,
+        v,
+        f0,
+        h,
+        s,
+        lo,
+        di,
+        up,
+        lo,
+        lo,
+        0.0,
+        0.0,
+        0.0,
+        0.0,
+        0.0,
+        0.0,
+        0,
+        work,
+        surf,
+        yjm1,
+        yjm2,
+        fy,
+        vnew,
+        fnew,
+        errv,
+    )

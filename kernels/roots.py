@@ -17,18 +17,20 @@
   argument was, depending on the argument tuple, refused by numba's on-disk cache: "uses
   dynamic globals"; this form has no function argument).
 """
+
 from collections import namedtuple
 
 from numba import njit
 
 # phases of a falling-root search
-START = 0      # s.x = x0 is to be evaluated
-GROW = 1       # s.x = s.hi, an upper bracket end, is to be evaluated
-ILLINOIS = 2   # s.x, a regula falsi point inside [lo, hi], is to be evaluated
-DONE = 3       # s.x is the root
+START = 0  # s.x = x0 is to be evaluated
+GROW = 1  # s.x = s.hi, an upper bracket end, is to be evaluated
+ILLINOIS = 2  # s.x, a regula falsi point inside [lo, hi], is to be evaluated
+DONE = 3  # s.x is the root
 
-RootSearch = namedtuple("RootSearch", ("x", "lo", "hi", "flo", "fhi", "side", "step", "x0", "anchored",
-                                       "grown", "iters", "phase"))
+RootSearch = namedtuple(
+    "RootSearch", ("x", "lo", "hi", "flo", "fhi", "side", "step", "x0", "anchored", "grown", "iters", "phase")
+)
 
 
 @njit(cache=True, error_model="numpy")
@@ -91,6 +93,6 @@ def falling_root_next(s, gx, max_grow, g_tol, max_iter):
     if abs(gx) <= g_tol or abs(s.hi - s.lo) <= 1e-15 * (abs(s.lo) + abs(s.hi)) or iters >= max_iter:
         return RootSearch(s.x, s.lo, s.hi, s.flo, s.fhi, s.side, s.step, s.x0, s.anchored, s.grown, iters, DONE)
     lo, hi, flo, fhi, side = illinois_update(s.x, gx, s.lo, s.hi, s.flo, s.fhi, s.side)
-    return RootSearch(falsi_point(lo, hi, flo, fhi), lo, hi, flo, fhi, side, s.step, s.x0, s.anchored, s.grown,
-                      iters, ILLINOIS)
-
+    return RootSearch(
+        falsi_point(lo, hi, flo, fhi), lo, hi, flo, fhi, side, s.step, s.x0, s.anchored, s.grown, iters, ILLINOIS
+    )

@@ -20,6 +20,7 @@ Python layer (``solver``) reads both back.
   ``_peak_final``, ``settled`` the two stop rules;
   ``accept_factor``    the step size after an accepted step.
 """
+
 import math
 
 from numba import njit
@@ -27,7 +28,8 @@ from numba import njit
 from .fv import CAPPED, FREE, rhs_mode
 from .jacobian import analytic_jacobian
 from .observe import hermite, hermite_crossing, max_cell_stress, monotone_slopes, reset, settled, surface_state
-from .rkc import S_MAX as RKC_S_MAX, rkc2_h_max, rkc2_stages, rkc2_step
+from .rkc import S_MAX as RKC_S_MAX
+from .rkc import rkc2_h_max, rkc2_stages, rkc2_step
 from .roots import falsi_point, illinois_update
 from .state import OBS_INIT, Surf, Trace, Vec, Work
 from .status import S_DOMAIN, S_HMIN, S_LINEAR, S_MAXSTEPS, S_METHOD, S_OK, S_TMAX
@@ -54,10 +56,10 @@ PI_ALPHA = 0.7
 PI_BETA = 0.4
 DOMAIN_FACTOR = 0.25
 ERR_PREV_FLOOR = 1e-4
-H_MIN_ABS = 1e-300      # step-size underflow: h below H_MIN_ABS or below H_MIN_REL t
+H_MIN_ABS = 1e-300  # step-size underflow: h below H_MIN_ABS or below H_MIN_REL t
 H_MIN_REL = 1e-14
-HEUN_SAFETY = 0.9       # explicit Heun: h <= HEUN_SAFETY 2/rho, rho the Gershgorin bound
-RKC_RHO_MARGIN = 1.2    # RKC2: rho = RKC_RHO_MARGIN x the Gershgorin bound (rkc.f's 20 % margin)
+HEUN_SAFETY = 0.9  # explicit Heun: h <= HEUN_SAFETY 2/rho, rho the Gershgorin bound
+RKC_RHO_MARGIN = 1.2  # RKC2: rho = RKC_RHO_MARGIN x the Gershgorin bound (rkc.f's 20 % margin)
 
 # The release search: Illinois on the step length until |c| <= RELEASE_C_TOL F_d* or the bracket
 # is below RELEASE_H_TOL h, at most RELEASE_ITERS trial steps.
@@ -69,7 +71,7 @@ RELEASE_H_TOL = 1e-10
 ZOOM_WINDOW = 10.0
 ZOOM_PASSES = 2
 
-FRACTIONS = (0.5, 0.9, 0.99)   # of the change a0 -> a_eq: t50, t90, t99
+FRACTIONS = (0.5, 0.9, 0.99)  # of the change a0 -> a_eq: t50, t90, t99
 
 # Position of ``steppers`` in solve_scene's signature (the compiled-build kind: none = ROS34PW2 only,
 # int64 = every stepper): cache readers (sweep.cli, sweep.execute) look it up there, not at the
@@ -91,6 +93,7 @@ PEAK_FD_MARGIN = 0.1  # the outflow must be this far below the limit (no re-enga
 # step control
 # ---------------------------------------------------------------------------------------------
 
+
 @njit(cache=True, error_model="numpy")
 def _too_small(h, t):
     """Step-size underflow."""
@@ -102,7 +105,7 @@ def reject_factor(err, expo):
     """The step factor after a rejected trial (error norm err > 1; inf: it left the domain)."""
     if err == math.inf:
         return DOMAIN_FACTOR
-    return max(MIN_FACTOR, SAFETY * err ** -expo)
+    return max(MIN_FACTOR, SAFETY * err**-expo)
 
 
 @njit(cache=True, error_model="numpy")
@@ -136,9 +139,34 @@ def _cap_step(method, h, t, t_max, lo, di, up):
 # trial steps
 # ---------------------------------------------------------------------------------------------
 
+
 @njit(cache=True, error_model="numpy")
-def _trial(method, mode, h, v, f0, lo, di, up, dvref, Rc, w, alpha, chi, beta, mu_star, fd_star, tol,
-           work, surf, surf_guess, vec, vnew, fnew, steppers):
+def _trial(
+    method,
+    mode,
+    h,
+    v,
+    f0,
+    lo,
+    di,
+    up,
+    dvref,
+    Rc,
+    w,
+    alpha,
+    chi,
+    beta,
+    mu_star,
+    fd_star,
+    tol,
+    work,
+    surf,
+    surf_guess,
+    vec,
+    vnew,
+    fnew,
+    steppers,
+):
     """One trial step of length h in a fixed surface mode; on success fnew = rhs(vnew) and
     work/surf describe vnew.  Returns (status, error norm, rhs calls); error inf on failure."""
     k1 = vec[Vec.K1]
@@ -154,27 +182,134 @@ def _trial(method, mode, h, v, f0, lo, di, up, dvref, Rc, w, alpha, chi, beta, m
     if steppers is None:
         # ROS34PW2 only: with steppers = None (a type, so numba prunes the other branch when it
         # compiles) the other steppers are not compiled at all, ~7 s of a cold start
-        st = ros34pw2_step(v, f0, h, lo, di, up, dvref, Rc, w, alpha, chi, beta, mu_star, fd_star, mode, work,
-                           surf, mlo, mdi, mup, c, d, k1, k2, vec[Vec.K3], vec[Vec.K4], y2, vec[Vec.TMP], vnew, errv)
+        st = ros34pw2_step(
+            v,
+            f0,
+            h,
+            lo,
+            di,
+            up,
+            dvref,
+            Rc,
+            w,
+            alpha,
+            chi,
+            beta,
+            mu_star,
+            fd_star,
+            mode,
+            work,
+            surf,
+            mlo,
+            mdi,
+            mup,
+            c,
+            d,
+            k1,
+            k2,
+            vec[Vec.K3],
+            vec[Vec.K4],
+            y2,
+            vec[Vec.TMP],
+            vnew,
+            errv,
+        )
     elif method == M_ROS34:
-        st = ros34pw2_step(v, f0, h, lo, di, up, dvref, Rc, w, alpha, chi, beta, mu_star, fd_star, mode, work,
-                           surf, mlo, mdi, mup, c, d, k1, k2, vec[Vec.K3], vec[Vec.K4], y2, vec[Vec.TMP], vnew, errv)
+        st = ros34pw2_step(
+            v,
+            f0,
+            h,
+            lo,
+            di,
+            up,
+            dvref,
+            Rc,
+            w,
+            alpha,
+            chi,
+            beta,
+            mu_star,
+            fd_star,
+            mode,
+            work,
+            surf,
+            mlo,
+            mdi,
+            mup,
+            c,
+            d,
+            k1,
+            k2,
+            vec[Vec.K3],
+            vec[Vec.K4],
+            y2,
+            vec[Vec.TMP],
+            vnew,
+            errv,
+        )
     elif method == M_RKC2:
         # rho, for RKC2, from lo/di/up: the Gershgorin bound with RKC_RHO_MARGIN
         rho = RKC_RHO_MARGIN * gershgorin_radius(lo, di, up)
         ns = rkc2_stages(h, rho, RKC_S_MAX)
-        st = rkc2_step(v, f0, h, ns, dvref, Rc, w, alpha, chi, beta, mu_star, fd_star, mode, work, surf,
-                       k1, k2, y2, vnew, fnew, errv)
+        st = rkc2_step(
+            v,
+            f0,
+            h,
+            ns,
+            dvref,
+            Rc,
+            w,
+            alpha,
+            chi,
+            beta,
+            mu_star,
+            fd_star,
+            mode,
+            work,
+            surf,
+            k1,
+            k2,
+            y2,
+            vnew,
+            fnew,
+            errv,
+        )
         if st != 0:
             return S_DOMAIN, math.inf, ns
         err = error_norm(errv, vnew, dvref, tol, surf[Surf.DJ], surf[Surf.DA])
         return 0, err, ns
     elif method == M_ROS2:
-        st = ros2_step(v, f0, h, lo, di, up, dvref, Rc, w, alpha, chi, beta, mu_star, fd_star, mode, work,
-                       surf, mlo, mdi, mup, c, d, k1, k2, y2, vnew, errv)
+        st = ros2_step(
+            v,
+            f0,
+            h,
+            lo,
+            di,
+            up,
+            dvref,
+            Rc,
+            w,
+            alpha,
+            chi,
+            beta,
+            mu_star,
+            fd_star,
+            mode,
+            work,
+            surf,
+            mlo,
+            mdi,
+            mup,
+            c,
+            d,
+            k1,
+            k2,
+            y2,
+            vnew,
+            errv,
+        )
     else:
-        st = heun_step(v, f0, h, dvref, Rc, w, alpha, chi, beta, mu_star, fd_star, mode, work, surf,
-                       y2, k2, vnew, errv)
+        st = heun_step(v, f0, h, dvref, Rc, w, alpha, chi, beta, mu_star, fd_star, mode, work, surf, y2, k2, vnew, errv)
     if st == S_LINEAR:
         return S_LINEAR, math.inf, 1
     if st != 0:
@@ -189,8 +324,36 @@ def _trial(method, mode, h, v, f0, lo, di, up, dvref, Rc, w, alpha, chi, beta, m
 
 
 @njit(cache=True, error_model="numpy")
-def _attempt(method, mode, h, t, t_max, expo, v, f0, lo, di, up, dvref, Rc, w, alpha, chi, beta, mu_star,
-             fd_star, tol, work, surf, surf_guess, vec, vnew, fnew, steppers, o):
+def _attempt(
+    method,
+    mode,
+    h,
+    t,
+    t_max,
+    expo,
+    v,
+    f0,
+    lo,
+    di,
+    up,
+    dvref,
+    Rc,
+    w,
+    alpha,
+    chi,
+    beta,
+    mu_star,
+    fd_star,
+    tol,
+    work,
+    surf,
+    surf_guess,
+    vec,
+    vnew,
+    fnew,
+    steppers,
+    o,
+):
     """Trial steps from the accepted state (t, v) until one is accepted (error norm <= 1), the
     linear solve fails or the step underflows; after each rejection h shrinks by reject_factor.
     Returns (status of the last trial, its error norm, its step, rhs calls, rejections)."""
@@ -198,8 +361,32 @@ def _attempt(method, mode, h, t, t_max, expo, v, f0, lo, di, up, dvref, Rc, w, a
     rejects = 0
     while True:
         h = _cap_step(method, h, t, t_max, lo, di, up)
-        st, err, nc = _trial(method, mode, h, v, f0, lo, di, up, dvref, Rc, w, alpha, chi, beta, mu_star,
-                             fd_star, tol, work, surf, surf_guess, vec, vnew, fnew, steppers)
+        st, err, nc = _trial(
+            method,
+            mode,
+            h,
+            v,
+            f0,
+            lo,
+            di,
+            up,
+            dvref,
+            Rc,
+            w,
+            alpha,
+            chi,
+            beta,
+            mu_star,
+            fd_star,
+            tol,
+            work,
+            surf,
+            surf_guess,
+            vec,
+            vnew,
+            fnew,
+            steppers,
+        )
         nrhs += nc
         if st == S_LINEAR or (err <= 1.0) or _too_small(h, t):
             break
@@ -214,9 +401,36 @@ def _attempt(method, mode, h, t, t_max, expo, v, f0, lo, di, up, dvref, Rc, w, a
 # the release event
 # ---------------------------------------------------------------------------------------------
 
+
 @njit(cache=True, error_model="numpy")
-def _locate_release(method, mode, h, c_old, c_new, v, f0, lo, di, up, dvref, Rc, w, alpha, chi, beta, mu_star,
-                    fd_star, tol, work, surf, surf_guess, vec, vnew, fnew, steppers):
+def _locate_release(
+    method,
+    mode,
+    h,
+    c_old,
+    c_new,
+    v,
+    f0,
+    lo,
+    di,
+    up,
+    dvref,
+    Rc,
+    w,
+    alpha,
+    chi,
+    beta,
+    mu_star,
+    fd_star,
+    tol,
+    work,
+    surf,
+    surf_guess,
+    vec,
+    vnew,
+    fnew,
+    steppers,
+):
     """The release inside the accepted CAPPED step of length h, where c = F_free - F_d* falls from
     c_old > 0 to c_new < 0: Illinois regula falsi on the step length (kernels.roots), each point
     a trial step from v; every accepted trial replaces (vnew, fnew).  Ends when |c| <=
@@ -236,8 +450,32 @@ def _locate_release(method, mode, h, c_old, c_new, v, f0, lo, di, up, dvref, Rc,
         if abs(c_new) <= RELEASE_C_TOL * fd_star or (h_hi - h_lo) <= RELEASE_H_TOL * h or c_lo <= 0.0:
             break
         he = falsi_point(h_lo, h_hi, c_lo, c_hi)
-        st, err, nc = _trial(method, mode, he, v, f0, lo, di, up, dvref, Rc, w, alpha, chi, beta, mu_star,
-                             fd_star, tol, work, surf, surf_guess, vec, vbest, fbest, steppers)
+        st, err, nc = _trial(
+            method,
+            mode,
+            he,
+            v,
+            f0,
+            lo,
+            di,
+            up,
+            dvref,
+            Rc,
+            w,
+            alpha,
+            chi,
+            beta,
+            mu_star,
+            fd_star,
+            tol,
+            work,
+            surf,
+            surf_guess,
+            vec,
+            vbest,
+            fbest,
+            steppers,
+        )
         nrhs += nc
         if st != 0 or not (err <= 1.0):
             break
@@ -262,7 +500,7 @@ def _switched(o, mode, t_event, surf):
         # on integration noise, and a 'last release' would then land arbitrarily late.
         if o.t_crossover != o.t_crossover:
             o.t_crossover = t_event
-            o.phi_s_crossover = 1.0 - 1.0 / surf[Surf.JS]   # the surface sees mu_star from here
+            o.phi_s_crossover = 1.0 - 1.0 / surf[Surf.JS]  # the surface sees mu_star from here
         o.t_crossover_last = t_event
     else:
         o.ever_capped = 1.0
@@ -273,6 +511,7 @@ def _switched(o, mode, t_event, surf):
 # ---------------------------------------------------------------------------------------------
 # observers
 # ---------------------------------------------------------------------------------------------
+
 
 @njit(cache=True, error_model="numpy")
 def _report(t, t_new, a, a_new, da_old, da_new, times, it_times, a_at, a_lo, a_hi):
@@ -351,8 +590,9 @@ def _observe(t, v, f, a, capped, surf, mu_star, fd_star, work, w, alpha, chi, be
     """Update the running observables at an accepted state (work/surf from rhs at this state).
     Returns max_r s_t there."""
     n = v.shape[0]
-    m, r, at_surface, st_surf, st_cell, Js, mu_s = _stress_at(a, capped, surf, mu_star, fd_star, work,
-                                                              w, alpha, chi, beta, tmp)
+    m, r, at_surface, st_surf, st_cell, Js, mu_s = _stress_at(
+        a, capped, surf, mu_star, fd_star, work, w, alpha, chi, beta, tmp
+    )
     fd = -f[n - 1] / (a * a)
     _fold_stress(o, t, m, r, at_surface, st_surf, st_cell)
     if fd > o.fd_max:
@@ -375,8 +615,30 @@ def _observe(t, v, f, a, capped, surf, mu_star, fd_star, work, w, alpha, chi, be
 
 
 @njit(cache=True, error_model="numpy")
-def _sample(t_from, v_from, f_from, hz, method, mode, dvref, Rc, w, alpha, chi, beta, mu_star, fd_star, tol,
-            work, surf, surf_guess, vec, tmp, o, steppers):
+def _sample(
+    t_from,
+    v_from,
+    f_from,
+    hz,
+    method,
+    mode,
+    dvref,
+    Rc,
+    w,
+    alpha,
+    chi,
+    beta,
+    mu_star,
+    fd_star,
+    tol,
+    work,
+    surf,
+    surf_guess,
+    vec,
+    tmp,
+    o,
+    steppers,
+):
     """Integrate one step of length hz from a stored accepted state and fold the stress there into
     the running maximum.  Returns the sampled max_r s_t (nan if the step failed) and rhs calls."""
     lo = vec[Vec.LO]
@@ -385,25 +647,79 @@ def _sample(t_from, v_from, f_from, hz, method, mode, dvref, Rc, w, alpha, chi, 
     surf[Surf.JS] = surf_guess
     if rhs_mode(v_from, dvref, Rc, w, alpha, chi, beta, mu_star, fd_star, mode, work, surf, vec[Vec.FP]) != 0:
         return math.nan, 1
-    st = analytic_jacobian(v_from, f_from, dvref, Rc, w, alpha, chi, beta, mu_star, fd_star, mode, work, surf,
-                           lo, di, up)
+    st = analytic_jacobian(
+        v_from, f_from, dvref, Rc, w, alpha, chi, beta, mu_star, fd_star, mode, work, surf, lo, di, up
+    )
     if st != 0:
         return math.nan, 1
-    st, err, nc = _trial(method, mode, hz, v_from, f_from, lo, di, up, dvref, Rc, w, alpha, chi, beta,
-                         mu_star, fd_star, tol, work, surf, surf_guess, vec, vec[Vec.VBEST], vec[Vec.FBEST], steppers)
+    st, err, nc = _trial(
+        method,
+        mode,
+        hz,
+        v_from,
+        f_from,
+        lo,
+        di,
+        up,
+        dvref,
+        Rc,
+        w,
+        alpha,
+        chi,
+        beta,
+        mu_star,
+        fd_star,
+        tol,
+        work,
+        surf,
+        surf_guess,
+        vec,
+        vec[Vec.VBEST],
+        vec[Vec.FBEST],
+        steppers,
+    )
     if st != 0 or not (err <= 1.0):
         return math.nan, 1 + nc
     a = surf[Surf.A]
-    m, r, at_surface, st_surf, st_cell, Js, mu_s = _stress_at(a, float(mode), surf, mu_star, fd_star, work,
-                                                              w, alpha, chi, beta, tmp)
+    m, r, at_surface, st_surf, st_cell, Js, mu_s = _stress_at(
+        a, float(mode), surf, mu_star, fd_star, work, w, alpha, chi, beta, tmp
+    )
     _fold_stress(o, t_from + hz, m, r, at_surface, st_surf, st_cell)
     o.zooms += 1.0
     return m, 1 + nc
 
 
 @njit(cache=True, error_model="numpy")
-def _zoom(tA, mA, vA, fA, tB, mB, vB, fB, t, m_cur, method, mode, dvref, Rc, w, alpha, chi, beta, mu_star,
-          fd_star, tol, work, surf, surf_guess, vec, tmp, o, steppers):
+def _zoom(
+    tA,
+    mA,
+    vA,
+    fA,
+    tB,
+    mB,
+    vB,
+    fB,
+    t,
+    m_cur,
+    method,
+    mode,
+    dvref,
+    Rc,
+    w,
+    alpha,
+    chi,
+    beta,
+    mu_star,
+    fd_star,
+    tol,
+    work,
+    surf,
+    surf_guess,
+    vec,
+    tmp,
+    o,
+    steppers,
+):
     """A maximum of max_r s_t between the last three accepted states (A, B and the current one at
     t): sample at the vertex of the parabola through them, ZOOM_PASSES times, integrating from the
     stored state just before it.  The samples are true states of the scheme, so this can only
@@ -423,11 +739,55 @@ def _zoom(tA, mA, vA, fA, tB, mB, vB, fB, t, m_cur, method, mode, dvref, Rc, w, 
             break
         sampled = True
         if tv < tB:
-            mz, nc = _sample(tA, vA, fA, tv - tA, method, mode, dvref, Rc, w, alpha, chi, beta,
-                             mu_star, fd_star, tol, work, surf, surf_guess, vec, tmp, o, steppers)
+            mz, nc = _sample(
+                tA,
+                vA,
+                fA,
+                tv - tA,
+                method,
+                mode,
+                dvref,
+                Rc,
+                w,
+                alpha,
+                chi,
+                beta,
+                mu_star,
+                fd_star,
+                tol,
+                work,
+                surf,
+                surf_guess,
+                vec,
+                tmp,
+                o,
+                steppers,
+            )
         else:
-            mz, nc = _sample(tB, vB, fB, tv - tB, method, mode, dvref, Rc, w, alpha, chi, beta,
-                             mu_star, fd_star, tol, work, surf, surf_guess, vec, tmp, o, steppers)
+            mz, nc = _sample(
+                tB,
+                vB,
+                fB,
+                tv - tB,
+                method,
+                mode,
+                dvref,
+                Rc,
+                w,
+                alpha,
+                chi,
+                beta,
+                mu_star,
+                fd_star,
+                tol,
+                work,
+                surf,
+                surf_guess,
+                vec,
+                tmp,
+                o,
+                steppers,
+            )
         nrhs += nc
         if not (mz == mz):
             break
@@ -494,10 +854,39 @@ def _peak_final(mode, o, fd, fd_star, m_cur, m_prev, peak_drop):
 # the loop
 # ---------------------------------------------------------------------------------------------
 
+
 @njit(cache=True, error_model="numpy")
-def solve_scene(method, v, dvref, Rc, w, alpha, chi, beta, mu_star, fd_star, a0, a_eq,
-                tol, h0, t_max, max_steps, settle, times, a_at, trace, obs, work, vec, surf, tmp,
-                peak_drop=0.0, steppers=1, snap_t=None, snap_v=None):
+def solve_scene(
+    method,
+    v,
+    dvref,
+    Rc,
+    w,
+    alpha,
+    chi,
+    beta,
+    mu_star,
+    fd_star,
+    a0,
+    a_eq,
+    tol,
+    h0,
+    t_max,
+    max_steps,
+    settle,
+    times,
+    a_at,
+    trace,
+    obs,
+    work,
+    vec,
+    surf,
+    tmp,
+    peak_drop=0.0,
+    steppers=1,
+    snap_t=None,
+    snap_v=None,
+):
     """Integrate one scene from the state v (overwritten with the final state) until it settles.
 
     The surface is in one of two modes, FREE (mu_star) or CAPPED (outflow a^2 F_d*), each with a
@@ -632,17 +1021,43 @@ def solve_scene(method, v, dvref, Rc, w, alpha, chi, beta, mu_star, fd_star, a0,
                 break
             nrhs += 1
             stale = False
-        st = analytic_jacobian(v, f0, dvref, Rc, w, alpha, chi, beta, mu_star, fd_star, mode, work, surf,
-                               lo, di, up)
+        st = analytic_jacobian(v, f0, dvref, Rc, w, alpha, chi, beta, mu_star, fd_star, mode, work, surf, lo, di, up)
         surf[Surf.JS] = surf_guess
         njac += 1
         if st != 0:
             status = S_DOMAIN
             break
         # ---- trial steps until one is accepted
-        st, err, h, nc, nrej = _attempt(method, mode, h, t, t_max, expo, v, f0, lo, di, up, dvref, Rc, w, alpha,
-                                        chi, beta, mu_star, fd_star, tol, work, surf, surf_guess, vec, vnew, fnew,
-                                        steppers, o)
+        st, err, h, nc, nrej = _attempt(
+            method,
+            mode,
+            h,
+            t,
+            t_max,
+            expo,
+            v,
+            f0,
+            lo,
+            di,
+            up,
+            dvref,
+            Rc,
+            w,
+            alpha,
+            chi,
+            beta,
+            mu_star,
+            fd_star,
+            tol,
+            work,
+            surf,
+            surf_guess,
+            vec,
+            vnew,
+            fnew,
+            steppers,
+            o,
+        )
         nrhs += nc
         rejects += nrej
         if st == S_LINEAR:
@@ -661,9 +1076,34 @@ def solve_scene(method, v, dvref, Rc, w, alpha, chi, beta, mu_star, fd_star, a0,
             new_mode = CAPPED
         if new_mode == FREE and mode == CAPPED:
             # the release defines t_crossover: land a step on it
-            h_used, c_new, nc = _locate_release(method, mode, h, c_old, c_new, v, f0, lo, di, up, dvref, Rc, w,
-                                                alpha, chi, beta, mu_star, fd_star, tol, work, surf, surf_guess,
-                                                vec, vnew, fnew, steppers)
+            h_used, c_new, nc = _locate_release(
+                method,
+                mode,
+                h,
+                c_old,
+                c_new,
+                v,
+                f0,
+                lo,
+                di,
+                up,
+                dvref,
+                Rc,
+                w,
+                alpha,
+                chi,
+                beta,
+                mu_star,
+                fd_star,
+                tol,
+                work,
+                surf,
+                surf_guess,
+                vec,
+                vnew,
+                fnew,
+                steppers,
+            )
             nrhs += nc
         event = 0.0
         if new_mode != mode:
@@ -694,13 +1134,46 @@ def solve_scene(method, v, dvref, Rc, w, alpha, chi, beta, mu_star, fd_star, a0,
         c_old = c_new
         surf_guess = surf[Surf.JS]
         steps += 1
-        m_cur = _observe(t, v, f0, a, float(mode), surf, mu_star, fd_star, work, w, alpha, chi, beta, tmp, o,
-                         trace)
+        m_cur = _observe(t, v, f0, a, float(mode), surf, mu_star, fd_star, work, w, alpha, chi, beta, tmp, o, trace)
         # ---- a maximum of max_r s_t between accepted states (B the highest of the last three)
-        if (nhist >= 2 and evB < 0.5 and event < 0.5 and mB >= mA and mB >= m_cur
-                and mB >= (1.0 - ZOOM_WINDOW * tol) * o.max_s_theta):
-            nc, sampled = _zoom(tA, mA, vA, fA, tB, mB, vB, fB, t, m_cur, method, mode, dvref, Rc, w, alpha, chi,
-                                beta, mu_star, fd_star, tol, work, surf, surf_guess, vec, tmp, o, steppers)
+        if (
+            nhist >= 2
+            and evB < 0.5
+            and event < 0.5
+            and mB >= mA
+            and mB >= m_cur
+            and mB >= (1.0 - ZOOM_WINDOW * tol) * o.max_s_theta
+        ):
+            nc, sampled = _zoom(
+                tA,
+                mA,
+                vA,
+                fA,
+                tB,
+                mB,
+                vB,
+                fB,
+                t,
+                m_cur,
+                method,
+                mode,
+                dvref,
+                Rc,
+                w,
+                alpha,
+                chi,
+                beta,
+                mu_star,
+                fd_star,
+                tol,
+                work,
+                surf,
+                surf_guess,
+                vec,
+                tmp,
+                o,
+                steppers,
+            )
             nrhs += nc
             if sampled:
                 stale = True
@@ -713,11 +1186,19 @@ def solve_scene(method, v, dvref, Rc, w, alpha, chi, beta, mu_star, fd_star, a0,
         nhist += 1
         surf[Surf.JS] = surf_guess
         # ---- stop: settled (and at a_eq to the tolerance when times were asked), or peak final
-        if mode == FREE and nfr == 3 and settled(v, dvref, a, a0, a_eq, settle) and (
-                t >= t_need or abs(a - a_eq) <= a_done):
+        if (
+            mode == FREE
+            and nfr == 3
+            and settled(v, dvref, a, a0, a_eq, settle)
+            and (t >= t_need or abs(a - a_eq) <= a_done)
+        ):
             break
-        if peak_drop > 0.0 and a_eq < a0 and t >= t_need and _peak_final(
-                mode, o, -f0[n - 1] / (a * a), fd_star, m_cur, mA, peak_drop):
+        if (
+            peak_drop > 0.0
+            and a_eq < a0
+            and t >= t_need
+            and _peak_final(mode, o, -f0[n - 1] / (a * a), fd_star, m_cur, mA, peak_drop)
+        ):
             o.stop = 1.0
             break
         # ---- the next step

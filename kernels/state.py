@@ -22,6 +22,7 @@ one ordered tuple of (name, meaning) each, usable as compile-time constant indic
 code (``surf[Surf.JS]``, ``work[Work.LNR:Work.G + 1]``).  They stay plain arrays because the
 kernels slice them (rows as vectors, ``surf[Surf.SCRATCH:...]`` as an out-array).
 """
+
 from __future__ import annotations
 
 import math
@@ -115,77 +116,108 @@ INF = math.inf
 NAN = math.nan
 
 # The observables of kernels/solve.py, in the order of the result dict.
-OBS = Layout((
-    Field("a_final", "radius a where the run ended", study=True),
-    Field("t_final", "time where the run ended", study=True),
-    Field("max_s_theta", "running maximum of max_r s_theta over the accepted and sampled states", -INF, study=True),
-    Field("t_max_s_theta", "time of that maximum", study=True),
-    Field("r_max_s_theta", "radius of that maximum", study=True),
-    Field("max_at_surface", "1 if that maximum is at the surface r = a", kind="flag", study=True),
-    Field("t_crossover", "first release of the evaporation limit (CAPPED -> FREE); NaN: never released", NAN,
-          "optional", study=True),
-    Field("t50", "time a passes 50 % of its change a0 -> a_eq", NAN, "optional", study=True),
-    Field("t90", "time a passes 90 % of its change", NAN, "optional", study=True),
-    Field("t99", "time a passes 99 % of its change", NAN, "optional", study=True),
-    Field("fd_initial", "drying flux F_d = -da/dt at t = 0+", study=True),
-    Field("min_J", "smallest cell J over every accepted state (must stay > 1)", INF, study=True),
-    Field("events", "surface-mode switches (releases and re-engagements)", kind="count"),
-    Field("t_crossover_last", "last release (equals t_crossover unless the limit re-engaged)", NAN, "optional",
-          study=True),
-    Field("recaps", "re-engagements of the limit after the first release", kind="count", study=True),
-    Field("zooms", "samples between accepted states at a maximum of max_r s_theta", kind="count"),
-    Field("fd_max", "largest F_d over the accepted states", -INF, study=True),
-    Field("steps", "accepted steps", kind="count", study=True),
-    Field("rejected", "rejected trial steps", kind="count", study=True),
-    Field("rhs_evals", "right-hand-side evaluations", kind="count", study=True),
-    Field("stop", "why the loop ended: 0 settled (or a failure status), 1 peak final (peak_drop > 0)", kind="stop",
-          key="stopped"),
-    Field("phi_s_crossover", "surface porosity 1 - 1/J_s at t_crossover (NaN: never released)", NAN, "optional",
-          study=True),
-    Field("ever_capped", "1 once the evaporation limit has bound", kind="flag"),
-    Field("max_s_theta_surface", "running maximum of s_theta at the surface", -INF),
-    Field("max_s_theta_cells", "running maximum of s_theta at the cell centres", -INF),
-    Field("jac_evals", "Jacobian evaluations", kind="count"),
-    Field("rejected_domain", "rejections because a stage or the new state left the domain (J <= 1)",
-          kind="count"),
-    Field("trace_rows", "rows of the trace array filled", kind="rows", key="trace"),
-))
+OBS = Layout(
+    (
+        Field("a_final", "radius a where the run ended", study=True),
+        Field("t_final", "time where the run ended", study=True),
+        Field("max_s_theta", "running maximum of max_r s_theta over the accepted and sampled states", -INF, study=True),
+        Field("t_max_s_theta", "time of that maximum", study=True),
+        Field("r_max_s_theta", "radius of that maximum", study=True),
+        Field("max_at_surface", "1 if that maximum is at the surface r = a", kind="flag", study=True),
+        Field(
+            "t_crossover",
+            "first release of the evaporation limit (CAPPED -> FREE); NaN: never released",
+            NAN,
+            "optional",
+            study=True,
+        ),
+        Field("t50", "time a passes 50 % of its change a0 -> a_eq", NAN, "optional", study=True),
+        Field("t90", "time a passes 90 % of its change", NAN, "optional", study=True),
+        Field("t99", "time a passes 99 % of its change", NAN, "optional", study=True),
+        Field("fd_initial", "drying flux F_d = -da/dt at t = 0+", study=True),
+        Field("min_J", "smallest cell J over every accepted state (must stay > 1)", INF, study=True),
+        Field("events", "surface-mode switches (releases and re-engagements)", kind="count"),
+        Field(
+            "t_crossover_last",
+            "last release (equals t_crossover unless the limit re-engaged)",
+            NAN,
+            "optional",
+            study=True,
+        ),
+        Field("recaps", "re-engagements of the limit after the first release", kind="count", study=True),
+        Field("zooms", "samples between accepted states at a maximum of max_r s_theta", kind="count"),
+        Field("fd_max", "largest F_d over the accepted states", -INF, study=True),
+        Field("steps", "accepted steps", kind="count", study=True),
+        Field("rejected", "rejected trial steps", kind="count", study=True),
+        Field("rhs_evals", "right-hand-side evaluations", kind="count", study=True),
+        Field(
+            "stop",
+            "why the loop ended: 0 settled (or a failure status), 1 peak final (peak_drop > 0)",
+            kind="stop",
+            key="stopped",
+        ),
+        Field(
+            "phi_s_crossover",
+            "surface porosity 1 - 1/J_s at t_crossover (NaN: never released)",
+            NAN,
+            "optional",
+            study=True,
+        ),
+        Field("ever_capped", "1 once the evaporation limit has bound", kind="flag"),
+        Field("max_s_theta_surface", "running maximum of s_theta at the surface", -INF),
+        Field("max_s_theta_cells", "running maximum of s_theta at the cell centres", -INF),
+        Field("jac_evals", "Jacobian evaluations", kind="count"),
+        Field("rejected_domain", "rejections because a stage or the new state left the domain (J <= 1)", kind="count"),
+        Field("trace_rows", "rows of the trace array filled", kind="rows", key="trace"),
+    )
+)
 NOBS = OBS.size
-OBS_INIT = OBS.init     # a tuple of floats: a compile-time constant in nopython code
+OBS_INIT = OBS.init  # a tuple of floats: a compile-time constant in nopython code
 
 # The observables of the paper's Eulerian scheme (kernels/eulerian/loop.py).
-EULER_OBS = Layout((
-    Field("a_final", "radius a where the run ended", study=True),
-    Field("t_final", "time where the run ended", study=True),
-    Field("max_s_theta", "maximum of s_theta over cell centres and the surface, over the accepted states", -INF,
-          study=True),
-    Field("t_max_s_theta", "time of that maximum", study=True),
-    Field("max_s_theta_cells", "maximum of s_theta at cell centres", -INF),
-    Field("t_max_s_theta_cells", "time of the cell-centred maximum"),
-    Field("r_max_s_theta_cells", "radius of the cell-centred maximum"),
-    Field("max_s_theta_surface", "maximum of the surface value (a^2 - 1)/J_s", -INF),
-    Field("t_max_s_theta_surface", "time of the surface maximum"),
-    Field("t_crossover", "release of the evaporation limit (CAPPED -> FREE); NaN: never released", NAN, "optional",
-          study=True),
-    Field("capped_at_start", "1 if the limit binds at t = 0+", kind="flag"),
-    Field("t50", "time a passes 50 % of its change a0 -> a_eq", NAN, "optional", study=True),
-    Field("t90", "time a passes 90 % of its change", NAN, "optional", study=True),
-    Field("t99", "time a passes 99 % of its change", NAN, "optional", study=True),
-    Field("fd_initial", "F_d(0+) = min(free outflow, F_d*)", study=True),
-    Field("fd_free_initial", "the grid's free outflow at t = 0"),
-    Field("fd_max", "largest F_d over the accepted states", -INF, study=True),
-    Field("t_fd_max", "time of that largest F_d"),
-    Field("phi_min", "smallest cell porosity over the accepted states", INF),
-    Field("phi_max", "largest cell porosity over the accepted states", -INF),
-    Field("solid_drift", "largest relative drift of the solid volume"),
-    Field("solid_final", "solid volume at the end (1/3 for the unit dry sphere)"),
-    Field("rho_max", "largest spectral-radius estimate"),
-    Field("events", "surface-mode switches", kind="count"),
-    Field("steps", "accepted steps", kind="count", study=True),
-    Field("rejected", "rejected trial steps", kind="count", study=True),
-    Field("rhs_evals", "right-hand-side evaluations", kind="count", study=True),
-    Field("rho_evals", "spectral-radius estimates (power iterations)", kind="count"),
-))
+EULER_OBS = Layout(
+    (
+        Field("a_final", "radius a where the run ended", study=True),
+        Field("t_final", "time where the run ended", study=True),
+        Field(
+            "max_s_theta",
+            "maximum of s_theta over cell centres and the surface, over the accepted states",
+            -INF,
+            study=True,
+        ),
+        Field("t_max_s_theta", "time of that maximum", study=True),
+        Field("max_s_theta_cells", "maximum of s_theta at cell centres", -INF),
+        Field("t_max_s_theta_cells", "time of the cell-centred maximum"),
+        Field("r_max_s_theta_cells", "radius of the cell-centred maximum"),
+        Field("max_s_theta_surface", "maximum of the surface value (a^2 - 1)/J_s", -INF),
+        Field("t_max_s_theta_surface", "time of the surface maximum"),
+        Field(
+            "t_crossover",
+            "release of the evaporation limit (CAPPED -> FREE); NaN: never released",
+            NAN,
+            "optional",
+            study=True,
+        ),
+        Field("capped_at_start", "1 if the limit binds at t = 0+", kind="flag"),
+        Field("t50", "time a passes 50 % of its change a0 -> a_eq", NAN, "optional", study=True),
+        Field("t90", "time a passes 90 % of its change", NAN, "optional", study=True),
+        Field("t99", "time a passes 99 % of its change", NAN, "optional", study=True),
+        Field("fd_initial", "F_d(0+) = min(free outflow, F_d*)", study=True),
+        Field("fd_free_initial", "the grid's free outflow at t = 0"),
+        Field("fd_max", "largest F_d over the accepted states", -INF, study=True),
+        Field("t_fd_max", "time of that largest F_d"),
+        Field("phi_min", "smallest cell porosity over the accepted states", INF),
+        Field("phi_max", "largest cell porosity over the accepted states", -INF),
+        Field("solid_drift", "largest relative drift of the solid volume"),
+        Field("solid_final", "solid volume at the end (1/3 for the unit dry sphere)"),
+        Field("rho_max", "largest spectral-radius estimate"),
+        Field("events", "surface-mode switches", kind="count"),
+        Field("steps", "accepted steps", kind="count", study=True),
+        Field("rejected", "rejected trial steps", kind="count", study=True),
+        Field("rhs_evals", "right-hand-side evaluations", kind="count", study=True),
+        Field("rho_evals", "spectral-radius estimates (power iterations)", kind="count"),
+    )
+)
 EULER_OBS_INIT = EULER_OBS.init
 
 

@@ -11,7 +11,7 @@ calls 4 and for two codes of its own.
 The constants are plain ints so that nopython code returns them as compile-time constants.
 """
 
-S_EXCEPTION = -1   # assigned by the sweep layer (sweep/execute.py), never by a solver
+S_EXCEPTION = -1  # assigned by the sweep layer (sweep/execute.py), never by a solver
 S_OK = 0
 S_DOMAIN = 1
 S_MAXSTEPS = 2

@@ -20,6 +20,7 @@ both Rosenbrock methods is checked through the solver: tests/kernels/test_solver
 Returns: 0, S_DOMAIN (a stage left the model's domain) or S_LINEAR (singular matrix), the codes
 of kernels/status.py.
 """
+
 import math
 
 from numba import njit
@@ -32,8 +33,35 @@ GAMMA_ROS2 = 1.0 + 1.0 / math.sqrt(2.0)
 
 
 @njit(cache=True, error_model="numpy")
-def ros2_step(v, f0, h, lo, di, up, dvref, Rc, w, alpha, chi, beta, mu_star, fd_star, mode, work, surf,
-              mlo, mdi, mup, c, d, k1, k2, y2, vnew, errv):
+def ros2_step(
+    v,
+    f0,
+    h,
+    lo,
+    di,
+    up,
+    dvref,
+    Rc,
+    w,
+    alpha,
+    chi,
+    beta,
+    mu_star,
+    fd_star,
+    mode,
+    work,
+    surf,
+    mlo,
+    mdi,
+    mup,
+    c,
+    d,
+    k1,
+    k2,
+    y2,
+    vnew,
+    errv,
+):
     """ROS2: (I - g h A) k1 = f(y); (I - g h A) k2 = f(y + h k1) - 2 k1; y+ = y + h(3 k1 + k2)/2.
 
     errv = y+ - (y + h k1).  Returns 0, S_DOMAIN (a stage outside the domain) or S_LINEAR (singular matrix).
@@ -128,8 +156,38 @@ R34_BH4 = 2.1793326075422950e-1
 
 
 @njit(cache=True, error_model="numpy")
-def ros34pw2_step(v, f0, h, lo, di, up, dvref, Rc, w, alpha, chi, beta, mu_star, fd_star, mode, work, surf,
-                  mlo, mdi, mup, c, d, k1, k2, k3, k4, y2, tmp, vnew, errv):
+def ros34pw2_step(
+    v,
+    f0,
+    h,
+    lo,
+    di,
+    up,
+    dvref,
+    Rc,
+    w,
+    alpha,
+    chi,
+    beta,
+    mu_star,
+    fd_star,
+    mode,
+    work,
+    surf,
+    mlo,
+    mdi,
+    mup,
+    c,
+    d,
+    k1,
+    k2,
+    k3,
+    k4,
+    y2,
+    tmp,
+    vnew,
+    errv,
+):
     """One ROS34PW2 step; errv = y+ - y^ (order-2 embedded).  Returns 0, S_DOMAIN (a stage outside
     the domain) or S_LINEAR (singular matrix).  Scratch: k1..k4, y2, tmp (N each)."""
     n = v.shape[0]
@@ -174,6 +232,10 @@ def ros34pw2_step(v, f0, h, lo, di, up, dvref, Rc, w, alpha, chi, beta, mu_star,
     thomas_solve(mlo, c, d, k4, k4)
     for i in range(n):
         vnew[i] = v[i] + R34_B1 * k1[i] + R34_B2 * k2[i] + R34_B3 * k3[i] + R34_B4 * k4[i]
-        errv[i] = ((R34_B1 - R34_BH1) * k1[i] + (R34_B2 - R34_BH2) * k2[i] + (R34_B3 - R34_BH3) * k3[i]
-                   + (R34_B4 - R34_BH4) * k4[i])
+        errv[i] = (
+            (R34_B1 - R34_BH1) * k1[i]
+            + (R34_B2 - R34_BH2) * k2[i]
+            + (R34_B3 - R34_BH3) * k3[i]
+            + (R34_B4 - R34_BH4) * k4[i]
+        )
     return 0

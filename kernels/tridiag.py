@@ -1,5 +1,6 @@
 """Tridiagonal linear algebra for the implicit and stabilised steps (no pivoting: I - gamma h Jac
 is diagonally dominant for the diffusive operator)."""
+
 from numba import njit
 
 

@@ -11,12 +11,13 @@ for vlog; |x| < 708 for vexp (2^k must stay a normal number); the callers guaran
 ``ibuf`` is int64 scratch of the same length (a float64 row of the caller's work array viewed
 as int64 will do); ``out`` may be ``x`` itself.
 """
+
 import numpy as np
 from numba import njit
 
 LN2_HI = 6.93147180369123816490e-01
 LN2_LO = 1.90821492927058770002e-10
-INV_LN2 = 1.44269504088896338700e+00
+INV_LN2 = 1.44269504088896338700e00
 SQRT2 = 1.41421356237309514547
 # e_log.c: log(1 + f) = f - f^2/2 + s (f^2/2 + R(z)),  s = f / (2 + f),  z = s^2
 LG1, LG2, LG3 = 6.666666666666735130e-01, 3.999999999940941908e-01, 2.857142874366239149e-01
@@ -35,14 +36,14 @@ def vlog(x, out, ibuf):
     n = x.shape[0]
     xi = x.view(np.int64)
     mb = ibuf.view(np.float64)
-    for i in range(n):                       # exponent and mantissa m in [1, 2)
+    for i in range(n):  # exponent and mantissa m in [1, 2)
         b = xi[i]
         out[i] = float(((b >> 52) & 0x7FF) - 1023)
         ibuf[i] = (b & MANT) | ONE_BITS
     for i in range(n):
         m = mb[i]
         k = out[i]
-        if m > SQRT2:                        # m in [sqrt(1/2), sqrt 2)
+        if m > SQRT2:  # m in [sqrt(1/2), sqrt 2)
             m = 0.5 * m
             k = k + 1.0
         f = m - 1.0
@@ -69,6 +70,6 @@ def vexp(x, out, ibuf):
         t = r * r
         c = r - t * (P1 + t * (P2 + t * (P3 + t * (P4 + t * P5))))
         out[i] = 1.0 - ((lo - (r * c) / (2.0 - c)) - hi)
-        ibuf[i] = (np.int64(kf) + 1023) << 52   # the bits of 2^k
+        ibuf[i] = (np.int64(kf) + 1023) << 52  # the bits of 2^k
     for i in range(n):
         out[i] = out[i] * sb[i]

@@ -5,6 +5,7 @@ A "scene" is any object with sweep.scene.Scene's attributes.  The constants a ru
 settling tolerance, t_max, the step budget, the skin grid's fraction) come from the ``policy``
 argument (solver.policy); which grids to solve and how to combine them is solver.resolution's.
 """
+
 from __future__ import annotations
 
 import time
@@ -31,8 +32,17 @@ def method_of(scene):
     return method, METHOD_CODES[method]
 
 
-def solve_on_grid(scene, cells: int, tol: float, trace_rows: int = 0, peak_drop: float = 0.0,
-                  times=None, r_skin=None, policy: Policy = DEFAULT_POLICY, fields_at=None) -> dict:
+def solve_on_grid(
+    scene,
+    cells: int,
+    tol: float,
+    trace_rows: int = 0,
+    peak_drop: float = 0.0,
+    times=None,
+    r_skin=None,
+    policy: Policy = DEFAULT_POLICY,
+    fields_at=None,
+) -> dict:
     """One solve of the scene on one grid of ``cells`` cells (no extrapolation).
 
     peak_drop > 0 (drying): stop once the stress peak and t_crossover are final (kernels.solve
@@ -47,10 +57,13 @@ def solve_on_grid(scene, cells: int, tol: float, trace_rows: int = 0, peak_drop:
     w, al, ch = scene.omega_ratio, scene.alpha, scene.chi
     a0 = a_eq_fn(scene.mu0, w, al, ch)
     aeq = a_eq_fn(scene.mu, w, al, ch)
-    R_f = (grid.reference_faces(cells, scene.grid) if r_skin is None
-           else grid.skin_faces(cells, r_skin, policy.skin_fraction))
+    R_f = (
+        grid.reference_faces(cells, scene.grid)
+        if r_skin is None
+        else grid.skin_faces(cells, r_skin, policy.skin_fraction)
+    )
     dvref, Rc = grid.geometry(R_f)
-    v = grid.uniform_state(R_f, a0 ** 3)
+    v = grid.uniform_state(R_f, a0**3)
     times_in = tuple(scene.times if times is None else times)
     times = np.asarray(times_in, dtype=float)
     order = np.argsort(times, kind="stable")
@@ -67,16 +80,41 @@ def solve_on_grid(scene, cells: int, tol: float, trace_rows: int = 0, peak_drop:
             raise ValueError("fields_at must be sorted")
         snap = (snap_t, np.full((snap_t.shape[0], cells), np.nan))
     t0 = time.perf_counter()
-    st = solve.solve_scene(code, v, dvref, Rc, w, al, ch, scene.beta, scene.mu, scene.fd_star, a0, aeq,
-                           tol, h0, policy.t_max, policy.max_steps, policy.settle, times, a_at, trace, obs,
-                           work, vec, surf, tmp,
-                           peak_drop, None if code == solve.M_ROS34 else 1,  # None: the default stepper only
-                           *snap)
+    st = solve.solve_scene(
+        code,
+        v,
+        dvref,
+        Rc,
+        w,
+        al,
+        ch,
+        scene.beta,
+        scene.mu,
+        scene.fd_star,
+        a0,
+        aeq,
+        tol,
+        h0,
+        policy.t_max,
+        policy.max_steps,
+        policy.settle,
+        times,
+        a_at,
+        trace,
+        obs,
+        work,
+        vec,
+        surf,
+        tmp,
+        peak_drop,
+        None if code == solve.M_ROS34 else 1,  # None: the default stepper only
+        *snap,
+    )
     wall = time.perf_counter() - t0
     a_at_out = np.empty_like(a_at)
     a_at_out[order] = a_at
     a_at_list = [state.nan2none(x) for x in a_at_out]
-    rb = state.OBS.readback(obs, trace if trace_rows else None)   # every observable, named once (kernels.state)
+    rb = state.OBS.readback(obs, trace if trace_rows else None)  # every observable, named once (kernels.state)
     own = a_at_own_err(times_in, a_at_list, a0, aeq, rb["a_final"], rb["t_final"], tol)
     out = {
         "a0": float(a0),
@@ -142,8 +180,7 @@ def a_at_ladder(coarse: dict, fine: dict, tol: float, times):
     3.5-4), where this is a 2x margin."""
     r = fine["cells"] / coarse["cells"]
     c = 1.0 / (r * r - 1.0)
-    own_c = a_at_own_err(times, coarse["a_at"], coarse["a0"], coarse["a_eq"], coarse["a_final"],
-                         coarse["t_final"], tol)
+    own_c = a_at_own_err(times, coarse["a_at"], coarse["a0"], coarse["a_eq"], coarse["a_final"], coarse["t_final"], tol)
     own_f = a_at_own_err(times, fine["a_at"], fine["a0"], fine["a_eq"], fine["a_final"], fine["t_final"], tol)
     vals, errs = [], []
     for ac, af, ec, ef in zip(coarse["a_at"], fine["a_at"], own_c, own_f):
@@ -178,23 +215,57 @@ def run_quasi_static(scene, policy: Policy = DEFAULT_POLICY) -> dict:
     dt_c = 0.1 * err * t_eq
     a_at_err = [float(scene.fd_star * dt_c) if t > t_eq - dt_c else 0.0 for t in scene.times]
     return {
-        "a0": float(a0), "a_eq": float(aeq), "a_final": float(aeq), "t_final": float(t_eq),
-        "max_s_theta": float(o[0]), "t_max_s_theta": float(o[1]), "r_max_s_theta": float(o[2]),
+        "a0": float(a0),
+        "a_eq": float(aeq),
+        "a_final": float(aeq),
+        "t_final": float(t_eq),
+        "max_s_theta": float(o[0]),
+        "t_max_s_theta": float(o[1]),
+        "r_max_s_theta": float(o[2]),
         "max_at_surface": True,  # uniform: the surface carries the maximum too
-        "t_crossover": float(t_eq), "t50": float(o[4]), "t90": float(o[5]), "t99": float(o[6]),
-        "a_at": a_at, "a_at_err": a_at_err, "fd_initial": float(scene.fd_star), "min_J": float(aeq ** 3), "events": 1,
-        "t_crossover_last": float(t_eq), "recaps": 0,
-        "zooms": 0, "fd_max": float(scene.fd_star), "steps": 0, "rejected": 0, "rhs_evals": 0,
-        "wall_s": time.perf_counter() - t0, "method": "quasi-static", "cells": 0, "grid": scene.grid,
-        "status": "ok", "status_code": 0,
+        "t_crossover": float(t_eq),
+        "t50": float(o[4]),
+        "t90": float(o[5]),
+        "t99": float(o[6]),
+        "a_at": a_at,
+        "a_at_err": a_at_err,
+        "fd_initial": float(scene.fd_star),
+        "min_J": float(aeq**3),
+        "events": 1,
+        "t_crossover_last": float(t_eq),
+        "recaps": 0,
+        "zooms": 0,
+        "fd_max": float(scene.fd_star),
+        "steps": 0,
+        "rejected": 0,
+        "rhs_evals": 0,
+        "wall_s": time.perf_counter() - t0,
+        "method": "quasi-static",
+        "cells": 0,
+        "grid": scene.grid,
+        "status": "ok",
+        "status_code": 0,
         "message": f"closed-form quasi-static model (estimated error {err:.2g} < rtol/{policy.qs_safety:g})",
         "max_s_theta_err": float(err * o[0]),
         # measured: the quasi-static t_c is ~100x closer to the full model than its max stress
         "t_crossover_err": float(dt_c),
-        "extrapolated": False, "resolved": 1, "levels": [], "warnings": [],   # meets rtol: resolution.tolerance_warnings
+        "extrapolated": False,
+        "resolved": 1,
+        "levels": [],
+        "warnings": [],  # meets rtol: resolution.tolerance_warnings
         # the other keys of a solver run (tests/kernels/test_state.py): the uniform sphere has its
         # maximum everywhere and reaches equilibrium, its surface too, at t_eq
-        "phi_s_crossover": float(1.0 - 1.0 / aeq ** 3), "ever_capped": True, "max_s_theta_surface": float(o[0]),
-        "max_s_theta_cells": float(o[0]), "jac_evals": 0, "rejected_domain": 0, "stopped": "settled",
-        "a_stop": float(aeq), "t_stop": float(t_eq), "r_skin": None, "t50_err": None, "t90_err": None, "t99_err": None,
+        "phi_s_crossover": float(1.0 - 1.0 / aeq**3),
+        "ever_capped": True,
+        "max_s_theta_surface": float(o[0]),
+        "max_s_theta_cells": float(o[0]),
+        "jac_evals": 0,
+        "rejected_domain": 0,
+        "stopped": "settled",
+        "a_stop": float(aeq),
+        "t_stop": float(t_eq),
+        "r_skin": None,
+        "t50_err": None,
+        "t90_err": None,
+        "t99_err": None,
     }

@@ -10,6 +10,7 @@ surface_flux): sigma_r(a) = 0, sigma_r(r_i) = sigma_r(r_{i+1}) + (g_i + g_{i+1})
 g = s_r - s_t, so mu_i = (s_r - Pi)_i - sigma_r(r_i) is exactly the mu whose differences drive
 the scheme's fluxes.  Nothing of the physics is re-derived here.
 """
+
 from __future__ import annotations
 
 import numpy as np
@@ -23,8 +24,21 @@ from kernels.observe import surface_state
 FIELD_TRACE_ROWS = 200_000
 
 # The cell/surface fields on (time, R), in the order of field_arrays' output.
-FIELD_NAMES = ("J", "phi_f", "r", "u_s", "s_r", "s_theta", "p", "mu_f", "Pi", "sigma_r", "sigma_theta",
-               "sigma_mean", "sigma_shear")
+FIELD_NAMES = (
+    "J",
+    "phi_f",
+    "r",
+    "u_s",
+    "s_r",
+    "s_theta",
+    "p",
+    "mu_f",
+    "Pi",
+    "sigma_r",
+    "sigma_theta",
+    "sigma_mean",
+    "sigma_shear",
+)
 
 
 def state_fields(v, R_f, scene, initial: bool = False) -> dict:
@@ -62,19 +76,30 @@ def state_fields(v, R_f, scene, initial: bool = False) -> dict:
     Jx = np.append(J, Js)
     sr = np.append(g + st, sr_s)
     stx = np.append(st, st_s)
-    mx = np.append(m, mu_s)                 # s_r - Pi; at the surface s_r - Pi = mu_s (eq:mustar)
+    mx = np.append(m, mu_s)  # s_r - Pi; at the surface s_r - Pi = mu_s (eq:mustar)
     Pi = sr - mx
-    p = sr - sig                            # sigma_r = s_r - p (eq:sigdef)
-    mu = p - Pi                             # eq:pdef
+    p = sr - sig  # sigma_r = s_r - p (eq:sigdef)
+    mu = p - Pi  # eq:pdef
     r = np.append(rc, a)
     Rx = np.append(Rc, 1.0)
     sigma_t = stx - p
     return {
-        "J": Jx, "phi_f": 1.0 - 1.0 / Jx, "r": r, "u_s": r - Rx, "s_r": sr, "s_theta": stx, "p": p, "mu_f": mu,
-        "Pi": Pi, "sigma_r": sig, "sigma_theta": sigma_t, "sigma_mean": 0.5 * (sig + sigma_t),
+        "J": Jx,
+        "phi_f": 1.0 - 1.0 / Jx,
+        "r": r,
+        "u_s": r - Rx,
+        "s_r": sr,
+        "s_theta": stx,
+        "p": p,
+        "mu_f": mu,
+        "Pi": Pi,
+        "sigma_r": sig,
+        "sigma_theta": sigma_t,
+        "sigma_mean": 0.5 * (sig + sigma_t),
         "sigma_shear": 0.5 * np.abs(sig - sigma_t),
         "r_face": np.concatenate(([0.0], (3.0 * v) ** (1.0 / 3.0))),
-        "F_d": -dvdt[n - 1] / (a * a), "capped": capped,
+        "F_d": -dvdt[n - 1] / (a * a),
+        "capped": capped,
     }
 
 

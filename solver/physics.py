@@ -4,6 +4,7 @@ A "scene" here is any object with sweep.scene.Scene's attributes (mu0, mu, fd_st
 omega_ratio, alpha, chi, rtol, drying).  The kernels are imported inside the functions: importing
 this module (as Scene validation does) does not load numba.
 """
+
 from __future__ import annotations
 
 import math
@@ -18,7 +19,7 @@ def chi_critical(alpha: float) -> float:
     Above it the mixing free energy is non-convex (spinodal), the effective diffusivity turns
     negative for some J and the equilibrium need not be unique: the model is ill-posed.
     """
-    return 0.5 * (1.0 + alpha ** -0.5) ** 2
+    return 0.5 * (1.0 + alpha**-0.5) ** 2
 
 
 @lru_cache(maxsize=65536)
@@ -36,13 +37,17 @@ def equilibrium_problem(scene):
         m = getattr(scene, name)
         n = _n_equilibria(m, scene.omega_ratio, scene.alpha, scene.chi)
         if n == 0:
-            return (f"{name} = {m:g} with omega_ratio = {scene.omega_ratio:g} puts the equilibrium at J - 1 < 1e-12 "
-                    f"(numerically dry, RH = exp(omega_ratio*{name}) = {math.exp(scene.omega_ratio * m):.3g}); "
-                    f"raise {name} or lower omega_ratio")
+            return (
+                f"{name} = {m:g} with omega_ratio = {scene.omega_ratio:g} puts the equilibrium at J - 1 < 1e-12 "
+                f"(numerically dry, RH = exp(omega_ratio*{name}) = {math.exp(scene.omega_ratio * m):.3g}); "
+                f"raise {name} or lower omega_ratio"
+            )
         if n != 1:
-            return (f"material parameters omega_ratio = {scene.omega_ratio:g}, alpha = {scene.alpha:g}, "
-                    f"chi = {scene.chi:g} give {n} equilibria at {name} = {m:g}; a unique equilibrium is "
-                    "required (lower chi or omega_ratio)")
+            return (
+                f"material parameters omega_ratio = {scene.omega_ratio:g}, alpha = {scene.alpha:g}, "
+                f"chi = {scene.chi:g} give {n} equilibria at {name} = {m:g}; a unique equilibrium is "
+                "required (lower chi or omega_ratio)"
+            )
     return None
 
 
@@ -80,6 +85,6 @@ def skin_front_radius(a0: float, a_stop: float, a_eq: float) -> float:
     """Reference radius R_s of a sharp drying front once the radius has gone from a0 to a_stop
     (on the way to a_eq), by the skin mass balance: the shell [R_s, 1] has dried to J_eq and the
     core kept J0, so R_s**3 = 1 - (a0**3 - a_stop**3) / (a0**3 - a_eq**3) (0 past the end)."""
-    a0c, aeqc = a0 ** 3, a_eq ** 3
-    rs3 = 1.0 - (a0c - a_stop ** 3) / (a0c - aeqc)
+    a0c, aeqc = a0**3, a_eq**3
+    rs3 = 1.0 - (a0c - a_stop**3) / (a0c - aeqc)
     return max(rs3, 0.0) ** (1.0 / 3.0)

@@ -9,6 +9,7 @@ solver.driver); nothing reads a module global.  To change a constant for one cal
 themselves are in solver/resolution.py; docs/numerics.md "Resolution policy" has the
 measurements behind each number.
 """
+
 from __future__ import annotations
 
 from dataclasses import dataclass
@@ -46,7 +47,7 @@ class Policy:
     max_cells: int = 1600
     # a last level at max_cells only if it refines by at least this much (test_last_level_uses_the_cell_budget)
     last_ratio_min: float = 1.5
-    targets: tuple = ("max_s_theta", "t_crossover")          # the accuracy target of a scene
+    targets: tuple = ("max_s_theta", "t_crossover")  # the accuracy target of a scene
     extrapolated: tuple = ("max_s_theta", "t_crossover", "t50", "t90", "t99")
 
     # --- Time tolerance.  rtol * time_tol_factor so that grid differences dominate, and rtol itself
@@ -82,7 +83,7 @@ class Policy:
     # save), 0.85 and 1.19 at Pe ~50, 1.07-1.82 at Pe 71-164 (F_d* 5e5-1e6).
     pe_split: float = 60.0
     time_first_grid: int = 48
-    time_targets: tuple = ("t99",)            # the drying time
+    time_targets: tuple = ("t99",)  # the drying time
     time_reported: tuple = ("t50", "t90", "t99")
 
     # --- The skin grid of the peak ladder (docs/numerics.md "Skin grid").  Before the stress peak of

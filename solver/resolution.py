@@ -13,6 +13,7 @@ paper's scheme, the quasi-static shortcut, one fixed grid, the grid ladder, or (
 split into a peak ladder on the skin grid and a time-course ladder.  docs/numerics.md
 "Resolution policy" has the measurements.
 """
+
 from __future__ import annotations
 
 import functools
@@ -49,7 +50,7 @@ def first_grid(scene, policy: Policy = DEFAULT_POLICY) -> int:
     """First grid of the ladder: grid_c Pe**grid_q (rtol/1e-3)**-0.5 (base_cells without a finite
     drying limit), rounded up to a multiple of 8 in [min_cells, max_cells/2]."""
     pe = drying_peclet(scene)
-    n = policy.base_cells if pe is None else policy.grid_c * pe ** policy.grid_q * (scene.rtol / 1e-3) ** -0.5
+    n = policy.base_cells if pe is None else policy.grid_c * pe**policy.grid_q * (scene.rtol / 1e-3) ** -0.5
     return _round_cells(n, policy)
 
 
@@ -84,8 +85,19 @@ def extrapolate(coarse: dict, fine: dict, key: str):
     return xf + (xf - xc) / richardson_div(coarse, fine)
 
 
-def ladder(solve, scene, tol: float, cells: int, targets, policy: Policy, trace_rows: int = 0,
-           peak_drop: float = 0.0, times=None, done_keys=None, r_skin=None) -> dict:
+def ladder(
+    solve,
+    scene,
+    tol: float,
+    cells: int,
+    targets,
+    policy: Policy,
+    trace_rows: int = 0,
+    peak_drop: float = 0.0,
+    times=None,
+    done_keys=None,
+    r_skin=None,
+) -> dict:
     """Solve on N, 2N, 4N, ... until the error estimate of every one of done_keys (default: the
     targets; estimates are made for all targets) is below rtol, or max_cells.
 
@@ -97,8 +109,15 @@ def ladder(solve, scene, tol: float, cells: int, targets, policy: Policy, trace_
     extrap_prev = None
     extrap, errs, done = {}, {}, False
     while True:
-        r = solve(scene, cells, tol, trace_rows=trace_rows if next_cells(cells, policy) is None else 0,
-                  peak_drop=peak_drop, times=times, r_skin=r_skin)
+        r = solve(
+            scene,
+            cells,
+            tol,
+            trace_rows=trace_rows if next_cells(cells, policy) is None else 0,
+            peak_drop=peak_drop,
+            times=times,
+            r_skin=r_skin,
+        )
         levels.append(r)
         if r["status_code"] != 0 or len(levels) < 2:
             if r["status_code"] != 0:
@@ -122,8 +141,15 @@ def ladder(solve, scene, tol: float, cells: int, targets, policy: Policy, trace_
             break
         extrap_prev = extrap
         cells = nxt
-    return dict(levels=levels, extrap=extrap, errs=errs, done=done, cells=cells, tol=tol,
-                times=tuple(scene.times if times is None else times))
+    return dict(
+        levels=levels,
+        extrap=extrap,
+        errs=errs,
+        done=done,
+        cells=cells,
+        tol=tol,
+        times=tuple(scene.times if times is None else times),
+    )
 
 
 def ladder_result(scene, lad: dict, targets, policy: Policy, done_keys=None) -> dict:
@@ -139,10 +165,15 @@ def ladder_result(scene, lad: dict, targets, policy: Policy, done_keys=None) -> 
         out["extrapolated"] = True
         out["resolved"] = 1 if done else 0
         if not done:
-            out["message"] = (f"{out['message']}; the error estimate is above rtol = {scene.rtol:g} at the finest grid "
-                              f"({lad['cells']} cells): " + ", ".join(
-                                  f"{k} ~ {errs[k] / abs(extrap[k]):.2g} relative" for k in (done_keys or targets)
-                                  if errs[k] is not None and extrap[k]))
+            out["message"] = (
+                f"{out['message']}; the error estimate is above rtol = {scene.rtol:g} at the finest grid "
+                f"({lad['cells']} cells): "
+                + ", ".join(
+                    f"{k} ~ {errs[k] / abs(extrap[k]):.2g} relative"
+                    for k in (done_keys or targets)
+                    if errs[k] is not None and extrap[k]
+                )
+            )
     else:
         for k in targets:
             out[k + "_err"] = None
@@ -167,22 +198,33 @@ def tolerance_warnings(scene, out: dict, policy: Policy = DEFAULT_POLICY) -> lis
     if resolved == 1:
         return []
     if out.get("status_code", 0) != 0:
-        return [f"no error estimate: the scene did not finish (status {out.get('status')}), "
-                f"so rtol = {rtol:g} is not met"]
+        return [
+            f"no error estimate: the scene did not finish (status {out.get('status')}), so rtol = {rtol:g} is not met"
+        ]
     if resolved == 0:
-        over = [f"{k} ~ {out[k + '_err'] / abs(out[k]):.2g}" for k in policy.targets + policy.time_targets
-                if out.get(k + "_err") is not None and out.get(k) and out[k + "_err"] > rtol * abs(out[k])]
-        finest = f"{max(out['levels'])} cells" + (f", time course {max(out['time_levels'])} cells"
-                                                  if out.get("time_levels") else "")
-        return [f"does not meet rtol = {rtol:g}: the grid ladder stopped at its finest grid ({finest}; max_cells = "
-                f"{policy.max_cells}) with relative error estimates " + (", ".join(over) if over else "above rtol")]
+        over = [
+            f"{k} ~ {out[k + '_err'] / abs(out[k]):.2g}"
+            for k in policy.targets + policy.time_targets
+            if out.get(k + "_err") is not None and out.get(k) and out[k + "_err"] > rtol * abs(out[k])
+        ]
+        finest = f"{max(out['levels'])} cells" + (
+            f", time course {max(out['time_levels'])} cells" if out.get("time_levels") else ""
+        )
+        return [
+            f"does not meet rtol = {rtol:g}: the grid ladder stopped at its finest grid ({finest}; max_cells = "
+            f"{policy.max_cells}) with relative error estimates " + (", ".join(over) if over else "above rtol")
+        ]
     if scene.grid == "paper":
-        return [f"rtol = {rtol:g} is not checked: grid = paper is one grid of {out['cells']} cells (the paper's "
-                "Eulerian scheme), no error estimate, values of that grid (they differ from the converged ones: "
-                "docs/numerics.md); rtol sets only its time-step tolerance"]
+        return [
+            f"rtol = {rtol:g} is not checked: grid = paper is one grid of {out['cells']} cells (the paper's "
+            "Eulerian scheme), no error estimate, values of that grid (they differ from the converged ones: "
+            "docs/numerics.md); rtol sets only its time-step tolerance"
+        ]
     if scene.cells is not None:
-        return [f"rtol = {rtol:g} is not checked: cells = {scene.cells} asks for one grid, no error estimate; "
-                "rtol sets only the time-step tolerance (leave cells unset for the grid ladder)"]
+        return [
+            f"rtol = {rtol:g} is not checked: cells = {scene.cells} asks for one grid, no error estimate; "
+            "rtol sets only the time-step tolerance (leave cells unset for the grid ladder)"
+        ]
     return [f"rtol = {rtol:g} is not checked: no error estimate"]
 
 
@@ -215,14 +257,21 @@ def run_split(solve, scene, tol: float, policy: Policy) -> dict:
     r_skin, pilots = skin_radius(solve, scene, tol, policy) if scene.grid == "clustered" else (None, [])
     n1 = first_grid(scene, policy) if r_skin is None else skin_first_grid(scene, policy)
     targets, reported, time_targets = policy.targets, policy.time_reported, policy.time_targets
-    peak = ladder_result(scene, ladder(solve, scene, tol, n1, targets, policy, peak_drop=policy.peak_drop, times=(),
-                                       r_skin=r_skin),
-                         targets, policy)
+    peak = ladder_result(
+        scene,
+        ladder(solve, scene, tol, n1, targets, policy, peak_drop=policy.peak_drop, times=(), r_skin=r_skin),
+        targets,
+        policy,
+    )
     for k in ("wall_s", "steps", "rhs_evals", "rejected"):
         peak[k] += sum(p[k] for p in pilots)
-    timec = ladder_result(scene, ladder(solve, scene, tol, policy.time_first_grid, reported, policy,
-                                        done_keys=time_targets),
-                          reported, policy, done_keys=time_targets)
+    timec = ladder_result(
+        scene,
+        ladder(solve, scene, tol, policy.time_first_grid, reported, policy, done_keys=time_targets),
+        reported,
+        policy,
+        done_keys=time_targets,
+    )
     out = dict(peak)
     for k in TIME_COURSE + ("a_at", "a_at_err"):
         out[k] = timec[k]
@@ -238,7 +287,7 @@ def run_split(solve, scene, tol: float, policy: Policy) -> dict:
     out["time_resolved"] = timec["resolved"]
     out["r_skin"] = r_skin
     if r_skin is not None:
-        out["grid"] = "skin+" + scene.grid   # the peak ladder on the skin grid, the time course on scene.grid
+        out["grid"] = "skin+" + scene.grid  # the peak ladder on the skin grid, the time course on scene.grid
     if peak["resolved"] >= 0 and timec["resolved"] >= 0:
         out["resolved"] = min(peak["resolved"], timec["resolved"])  # as the single ladder: targets and t99
     for k in ("wall_s", "steps", "rhs_evals", "rejected"):
@@ -246,9 +295,11 @@ def run_split(solve, scene, tol: float, policy: Policy) -> dict:
     if timec["status_code"] != 0 and out["status_code"] == 0:
         out["status"], out["status_code"], out["message"] = timec["status"], timec["status_code"], timec["message"]
     elif out["status_code"] == 0:
-        out["message"] = ("stress peak and t_crossover from runs stopped once final; time course from runs to "
-                          "equilibrium" + ("" if timec["resolved"] == 1 else
-                                           f" (its error estimate is above rtol: {timec['message']})"))
+        out["message"] = (
+            "stress peak and t_crossover from runs stopped once final; time course from runs to "
+            "equilibrium"
+            + ("" if timec["resolved"] == 1 else f" (its error estimate is above rtol: {timec['message']})")
+        )
         if peak["resolved"] != 1:
             out["message"] = peak["message"] + "; " + out["message"]
     out["warnings"] = tolerance_warnings(scene, out, policy)
@@ -286,6 +337,7 @@ def with_snapshots(solve, fields_at, runs: list, trace_rows: int):
     (peak_drop = 0), each result appended to ``runs`` (solver.fields takes the finest two).  A
     trace on every level costs only its rows' writes, and spares the ladder a repeated finest run
     for the trace."""
+
     def snap_solve(scene, cells, tol, **kw):
         if kw.get("peak_drop", 0.0) > 0.0:
             return solve(scene, cells, tol, **kw)
@@ -293,6 +345,7 @@ def with_snapshots(solve, fields_at, runs: list, trace_rows: int):
         r = solve(scene, cells, tol, fields_at=fields_at, **kw)
         runs.append(r)
         return r
+
     return snap_solve
 
 
@@ -320,7 +373,7 @@ def run(scene, trace_rows: int = 0, policy: Policy = DEFAULT_POLICY, solve=None,
             out.setdefault(k + "_err", None)
         out.setdefault("extrapolated", False)
         out.setdefault("resolved", -1)
-        out["warnings"] = tolerance_warnings(scene, out, policy)   # 2.704 at F_d* = 1e4 (converged 2.930): say so
+        out["warnings"] = tolerance_warnings(scene, out, policy)  # 2.704 at F_d* = 1e4 (converged 2.930): say so
         return out
     if uses_quasi_static(scene, trace_rows, policy):
         return run_quasi_static(scene, policy)

@@ -6,6 +6,7 @@ omega_ratio, alpha, chi, times, grid) into the kernels' plain arrays and scalars
 reads the result back into a dict with run_scene's keys where they mean the same, the status
 from the one table of kernels/status.py.
 """
+
 from __future__ import annotations
 
 import math
@@ -48,7 +49,7 @@ def solve_paper(scene, cells: int, rtol: float = 1e-3, max_steps: int = 2_000_00
     a0, aeq = _radii(scene)
     xf, xc, vol = euler_model.geometry(cells)
     y = np.empty(cells + 1)
-    y[:cells] = 1.0 - 1.0 / a0 ** 3
+    y[:cells] = 1.0 - 1.0 / a0**3
     y[cells] = a0
     obs = state.EULER_OBS.new()
     work = np.zeros((euler_model.N_WORK_ROWS, cells))
@@ -57,8 +58,28 @@ def solve_paper(scene, cells: int, rtol: float = 1e-3, max_steps: int = 2_000_00
     tmp = np.zeros(2)
     tol = rtol * PAPER_TIME_TOL_FACTOR
     t0 = time.perf_counter()
-    st = euler_loop.solve_loop(y, xf, xc, vol, w, al, ch, beta, scene.mu, float(scene.fd_star), a0, aeq, tol, h0,
-                               int(max_steps), obs, work, vecs, surf, tmp)
+    st = euler_loop.solve_loop(
+        y,
+        xf,
+        xc,
+        vol,
+        w,
+        al,
+        ch,
+        beta,
+        scene.mu,
+        float(scene.fd_star),
+        a0,
+        aeq,
+        tol,
+        h0,
+        int(max_steps),
+        obs,
+        work,
+        vecs,
+        surf,
+        tmp,
+    )
     wall = time.perf_counter() - t0
     rb = state.EULER_OBS.readback(obs)
     return {
@@ -79,10 +100,21 @@ def solve_paper(scene, cells: int, rtol: float = 1e-3, max_steps: int = 2_000_00
     }
 
 
-def solve_reference(scene, cells: int = 400, rtol: float = 1e-9, atol: float | None = None,
-                    grid: str | None = None, settle: float = 1e-5, t_max: float = 1e6,
-                    first_step: float = 1e-14, max_steps: int = 2_000_000, max_wall: float = math.inf,
-                    modes: bool = True, max_restarts: int = 20, r_skin: float | None = None) -> dict:
+def solve_reference(
+    scene,
+    cells: int = 400,
+    rtol: float = 1e-9,
+    atol: float | None = None,
+    grid: str | None = None,
+    settle: float = 1e-5,
+    t_max: float = 1e6,
+    first_step: float = 1e-14,
+    max_steps: int = 2_000_000,
+    max_wall: float = math.inf,
+    modes: bool = True,
+    max_restarts: int = 20,
+    r_skin: float | None = None,
+) -> dict:
     """Integrate one scene with SciPy BDF (kernels/reference.py); returns run_scene's keys
     (method = "scipy-bdf").
 
@@ -94,11 +126,31 @@ def solve_reference(scene, cells: int = 400, rtol: float = 1e-9, atol: float | N
     a0, aeq = _radii(scene)
     R_f = grid_mod.reference_faces(cells, kind) if r_skin is None else grid_mod.skin_faces(cells, r_skin)
     dvref, Rc = grid_mod.geometry(R_f)
-    y0 = grid_mod.uniform_state(R_f, a0 ** 3)
+    y0 = grid_mod.uniform_state(R_f, a0**3)
     atol = rtol * 1e-3 if atol is None else atol
-    r = integrate(dvref, Rc, y0, scene.omega_ratio, scene.alpha, scene.chi, scene.beta, scene.mu, scene.fd_star,
-                  a0, aeq, scene.times, rtol, atol, settle=settle, t_max=t_max, first_step=first_step,
-                  max_steps=max_steps, max_wall=max_wall, modes=modes, max_restarts=max_restarts)
+    r = integrate(
+        dvref,
+        Rc,
+        y0,
+        scene.omega_ratio,
+        scene.alpha,
+        scene.chi,
+        scene.beta,
+        scene.mu,
+        scene.fd_star,
+        a0,
+        aeq,
+        scene.times,
+        rtol,
+        atol,
+        settle=settle,
+        t_max=t_max,
+        first_step=first_step,
+        max_steps=max_steps,
+        max_wall=max_wall,
+        modes=modes,
+        max_restarts=max_restarts,
+    )
     code = r["status_code"]
     opt = state.nan2none
     return {

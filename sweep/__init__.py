@@ -1,4 +1,5 @@
 """Study layer: scenes, studies, CLI, dask fan-out and labelled xarray output.  No physics here."""
+
 from .runner import run_study  # noqa: F401
 from .scene import Scene, SceneError, run_scene  # noqa: F401
 

@@ -23,6 +23,7 @@ value" (e.g. t_crossover when the scene is never evaporation-limited); non-finit
 which JSON cannot hold, are the strings ``"inf"``, ``"-inf"`` and ``"nan"``.  Finite floats
 are printed with full (repr) precision, so they read back bit for bit.
 """
+
 from __future__ import annotations
 
 import argparse
@@ -77,10 +78,14 @@ def _trace_target(args):
         raise InputError(f"--trace-rows {args.trace_rows!r} is not a whole number; {allowed_rows}")
     n = args.trace_rows = int(x)
     if not lo <= n <= hi:
-        why = ("a trace needs at least one row" if n < lo else
-               f"a solve keeps at most {DEFAULT_POLICY.max_steps} accepted steps, plus t = 0")
-        raise InputError(f"--trace-rows {n} is {'below' if n < lo else 'above'} {lo if n < lo else hi} ({why}); "
-                         f"{allowed_rows}")
+        why = (
+            "a trace needs at least one row"
+            if n < lo
+            else f"a solve keeps at most {DEFAULT_POLICY.max_steps} accepted steps, plus t = 0"
+        )
+        raise InputError(
+            f"--trace-rows {n} is {'below' if n < lo else 'above'} {lo if n < lo else hi} ({why}); {allowed_rows}"
+        )
     if args.trace is None:
         return None
     path = Path(args.trace)
@@ -124,11 +129,11 @@ def _quasi_static_path(scene, trace_rows: int) -> bool:
 # (RKC2, whose stages grow with N, and the paper's scheme).  Within 1.4x of the measured wall at
 # 400 cells/1e-10 (19 s), 1600/1e-6 (8.4 s) and 6400/1e-3 (4.3 s) for ROS34PW2.
 WORK_MODEL = {  # method: (US per cell and n, N100, PN, PR)
-    "rosenbrock": (0.22, 700.0, 0.35, 0.32),    # 690/1379/2159/2874 steps at 100/400/1600/6400 cells
-    "ros2": (0.30, 2300.0, 0.45, 0.5),          # 1683/2284 steps at 48/96 cells, x11 at 1e-5
-    "rkc": (0.0625, 153000.0, 1.2, 0.08),       # 63655/146298 evaluations at 48/96 cells
-    "explicit": (0.26, 5.5e6, 2.0, 0.0),        # stability limit: 1.26e6 steps at 48 cells, ~N**2
-    "paper": (0.2, 9600.0, 0.9, 0.22),          # 9580/17753 evaluations at 100/200 cells, x2.8 at 1e-5
+    "rosenbrock": (0.22, 700.0, 0.35, 0.32),  # 690/1379/2159/2874 steps at 100/400/1600/6400 cells
+    "ros2": (0.30, 2300.0, 0.45, 0.5),  # 1683/2284 steps at 48/96 cells, x11 at 1e-5
+    "rkc": (0.0625, 153000.0, 1.2, 0.08),  # 63655/146298 evaluations at 48/96 cells
+    "explicit": (0.26, 5.5e6, 2.0, 0.0),  # stability limit: 1.26e6 steps at 48 cells, ~N**2
+    "paper": (0.2, 9600.0, 0.9, 0.22),  # 9580/17753 evaluations at 100/200 cells, x2.8 at 1e-5
 }
 WARN_SECONDS = 30.0
 
@@ -138,8 +143,8 @@ def estimated_seconds(scene, trace_rows: int = 0):
     assumes, in words.  With cells=None the ladder's finest grid is the larger of the two-level
     ladder's (sqrt of cost_hint) and 2 base_cells (rtol/1e-3)**-0.5 (second order: the grid
     that meets rtol when 2 base_cells meets 1e-3, as for free drying), at most max_cells (the
-    default solver.policy); the coarser levels add ~60 % (the cost grows like N**1.35: 1/(1 - 2**-1.35) = 1.65 for a long
-    ladder, 1.4 for two levels)."""
+    default solver.policy); the coarser levels add ~60 % (the cost grows like N**1.35:
+    1/(1 - 2**-1.35) = 1.65 for a long ladder, 1.4 for two levels)."""
     from solver.resolution import cost_hint, resolve
 
     p = DEFAULT_POLICY
@@ -157,8 +162,11 @@ def estimated_seconds(scene, trace_rows: int = 0):
     n = n100 * (n_cells / 100.0) ** pn * (tol / 1e-3) ** -pr
     if key in ("rosenbrock", "ros2", "explicit"):
         n = min(n, p.max_steps)
-    grid = f"{int(n_cells)} cells" if scene.cells is not None or key == "paper" else \
-        f"a grid ladder to ~{int(n_cells)} cells"
+    grid = (
+        f"{int(n_cells)} cells"
+        if scene.cells is not None or key == "paper"
+        else f"a grid ladder to ~{int(n_cells)} cells"
+    )
     how = "the paper's scheme" if key == "paper" else f"method {method}"
     return ladder * us * 1e-6 * n_cells * n, f"{grid}, rtol {_scene.show(scene.rtol)}, {how}"
 
@@ -192,7 +200,7 @@ def cold_solver(scene, trace_rows: int = 0):
     solver is loaded or in numba's cache (or when that cannot be told: numba internals)."""
     try:
         if _quasi_static_path(scene, trace_rows):
-            return None   # the closed form compiles in about a second
+            return None  # the closed form compiles in about a second
         if scene.grid == "paper":
             from kernels.eulerian import loop
 
@@ -214,11 +222,11 @@ def _warm_up(scene, trace_rows: int) -> None:
     if _quasi_static_path(scene, trace_rows):
         from solver.driver import run_quasi_static
 
-        run_quasi_static(scene, DEFAULT_POLICY)   # closed form: microseconds once loaded
+        run_quasi_static(scene, DEFAULT_POLICY)  # closed form: microseconds once loaded
         return
     from .execute import warm
 
-    warm([scene])   # a 16-cell free-drying scene with the same method and grid
+    warm([scene])  # a 16-cell free-drying scene with the same method and grid
 
 
 def _note(text: str) -> None:
@@ -226,13 +234,15 @@ def _note(text: str) -> None:
 
 
 def cmd_scene(args) -> int:
-    scene, scales = lab_cli.scene_from_lab_args(args)   # dimensionless options, or lab units (+ scales)
+    scene, scales = lab_cli.scene_from_lab_args(args)  # dimensionless options, or lab units (+ scales)
     trace_path = _trace_target(args)
     rows = args.trace_rows if trace_path is not None else 0
     est, what = estimated_seconds(scene, rows)
     if est >= WARN_SECONDS:
-        _note(f"warning: this scene may take {'minutes' if est < 3600 else 'hours'} (~{_duration(est)} estimated: "
-              f"{what}); Ctrl-C stops it")
+        _note(
+            f"warning: this scene may take {'minutes' if est < 3600 else 'hours'} (~{_duration(est)} estimated: "
+            f"{what}); Ctrl-C stops it"
+        )
     cold = cold_solver(scene, rows)
     if cold is not None:
         _note(f"compiling kernels (first run only: {cold}; numba caches them in .numba-cache/)")
@@ -240,9 +250,9 @@ def cmd_scene(args) -> int:
     t_solve = time.perf_counter()
     result = _scene.run_scene(scene, trace_rows=rows)
     result["startup_s"] = t_solve - args.t_start
-    if scales is not None:   # lab units given: fd_star, tau_s and every dimensional twin (SI and mm, h, kPa)
+    if scales is not None:  # lab units given: fd_star, tau_s and every dimensional twin (SI and mm, h, kPa)
         result = dimensional_twins(result, scales, scene)
-    for w in result.get("warnings", ()):   # the result does not meet rtol (also in the JSON: warnings)
+    for w in result.get("warnings", ()):  # the result does not meet rtol (also in the JSON: warnings)
         print(f"warning: {w}", file=sys.stderr)
     trace = result.pop("trace", None)
     if args.json:
@@ -255,7 +265,7 @@ def cmd_scene(args) -> int:
     if trace_path is not None:
         try:
             _write_trace(trace_path, trace)
-        except OSError as e:   # checked before the solve: this is the disk, not the input
+        except OSError as e:  # checked before the solve: this is the disk, not the input
             _note(f"error: cannot write the trace {trace_path}: {e.strerror or e}")
             return 1
         print(f"wrote {trace_path} ({len(trace)} steps)", file=sys.stderr)
@@ -283,8 +293,10 @@ def cmd_plot(args) -> int:
         raise InputError(str(e)) from None
     print(f"wrote {out}", file=sys.stderr)
     for path, n, m in failed:
-        print(f"warning: {path}: {n} of {m} scenes failed and are left out of the figure "
-              "(see variables status, message)", file=sys.stderr)
+        print(
+            f"warning: {path}: {n} of {m} scenes failed and are left out of the figure (see variables status, message)",
+            file=sys.stderr,
+        )
     return 3 if failed else 0
 
 
@@ -294,8 +306,10 @@ def _field_times(args, scene):
     from .fields import FieldsError, check_times, log_times
 
     if (args.times is None) == (args.log_times is None):
-        raise InputError("give exactly one of --times T1,T2,... and --log-times A,B,N; allowed: times >= 0, or "
-                         "0 < A < B and N in [2, 1999] (t = 0 and N log-spaced times)")
+        raise InputError(
+            "give exactly one of --times T1,T2,... and --log-times A,B,N; allowed: times >= 0, or "
+            "0 < A < B and N in [2, 1999] (t = 0 and N log-spaced times)"
+        )
     try:
         if args.times is not None:
             return check_times(scene.times)
@@ -305,8 +319,9 @@ def _field_times(args, scene):
         try:
             a, b, n = float(parts[0]), float(parts[1]), float(parts[2])
         except ValueError:
-            raise InputError(f"--log-times {args.log_times}: A, B and N must be numbers; allowed: 0 < A < B and "
-                             "N in [2, 1999]") from None
+            raise InputError(
+                f"--log-times {args.log_times}: A, B and N must be numbers; allowed: 0 < A < B and N in [2, 1999]"
+            ) from None
         if not (math.isfinite(n) and n == int(n)):
             raise InputError(f"--log-times {args.log_times}: N is not a whole number; allowed: N in [2, 1999]")
         return check_times(log_times(a, b, int(n)))
@@ -325,8 +340,10 @@ def cmd_fields(args) -> int:
     times = _field_times(args, scene)
     try:
         if scene.grid == "paper":
-            raise FieldsError("--grid paper has no fields (the paper's Eulerian scheme keeps no snapshots); "
-                              "allowed: --grid clustered or uniform")
+            raise FieldsError(
+                "--grid paper has no fields (the paper's Eulerian scheme keeps no snapshots); "
+                "allowed: --grid clustered or uniform"
+            )
         check_out(args.out)
     except FieldsError as e:
         raise InputError(str(e)) from None
@@ -335,8 +352,10 @@ def cmd_fields(args) -> int:
     for w in filter(None, ds.attrs.get("warnings", "").split("; ")):
         print(f"warning: {w}", file=sys.stderr)
     write_atomic(ds, args.out)
-    print(f"wrote {args.out} ({ds.sizes['time']} times, {ds.sizes['R']} points, {ds.sizes['t_step']} steps)",
-          file=sys.stderr)
+    print(
+        f"wrote {args.out} ({ds.sizes['time']} times, {ds.sizes['R']} points, {ds.sizes['t_step']} steps)",
+        file=sys.stderr,
+    )
     return 0 if ds.attrs.get("status_code", 0) == 0 else 3
 
 
@@ -370,33 +389,45 @@ def add_scene_options(parser, skip=()) -> None:
 
 
 def build_parser() -> argparse.ArgumentParser:
-    p = _Parser(prog="python -m sweep", description=__doc__.split("\n")[0],
-                epilog="exit status: 0 ok; 2 bad input (nothing run or written); 3 some scene(s) failed "
-                       "or were lost (the others kept); 130 interrupted; 1 internal error")
+    p = _Parser(
+        prog="python -m sweep",
+        description=__doc__.split("\n")[0],
+        epilog="exit status: 0 ok; 2 bad input (nothing run or written); 3 some scene(s) failed "
+        "or were lost (the others kept); 130 interrupted; 1 internal error",
+    )
     sub = p.add_subparsers(dest="command", required=True, metavar="{scene,run,plot,critical,fit,fields}")
 
-    s = sub.add_parser("scene", help="run one scene and print its observables",
-                       description="Run one scene and print its observables (the run_scene dict, plus "
-                                   "startup_s).  Parameters: dimensionless, in the paper's scales.",
-                       epilog="together: " + "; ".join(_scene.JOINT_RULES).replace("%", "%%") + ".  exit status: 0 "
-                              "the scene's status is ok; 2 bad input (nothing run or written); 3 the scene's status "
-                              "is not ok (its result is printed); 130 interrupted")
+    s = sub.add_parser(
+        "scene",
+        help="run one scene and print its observables",
+        description="Run one scene and print its observables (the run_scene dict, plus "
+        "startup_s).  Parameters: dimensionless, in the paper's scales.",
+        epilog="together: " + "; ".join(_scene.JOINT_RULES).replace("%", "%%") + ".  exit status: 0 "
+        "the scene's status is ok; 2 bad input (nothing run or written); 3 the scene's status "
+        "is not ok (its result is printed); 130 interrupted",
+    )
     add_scene_options(s)
     lab_cli.add_scale_options(s)
     s.add_argument("--json", action="store_true", help="print one JSON object (inf/nan as strings, None as null)")
-    s.add_argument("--trace", metavar="FILE.csv",
-                   help=f"also write the time series per accepted step as CSV ({TRACE_HEADER})")
-    s.add_argument("--trace-rows", default="200000", metavar="N",
-                   help=f"at most N trace rows (default 200000; allowed: whole numbers in "
-                        f"[{TRACE_ROWS_RANGE[0]}, {TRACE_ROWS_RANGE[1]}])")
+    s.add_argument(
+        "--trace", metavar="FILE.csv", help=f"also write the time series per accepted step as CSV ({TRACE_HEADER})"
+    )
+    s.add_argument(
+        "--trace-rows",
+        default="200000",
+        metavar="N",
+        help=f"at most N trace rows (default 200000; allowed: whole numbers in "
+        f"[{TRACE_ROWS_RANGE[0]}, {TRACE_ROWS_RANGE[1]}])",
+    )
     s.set_defaults(func=cmd_scene)
 
     r = sub.add_parser("run", help="run a study file into a netCDF result")
     r.add_argument("study", metavar="STUDY.toml")
     r.add_argument("--out", required=True, metavar="RESULT.nc")
     r.add_argument("--scheduler", metavar="ADDRESS", help="use an existing dask scheduler, e.g. tcp://host:8786")
-    r.add_argument("--workers", type=int, metavar="N",
-                   help="LocalCluster worker processes (default 2); 0 = in-process, no dask")
+    r.add_argument(
+        "--workers", type=int, metavar="N", help="LocalCluster worker processes (default 2); 0 = in-process, no dask"
+    )
     r.add_argument("--resume", action="store_true", help="reuse finished scenes from RESULT.nc.partial/")
     r.add_argument("--restart", action="store_true", help="discard an existing checkpoint and start over")
     r.add_argument("--batch", type=int, metavar="K", help="scenes per task (default: the study's, else 16)")
@@ -406,18 +437,25 @@ def build_parser() -> argparse.ArgumentParser:
     q = sub.add_parser("plot", help="plot a result (kind chosen from its attributes)")
     q.add_argument("result", metavar="RESULT.nc")
     q.add_argument("--out", metavar="PNG")
-    q.add_argument("--compare", action="append", metavar="OTHER.nc",
-                   help="overlay another max-stress-curve result (e.g. the paper's grid); repeatable")
+    q.add_argument(
+        "--compare",
+        action="append",
+        metavar="OTHER.nc",
+        help="overlay another max-stress-curve result (e.g. the paper's grid); repeatable",
+    )
     q.set_defaults(func=cmd_plot)
     c = lab_cli.add_critical_parser(sub, add_scene_options)
     f = fit_cli.add_fit_parser(sub)
-    d = sub.add_parser("fields", help="space-time fields of one scene into a netCDF file",
-                       description="Solve one scene and write its fields (phi_f, J, u_s, s_r, s_theta, p, mu_f, "
-                                   "total stresses) at exactly the given times, and its time series per accepted "
-                                   "step, as netCDF (sweep.fields: the layout).  Plot with python -m sweep plot.",
-                       epilog="exit status: 0 written, the scene's status is ok; 2 bad input (nothing run or "
-                              "written); 3 written, the scene's status is not ok; 130 interrupted")
-    add_scene_options(d)   # its --times are the field times (and the times of a_at)
+    d = sub.add_parser(
+        "fields",
+        help="space-time fields of one scene into a netCDF file",
+        description="Solve one scene and write its fields (phi_f, J, u_s, s_r, s_theta, p, mu_f, "
+        "total stresses) at exactly the given times, and its time series per accepted "
+        "step, as netCDF (sweep.fields: the layout).  Plot with python -m sweep plot.",
+        epilog="exit status: 0 written, the scene's status is ok; 2 bad input (nothing run or "
+        "written); 3 written, the scene's status is not ok; 130 interrupted",
+    )
+    add_scene_options(d)  # its --times are the field times (and the times of a_at)
     lab_cli.add_scale_options(d)
     d.add_argument("--log-times", metavar="A,B,N", help="t = 0 and N times log-spaced from A to B")
     d.add_argument("--out", required=True, metavar="SCENE.nc")
@@ -452,7 +490,7 @@ def _process_age():
     try:
         with open("/proc/self/stat") as f:
             fields_ = f.read().rsplit(")", 1)[1].split()
-        start = int(fields_[19]) / os.sysconf("SC_CLK_TCK")   # field 22: start time after boot
+        start = int(fields_[19]) / os.sysconf("SC_CLK_TCK")  # field 22: start time after boot
         age = time.clock_gettime(time.CLOCK_BOOTTIME) - start
     except (OSError, ValueError, IndexError, AttributeError):
         return None

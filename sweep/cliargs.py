@@ -4,6 +4,7 @@ built from options, JSON with non-finite floats as strings, and the bad-input er
 ``sweep.cli`` (the parser and the commands) and the command modules ``sweep.lab_cli`` and
 ``sweep.fit_cli`` import from here, so no command module imports ``sweep.cli`` back.
 """
+
 from __future__ import annotations
 
 import math
@@ -14,7 +15,14 @@ SCENE_OPTIONS = tuple(PARAMS)
 # Options that take a value; a following token such as "-5e3" is joined to them ("--mu=-5e3")
 # because argparse would read it as an unknown option.
 VALUE_OPTIONS = {PARAMS[n].option for n in SCENE_OPTIONS} | {
-    "--trace", "--trace-rows", "--out", "--scheduler", "--workers", "--batch", "--compare"}
+    "--trace",
+    "--trace-rows",
+    "--out",
+    "--scheduler",
+    "--workers",
+    "--batch",
+    "--compare",
+}
 
 
 def allowed(name: str) -> str:
@@ -114,5 +122,3 @@ def fmt(v):
     if isinstance(v, (list, tuple)):
         return "[" + ", ".join(fmt(x) for x in v) + "]"
     return "-" if v is None else str(v)
-
-

@@ -24,6 +24,7 @@ solved points, solving the missing ones), plus the bracket width.
 Solved scenes are kept in a process-wide memo keyed by the Scene (frozen, hashable): a second
 call with the same inputs solves nothing (``solves`` counts the solves of one call).
 """
+
 from __future__ import annotations
 
 import math
@@ -35,13 +36,13 @@ from .units import Scales, UnitsError
 
 VERDICTS = ("critical", "cracks-at-any-rate", "never-cracks", "failed")
 
-FD_MIN = 1e-3      # bracket search range of F_d*: below FD_MIN the stress is quasi-static to < 1e-6 relative
-FD_MAX = 1e8       # above 1e7 the default scene's ladder reaches max_cells (1 s at 1e7, unresolved beyond)
-FD_FIRST = 1e3     # first guess when the quasi-static error model does not apply
+FD_MIN = 1e-3  # bracket search range of F_d*: below FD_MIN the stress is quasi-static to < 1e-6 relative
+FD_MAX = 1e8  # above 1e7 the default scene's ladder reaches max_cells (1 s at 1e7, unresolved beyond)
+FD_FIRST = 1e3  # first guess when the quasi-static error model does not apply
 XTOL_FACTOR = 0.25  # root tolerance: F_d* to rtol/4 relative (inside the propagated error bar, see below)
 SLOPE_STEP = 0.02  # the secant for the slope: F_d* (1 +- 2 %), points from 1 % to 5 % away reused
-OVERSHOOT = 1.5   # bracket search: aim 1.5x beyond the extrapolated root, so one step usually straddles it
-STEP_RANGE = (1.5, 10.0)   # ... but move by a factor 1.5 to 10 per step
+OVERSHOOT = 1.5  # bracket search: aim 1.5x beyond the extrapolated root, so one step usually straddles it
+STEP_RANGE = (1.5, 10.0)  # ... but move by a factor 1.5 to 10 per step
 MEMO_SIZE = 4096
 
 
@@ -88,7 +89,7 @@ def _first_guess(scene: Scene, s_f: float, s_qs: float) -> float:
     which holds for small excess stress; FD_FIRST where it does not apply."""
     from solver.physics import quasi_static_error
 
-    e1 = quasi_static_error(scene.replace(fd_star=1.0))   # qs_c / D(J*)
+    e1 = quasi_static_error(scene.replace(fd_star=1.0))  # qs_c / D(J*)
     if e1 is None or not e1 > 0:
         return FD_FIRST
     return min(max((s_f / s_qs - 1.0) / e1, 10 * FD_MIN), FD_MAX / 10)
@@ -100,8 +101,10 @@ def _stress_star(fracture_stress, scales: Scales, w: float) -> float:
     if isinstance(fracture_stress, (int, float)):
         v = float(fracture_stress)
         if not (math.isfinite(v) and v > 0):
-            raise CriticalError(f"fracture stress = {v!r} must be finite and > 0 (dimensionless, units of "
-                                "kB T/Omega_p; or give a stress with its unit, e.g. '100 kPa')")
+            raise CriticalError(
+                f"fracture stress = {v!r} must be finite and > 0 (dimensionless, units of "
+                "kB T/Omega_p; or give a stress with its unit, e.g. '100 kPa')"
+            )
         return v
     return scales.stress_star(fracture_stress, w, "fracture stress")
 
@@ -124,16 +127,17 @@ def critical_rate(scene: Scene, fracture_stress, scales: Scales | None = None, *
     if not isinstance(scene, Scene):
         raise CriticalError(f"scene must be a sweep.scene.Scene, got {type(scene).__name__}")
     if not scene.drying:
-        raise CriticalError(f"the critical drying rate needs a drying scene (mu < mu0), got mu0 = {scene.mu0:g}, "
-                            f"mu = {scene.mu:g}")
+        raise CriticalError(
+            f"the critical drying rate needs a drying scene (mu < mu0), got mu0 = {scene.mu0:g}, mu = {scene.mu:g}"
+        )
     if rtol is not None:
-        scene = scene.replace(rtol=rtol)   # validated by Scene (RTOL_RANGE)
+        scene = scene.replace(rtol=rtol)  # validated by Scene (RTOL_RANGE)
     scales = Scales() if scales is None else scales
     w = scene.omega_ratio
     s_f = _stress_star(fracture_stress, scales, w)
     stress_scale = scales.stress_scale(w)
     counter = [0]
-    points = {}   # F_d* -> (max_s_theta, max_s_theta_err)
+    points = {}  # F_d* -> (max_s_theta, max_s_theta_err)
 
     def stress(fd):
         r = _solve(scene.replace(fd_star=fd), counter)
@@ -144,14 +148,27 @@ def critical_rate(scene: Scene, fracture_stress, scales: Scales | None = None, *
 
     s_qs = quasi_static_max(scene)
     out = {
-        "verdict": None, "critical_fd_star": None, "critical_fd_star_err": None,
-        "critical_rate_m_s": None, "critical_rate_m_s_err": None,
-        "critical_rate_mm_h": None, "critical_rate_mm_h_err": None,
-        "solves": 0, "wall_s": 0.0,
-        "fracture_stress": s_f, "fracture_stress_pa": s_f * stress_scale, "stress_scale_pa": stress_scale,
-        "max_s_theta_qs": s_qs, "max_s_theta_free": None, "max_s_theta_free_err": None,
+        "verdict": None,
+        "critical_fd_star": None,
+        "critical_fd_star_err": None,
+        "critical_rate_m_s": None,
+        "critical_rate_m_s_err": None,
+        "critical_rate_mm_h": None,
+        "critical_rate_mm_h_err": None,
+        "solves": 0,
+        "wall_s": 0.0,
+        "fracture_stress": s_f,
+        "fracture_stress_pa": s_f * stress_scale,
+        "stress_scale_pa": stress_scale,
+        "max_s_theta_qs": s_qs,
+        "max_s_theta_free": None,
+        "max_s_theta_free_err": None,
         "tau_s": scales.tau(w) if scales.a_d is not None else None,
-        "rtol": scene.rtol, "bracket": None, "points": [], "monotone": None, "message": "",
+        "rtol": scene.rtol,
+        "bracket": None,
+        "points": [],
+        "monotone": None,
+        "message": "",
     }
     pa = f"{s_f:.4g} ({s_f * stress_scale:.4g} Pa)"
 
@@ -161,43 +178,53 @@ def critical_rate(scene: Scene, fracture_stress, scales: Scales | None = None, *
         out["points"] = [[fd, s, e] for fd, (s, e) in sorted(points.items())]
         out["monotone"] = _monotone(out["points"], s_qs, out["max_s_theta_free"])
         if out["monotone"] is False:
-            out["message"] += ("; WARNING: the solved max stresses are not monotone in F_d* beyond their error "
-                               "estimates (see points): the bracket may not be unique")
+            out["message"] += (
+                "; WARNING: the solved max stresses are not monotone in F_d* beyond their error "
+                "estimates (see points): the bracket may not be unique"
+            )
         out["solves"] = counter[0]
         out["wall_s"] = time.perf_counter() - t0
         return out
 
     if s_f <= s_qs:
-        return finish("cracks-at-any-rate",
-                      f"the fracture stress {pa} is at or below the quasi-static maximum {s_qs:.4g} "
-                      f"({s_qs * stress_scale:.4g} Pa), which even vanishingly slow drying reaches: the bead cracks "
-                      "at any drying rate")
+        return finish(
+            "cracks-at-any-rate",
+            f"the fracture stress {pa} is at or below the quasi-static maximum {s_qs:.4g} "
+            f"({s_qs * stress_scale:.4g} Pa), which even vanishingly slow drying reaches: the bead cracks "
+            "at any drying rate",
+        )
     try:
         s_free = stress(math.inf)
         out["max_s_theta_free"] = s_free
         out["max_s_theta_free_err"] = points[math.inf][1]
         if s_f >= s_free:
-            return finish("never-cracks",
-                          f"the fracture stress {pa} is at or above the free-drying maximum {s_free:.4g} "
-                          f"({s_free * stress_scale:.4g} Pa): the bead never cracks by drying from this state")
+            return finish(
+                "never-cracks",
+                f"the fracture stress {pa} is at or above the free-drying maximum {s_free:.4g} "
+                f"({s_free * stress_scale:.4g} Pa): the bead never cracks by drying from this state",
+            )
         lo, hi = _bracket(stress, s_f, _first_guess(scene, s_f, s_qs), s_qs)
         if hi is None:
-            return finish("failed",
-                          f"no bracket: the max stress at F_d* = {lo:g} is {points[lo][0]:.4g}, still below the "
-                          f"fracture stress {pa}, which is below the free-drying maximum {s_free:.4g}: the critical "
-                          f"F_d* lies above {lo:g}, beyond the range searched (the bead cracks only in nearly free "
-                          "drying)")
+            return finish(
+                "failed",
+                f"no bracket: the max stress at F_d* = {lo:g} is {points[lo][0]:.4g}, still below the "
+                f"fracture stress {pa}, which is below the free-drying maximum {s_free:.4g}: the critical "
+                f"F_d* lies above {lo:g}, beyond the range searched (the bead cracks only in nearly free "
+                "drying)",
+            )
         if lo is None:
-            return finish("failed",
-                          f"no bracket: the max stress at F_d* = {hi:g} is {points[hi][0]:.4g}, already above the "
-                          f"fracture stress {pa}, which is above the quasi-static limit {s_qs:.4g}: the critical "
-                          f"F_d* lies below {hi:g}, beyond the range searched")
+            return finish(
+                "failed",
+                f"no bracket: the max stress at F_d* = {hi:g} is {points[hi][0]:.4g}, already above the "
+                f"fracture stress {pa}, which is above the quasi-static limit {s_qs:.4g}: the critical "
+                f"F_d* lies below {hi:g}, beyond the range searched",
+            )
         from scipy.optimize import brentq
 
         xtol = XTOL_FACTOR * scene.rtol / math.log(10.0)
         xlo, xhi = math.log10(lo), math.log10(hi)
-        exact = {xlo: lo, xhi: hi}   # 10**log10(F) may miss F by an ulp: the ends are solved already
-        brentq(lambda x: stress(exact.get(x, 10.0 ** x)) - s_f, xlo, xhi, xtol=xtol)
+        exact = {xlo: lo, xhi: hi}  # 10**log10(F) may miss F by an ulp: the ends are solved already
+        brentq(lambda x: stress(exact.get(x, 10.0**x)) - s_f, xlo, xhi, xtol=xtol)
         below = [fd for fd, (s, _) in points.items() if s < s_f and math.isfinite(fd)]
         above = [fd for fd, (s, _) in points.items() if s >= s_f and math.isfinite(fd)]
         fc, fa = max(below), min(above)
@@ -205,8 +232,10 @@ def critical_rate(scene: Scene, fracture_stress, scales: Scales | None = None, *
         s_c, e_c = points[fc]
         slope = _slope(stress, fc, points)
     except _SceneFailed as e:
-        return finish("failed", f"the scene at F_d* = {e.fd:g} failed ({e.result['status']}: {e.result['message']}); "
-                                "no critical rate")
+        return finish(
+            "failed",
+            f"the scene at F_d* = {e.fd:g} failed ({e.result['status']}: {e.result['message']}); no critical rate",
+        )
     out["critical_fd_star"] = fc
     width = math.log(fa / fc) if fa > fc else 0.0
     if e_c is None:
@@ -216,8 +245,10 @@ def critical_rate(scene: Scene, fracture_stress, scales: Scales | None = None, *
     else:
         rel = e_c / slope + width
         out["critical_fd_star_err"] = fc * rel
-        note = (f"error bar from the scene's max_s_theta error {e_c:.2g} through the slope "
-                f"d max_s/d ln F_d* = {slope:.3g}, plus the bracket width")
+        note = (
+            f"error bar from the scene's max_s_theta error {e_c:.2g} through the slope "
+            f"d max_s/d ln F_d* = {slope:.3g}, plus the bracket width"
+        )
     if scales.a_d is not None:
         rs = scales.rate_scale(w)
         out["critical_rate_m_s"] = fc * rs
@@ -226,13 +257,23 @@ def critical_rate(scene: Scene, fracture_stress, scales: Scales | None = None, *
             out["critical_rate_m_s_err"] = out["critical_fd_star_err"] * rs
             out["critical_rate_mm_h_err"] = out["critical_fd_star_err"] * rs * 3.6e6
     err = out["critical_fd_star_err"]
-    rate = "" if out["critical_rate_mm_h"] is None else (
-        f" = {out['critical_rate_mm_h']:.4g}" + ("" if err is None else f" +- {out['critical_rate_mm_h_err']:.2g}")
-        + " mm/h")
-    return finish("critical",
-                  f"drying at F_d* <= {fc:.5g}" + ("" if err is None else f" +- {err:.2g}") + rate
-                  + f" keeps the max azimuthal stress ({s_c:.6g} at F_d* = {fc:.6g}) below the fracture stress {s_f:.6g}; "
-                  + note)
+    rate = (
+        ""
+        if out["critical_rate_mm_h"] is None
+        else (
+            f" = {out['critical_rate_mm_h']:.4g}"
+            + ("" if err is None else f" +- {out['critical_rate_mm_h_err']:.2g}")
+            + " mm/h"
+        )
+    )
+    return finish(
+        "critical",
+        f"drying at F_d* <= {fc:.5g}"
+        + ("" if err is None else f" +- {err:.2g}")
+        + rate
+        + f" keeps the max azimuthal stress ({s_c:.6g} at F_d* = {fc:.6g}) below the fracture stress {s_f:.6g}; "
+        + note,
+    )
 
 
 class _SceneFailed(Exception):
@@ -278,8 +319,7 @@ def _slope(stress, fc: float, points: dict) -> float:
     nearest to SLOPE_STEP), solving F_d* (1 -+ SLOPE_STEP) where none was solved."""
     ends = []
     for sign in (-1.0, 1.0):
-        near = [fd for fd in points if math.isfinite(fd)
-                and 0.01 <= sign * math.log(fd / fc) <= 0.05]
+        near = [fd for fd in points if math.isfinite(fd) and 0.01 <= sign * math.log(fd / fc) <= 0.05]
         if near:
             fd = min(near, key=lambda f: abs(abs(math.log(f / fc)) - SLOPE_STEP))
         else:
@@ -327,10 +367,27 @@ def at_rate(scene: Scene, rate_or_fd_star, scales: Scales | None = None) -> dict
     sc = scene.replace(fd_star=fd)
     counter = [0]
     tw = dimensional_twins(_solve(sc, counter), scales, sc)
-    keys = ("fd_star", "fd_star_m_s", "fd_star_mm_h", "max_s_theta", "max_s_theta_err", "max_s_theta_pa",
-            "max_s_theta_kpa", "max_s_theta_err_pa", "max_s_theta_err_kpa", "t_crossover", "t_crossover_err",
-            "t_crossover_s", "t_crossover_h", "t_crossover_err_s", "t_crossover_err_h", "tau_s", "stress_scale_pa",
-            "status", "message")
+    keys = (
+        "fd_star",
+        "fd_star_m_s",
+        "fd_star_mm_h",
+        "max_s_theta",
+        "max_s_theta_err",
+        "max_s_theta_pa",
+        "max_s_theta_kpa",
+        "max_s_theta_err_pa",
+        "max_s_theta_err_kpa",
+        "t_crossover",
+        "t_crossover_err",
+        "t_crossover_s",
+        "t_crossover_h",
+        "t_crossover_err_s",
+        "t_crossover_err_h",
+        "tau_s",
+        "stress_scale_pa",
+        "status",
+        "message",
+    )
     out = {k: tw.get(k) for k in keys}
     out["rate_m_s"] = out.pop("fd_star_m_s")
     out["rate_mm_h"] = out.pop("fd_star_mm_h")

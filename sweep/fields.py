@@ -22,6 +22,7 @@ Layout:
   ``plot_kind = "profiles"`` (sweep.plot).  Units, long names and paper equations: sweep.meta.
 - With ``scales`` (sweep.units.Scales): dimensional twins (``_pa``, ``_s``, ``_m``, ``_m_s``).
 """
+
 from __future__ import annotations
 
 import json
@@ -49,7 +50,7 @@ def check_times(times) -> np.ndarray:
     except (TypeError, ValueError):
         raise FieldsError(f"field times must be numbers, got {times!r}; allowed: finite numbers >= 0") from None
     if t.size == 0:
-        raise FieldsError("no field times given; allowed: 1 to %d finite numbers >= 0" % MAX_TIMES)
+        raise FieldsError(f"no field times given; allowed: 1 to {MAX_TIMES} finite numbers >= 0")
     bad = t[~(np.isfinite(t) & (t >= 0.0))]
     if bad.size:
         raise FieldsError(f"field time {bad[0]!r} is not finite and >= 0; allowed: finite numbers >= 0")
@@ -122,10 +123,35 @@ def _attr_value(v):
     return None
 
 
-SCALAR_KEYS = ("a0", "a_eq", "a_final", "t_final", "max_s_theta", "max_s_theta_err", "t_max_s_theta",
-               "r_max_s_theta", "max_at_surface", "t_crossover", "t_crossover_err", "t50", "t90", "t99", "t99_err",
-               "fd_initial", "fd_max", "min_J", "resolved", "status", "status_code", "message", "cells", "grid",
-               "method", "steps", "wall_s")
+SCALAR_KEYS = (
+    "a0",
+    "a_eq",
+    "a_final",
+    "t_final",
+    "max_s_theta",
+    "max_s_theta_err",
+    "t_max_s_theta",
+    "r_max_s_theta",
+    "max_at_surface",
+    "t_crossover",
+    "t_crossover_err",
+    "t50",
+    "t90",
+    "t99",
+    "t99_err",
+    "fd_initial",
+    "fd_max",
+    "min_J",
+    "resolved",
+    "status",
+    "status_code",
+    "message",
+    "cells",
+    "grid",
+    "method",
+    "steps",
+    "wall_s",
+)
 
 
 def scene_fields(scene, times, policy=None, scales=None) -> xr.Dataset:
@@ -137,8 +163,10 @@ def scene_fields(scene, times, policy=None, scales=None) -> xr.Dataset:
 
     t = check_times(times)
     if scene.grid == "paper":
-        raise FieldsError("grid = paper has no fields (the paper's Eulerian scheme keeps no snapshots); "
-                          "allowed: grid clustered or uniform")
+        raise FieldsError(
+            "grid = paper has no fields (the paper's Eulerian scheme keeps no snapshots); "
+            "allowed: grid clustered or uniform"
+        )
     policy = DEFAULT_POLICY if policy is None else policy
     sc = scene.replace(times=tuple(float(x) for x in t))
     out = run(sc, 0, policy, fields_at=t)
@@ -146,11 +174,13 @@ def scene_fields(scene, times, policy=None, scales=None) -> xr.Dataset:
     if fine is None:
         raise RuntimeError("the solver returned no snapshots")
     f = ladder_fields(fine, coarse, sc)
-    ds = xr.Dataset(coords={
-        "time": _var(t, ("time",), "time"),
-        "R": _var(f["R"], ("R",), "R"),
-        "R_face": _var(f["R_face"], ("R_face",), "R_face"),
-    })
+    ds = xr.Dataset(
+        coords={
+            "time": _var(t, ("time",), "time"),
+            "R": _var(f["R"], ("R",), "R"),
+            "R_face": _var(f["R_face"], ("R_face",), "R_face"),
+        }
+    )
     ds = ds.assign_coords(r=_var(f["r"], ("time", "R"), "r"))
     ds["r_face"] = _var(f["r_face"], ("time", "R_face"), "r_face")
     for name in FIELD_NAMES:
@@ -187,15 +217,33 @@ def scene_fields(scene, times, policy=None, scales=None) -> xr.Dataset:
         "source": "gelsweep: Bertrand et al. (2016) poromechanical gel-sphere model, sweep.fields.scene_fields",
         "references": meta.PAPER,
         "plot_kind": PLOT_KIND,
-        "comment": ("fields of the finest grid (cells_fields) at exactly the requested times (dense output); "
-                    "scalars from the grid ladder"),
+        "comment": (
+            "fields of the finest grid (cells_fields) at exactly the requested times (dense output); "
+            "scalars from the grid ladder"
+        ),
         "cells_fields": int(fine["cells"]),
         "cells_coarse": int(coarse["cells"]) if coarse is not None else -1,
         "levels": json.dumps(out.get("levels", [])),
         "warnings": "; ".join(warnings),
-        "scene": json.dumps({k: getattr(scene, k) for k in ("mu0", "mu", "fd_star", "beta", "omega_ratio", "alpha",
-                                                             "chi", "rtol", "cells", "method", "grid")},
-                            allow_nan=True),
+        "scene": json.dumps(
+            {
+                k: getattr(scene, k)
+                for k in (
+                    "mu0",
+                    "mu",
+                    "fd_star",
+                    "beta",
+                    "omega_ratio",
+                    "alpha",
+                    "chi",
+                    "rtol",
+                    "cells",
+                    "method",
+                    "grid",
+                )
+            },
+            allow_nan=True,
+        ),
     }
     for k in ("mu0", "mu", "fd_star", "beta", "omega_ratio", "alpha", "chi", "rtol"):
         attrs[k] = float(getattr(scene, k))
@@ -222,8 +270,7 @@ def with_twins(ds: xr.Dataset, scales, omega_ratio: float) -> xr.Dataset:
         if kind is None or kind not in factor:
             continue
         suffix, _ = meta.TWIN[kind]
-        twin = xr.DataArray(ds[name].values * factor[kind], dims=ds[name].dims,
-                            attrs=_twin_attrs(name, kind))
+        twin = xr.DataArray(ds[name].values * factor[kind], dims=ds[name].dims, attrs=_twin_attrs(name, kind))
         if name in ds.coords:
             ds = ds.assign_coords({name + suffix: twin})
         else:
@@ -241,7 +288,6 @@ def _twin_attrs(name: str, kind: str) -> dict:
     return meta.attrs_of(name + meta.TWIN[kind][0])
 
 
-
 def check_out(out) -> None:
     """Refuse an --out for the fields file before any work: not .nc, a directory, a parent that is
     missing or not writable, or an existing file that is not a fields result (never overwritten;
@@ -256,16 +302,19 @@ def check_out(out) -> None:
         raise FieldsError(f"--out {out}: is a directory; give a file name such as {out / 'scene.nc'}")
     parent = out.parent
     if not parent.is_dir():
-        raise FieldsError(f"--out {out}: directory {parent} does not exist; create it or give a path in an "
-                          "existing directory")
+        raise FieldsError(
+            f"--out {out}: directory {parent} does not exist; create it or give a path in an existing directory"
+        )
     if not os.access(parent, os.W_OK | os.X_OK):
         raise FieldsError(f"--out {out}: directory {parent} is not writable; give a path in a writable directory")
     if out.exists():
         try:
             with xr.open_dataset(out) as old:
                 kind = old.attrs.get("plot_kind")
-        except Exception:   # noqa: BLE001  (any unreadable file: not ours, so not overwritten)
+        except Exception:  # noqa: BLE001  (any unreadable file: not ours, so not overwritten)
             kind = None
         if kind != PLOT_KIND:
-            raise FieldsError(f"--out {out} exists and is not a gelsweep fields file; it will not be overwritten: "
-                              "choose another --out or remove it")
+            raise FieldsError(
+                f"--out {out} exists and is not a gelsweep fields file; it will not be overwritten: "
+                "choose another --out or remove it"
+            )

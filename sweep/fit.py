@@ -61,6 +61,7 @@ error at the optimum above a_rtol).  Status: "ok", "not_converged" (the solve bu
 budget ``max_solves`` counts every solve (starting values, grid choice, the fit); the curves at
 the best fit take one more per file.
 """
+
 from __future__ import annotations
 
 import csv
@@ -76,19 +77,19 @@ import numpy as np
 
 from .scene import Scene, SceneError, chi_critical
 from .scene import run_scene as _run_scene
-from .units import Scales, UnitsError, parse_quantity, mu_from_rh, quantity, relative_humidity
+from .units import Scales, UnitsError, mu_from_rh, parse_quantity, quantity, relative_humidity
 
-MIN_POINTS = 5                   # per file: fewer cannot show a time course
-A_RTOL_RANGE = (1e-5, 1e-3)      # scene tolerance on a(t): 1e-5 needs ~400 cells in swelling (measured)
-TIME_TOL_FACTOR = 0.25           # time-integration rtol = a_rtol / 4 (its error then adds little to the grid's)
+MIN_POINTS = 5  # per file: fewer cannot show a time course
+A_RTOL_RANGE = (1e-5, 1e-3)  # scene tolerance on a(t): 1e-5 needs ~400 cells in swelling (measured)
+TIME_TOL_FACTOR = 0.25  # time-integration rtol = a_rtol / 4 (its error then adds little to the grid's)
 FIRST_CELLS = 24
 MAX_CELLS = 1600
 CORR_WARN = 0.99
-MAX_GRID_ROUNDS = 3              # grid doublings at the optimum before giving up (with a warning)
-MEMO_SIZE = 256                  # solved scenes kept (a(t) at the times asked so far)
-START_CELLS = 48                 # grid of the starting-value solves (coarse: only a start)
-MAX_SOLVES = 400                 # default budget (a two-parameter fit of one curve takes 15-25)
-PENALTY = 1e3                    # residual of a trial point whose scene is invalid or fails (step rejected)
+MAX_GRID_ROUNDS = 3  # grid doublings at the optimum before giving up (with a warning)
+MEMO_SIZE = 256  # solved scenes kept (a(t) at the times asked so far)
+START_CELLS = 48  # grid of the starting-value solves (coarse: only a start)
+MAX_SOLVES = 400  # default budget (a two-parameter fit of one curve takes 15-25)
+PENALTY = 1e3  # residual of a trial point whose scene is invalid or fails (step rejected)
 
 
 class FitInputError(ValueError):
@@ -106,14 +107,15 @@ class FitError(RuntimeError):
 # --------------------------------------------------------------------------------------------------
 # parameters
 
+
 @dataclass(frozen=True)
 class Param:
     name: str
-    unit: str            # SI unit, as in the JSON "unit" fields ("1" = dimensionless)
-    kind: str | None     # units.DIMENSIONS kind of a lab value; None = a plain number
-    log: bool            # fitted in ln(value)
+    unit: str  # SI unit, as in the JSON "unit" fields ("1" = dimensionless)
+    kind: str | None  # units.DIMENSIONS kind of a lab value; None = a plain number
+    log: bool  # fitted in ln(value)
     default: float | None
-    bounds: tuple        # default bounds of a free parameter (SI); None = from the data or the material
+    bounds: tuple  # default bounds of a free parameter (SI); None = from the data or the material
     words: str
 
 
@@ -132,8 +134,17 @@ CONDITIONS = ("kind", "rh0", "rh", "mu0", "mu")
 KINDS = ("swelling", "drying")
 ALLOWED_WORDS = ", ".join(PARAMS) + " (NAME@each: one value per file)"
 # what the value options of the CLI and the spec files look like, for messages
-EXAMPLES = {"omega_ratio": "1.1e-4", "k0": "8e-20 m^2", "chi": "0.4", "alpha": "250", "beta": "1.5",
-            "fd_star": "45 or inf", "drying_rate": "0.28 mm/h", "a_d": "0.80 mm", "t_offset": "-2 min"}
+EXAMPLES = {
+    "omega_ratio": "1.1e-4",
+    "k0": "8e-20 m^2",
+    "chi": "0.4",
+    "alpha": "250",
+    "beta": "1.5",
+    "fd_star": "45 or inf",
+    "drying_rate": "0.28 mm/h",
+    "a_d": "0.80 mm",
+    "t_offset": "-2 min",
+}
 
 
 def parse_value(name: str, value, option: str) -> float:
@@ -148,11 +159,13 @@ def parse_value(name: str, value, option: str) -> float:
         try:
             v = float(value)
         except (TypeError, ValueError):
-            raise FitInputError(f"{option}: {value!r} is not a number; {name} is dimensionless, e.g. "
-                                f"{name}={EXAMPLES[name]}") from None
+            raise FitInputError(
+                f"{option}: {value!r} is not a number; {name} is dimensionless, e.g. {name}={EXAMPLES[name]}"
+            ) from None
         if math.isnan(v) or (math.isinf(v) and not (name == "fd_star" and v > 0)):
-            raise FitInputError(f"{option}: {value!r} is not allowed; give a finite number, e.g. "
-                                f"{name}={EXAMPLES[name]}")
+            raise FitInputError(
+                f"{option}: {value!r} is not allowed; give a finite number, e.g. {name}={EXAMPLES[name]}"
+            )
         if p.log and not v > 0:
             raise FitInputError(f"{option}: {name} = {v!r} must be > 0, e.g. {name}={EXAMPLES[name]}")
         return v
@@ -173,8 +186,9 @@ def _signed_time(value, option: str) -> float:
         try:
             v = float(q.m_as("s"))
         except Exception:  # noqa: BLE001  (pint DimensionalityError, or not a Quantity)
-            raise UnitsError(f"{option}: {str(value)!r} is not a time; give a time with its unit, "
-                             "e.g. '-2 min'") from None
+            raise UnitsError(
+                f"{option}: {str(value)!r} is not a time; give a time with its unit, e.g. '-2 min'"
+            ) from None
     if not math.isfinite(v):
         raise UnitsError(f"{option}: {str(value)!r} must be finite; give a time with its unit, e.g. '-2 min'")
     return v
@@ -191,8 +205,9 @@ def parse_free(free) -> list:
         if name not in PARAMS:
             raise FitInputError(f"--free: {name!r} is not a parameter; allowed: {ALLOWED_WORDS}")
         if suffix not in ("", "each"):
-            raise FitInputError(f"--free: {it!r}: the only suffix is @each (one value per file); "
-                                f"allowed: {ALLOWED_WORDS}")
+            raise FitInputError(
+                f"--free: {it!r}: the only suffix is @each (one value per file); allowed: {ALLOWED_WORDS}"
+            )
         if name in seen:
             raise FitInputError(f"--free: {name} is given twice; name each parameter once")
         seen.add(name)
@@ -205,12 +220,22 @@ def parse_free(free) -> list:
 # --------------------------------------------------------------------------------------------------
 # data
 
-COLUMN_NAMES = {"time": "time", "t": "time", "radius": "radius", "r": "radius", "a": "radius",
-                "diameter": "diameter", "d": "diameter", "sigma": "sigma"}
+COLUMN_NAMES = {
+    "time": "time",
+    "t": "time",
+    "radius": "radius",
+    "r": "radius",
+    "a": "radius",
+    "diameter": "diameter",
+    "d": "diameter",
+    "sigma": "sigma",
+}
 COLUMN_KIND = {"time": "time", "radius": "length", "diameter": "length", "sigma": "length"}
 _HEADER_CELL = re.compile(r"\s*([A-Za-z_]+)\s*(?:\[\s*([^\]]*?)\s*\])?\s*\Z")
-HEADER_WANT = ("a header naming each column with its unit in brackets, e.g. 'time [min], radius [mm]' "
-               "(time: s, min, h; radius or diameter: m, mm, um; optional sigma [mm])")
+HEADER_WANT = (
+    "a header naming each column with its unit in brackets, e.g. 'time [min], radius [mm]' "
+    "(time: s, min, h; radius or diameter: m, mm, um; optional sigma [mm])"
+)
 
 
 @dataclass(frozen=True)
@@ -223,8 +248,8 @@ class Curve:
     sigma: np.ndarray | None = None
     time_unit: str = "s"
     length_unit: str = "m"
-    measured: str = "radius"          # or "diameter": shown (plots, data-unit RMS) as measured
-    lines: tuple = ()                 # line number of each point in the file
+    measured: str = "radius"  # or "diameter": shown (plots, data-unit RMS) as measured
+    lines: tuple = ()  # line number of each point in the file
 
     @property
     def n(self) -> int:
@@ -273,8 +298,9 @@ def read_curve(path) -> Curve:
             rows.append(rec)
     except csv.Error as e:
         raise CurveError(f"{where} line {len(rows) + 1}: not CSV ({e}); {HEADER_WANT}") from None
-    numbered = [(i + 1, r) for i, r in enumerate(rows)
-                if any(c.strip() for c in r) and not r[0].lstrip().startswith("#")]
+    numbered = [
+        (i + 1, r) for i, r in enumerate(rows) if any(c.strip() for c in r) and not r[0].lstrip().startswith("#")
+    ]
     if not numbered:
         raise CurveError(f"{where}: no header and no data; {HEADER_WANT}")
     hline, header = numbered[0]
@@ -284,8 +310,10 @@ def read_curve(path) -> Curve:
     lines = []
     for ln, r in numbered[1:]:
         if len(r) != len(cols):
-            raise CurveError(f"{where} line {ln}: {len(r)} cell{'s' if len(r) != 1 else ''}, the header (line "
-                             f"{hline}) names {len(cols)} columns; give one value per column, separated by commas")
+            raise CurveError(
+                f"{where} line {ln}: {len(r)} cell{'s' if len(r) != 1 else ''}, the header (line "
+                f"{hline}) names {len(cols)} columns; give one value per column, separated by commas"
+            )
         for role, j in idx.items():
             cell = r[j].strip()
             name = f"column {j + 1} ({cols[j][1]})"
@@ -293,11 +321,13 @@ def read_curve(path) -> Curve:
                 v = float(cell)
             except ValueError:
                 shown = "an empty cell" if not cell else f"{cell[:30]!r}"
-                raise CurveError(f"{where} line {ln}, {name}: {shown} is not a number; give a finite number "
-                                 f"in {cols[j][2]}") from None
+                raise CurveError(
+                    f"{where} line {ln}, {name}: {shown} is not a number; give a finite number in {cols[j][2]}"
+                ) from None
             if not math.isfinite(v):
-                raise CurveError(f"{where} line {ln}, {name}: {cell!r} is not a finite number; give a finite number "
-                                 f"in {cols[j][2]}")
+                raise CurveError(
+                    f"{where} line {ln}, {name}: {cell!r} is not a finite number; give a finite number in {cols[j][2]}"
+                )
             if role != "time" and not v > 0:
                 what = "a sigma" if role == "sigma" else f"a {role}"
                 raise CurveError(f"{where} line {ln}, {name}: {cell} {cols[j][2]} is not > 0; {what} must be positive")
@@ -306,16 +336,20 @@ def read_curve(path) -> Curve:
     n = len(lines)
     if n < MIN_POINTS:
         last = lines[-1] if lines else hline
-        raise CurveError(f"{where} line {last}: {n} data row{'s' if n != 1 else ''}; a curve needs at least "
-                         f"{MIN_POINTS} (time, radius) points")
+        raise CurveError(
+            f"{where} line {last}: {n} data row{'s' if n != 1 else ''}; a curve needs at least "
+            f"{MIN_POINTS} (time, radius) points"
+        )
     tcol = idx["time"]
     t = np.array(data["time"])
     bad = np.nonzero(np.diff(t) <= 0)[0]
     if bad.size:
         k = int(bad[0]) + 1
-        raise CurveError(f"{where} line {lines[k]}, column {tcol + 1} ({cols[tcol][1]}): {t[k]:g} {cols[tcol][2]} "
-                         f"is not after {t[k - 1]:g} {cols[tcol][2]} (line {lines[k - 1]}); times must increase "
-                         "strictly")
+        raise CurveError(
+            f"{where} line {lines[k]}, column {tcol + 1} ({cols[tcol][1]}): {t[k]:g} {cols[tcol][2]} "
+            f"is not after {t[k - 1]:g} {cols[tcol][2]} (line {lines[k - 1]}); times must increase "
+            "strictly"
+        )
     measured = "diameter" if "diameter" in idx else "radius"
     lcol = idx[measured]
     length_unit = cols[lcol][2]
@@ -326,14 +360,21 @@ def read_curve(path) -> Curve:
     if "sigma" in idx:
         scol = idx["sigma"]
         sigma = np.array(data["sigma"]) * _unit_factor(cols[scol][2], "m") * (0.5 if measured == "diameter" else 1.0)
-    return Curve(path=where, t=t * _unit_factor(time_unit, "s"), a=a, sigma=sigma, time_unit=time_unit,
-                 length_unit=length_unit, measured=measured, lines=tuple(lines))
+    return Curve(
+        path=where,
+        t=t * _unit_factor(time_unit, "s"),
+        a=a,
+        sigma=sigma,
+        time_unit=time_unit,
+        length_unit=length_unit,
+        measured=measured,
+        lines=tuple(lines),
+    )
 
 
 def _read_header(where, ln, header):
     """[(role, shown name, unit)] of the header cells; one-line errors naming the column."""
-    from .units import UREG
-    from .units import DIM_OF, kind_words
+    from .units import DIM_OF, UREG, kind_words
 
     if len(header) < 2:
         cell = header[0].strip()[:40] if header else ""
@@ -348,27 +389,37 @@ def _read_header(where, ln, header):
             raise CurveError(f"{where} line {ln}, {name}: not 'name [unit]'; {HEADER_WANT}")
         word, unit = m.group(1).lower(), m.group(2)
         if word not in COLUMN_NAMES:
-            raise CurveError(f"{where} line {ln}, {name}: unknown column {m.group(1)!r}; allowed: time, radius, "
-                             f"diameter, sigma (each with its unit, e.g. 'radius [mm]')")
+            raise CurveError(
+                f"{where} line {ln}, {name}: unknown column {m.group(1)!r}; allowed: time, radius, "
+                f"diameter, sigma (each with its unit, e.g. 'radius [mm]')"
+            )
         role = COLUMN_NAMES[word]
         if role in seen or (role in ("radius", "diameter") and ({"radius", "diameter"} & set(seen))):
-            raise CurveError(f"{where} line {ln}, {name}: a second {role} column (column {seen.get(role, '?')}); "
-                             "give one time, one radius or diameter and at most one sigma column")
+            raise CurveError(
+                f"{where} line {ln}, {name}: a second {role} column (column {seen.get(role, '?')}); "
+                "give one time, one radius or diameter and at most one sigma column"
+            )
         kind = COLUMN_KIND[role]
         example = "min" if kind == "time" else "mm"
         if unit is None or not unit:
-            raise CurveError(f"{where} line {ln}, {name}: no unit; name each column with its unit in brackets, e.g. "
-                             f"'{m.group(1)} [{example}]' ({'s, min, h' if kind == 'time' else 'm, mm, um'})")
+            raise CurveError(
+                f"{where} line {ln}, {name}: no unit; name each column with its unit in brackets, e.g. "
+                f"'{m.group(1)} [{example}]' ({'s, min, h' if kind == 'time' else 'm, mm, um'})"
+            )
         try:
             u = UREG.parse_units(unit)
         except Exception:  # noqa: BLE001  (pint: UndefinedUnitError, DefinitionSyntaxError, ...: one line)
-            raise CurveError(f"{where} line {ln}, {name}: {unit!r} is not a unit pint knows; give "
-                             f"{'s, min or h' if kind == 'time' else 'm, mm or um'}, "
-                             f"e.g. '{m.group(1)} [{example}]'") from None
+            raise CurveError(
+                f"{where} line {ln}, {name}: {unit!r} is not a unit pint knows; give "
+                f"{'s, min or h' if kind == 'time' else 'm, mm or um'}, "
+                f"e.g. '{m.group(1)} [{example}]'"
+            ) from None
         if u.dimensionality != DIM_OF[kind]:
-            raise CurveError(f"{where} line {ln}, {name}: {unit!r} is {kind_words(u.dimensionality)}, not "
-                             f"{'a time' if kind == 'time' else 'a length'}; give "
-                             f"{'s, min or h' if kind == 'time' else 'm, mm or um'}, e.g. '{m.group(1)} [{example}]'")
+            raise CurveError(
+                f"{where} line {ln}, {name}: {unit!r} is {kind_words(u.dimensionality)}, not "
+                f"{'a time' if kind == 'time' else 'a length'}; give "
+                f"{'s, min or h' if kind == 'time' else 'm, mm or um'}, e.g. '{m.group(1)} [{example}]'"
+            )
         seen[role] = j + 1
         cols.append((role, shown, unit))
     missing = [r for r in ("time",) if r not in seen] + ([] if {"radius", "diameter"} & set(seen) else ["radius"])
@@ -386,13 +437,14 @@ def read_spec(path) -> dict:
     try:
         spec = tomllib.loads(path.read_text())
     except (tomllib.TOMLDecodeError, UnicodeDecodeError) as e:
-        raise FitInputError(f"{path}: not a TOML fit spec ({e}); allowed keys: "
-                            f"{', '.join(CONDITIONS + tuple(PARAMS))}") from None
+        raise FitInputError(
+            f"{path}: not a TOML fit spec ({e}); allowed keys: {', '.join(CONDITIONS + tuple(PARAMS))}"
+        ) from None
     for k, v in spec.items():
         if k not in CONDITIONS and k not in PARAMS:
             raise FitInputError(f"{path}: unknown key {k!r}; allowed: {', '.join(CONDITIONS + tuple(PARAMS))}")
         if isinstance(v, dict):
-            raise FitInputError(f"{path}: {k} is a table; give a value, e.g. rh0 = \"60 %\" or a_d = \"0.80 mm\"")
+            raise FitInputError(f'{path}: {k} is a table; give a value, e.g. rh0 = "60 %" or a_d = "0.80 mm"')
     return spec
 
 
@@ -402,6 +454,7 @@ def spec_path(data_path) -> Path:
 
 # --------------------------------------------------------------------------------------------------
 # experiments and the fit problem
+
 
 @dataclass
 class Experiment:
@@ -416,7 +469,7 @@ class Experiment:
     mu: float | None = None
     fixed: dict = field(default_factory=dict)
     label: str | None = None
-    spec: str | None = None       # the spec file it came with, if any
+    spec: str | None = None  # the spec file it came with, if any
 
 
 def load_experiment(path) -> Experiment:
@@ -453,8 +506,10 @@ def _condition(value, rhname, muname, option):
     try:
         v = float(v)
     except (TypeError, ValueError):
-        raise FitInputError(f"{option}: {value[1]!r} is not a number; {muname} is the dimensionless chemical "
-                            f"potential (<= 0), or give {rhname} as a relative humidity") from None
+        raise FitInputError(
+            f"{option}: {value[1]!r} is not a number; {muname} is the dimensionless chemical "
+            f"potential (<= 0), or give {rhname} as a relative humidity"
+        ) from None
     if not (math.isfinite(v) and v <= 0.0):
         raise FitInputError(f"{option}: {muname} = {v!r} must be finite and <= 0 (no wetter than pure water)")
     return ("mu", v)
@@ -481,13 +536,13 @@ def _resolve_experiments(experiments, conditions):
         elif isinstance(e, Curve):
             e = Experiment(e)
         where = e.spec or e.curve.path
-        opt = (lambda k: f"{e.spec}: {k}") if e.spec else (lambda k: "--" + k.replace("_", "-"))
+        opt = (lambda k: f"{e.spec}: {k}") if e.spec else (lambda k: "--" + k.replace("_", "-"))  # noqa: B023 (called within this iteration)
         own = {k: getattr(e, k) for k in CONDITIONS if getattr(e, k) is not None}
         for a, b in (("rh0", "mu0"), ("rh", "mu")):
             if a in own and b in own:
                 raise FitInputError(f"{where}: {a} and {b} exclude each other; give one of them")
         merged = dict(conditions)
-        for a, b in (("rh0", "mu0"), ("rh", "mu")):   # a bead's own condition replaces the global one
+        for a, b in (("rh0", "mu0"), ("rh", "mu")):  # a bead's own condition replaces the global one
             if a in own or b in own:
                 merged.pop(a, None)
                 merged.pop(b, None)
@@ -500,9 +555,11 @@ def _resolve_experiments(experiments, conditions):
             raise FitInputError(f"{opt('kind') if 'kind' in own else '--kind'}: {kind!r}; allowed: swelling, drying")
         trend = e.curve.trend
         if kind is not None and kind != trend:
-            raise FitInputError(f"{e.curve.path}: kind {kind} ({opt('kind') if 'kind' in own else '--kind'}), but "
-                                f"the radius {'grows' if trend == 'swelling' else 'shrinks'} from the first to the "
-                                "last points")
+            raise FitInputError(
+                f"{e.curve.path}: kind {kind} ({opt('kind') if 'kind' in own else '--kind'}), but "
+                f"the radius {'grows' if trend == 'swelling' else 'shrinks'} from the first to the "
+                "last points"
+            )
         c0 = ("rh", merged["rh0"]) if "rh0" in merged else ("mu", merged["mu0"]) if "mu0" in merged else None
         c1 = ("rh", merged["rh"]) if "rh" in merged else ("mu", merged["mu"]) if "mu" in merged else None
         k_ = kind or trend
@@ -510,8 +567,10 @@ def _resolve_experiments(experiments, conditions):
             c0 = ("rh", 0.6) if k_ == "swelling" else ("rh", 1.0)
         if c1 is None:
             if k_ == "drying":
-                raise FitInputError(f"{e.curve.path}: a drying curve needs the room's humidity: give --rh (e.g. "
-                                    "--rh 40%) or --mu, or rh in the spec file beside the data")
+                raise FitInputError(
+                    f"{e.curve.path}: a drying curve needs the room's humidity: give --rh (e.g. "
+                    "--rh 40%) or --mu, or rh in the spec file beside the data"
+                )
             c1 = ("rh", 1.0)
         c0 = _condition(c0, "rh0", "mu0", opt("rh0" if c0[0] == "rh" else "mu0"))
         c1 = _condition(c1, "rh", "mu", opt("rh" if c1[0] == "rh" else "mu"))
@@ -520,19 +579,23 @@ def _resolve_experiments(experiments, conditions):
         w = PARAMS["omega_ratio"].default
         m0, m1 = _mu_of(c0, w), _mu_of(c1, w)
         if m0 == m1:
-            raise FitInputError(f"{where}: the initial and the ambient conditions are equal ({_cond_words(c0, '0')}, "
-                                f"{_cond_words(c1, '')}): nothing would happen; give different rh0 and rh")
+            raise FitInputError(
+                f"{where}: the initial and the ambient conditions are equal ({_cond_words(c0, '0')}, "
+                f"{_cond_words(c1, '')}): nothing would happen; give different rh0 and rh"
+            )
         cond_kind = "swelling" if m1 > m0 else "drying"
-        if cond_kind != trend:      # (a given kind already agrees with the trend)
-            raise FitInputError(f"{e.curve.path}: the radius {'grows' if trend == 'swelling' else 'shrinks'} from the "
-                                f"first to the last points, but the conditions ({_cond_words(c0, '0')} -> "
-                                f"{_cond_words(c1, '')}) give {cond_kind}; check --rh0/--rh (or the file)")
+        if cond_kind != trend:  # (a given kind already agrees with the trend)
+            raise FitInputError(
+                f"{e.curve.path}: the radius {'grows' if trend == 'swelling' else 'shrinks'} from the "
+                f"first to the last points, but the conditions ({_cond_words(c0, '0')} -> "
+                f"{_cond_words(c1, '')}) give {cond_kind}; check --rh0/--rh (or the file)"
+            )
         fx = {}
         for k, v in (e.fixed or {}).items():
             fx[k] = parse_value(k, v, opt(k) if e.spec else f"fixed {k}")
         base = e.label or Path(e.curve.path).stem or f"curve{i + 1}"
         label, k = base, 1
-        while label in labels:      # two files of one name in different folders: b, b_2
+        while label in labels:  # two files of one name in different folders: b, b_2
             k += 1
             label = f"{base}_{k}"
         labels.add(label)
@@ -548,7 +611,7 @@ class _Problem:
         self.free = free
         self.fixed = fixed
         self.scales = scales
-        self.slots = []           # (name, experiment index or None)
+        self.slots = []  # (name, experiment index or None)
         for name, each in free:
             if each and len(exps) > 1:
                 self.slots += [(name, i) for i in range(len(exps))]
@@ -566,8 +629,14 @@ class _Problem:
         self.scale = float(np.median(np.concatenate([e.curve.a for e in exps])))
         t_all = np.concatenate([e.curve.t for e in exps])
         self.t_span = float(t_all.max() - t_all.min())
-        self.rate_name = next((n for n in ("drying_rate", "fd_star")
-                               if n in fixed or any(n in e.fixed for e in exps) or any(n == f for f, _ in free)), None)
+        self.rate_name = next(
+            (
+                n
+                for n in ("drying_rate", "fd_star")
+                if n in fixed or any(n in e.fixed for e in exps) or any(n == f for f, _ in free)
+            ),
+            None,
+        )
 
     # -- values ------------------------------------------------------------------------------------
     def to_value(self, k, xk):
@@ -598,10 +667,20 @@ class _Problem:
         else:
             fd = v["fd_star"]
         if e.kind == "swelling":
-            fd = math.inf   # the limit caps outflow only: a swelling scene is the same for every F_d*
-        scene = Scene(mu0=_mu_of(e.cond0, w), mu=_mu_of(e.cond, w), fd_star=fd, beta=v["beta"], omega_ratio=w,
-                      alpha=v["alpha"], chi=v["chi"], rtol=self.time_rtol, cells=e.cells, method="rosenbrock")
-        tt = np.maximum((e.curve.t - v["t_offset"]) / tau, 0.0)   # before the change: the initial radius
+            fd = math.inf  # the limit caps outflow only: a swelling scene is the same for every F_d*
+        scene = Scene(
+            mu0=_mu_of(e.cond0, w),
+            mu=_mu_of(e.cond, w),
+            fd_star=fd,
+            beta=v["beta"],
+            omega_ratio=w,
+            alpha=v["alpha"],
+            chi=v["chi"],
+            rtol=self.time_rtol,
+            cells=e.cells,
+            method="rosenbrock",
+        )
+        tt = np.maximum((e.curve.t - v["t_offset"]) / tau, 0.0)  # before the change: the initial radius
         return scene, tt, v["a_d"]
 
     # -- solves ------------------------------------------------------------------------------------
@@ -610,10 +689,12 @@ class _Problem:
         self.solves += 1
         r = _run_scene(scene.replace(times=tuple(float(t) for t in times)))
         if r["status_code"] != 0 or any(a is None for a in r["a_at"]):
-            raise FitError(f"the scene failed ({r['status']}: {r['message']}) at omega_ratio = "
-                           f"{scene.omega_ratio:.6g}, mu0 = {scene.mu0:.6g}, mu = {scene.mu:.6g}, fd_star = "
-                           f"{scene.fd_star:.6g}, chi = {scene.chi:.6g}, alpha = {scene.alpha:.6g}, beta = "
-                           f"{scene.beta:.6g}, {scene.cells} cells")
+            raise FitError(
+                f"the scene failed ({r['status']}: {r['message']}) at omega_ratio = "
+                f"{scene.omega_ratio:.6g}, mu0 = {scene.mu0:.6g}, mu = {scene.mu:.6g}, fd_star = "
+                f"{scene.fd_star:.6g}, chi = {scene.chi:.6g}, alpha = {scene.alpha:.6g}, beta = "
+                f"{scene.beta:.6g}, {scene.cells} cells"
+            )
         return times, np.array(r["a_at"], dtype=float), r
 
     def evaluate(self, xs):
@@ -684,6 +765,7 @@ class _Problem:
 # --------------------------------------------------------------------------------------------------
 # result
 
+
 @dataclass
 class FitResult:
     """Best-fit values with standard errors (SI), correlation, residuals and bookkeeping."""
@@ -711,29 +793,64 @@ class FitResult:
     fixed: dict = field(default_factory=dict)
     nfev: int = 0
     njev: int = 0
-    curves: list = field(default_factory=list)     # per experiment: data and model (for plots); not in as_dict
+    curves: list = field(default_factory=list)  # per experiment: data and model (for plots); not in as_dict
 
     def as_dict(self) -> dict:
         """The ``--json`` object: params {name: {value, stderr, unit, start, bounds, at_bound}}, correlation
         {name: {name: r}} (null where it cannot be estimated), rms [m], solves, wall_s, status, warnings, ..."""
-        params = {n: {"value": self.values.get(n), "stderr": self.stderr.get(n), "unit": self.units[n],
-                      "start": self.start.get(n), "bounds": self.bounds.get(n), "at_bound": self.at_bound.get(n)}
-                  for n in self.names}
-        return {"params": params, "correlation": self.correlation, "rms": self.rms, "rms_unit": "m",
-                "solves": self.solves, "wall_s": self.wall_s, "status": self.status, "message": self.message,
-                "warnings": list(self.warnings), "chi2": self.chi2, "dof": self.dof, "stderr_from": self.stderr_from,
-                "singular_values": self.singular_values, "tolerance": self.tolerance,
-                "experiments": self.experiments, "fixed": self.fixed, "nfev": self.nfev, "njev": self.njev}
+        params = {
+            n: {
+                "value": self.values.get(n),
+                "stderr": self.stderr.get(n),
+                "unit": self.units[n],
+                "start": self.start.get(n),
+                "bounds": self.bounds.get(n),
+                "at_bound": self.at_bound.get(n),
+            }
+            for n in self.names
+        }
+        return {
+            "params": params,
+            "correlation": self.correlation,
+            "rms": self.rms,
+            "rms_unit": "m",
+            "solves": self.solves,
+            "wall_s": self.wall_s,
+            "status": self.status,
+            "message": self.message,
+            "warnings": list(self.warnings),
+            "chi2": self.chi2,
+            "dof": self.dof,
+            "stderr_from": self.stderr_from,
+            "singular_values": self.singular_values,
+            "tolerance": self.tolerance,
+            "experiments": self.experiments,
+            "fixed": self.fixed,
+            "nfev": self.nfev,
+            "njev": self.njev,
+        }
 
 
 def _failed(message, problem, names, units, t0, start=None):
-    return FitResult(status="failed", message=message, names=names, values={}, stderr={}, units=units,
-                     correlation={}, rms=None, solves=problem.solves if problem else 0,
-                     wall_s=time.perf_counter() - t0, warnings=[], start=start or {})
+    return FitResult(
+        status="failed",
+        message=message,
+        names=names,
+        values={},
+        stderr={},
+        units=units,
+        correlation={},
+        rms=None,
+        solves=problem.solves if problem else 0,
+        wall_s=time.perf_counter() - t0,
+        warnings=[],
+        start=start or {},
+    )
 
 
 # --------------------------------------------------------------------------------------------------
 # starting values (the paper's procedure)
+
 
 def _wet_dry_ends(e: _Exp):
     """(radius at the wet end, radius at the dry end) of the data: swelling ends wet, drying starts wet."""
@@ -793,13 +910,14 @@ def _start_values(pb: _Problem, user_start, notes):
         for k, (n, j) in enumerate(pb.slots):
             if n != name or name in user_start:
                 continue
-            got = [v for i, v in per_exp.items()
-                   if (j is None or j == i) and v is not None and math.isfinite(v) and v > 0]
+            got = [
+                v for i, v in per_exp.items() if (j is None or j == i) and v is not None and math.isfinite(v) and v > 0
+            ]
             if got:
                 x[k] = pb.to_x(k, float(np.exp(np.mean(np.log(got)))))
 
     free_names = {n for n, _ in pb.slots}
-    for _ in range(3):   # omega_ratio and a_d depend on each other weakly (the dry size hardly on w)
+    for _ in range(3):  # omega_ratio and a_d depend on each other weakly (the dry size hardly on w)
         if "a_d" in free_names:
             est = {}
             for i, e in enumerate(pb.exps):
@@ -818,9 +936,11 @@ def _start_values(pb: _Problem, user_start, notes):
                 wet_cond = e.cond if e.kind == "swelling" else e.cond0
                 w = omega_ratio_from_size(wet / v["a_d"], wet_cond, v["alpha"], v["chi"])
                 if w is None:
-                    notes.append(f"{e.label}: no omega_ratio in {PARAMS['omega_ratio'].bounds} gives the wet-end "
-                                 f"radius {wet * 1e3:.4g} mm with a_d = {v['a_d'] * 1e3:.4g} mm; started at the "
-                                 "default")
+                    notes.append(
+                        f"{e.label}: no omega_ratio in {PARAMS['omega_ratio'].bounds} gives the wet-end "
+                        f"radius {wet * 1e3:.4g} mm with a_d = {v['a_d'] * 1e3:.4g} mm; started at the "
+                        "default"
+                    )
                 est[i] = w
             set_slot("omega_ratio", est)
     if "drying_rate" in free_names or "fd_star" in free_names:
@@ -840,17 +960,19 @@ def _start_values(pb: _Problem, user_start, notes):
         est = {}
         for i, e in enumerate(pb.exps):
             if e.kind == "drying" and pb.rate_name == "drying_rate":
-                continue   # the lab rate, not k0, sets the time course of evaporation-limited drying
+                continue  # the lab rate, not k0, sets the time course of evaporation-limited drying
             k0 = _k0_from_time_scale(pb, x, i)
             if k0 is not None:
                 est[i] = k0
         set_slot("k0", est)
-    for k, (n, i) in enumerate(pb.slots):
+    for k, (n, _i) in enumerate(pb.slots):
         if n in user_start:
             x[k] = pb.to_x(k, user_start[n])
             if not (lb[k] <= x[k] <= ub[k]):
-                raise FitInputError(f"--start {n}: {user_start[n]:g} {PARAMS[n].unit} is outside the bounds "
-                                    f"[{pb.to_value(k, lb[k]):g}, {pb.to_value(k, ub[k]):g}]")
+                raise FitInputError(
+                    f"--start {n}: {user_start[n]:g} {PARAMS[n].unit} is outside the bounds "
+                    f"[{pb.to_value(k, lb[k]):g}, {pb.to_value(k, ub[k]):g}]"
+                )
     # strictly inside the bounds (trf needs an interior start)
     span = ub - lb
     x = np.minimum(np.maximum(x, lb + 1e-6 * span), ub - 1e-6 * span)
@@ -900,7 +1022,7 @@ def _k0_from_time_scale(pb: _Problem, x, i):
     if not (t_data > 0 and t_model > 0):
         return None
     tau_now = replace(pb.scales, a_d=v["a_d"], k0=v["k0"]).tau(v["omega_ratio"])
-    return v["k0"] * tau_now * t_model / t_data      # tau ~ 1/k0
+    return v["k0"] * tau_now * t_model / t_data  # tau ~ 1/k0
 
 
 def _crossing(t, f, level):
@@ -917,7 +1039,7 @@ def _crossing(t, f, level):
 def _bounds(pb: _Problem):
     lb, ub = [], []
     t0 = min(float(e.curve.t[0]) for e in pb.exps)
-    for k, (n, i) in enumerate(pb.slots):
+    for k, (n, _i) in enumerate(pb.slots):
         p = PARAMS[n]
         if n == "t_offset":
             lo, hi = min(t0, 0.0) - pb.t_span, t0 + 0.5 * pb.t_span
@@ -935,6 +1057,7 @@ def _bounds(pb: _Problem):
 
 # --------------------------------------------------------------------------------------------------
 # noise, tolerance, grid
+
 
 def noise_estimate(curve: Curve) -> float:
     """Relative noise of one curve: median sigma/radius, or from the data alone: each point against
@@ -966,8 +1089,7 @@ def _grid_error(pb: _Problem, x, i, cells):
     for c in (cells // 2, cells):
         e.cells = c
         sc, tt, ad = pb.scene_and_times(x, i)
-        ts, av = pb.memo[sc] if sc in pb.memo and np.all(np.isin(tt, pb.memo[sc][0])) else \
-            pb._solve(sc, tt)[:2]
+        ts, av = pb.memo[sc] if sc in pb.memo and np.all(np.isin(tt, pb.memo[sc][0])) else pb._solve(sc, tt)[:2]
         pb.memo[sc] = (ts, av)
         out.append(ad * av[np.searchsorted(ts, tt)])
     e.cells = cells
@@ -987,8 +1109,19 @@ def _choose_grid(pb: _Problem, x, i):
 # --------------------------------------------------------------------------------------------------
 # the fit
 
-def fit(experiments, free, fixed=None, *, conditions=None, start=None, rtol=None, cells=None, scales=None,
-        max_solves=MAX_SOLVES) -> FitResult:
+
+def fit(
+    experiments,
+    free,
+    fixed=None,
+    *,
+    conditions=None,
+    start=None,
+    rtol=None,
+    cells=None,
+    scales=None,
+    max_solves=MAX_SOLVES,
+) -> FitResult:
     """Fit the model to one or more measured curves.
 
     experiments: paths of CSV files (with their spec files), Curves or Experiments.
@@ -1012,27 +1145,36 @@ def fit(experiments, free, fixed=None, *, conditions=None, start=None, rtol=None
     free_names = [n for n, _ in free]
     for n in free_names:
         if n in fixed_g:
-            raise FitInputError(f"{n} is both free (--free) and fixed (--fix {n} or its option); a parameter is either "
-                                "free or fixed")
+            raise FitInputError(
+                f"{n} is both free (--free) and fixed (--fix {n} or its option); a parameter is either free or fixed"
+            )
         for e in exps:
             if n in e.fixed:
-                raise FitInputError(f"{e.source.spec or e.curve.path}: {n} is fixed there and free (--free); a "
-                                    "parameter is either free or fixed")
+                raise FitInputError(
+                    f"{e.source.spec or e.curve.path}: {n} is fixed there and free (--free); a "
+                    "parameter is either free or fixed"
+                )
     for n in start:
         if n not in free_names:
             raise FitInputError(f"--start {n}: {n} is not free; a start value is for a parameter in --free")
-    rate_given = {n for n in ("drying_rate", "fd_star")
-                  if n in free_names or n in fixed_g or any(n in e.fixed for e in exps)}
+    rate_given = {
+        n for n in ("drying_rate", "fd_star") if n in free_names or n in fixed_g or any(n in e.fixed for e in exps)
+    }
     if len(rate_given) == 2:
-        raise FitInputError("drying_rate and fd_star are the same evaporation limit (F_d* = rate tau/a_d); free or "
-                            "fix one of them")
+        raise FitInputError(
+            "drying_rate and fd_star are the same evaporation limit (F_d* = rate tau/a_d); free or fix one of them"
+        )
     if rate_given & set(free_names) and not any(e.kind == "drying" for e in exps):
-        raise FitInputError(f"{(rate_given & set(free_names)).pop()} is free but no curve dries: the evaporation limit "
-                            "only acts in drying")
-    for i, e in enumerate(exps):
+        raise FitInputError(
+            f"{(rate_given & set(free_names)).pop()} is free but no curve dries: the evaporation limit "
+            "only acts in drying"
+        )
+    for _i, e in enumerate(exps):
         if "a_d" not in free_names and "a_d" not in fixed_g and "a_d" not in e.fixed:
-            raise FitInputError(f"{e.curve.path}: the dry radius a_d is needed: fix it (--fix a_d=0.80mm, "
-                                "--a-d 0.80mm or a_d in the spec file beside the data) or free it (--free ...,a_d)")
+            raise FitInputError(
+                f"{e.curve.path}: the dry radius a_d is needed: fix it (--fix a_d=0.80mm, "
+                "--a-d 0.80mm or a_d in the spec file beside the data) or free it (--free ...,a_d)"
+            )
     if len({e.curve.sigma is None for e in exps}) > 1:
         raise FitInputError("some files have a sigma column and some do not; give sigma in every file or in none")
     if cells is not None:
@@ -1051,8 +1193,10 @@ def fit(experiments, free, fixed=None, *, conditions=None, start=None, rtol=None
     pb = _Problem(exps, free, fixed_g, sc_base, a_rtol, cells)
     p = len(pb.slots)
     if n_points <= p:
-        raise FitInputError(f"{n_points} points for {p} free parameters ({', '.join(pb.names)}); a fit needs more "
-                            "points than free parameters")
+        raise FitInputError(
+            f"{n_points} points for {p} free parameters ({', '.join(pb.names)}); a fit needs more "
+            "points than free parameters"
+        )
     units = {nm: PARAMS[n].unit for nm, (n, _) in zip(pb.names, pb.slots)}
     # input validation that needs the material: every start scene must be a valid Scene
     x_probe = _default_x(pb, start)
@@ -1094,8 +1238,11 @@ def fit(experiments, free, fixed=None, *, conditions=None, start=None, rtol=None
                 break
             rounds += 1
             if rounds > MAX_GRID_ROUNDS or any(exps[i].cells * 2 > MAX_CELLS for i in worse):
-                warn_grid = [f"{exps[i].label}: the grid error estimate at the best fit ({grid_err[i]:.2g}) is above "
-                             f"the scene tolerance {pb.a_rtol:.2g} on {exps[i].cells} cells" for i in worse]
+                warn_grid = [
+                    f"{exps[i].label}: the grid error estimate at the best fit ({grid_err[i]:.2g}) is above "
+                    f"the scene tolerance {pb.a_rtol:.2g} on {exps[i].cells} cells"
+                    for i in worse
+                ]
                 break
             for i in worse:
                 exps[i].cells *= 2
@@ -1126,7 +1273,7 @@ def _least_squares(pb: _Problem, x0, lb, ub, max_solves):
     budget = {"on": True}
 
     def fun(x):
-        if budget["on"] and pb.solves >= max_solves:     # every solve counts: start, grid and fit
+        if budget["on"] and pb.solves >= max_solves:  # every solve counts: start, grid and fit
             raise _Budget()
         key = x.tobytes()
         if key in cache:
@@ -1135,8 +1282,11 @@ def _least_squares(pb: _Problem, x0, lb, ub, max_solves):
         pts, hs = pb.steps(x, lb, ub)
         try:
             base = [pb.scene_and_times(x, i)[0] for i in range(len(pb.exps))]
-            cheap = [k for k, xp in enumerate(pts)
-                     if all(pb.scene_and_times(xp, i)[0] == base[i] for i in range(len(pb.exps)))]
+            cheap = [
+                k
+                for k, xp in enumerate(pts)
+                if all(pb.scene_and_times(xp, i)[0] == base[i] for i in range(len(pb.exps)))
+            ]
         except SceneError:
             cheap = []
         got = pb.evaluate([x] + [pts[k] for k in cheap])
@@ -1166,8 +1316,10 @@ def _least_squares(pb: _Problem, x0, lb, ub, max_solves):
                 xp[k] -= hs[k]
                 g2 = pb.evaluate([xp])[0]
                 if g2 is None:
-                    raise FitError(f"no valid scene on either side of {pb.names[k]} at the current point: "
-                                   + (pb.failures[-1] if pb.failures else ""))
+                    raise FitError(
+                        f"no valid scene on either side of {pb.names[k]} at the current point: "
+                        + (pb.failures[-1] if pb.failures else "")
+                    )
                 cols[k] = pb.residual_of(g2)
                 hs[k] = -hs[k]
             else:
@@ -1185,19 +1337,44 @@ def _least_squares(pb: _Problem, x0, lb, ub, max_solves):
         return J
 
     try:
-        r = least_squares(fun, x0, jac=jac_kept, bounds=(lb, ub), x_scale="jac", method="trf",
-                          ftol=1e-10, xtol=1e-8, gtol=1e-10, max_nfev=10 ** 6)
+        r = least_squares(
+            fun,
+            x0,
+            jac=jac_kept,
+            bounds=(lb, ub),
+            x_scale="jac",
+            method="trf",
+            ftol=1e-10,
+            xtol=1e-8,
+            gtol=1e-10,
+            max_nfev=10**6,
+        )
     except _Budget:
-        budget["on"] = False     # the last accepted point (or the start), evaluated past the budget
+        budget["on"] = False  # the last accepted point (or the start), evaluated past the budget
         xb = state.get("x", x0)
         rb = fun(xb)
         Jb = state["J"] if "J" in state else jac_kept(x0)
-        return _LSQ(xb, rb, Jb, np.zeros(len(x0), int), 0, 0, "not_converged",
-                    f"stopped after {max_solves} scene solves before converging (the values are the last accepted "
-                    "point)")
+        return _LSQ(
+            xb,
+            rb,
+            Jb,
+            np.zeros(len(x0), int),
+            0,
+            0,
+            "not_converged",
+            f"stopped after {max_solves} scene solves before converging (the values are the last accepted point)",
+        )
     if not np.all(np.isfinite(r.fun)) or np.all(r.fun == PENALTY):
-        return _LSQ(r.x, r.fun, r.jac, r.active_mask, r.nfev, r.njev, "failed",
-                    "no valid scene near the start: " + (pb.failures[-1] if pb.failures else ""))
+        return _LSQ(
+            r.x,
+            r.fun,
+            r.jac,
+            r.active_mask,
+            r.nfev,
+            r.njev,
+            "failed",
+            "no valid scene near the start: " + (pb.failures[-1] if pb.failures else ""),
+        )
     J = state["J"] if state.get("x") is not None and np.array_equal(state["x"], r.x) else jac_kept(r.x)
     return _LSQ(r.x, r.fun, J, r.active_mask, r.nfev, r.njev, "ok" if r.status > 0 else "not_converged", r.message)
 
@@ -1218,7 +1395,7 @@ def _result(pb: _Problem, res: _LSQ, x0, lb, ub, grid_err, notes, t_start, noise
     norms = np.linalg.norm(J, axis=0)
     norms_safe = np.where(norms > 0, norms, 1.0)
     U, s, Vt = np.linalg.svd(J / norms_safe, full_matrices=False)
-    rank_tol = pb.diff_step     # the relative accuracy of the finite-difference columns
+    rank_tol = pb.diff_step  # the relative accuracy of the finite-difference columns
     smax = s[0] if s.size else 0.0
     null = s <= rank_tol * smax
     chi2 = float(r @ r)
@@ -1229,18 +1406,20 @@ def _result(pb: _Problem, res: _LSQ, x0, lb, ub, grid_err, notes, t_start, noise
         var = chi2 / dof
         stderr_from = "residual variance"
     s_ok = np.where(null, np.inf, s)
-    cov_scaled = (Vt.T / s_ok ** 2) @ Vt * var
+    cov_scaled = (Vt.T / s_ok**2) @ Vt * var
     cov = cov_scaled / np.outer(norms_safe, norms_safe)
-    cov = 0.5 * (cov + cov.T)    # symmetric to the last bit (the correlation table reads both ways)
+    cov = 0.5 * (cov + cov.T)  # symmetric to the last bit (the correlation table reads both ways)
     undetermined = set()
     if np.any(null):
         for kk in np.nonzero(null)[0]:
             v = Vt[kk]
             combo = " ".join(f"{c:+.2f} {_coord(pb, k)}" for k, c in enumerate(v) if abs(c) > 0.05)
             undetermined |= {k for k, c in enumerate(v) if abs(c) > 0.05}
-            warnings.append(f"the Jacobian is rank deficient: singular value {s[kk]:.2g} of {smax:.2g} (column-scaled; "
-                            f"below {rank_tol:.1g}, the accuracy of its finite differences): the combination "
-                            f"{combo} is not determined by the data")
+            warnings.append(
+                f"the Jacobian is rank deficient: singular value {s[kk]:.2g} of {smax:.2g} (column-scaled; "
+                f"below {rank_tol:.1g}, the accuracy of its finite differences): the combination "
+                f"{combo} is not determined by the data"
+            )
     for k in np.nonzero(norms == 0)[0]:
         undetermined.add(int(k))
     sig = np.sqrt(np.maximum(np.diag(cov), 0.0))
@@ -1267,16 +1446,22 @@ def _result(pb: _Problem, res: _LSQ, x0, lb, ub, grid_err, notes, t_start, noise
         for b in range(a + 1, p):
             rr = corr[names[a]][names[b]]
             if rr is not None and abs(rr) > CORR_WARN:
-                warnings.append(f"{names[a]} and {names[b]} are correlated (r = {rr:+.4f}): the data cannot separate "
-                                "them; fix one (--fix) or add data that constrain one of them alone")
+                warnings.append(
+                    f"{names[a]} and {names[b]} are correlated (r = {rr:+.4f}): the data cannot separate "
+                    "them; fix one (--fix) or add data that constrain one of them alone"
+                )
     for k, nm in enumerate(names):
         if at_bound[nm]:
             side = "lower" if abs(res.x[k] - lb[k]) <= abs(ub[k] - res.x[k]) else "upper"
-            warnings.append(f"{nm} = {values[nm]:.6g} {units_of(nm, pb)} sits at its {side} bound "
-                            f"({bounds[nm][0]:.3g} .. {bounds[nm][1]:.3g}): its standard error is not meaningful")
+            warnings.append(
+                f"{nm} = {values[nm]:.6g} {units_of(nm, pb)} sits at its {side} bound "
+                f"({bounds[nm][0]:.3g} .. {bounds[nm][1]:.3g}): its standard error is not meaningful"
+            )
         elif stderr[nm] is not None and PARAMS[pb.slots[k][0]].log and sig[k] > 1.0:
-            warnings.append(f"{nm} is not determined by the data: its standard error is {sig[k]:.2g} in ln({nm}), more "
-                            f"than a factor e")
+            warnings.append(
+                f"{nm} is not determined by the data: its standard error is {sig[k]:.2g} in ln({nm}), more "
+                f"than a factor e"
+            )
     chi2_out = None
     if pb.weighted:
         from scipy.stats import chi2 as chi2_dist
@@ -1284,9 +1469,11 @@ def _result(pb: _Problem, res: _LSQ, x0, lb, ub, grid_err, notes, t_start, noise
         chi2_out = chi2
         lo, hi = chi2_dist.cdf(chi2, dof), chi2_dist.sf(chi2, dof)
         if min(lo, hi) < 1e-3:
-            warnings.append(f"chi^2 = {chi2:.4g} for {dof} degrees of freedom (chi^2/dof = {chi2 / dof:.3g}): the "
-                            f"sigma column {'understates' if hi < lo else 'overstates'} the scatter about the model, "
-                            "or the model does not describe the data; the standard errors take sigma as given")
+            warnings.append(
+                f"chi^2 = {chi2:.4g} for {dof} degrees of freedom (chi^2/dof = {chi2 / dof:.3g}): the "
+                f"sigma column {'understates' if hi < lo else 'overstates'} the scatter about the model, "
+                "or the model does not describe the data; the standard errors take sigma as given"
+            )
     if res.status_code == "not_converged":
         warnings.append(f"not converged: {res.message}")
     # model at the best fit: data times and a dense curve for plots (one solve per file)
@@ -1304,34 +1491,82 @@ def _result(pb: _Problem, res: _LSQ, x0, lb, ub, grid_err, notes, t_start, noise
         model = ad * av[np.searchsorted(ts, tt)]
         dense = ad * av[np.searchsorted(ts, td)]
         resid = e.curve.a - model
-        rms_m = float(np.sqrt(np.mean(resid ** 2)))
+        rms_m = float(np.sqrt(np.mean(resid**2)))
         f = e.curve.length_factor
-        curves.append({"label": e.label, "t": e.curve.t, "a": e.curve.a, "sigma": e.curve.sigma, "model": model,
-                       "t_dense": t_dense, "model_dense": dense, "curve": e.curve})
-        exps_out.append({"file": e.curve.path, "label": e.label, "kind": e.kind, "points": e.curve.n,
-                         "measured": e.curve.measured, "data_unit": e.curve.length_unit,
-                         "time_unit": e.curve.time_unit, "rms": rms_m, "rms_data_unit": rms_m / f,
-                         "cells": e.cells, "grid_error": grid_err.get(i),
-                         "rh0" if e.cond0[0] == "rh" else "mu0": e.cond0[1],
-                         "rh" if e.cond[0] == "rh" else "mu": e.cond[1],
-                         "mu0_fit": sc.mu0, "mu_fit": sc.mu, "fd_star_fit": sc.fd_star, "tau_s": tau,
-                         "spec": e.source.spec if e.source else None,
-                         "fixed": {k: {"value": x, "unit": PARAMS[k].unit} for k, x in e.fixed.items()}})
+        curves.append(
+            {
+                "label": e.label,
+                "t": e.curve.t,
+                "a": e.curve.a,
+                "sigma": e.curve.sigma,
+                "model": model,
+                "t_dense": t_dense,
+                "model_dense": dense,
+                "curve": e.curve,
+            }
+        )
+        exps_out.append(
+            {
+                "file": e.curve.path,
+                "label": e.label,
+                "kind": e.kind,
+                "points": e.curve.n,
+                "measured": e.curve.measured,
+                "data_unit": e.curve.length_unit,
+                "time_unit": e.curve.time_unit,
+                "rms": rms_m,
+                "rms_data_unit": rms_m / f,
+                "cells": e.cells,
+                "grid_error": grid_err.get(i),
+                "rh0" if e.cond0[0] == "rh" else "mu0": e.cond0[1],
+                "rh" if e.cond[0] == "rh" else "mu": e.cond[1],
+                "mu0_fit": sc.mu0,
+                "mu_fit": sc.mu,
+                "fd_star_fit": sc.fd_star,
+                "tau_s": tau,
+                "spec": e.source.spec if e.source else None,
+                "fixed": {k: {"value": x, "unit": PARAMS[k].unit} for k, x in e.fixed.items()},
+            }
+        )
     allres = np.concatenate([c["a"] - c["model"] for c in curves])
-    rms = float(np.sqrt(np.mean(allres ** 2)))
+    rms = float(np.sqrt(np.mean(allres**2)))
     fixed_out = {}
     for nm, v in pb.fixed.items():
         fixed_out[nm] = {"value": v, "unit": PARAMS[nm].unit}
     status = res.status_code
     message = res.message if status != "ok" else f"converged ({res.message})"
-    return FitResult(status=status, message=message, names=names, values=values, stderr=stderr,
-                     units={nm: PARAMS[pb.slots[k][0]].unit for k, nm in enumerate(names)}, correlation=corr, rms=rms,
-                     solves=pb.solves, wall_s=time.perf_counter() - t_start, warnings=warnings, start=start,
-                     bounds=bounds, at_bound=at_bound, chi2=chi2_out, dof=dof, stderr_from=stderr_from,
-                     singular_values=[float(x) for x in s],
-                     tolerance={"a_rtol": pb.a_rtol, "time_rtol": pb.time_rtol, "diff_step": pb.diff_step,
-                                "noise_rel": noise, "points": int(n)},
-                     experiments=exps_out, fixed=fixed_out, nfev=res.nfev, njev=res.njev, curves=curves)
+    return FitResult(
+        status=status,
+        message=message,
+        names=names,
+        values=values,
+        stderr=stderr,
+        units={nm: PARAMS[pb.slots[k][0]].unit for k, nm in enumerate(names)},
+        correlation=corr,
+        rms=rms,
+        solves=pb.solves,
+        wall_s=time.perf_counter() - t_start,
+        warnings=warnings,
+        start=start,
+        bounds=bounds,
+        at_bound=at_bound,
+        chi2=chi2_out,
+        dof=dof,
+        stderr_from=stderr_from,
+        singular_values=[float(x) for x in s],
+        tolerance={
+            "a_rtol": pb.a_rtol,
+            "time_rtol": pb.time_rtol,
+            "diff_step": pb.diff_step,
+            "noise_rel": noise,
+            "points": int(n),
+        },
+        experiments=exps_out,
+        fixed=fixed_out,
+        nfev=res.nfev,
+        njev=res.njev,
+        curves=curves,
+    )
 
 
 def _coord(pb, k):

@@ -10,6 +10,7 @@ failed where no other step was possible; "not_converged": the solve budget ran o
 and the plot of the last point are still given for not_converged); 130 interrupted; 1 an
 unexpected internal error.
 """
+
 from __future__ import annotations
 
 import json
@@ -21,16 +22,29 @@ from .fit import ALLOWED_WORDS, EXAMPLES, MAX_SOLVES, PARAMS, FitInputError, fit
 from .units import Scales, UnitsError, quantity
 
 # the value options of the rest of the CLI that set a fit parameter: the same as --fix NAME=VALUE
-PARAM_OPTIONS = {"--a-d": "a_d", "--k0": "k0", "--drying-rate": "drying_rate", "--omega-ratio": "omega_ratio",
-                 "--alpha": "alpha", "--chi": "chi", "--beta": "beta", "--fd-star": "fd_star"}
+PARAM_OPTIONS = {
+    "--a-d": "a_d",
+    "--k0": "k0",
+    "--drying-rate": "drying_rate",
+    "--omega-ratio": "omega_ratio",
+    "--alpha": "alpha",
+    "--chi": "chi",
+    "--beta": "beta",
+    "--fd-star": "fd_star",
+}
 # scale constants (fixed only): option -> (Scales field, units kind)
-SCALE_OPTIONS = {"--temperature": ("T", "temperature"), "--eta": ("eta", "viscosity"),
-                 "--omega-f": ("Omega_f", "volume")}
+SCALE_OPTIONS = {
+    "--temperature": ("T", "temperature"),
+    "--eta": ("eta", "viscosity"),
+    "--omega-f": ("Omega_f", "volume"),
+}
 CONDITION_OPTIONS = {"--rh0": "rh0", "--rh": "rh", "--mu0": "mu0", "--mu": "mu"}
 PLOT_SUFFIXES = (".png", ".pdf", ".svg")
 
-HELP_FREE = ("free parameters, comma-separated: " + ALLOWED_WORDS + "; with several files a name is shared by all "
-             "of them (one k0 for all beads) and NAME@each gives one value per file, e.g. omega_ratio@each,k0")
+HELP_FREE = (
+    "free parameters, comma-separated: " + ALLOWED_WORDS + "; with several files a name is shared by all "
+    "of them (one k0 for all beads) and NAME@each gives one value per file, e.g. omega_ratio@each,k0"
+)
 
 
 def _dest(option):
@@ -40,45 +54,80 @@ def _dest(option):
 def add_fit_parser(subparsers):
     """The ``fit`` subcommand."""
     p = subparsers.add_parser(
-        "fit", help="fit the model to measured a(t) curves (values with standard errors)",
+        "fit",
+        help="fit the model to measured a(t) curves (values with standard errors)",
         description="Fit material parameters (and evaporation rate, dry radius, time offset) to measured bead radii "
-                    "against time, by bounded least squares on the model's a(t) at the data times. Data: CSV with a "
-                    "header naming each column and its unit, e.g. 'time [min], radius [mm]' (or diameter; optional "
-                    "sigma [mm]); conditions and per-bead values may also sit in DATA.toml beside DATA.csv.")
+        "against time, by bounded least squares on the model's a(t) at the data times. Data: CSV with a "
+        "header naming each column and its unit, e.g. 'time [min], radius [mm]' (or diameter; optional "
+        "sigma [mm]); conditions and per-bead values may also sit in DATA.toml beside DATA.csv.",
+    )
     p.add_argument("data", nargs="+", metavar="DATA.csv")
     p.add_argument("--free", required=True, metavar="NAMES", help=HELP_FREE)
-    p.add_argument("--fix", action="append", default=[], metavar="NAME=VALUE",
-                   help="a fixed value for all files, with its unit where it has one, e.g. a_d=0.80mm, k0=8e-20m^2, "
-                        "drying_rate=0.28mm/h, chi=0.45 (repeatable)")
-    p.add_argument("--start", action="append", default=[], metavar="NAME=VALUE",
-                   help="starting value of a free parameter instead of the paper's procedure (repeatable)")
-    p.add_argument("--kind", metavar="swelling|drying", help="the kind of every curve (default: from the conditions, "
-                                                              "else the trend of the data)")
+    p.add_argument(
+        "--fix",
+        action="append",
+        default=[],
+        metavar="NAME=VALUE",
+        help="a fixed value for all files, with its unit where it has one, e.g. a_d=0.80mm, k0=8e-20m^2, "
+        "drying_rate=0.28mm/h, chi=0.45 (repeatable)",
+    )
+    p.add_argument(
+        "--start",
+        action="append",
+        default=[],
+        metavar="NAME=VALUE",
+        help="starting value of a free parameter instead of the paper's procedure (repeatable)",
+    )
+    p.add_argument(
+        "--kind",
+        metavar="swelling|drying",
+        help="the kind of every curve (default: from the conditions, else the trend of the data)",
+    )
     g = p.add_argument_group("conditions (for every file; DATA.toml beside a file overrides them for that file)")
-    g.add_argument("--rh0", dest=_dest("--rh0"), metavar="RH",
-                   help="relative humidity of the initial state, e.g. 60%% (default: 60%% for swelling, the paper's "
-                        "assumption; 100%% for drying)")
-    g.add_argument("--rh", dest=_dest("--rh"), metavar="RH",
-                   help="relative humidity from t = 0+, e.g. 40%% (default 100%% for swelling; drying needs it)")
-    g.add_argument("--mu0", dest=_dest("--mu0"), metavar="MU0", help="dimensionless initial chemical potential "
-                                                                      "(instead of --rh0)")
-    g.add_argument("--mu", dest=_dest("--mu"), metavar="MU", help="dimensionless ambient chemical potential "
-                                                                   "(instead of --rh)")
+    g.add_argument(
+        "--rh0",
+        dest=_dest("--rh0"),
+        metavar="RH",
+        help="relative humidity of the initial state, e.g. 60%% (default: 60%% for swelling, the paper's "
+        "assumption; 100%% for drying)",
+    )
+    g.add_argument(
+        "--rh",
+        dest=_dest("--rh"),
+        metavar="RH",
+        help="relative humidity from t = 0+, e.g. 40%% (default 100%% for swelling; drying needs it)",
+    )
+    g.add_argument(
+        "--mu0", dest=_dest("--mu0"), metavar="MU0", help="dimensionless initial chemical potential (instead of --rh0)"
+    )
+    g.add_argument(
+        "--mu", dest=_dest("--mu"), metavar="MU", help="dimensionless ambient chemical potential (instead of --rh)"
+    )
     v = p.add_argument_group("fixed values (each the same as --fix NAME=VALUE)")
     for opt, name in PARAM_OPTIONS.items():
         v.add_argument(opt, dest=_dest(opt), metavar="VALUE", help=f"{name}, e.g. {EXAMPLES[name]}")
-    for opt, (fieldname, kind) in SCALE_OPTIONS.items():
-        v.add_argument(opt, dest=_dest(opt), metavar="VALUE",
-                       help=f"{fieldname} (default {getattr(Scales(), fieldname):g} SI, paper Sec. III)")
+    for opt, (fieldname, _kind) in SCALE_OPTIONS.items():
+        v.add_argument(
+            opt,
+            dest=_dest(opt),
+            metavar="VALUE",
+            help=f"{fieldname} (default {getattr(Scales(), fieldname):g} SI, paper Sec. III)",
+        )
     n = p.add_argument_group("numerics")
-    n.add_argument("--rtol", metavar="X", help="scene tolerance on a(t) (default: noise/(10 sqrt(points)), "
-                                              "in [1e-5, 1e-3])")
+    n.add_argument(
+        "--rtol", metavar="X", help="scene tolerance on a(t) (default: noise/(10 sqrt(points)), in [1e-5, 1e-3])"
+    )
     n.add_argument("--cells", metavar="N", help="one fixed grid (default: chosen from the tolerance)")
-    n.add_argument("--max-solves", metavar="N", default=str(MAX_SOLVES),
-                   help=f"budget of scene solves, all included (default {MAX_SOLVES})")
+    n.add_argument(
+        "--max-solves",
+        metavar="N",
+        default=str(MAX_SOLVES),
+        help=f"budget of scene solves, all included (default {MAX_SOLVES})",
+    )
     p.add_argument("--json", action="store_true", help="print one JSON object (SI values; null = no value)")
-    p.add_argument("--plot", metavar="FIT.png",
-                   help="data with the fitted curve and a residual panel, in the data's units")
+    p.add_argument(
+        "--plot", metavar="FIT.png", help="data with the fitted curve and a residual panel, in the data's units"
+    )
     p.set_defaults(func=cmd_fit)
     return p
 
@@ -89,8 +138,9 @@ def _pairs(items, option):
         name, eq, value = it.partition("=")
         name = name.strip()
         if not eq or not name:
-            raise FitInputError(f"{option} {it!r}: give NAME=VALUE, e.g. {option} a_d=0.80mm; names: "
-                                f"{', '.join(PARAMS)}")
+            raise FitInputError(
+                f"{option} {it!r}: give NAME=VALUE, e.g. {option} a_d=0.80mm; names: {', '.join(PARAMS)}"
+            )
         if name not in PARAMS:
             raise FitInputError(f"{option} {it!r}: {name!r} is not a parameter; allowed: {', '.join(PARAMS)}")
         if name in out:
@@ -119,7 +169,7 @@ def fit_inputs(args):
             continue
         if name in fixed:
             raise FitInputError(f"{opt} and --fix {name} give {name} twice; give it once")
-        fixed[name] = parse_value(name, val, opt)     # SI from here on; messages name the option
+        fixed[name] = parse_value(name, val, opt)  # SI from here on; messages name the option
     start = _pairs(args.start, "--start")
     conditions = {}
     if args.kind is not None:
@@ -141,13 +191,14 @@ def fit_inputs(args):
                 scale_kw[fieldname] = quantity(val, kind, opt)
             except UnitsError as e:
                 raise FitInputError(str(e)) from None
-    opts = {"scales": Scales(**scale_kw), "max_solves": _int(args.max_solves, "--max-solves", 1, 10 ** 6)}
+    opts = {"scales": Scales(**scale_kw), "max_solves": _int(args.max_solves, "--max-solves", 1, 10**6)}
     if args.rtol is not None:
         try:
             opts["rtol"] = float(args.rtol)
         except ValueError:
-            raise FitInputError(f"--rtol: {args.rtol!r} is not a number; give the scene tolerance on a(t) in "
-                                "[1e-8, 1e-2]") from None
+            raise FitInputError(
+                f"--rtol: {args.rtol!r} is not a number; give the scene tolerance on a(t) in [1e-8, 1e-2]"
+            ) from None
     if args.cells is not None:
         opts["cells"] = _int(args.cells, "--cells", 8, 20000)
     if args.plot is not None:
@@ -201,15 +252,20 @@ def format_result(result) -> str:
         lines.append("correlation")
         lines.append(" " * w + "  " + "  ".join(f"{n[:9]:>9}" for n in result.names))
         for a in result.names:
-            row = "  ".join("        -" if result.correlation[a][b] is None else f"{result.correlation[a][b]:>9.4f}"
-                            for b in result.names)
+            row = "  ".join(
+                "        -" if result.correlation[a][b] is None else f"{result.correlation[a][b]:>9.4f}"
+                for b in result.names
+            )
             lines.append(f"{a:<{w}}  {row}")
         for e in result.experiments:
-            lines.append(f"rms          {e['rms_data_unit']:.4g} {e['data_unit']} ({e['measured']}, {e['file']}: "
-                         f"{e['points']} points, {e['kind']}, {e['cells']} cells)")
+            lines.append(
+                f"rms          {e['rms_data_unit']:.4g} {e['data_unit']} ({e['measured']}, {e['file']}: "
+                f"{e['points']} points, {e['kind']}, {e['cells']} cells)"
+            )
         if result.chi2 is not None:
-            lines.append(f"chi2         {result.chi2:.4g} for {result.dof} degrees of freedom (standard errors from "
-                         "sigma)")
+            lines.append(
+                f"chi2         {result.chi2:.4g} for {result.dof} degrees of freedom (standard errors from sigma)"
+            )
     lines.append(f"solves       {result.solves} scene solves, {result.wall_s:.2f} s")
     for wmsg in result.warnings:
         lines.append(f"warning: {wmsg}")
@@ -224,8 +280,9 @@ def plot_fit(result, out: Path) -> None:
 
     plt = pyplot()
     n = len(result.curves)
-    fig, axes = plt.subplots(2, n, figsize=(5.0 * n, 5.5), sharex="col", squeeze=False,
-                             gridspec_kw={"height_ratios": [3, 1]})
+    fig, axes = plt.subplots(
+        2, n, figsize=(5.0 * n, 5.5), sharex="col", squeeze=False, gridspec_kw={"height_ratios": [3, 1]}
+    )
     for j, c in enumerate(result.curves):
         cv = c["curve"]
         ft, fl = cv.time_factor, cv.length_factor
@@ -248,10 +305,21 @@ def plot_fit(result, out: Path) -> None:
     for k in result.names:
         unit, f = LAB_SHOW.get(k.split("@")[0], (result.units[k], 1.0))
         se = result.stderr[k]
-        lines.append(f"{k} = {result.values[k] * f:.4g}" + ("" if se is None else f" ± {se * f:.2g}")
-                     + ("" if unit == "1" else f" {unit}"))
-    axes[0, 0].text(0.98, 0.5, "\n".join(lines), transform=axes[0, 0].transAxes, ha="right", va="center", fontsize=8,
-                    bbox={"facecolor": "white", "alpha": 0.8, "edgecolor": "0.8"})
+        lines.append(
+            f"{k} = {result.values[k] * f:.4g}"
+            + ("" if se is None else f" ± {se * f:.2g}")
+            + ("" if unit == "1" else f" {unit}")
+        )
+    axes[0, 0].text(
+        0.98,
+        0.5,
+        "\n".join(lines),
+        transform=axes[0, 0].transAxes,
+        ha="right",
+        va="center",
+        fontsize=8,
+        bbox={"facecolor": "white", "alpha": 0.8, "edgecolor": "0.8"},
+    )
     fig.tight_layout()
     fig.savefig(out, dpi=120)
     plt.close(fig)

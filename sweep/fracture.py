@@ -23,6 +23,7 @@ Cost (measured on this machine's 2 shared cores, load ~4-5): the shipped fractur
 its 570-scene grid on 2 workers; at rtol 1e-3 they took 28 s.  So build_dataset runs them in the
 client (``map``); the hook takes ``info["map"]`` for an execution layer that keeps its workers.
 """
+
 from __future__ import annotations
 
 import itertools
@@ -36,9 +37,15 @@ from . import meta
 from .units import Scales, scales_from_mapping
 
 # critical_rate keys copied into the dataset (None -> NaN); the verdict becomes a flag
-FLOAT_KEYS = ("critical_fd_star", "critical_fd_star_err", "critical_rate_m_s", "critical_rate_m_s_err",
-              "critical_rate_mm_h", "critical_rate_mm_h_err")
-TIME_KEYS = ("critical_t99", "critical_t99_err")   # run_scene's t99 (+ _err) of the scene at the critical F_d*
+FLOAT_KEYS = (
+    "critical_fd_star",
+    "critical_fd_star_err",
+    "critical_rate_m_s",
+    "critical_rate_m_s_err",
+    "critical_rate_mm_h",
+    "critical_rate_mm_h_err",
+)
+TIME_KEYS = ("critical_t99", "critical_t99_err")  # run_scene's t99 (+ _err) of the scene at the critical F_d*
 VERDICT_CODES = {word: code for code, word in meta.CRITICAL["critical_verdict"].flags}
 
 
@@ -101,8 +108,12 @@ def curve_task(task) -> list:
         try:
             r = _critical.critical_rate(scene, scales.stress_star(pa, scene.omega_ratio, "fracture stress"), scales)
         except Exception as e:  # noqa: BLE001 -- a solver error or refused input is this point's failure
-            r = {"verdict": "failed", "message": f"{type(e).__name__}: {e}", "solves": 0,
-                 "wall_s": time.perf_counter() - t0}
+            r = {
+                "verdict": "failed",
+                "message": f"{type(e).__name__}: {e}",
+                "solves": 0,
+                "wall_s": time.perf_counter() - t0,
+            }
         row = {k: r.get(k) for k in FLOAT_KEYS + ("verdict", "message", "solves", "wall_s", "max_s_theta_qs")}
         if r["verdict"] == "critical":
             # the scene at the critical F_d* is in the memo (critical_rate solved it): its drying time
@@ -161,8 +172,11 @@ def critical_curves(study, records=None, map_fn=map) -> xr.Dataset:
     data["critical_solves"] = (cdims, solves, meta.attrs_of("critical_solves"))
     data["quasi_static_max_s_theta"] = (dims, qs, meta.attrs_of("quasi_static_max_s_theta"))
     omega = np.array([s.omega_ratio for _, s, _ in rs]).reshape(shape[:-1])
-    data["quasi_static_max_s_theta_pa"] = (dims, qs * scales.stress_scale(omega),
-                                           meta.attrs_of("quasi_static_max_s_theta_pa"))
+    data["quasi_static_max_s_theta_pa"] = (
+        dims,
+        qs * scales.stress_scale(omega),
+        meta.attrs_of("quasi_static_max_s_theta_pa"),
+    )
     t99_s = floats["critical_t99"] * scales.tau(omega)[..., None]
     data["critical_t99_s"] = (cdims, t99_s, meta.attrs_of("critical_t99_s"))
     data["critical_t99_h"] = (cdims, t99_s / 3600.0, meta.attrs_of("critical_t99_h"))
@@ -172,8 +186,10 @@ def critical_curves(study, records=None, map_fn=map) -> xr.Dataset:
 def client_map(client):
     """A ``map_fn`` for critical_curves that runs the row tasks on a dask client's workers (one task
     per row, results gathered in order).  Each worker seeds its own memo from the task's seeds."""
+
     def map_fn(func, tasks):
         return client.gather(client.map(func, list(tasks), pure=False))
+
     return map_fn
 
 
@@ -190,7 +206,8 @@ def with_critical_curves(ds: xr.Dataset, study, records, map_fn=map) -> xr.Datas
     out.attrs["critical_method"] = (
         "sweep.critical.critical_rate per (row, fracture stress): bracketed root finding (brentq) on log10 F_d* "
         "at the study's rtol, error bar from the scene error estimate through the local slope plus the bracket "
-        "width; the grid's solved scenes seed its memo")
+        "width; the grid's solved scenes seed its memo"
+    )
     out.attrs["critical_points"] = int(v.size)
     out.attrs["failed_critical_points"] = int((v == VERDICT_CODES["failed"]).sum())
     out.attrs["critical_wall_s"] = time.perf_counter() - t0

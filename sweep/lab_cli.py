@@ -16,6 +16,7 @@ never-cracks; for ``scene``, the scene's status is ok); 2 bad input, one line on
 run; 3 the work ran but failed (``critical``: verdict "failed", e.g. a scene failed or no bracket
 was found; ``scene``: the scene's status is not ok); 130 interrupted; 1 an unexpected internal error.
 """
+
 from __future__ import annotations
 
 import argparse
@@ -29,8 +30,12 @@ from .units import Scales, UnitsError, a_d_from_swollen, mu_from_rh, quantity, r
 # option -> (dest, kind, metavar, help)
 SCALE_OPTIONS = {
     "--a-d": ("a_d", "length", "LENGTH", "dry radius a_d, e.g. 0.76mm"),
-    "--a-swollen": ("a_swollen", "length", "LENGTH",
-                    "radius in pure water (RH 100 %%); a_d = a_swollen / a_eq(mu*=0) (instead of --a-d)"),
+    "--a-swollen": (
+        "a_swollen",
+        "length",
+        "LENGTH",
+        "radius in pure water (RH 100 %%); a_d = a_swollen / a_eq(mu*=0) (instead of --a-d)",
+    ),
     "--drying-rate": ("drying_rate", "speed", "SPEED", "evaporation limit, e.g. 0.284mm/h (instead of --fd-star)"),
     "--rh0": ("rh0", "fraction", "RH", "relative humidity of the initial state, e.g. '100 %%' (instead of --mu0)"),
     "--rh": ("rh", "fraction", "RH", "relative humidity from t = 0+, e.g. 40%% or 0.4 (instead of --mu)"),
@@ -50,8 +55,7 @@ def add_scale_options(parser: argparse.ArgumentParser) -> None:
     g = parser.add_argument_group("lab units (quantities with units, e.g. 0.76mm, 0.284mm/h, 40%, 295K)")
     length = g.add_mutually_exclusive_group()
     for name, (dest, _, metavar, help_) in SCALE_OPTIONS.items():
-        (length if name in ("--a-d", "--a-swollen") else g).add_argument(name, dest=dest, metavar=metavar,
-                                                                          help=help_)
+        (length if name in ("--a-d", "--a-swollen") else g).add_argument(name, dest=dest, metavar=metavar, help=help_)
 
 
 def join_negative_values(argv):
@@ -96,8 +100,11 @@ def scene_and_scales_from_args(args, base_kwargs: dict):
         scale_dests = ("a_d", "a_swollen", "drying_rate", *SCALE_FIELDS)
         if all(given[d] is None for d in scale_dests):
             return kw, None
-        over = {SCALE_FIELDS[d]: quantity(given[d], SCALE_OPTIONS[_opt(d)][1], _opt(d))
-                for d in SCALE_FIELDS if given[d] is not None}
+        over = {
+            SCALE_FIELDS[d]: quantity(given[d], SCALE_OPTIONS[_opt(d)][1], _opt(d))
+            for d in SCALE_FIELDS
+            if given[d] is not None
+        }
         if given["a_d"] is not None:
             over["a_d"] = quantity(given["a_d"], "length", "--a-d")
         elif given["a_swollen"] is not None:
@@ -108,8 +115,10 @@ def scene_and_scales_from_args(args, base_kwargs: dict):
         scales = Scales(**over)
         if given["drying_rate"] is not None:
             if scales.a_d is None:
-                raise UnitsError("--drying-rate needs the dry radius to turn a rate into F_d*; give --a-d (e.g. "
-                                 "0.76mm) or --a-swollen")
+                raise UnitsError(
+                    "--drying-rate needs the dry radius to turn a rate into F_d*; give --a-d (e.g. "
+                    "0.76mm) or --a-swollen"
+                )
             kw["fd_star"] = scales.fd_star(given["drying_rate"], w, "--drying-rate")
     except UnitsError as e:
         raise _cli.InputError(str(e)) from None
@@ -156,7 +165,9 @@ def scene_from_lab_args(args):
         msg = str(e)
         for name, lab in derived.items():
             if getattr(args, lab, None) is not None and (msg.startswith(_cli.opt(name)) or msg.startswith(name)):
-                raise _cli.InputError(f"{_opt(lab)} {getattr(args, lab)}: gives {name} = {kw[name]:.6g}: {msg}") from None
+                raise _cli.InputError(
+                    f"{_opt(lab)} {getattr(args, lab)}: gives {name} = {kw[name]:.6g}: {msg}"
+                ) from None
         raise
 
 
@@ -171,10 +182,13 @@ def add_scene_options(parser: argparse.ArgumentParser, skip=()) -> None:
 
 def add_critical_parser(subparsers, add_scene_options=add_scene_options):
     """The ``critical`` subcommand: add_scene_options(parser) adds the usual scene options."""
-    c = subparsers.add_parser("critical", help="the critical drying rate for a fracture stress",
-                              description="The largest evaporation limit F_d* (and drying rate in mm/h with a dry "
-                                          "radius) at which the overall max azimuthal effective stress stays below "
-                                          "the fracture stress.")
+    c = subparsers.add_parser(
+        "critical",
+        help="the critical drying rate for a fracture stress",
+        description="The largest evaporation limit F_d* (and drying rate in mm/h with a dry "
+        "radius) at which the overall max azimuthal effective stress stays below "
+        "the fracture stress.",
+    )
     c.add_argument("--fracture-stress", required=True, metavar="STRESS", help="fracture stress, e.g. 100kPa")
     c.add_argument("--json", action="store_true", help="print one JSON object (inf/nan as strings, None as null)")
     add_scene_options(c)
@@ -183,9 +197,21 @@ def add_critical_parser(subparsers, add_scene_options=add_scene_options):
     return c
 
 
-CRITICAL_TABLE = ("verdict", "critical_fd_star", "critical_fd_star_err", "critical_rate_mm_h", "critical_rate_mm_h_err",
-                  "fracture_stress", "fracture_stress_pa", "stress_scale_pa", "max_s_theta_qs", "max_s_theta_free",
-                  "tau_s", "solves", "wall_s")
+CRITICAL_TABLE = (
+    "verdict",
+    "critical_fd_star",
+    "critical_fd_star_err",
+    "critical_rate_mm_h",
+    "critical_rate_mm_h_err",
+    "fracture_stress",
+    "fracture_stress_pa",
+    "stress_scale_pa",
+    "max_s_theta_qs",
+    "max_s_theta_free",
+    "tau_s",
+    "solves",
+    "wall_s",
+)
 
 
 def cmd_critical(args) -> int:

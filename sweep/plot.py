@@ -16,6 +16,7 @@
 Every input is checked before anything is drawn (``load_result``, ``check_out``); a bad one is a
 ``PlotError`` naming the file.  The figure is written atomically (temp file + rename).
 """
+
 from __future__ import annotations
 
 import math
@@ -28,9 +29,11 @@ import xarray as xr
 from . import meta
 
 KINDS = ("fracture_map", "max_stress_curve", "profiles")
-NEEDS = {   # per plot kind: dimensions, and variables (alternatives: the first present is used)
-    "fracture_map": (("fd_star", "beta"), (("status",), ("max_s_theta_pa", "max_s_theta"),
-                                           ("t_crossover_s", "t_crossover"))),
+NEEDS = {  # per plot kind: dimensions, and variables (alternatives: the first present is used)
+    "fracture_map": (
+        ("fd_star", "beta"),
+        (("status",), ("max_s_theta_pa", "max_s_theta"), ("t_crossover_s", "t_crossover")),
+    ),
     "max_stress_curve": (("fd_star",), (("status",), ("max_s_theta",))),
     "profiles": (("time", "R"), (("phi_f",), ("s_r",), ("p",), ("u_s",), ("s_theta",), ("mu_f",))),
 }
@@ -65,8 +68,9 @@ def check_out(out, inputs=()) -> None:
     suffix = out.suffix.lower().lstrip(".")
     if suffix not in formats:
         got = f"suffix {out.suffix!r}" if out.suffix else "no suffix"
-        raise PlotError(f"--out {out}: {got} is not a figure format; matplotlib writes "
-                        + ", ".join("." + f for f in formats))
+        raise PlotError(
+            f"--out {out}: {got} is not a figure format; matplotlib writes " + ", ".join("." + f for f in formats)
+        )
     if out.is_dir():
         raise PlotError(f"--out {out}: is a directory; give a file name such as {out / 'figure.png'}")
     parent = out.parent
@@ -77,8 +81,9 @@ def check_out(out, inputs=()) -> None:
     if not anc.is_dir():
         raise PlotError(f"--out {out}: {anc} is a file, not a directory; give a path in an existing directory")
     if anc != parent:
-        raise PlotError(f"--out {out}: directory {parent} does not exist; create it or give a path in an "
-                        "existing directory")
+        raise PlotError(
+            f"--out {out}: directory {parent} does not exist; create it or give a path in an existing directory"
+        )
     if not os.access(parent, os.W_OK | os.X_OK):
         raise PlotError(f"--out {out}: directory {parent} is not writable; give a path in a writable directory")
     for p in inputs:
@@ -107,8 +112,10 @@ def load_result(path, option: str = "", kinds=KINDS) -> xr.Dataset:
         # a study result carries its study_hash; a scene's fields file (sweep.fields) has no study
         ours = "study_hash" in a or a.get("plot_kind") == "profiles"
         if not (str(a.get("source", "")).startswith("gelsweep") and ours and "plot_kind" in a):
-            raise PlotError(f"{name}: a netCDF file but not a gelsweep result (no gelsweep source, study_hash, "
-                            f"plot_kind attributes); {allowed}")
+            raise PlotError(
+                f"{name}: a netCDF file but not a gelsweep result (no gelsweep source, study_hash, "
+                f"plot_kind attributes); {allowed}"
+            )
         kind = a["plot_kind"]
         if kind not in kinds:
             what = "overlays" if option == "--compare" else "plots"
@@ -116,12 +123,13 @@ def load_result(path, option: str = "", kinds=KINDS) -> xr.Dataset:
         dims, variables = NEEDS[kind]
         for d in dims:
             if d not in ds.dims:
-                raise PlotError(f"{name}: a {kind} result without an {d} axis; a {kind} needs axes "
-                                + ", ".join(dims))
+                raise PlotError(f"{name}: a {kind} result without an {d} axis; a {kind} needs axes " + ", ".join(dims))
         for alts in variables:
             if not any(v in ds for v in alts):
-                raise PlotError(f"{name}: variable {alts[-1]!r} is missing; a {kind} needs "
-                                + ", ".join(alts[-1] for alts in variables))
+                raise PlotError(
+                    f"{name}: variable {alts[-1]!r} is missing; a {kind} needs "
+                    + ", ".join(alts[-1] for alts in variables)
+                )
         try:
             return ds.load()
         except Exception as e:  # noqa: BLE001 -- a truncated or corrupt file fails here
@@ -164,7 +172,7 @@ def _edges(v, log=False):
     else:
         mid = 0.5 * (w[1:] + w[:-1])
         e = np.concatenate([[w[0] - (mid[0] - w[0])], mid, [w[-1] + (w[-1] - mid[-1])]])
-    return 10.0 ** e if log else e
+    return 10.0**e if log else e
 
 
 def _save(fig, out) -> None:
@@ -255,8 +263,15 @@ def _out_of_range(stresses, verdict, y):
             rows = np.flatnonzero(codes == code)
             if rows.size == 0:
                 continue
-            where = "" if rows.size == len(y) else (f" at beta = {y[rows[0]]:g}" if rows.size == 1 else
-                                                    f" at {rows.size} beta in {y[rows[0]]:g}-{y[rows[-1]]:g}")
+            where = (
+                ""
+                if rows.size == len(y)
+                else (
+                    f" at beta = {y[rows[0]]:g}"
+                    if rows.size == 1
+                    else f" at {rows.size} beta in {y[rows[0]]:g}-{y[rows[-1]]:g}"
+                )
+            )
             lines.append(f"{_fmt_stress(s)}: {words}{where}")
     return lines
 
@@ -278,7 +293,7 @@ def fracture_map(ds, out):
     if sub.sizes["fd_star"] < 2 or sub.sizes["beta"] < 2:
         raise PlotError("a fracture map needs at least two finite fd_star values and two beta values")
     pa = stress.endswith("_pa")
-    su, sunit = (1e-3, "kPa") if pa else (1.0, "scaled by kB T/Omega_p")   # colours in kPa
+    su, sunit = (1e-3, "kPa") if pa else (1.0, "scaled by kB T/Omega_p")  # colours in kPa
     hours = tc.endswith("_s")
     tu, tunit = (1.0 / 3600.0, "h") if hours else (1.0, "scaled by tau")
     s, note = _squeeze_to(sub[stress].where(sub["status"] == 0), ("fd_star", "beta"))
@@ -287,7 +302,7 @@ def fracture_map(ds, out):
     tv = t.transpose("beta", "fd_star").values * tu
     x, y = sub["fd_star"].values, sub["beta"].values
     fv = None
-    if free.any():   # free drying: a strip of its own beside the map, on the same colour scale
+    if free.any():  # free drying: a strip of its own beside the map, on the same colour scale
         fsub = ds.isel(fd_star=np.flatnonzero(free)[:1])
         f, _ = _squeeze_to(fsub[stress].where(fsub["status"] == 0), ("fd_star", "beta"))
         fv = f.transpose("beta", "fd_star").values[:, 0] * su
@@ -302,15 +317,20 @@ def fracture_map(ds, out):
 
     right = curves is not None
     mosaic = [["A", "fA", "cA"] + (["B"] if right else []), ["C", "fC", "cC"] + (["D"] if right else [])]
-    fig, axd = plt.subplot_mosaic(mosaic, figsize=(15.5 if right else 11, 9.6), layout="constrained",
-                                  width_ratios=[8, 0.55, 0.28] + ([5.6] if right else []),
-                                  gridspec_kw={"hspace": 0.08})
+    fig, axd = plt.subplot_mosaic(
+        mosaic,
+        figsize=(15.5 if right else 11, 9.6),
+        layout="constrained",
+        width_ratios=[8, 0.55, 0.28] + ([5.6] if right else []),
+        gridspec_kw={"hspace": 0.08},
+    )
     ax, ax_tc = axd["A"], axd["C"]
     ax_tc.sharex(ax)
     ax_tc.sharey(ax)
     m = _smooth(ax, x, y, sv, norm, "viridis")
-    cb = fig.colorbar(m, cax=axd["cA"], label="overall max azimuthal effective stress " +
-                      (f"[{sunit}]" if pa else f"({sunit})"))
+    cb = fig.colorbar(
+        m, cax=axd["cA"], label="overall max azimuthal effective stress " + (f"[{sunit}]" if pa else f"({sunit})")
+    )
     _plain_log(cb.ax.yaxis)
     tpos = tv[np.isfinite(tv) & (tv > 0)]
     if tpos.size:
@@ -330,8 +350,11 @@ def fracture_map(ds, out):
         words = _out_of_range(stresses, verdict, y)
         if qs is not None and fv is not None and pa and np.isfinite(qs).any() and np.isfinite(fv).any():
             # the two ends that decide cracks-at-any-rate and never-cracks
-            words.insert(0, "max stress reachable by drying:\n"
-                            f"  {_fmt_stress(np.nanmin(qs))} (slow) to {_fmt_stress(np.nanmax(fv) / su)} (free)")
+            words.insert(
+                0,
+                "max stress reachable by drying:\n"
+                f"  {_fmt_stress(np.nanmin(qs))} (slow) to {_fmt_stress(np.nanmax(fv) / su)} (free)",
+            )
         for j, s_pa in enumerate(stresses):
             ok = np.isfinite(fc[:, j])
             if not ok.any():
@@ -339,13 +362,24 @@ def fracture_map(ds, out):
             c = CURVE_COLOURS[j % len(CURVE_COLOURS)]
             xerr = None if fe is None else np.where(np.isfinite(fe[:, j]), fe[:, j], 0.0)[ok]
             for a, lw in ((ax, 1.8), (ax_tc, 1.4)):
-                eb = a.errorbar(fc[ok, j], y[ok], xerr=xerr, fmt="-o", ms=2.8, lw=lw, elinewidth=1.2, capsize=2.5,
-                                color=c, zorder=3)
+                eb = a.errorbar(
+                    fc[ok, j], y[ok], xerr=xerr, fmt="-o", ms=2.8, lw=lw, elinewidth=1.2, capsize=2.5, color=c, zorder=3
+                )
                 for art in (eb.lines[0], *eb.lines[2]):
                     art.set_path_effects(halo)
             i = np.flatnonzero(ok)[len(np.flatnonzero(ok)) // 2]
-            ax.annotate(_fmt_stress(s_pa), (fc[i, j], y[i]), xytext=(5, 0), textcoords="offset points",
-                        fontsize=9, color=c, fontweight="bold", va="center", path_effects=halo, zorder=4)
+            ax.annotate(
+                _fmt_stress(s_pa),
+                (fc[i, j], y[i]),
+                xytext=(5, 0),
+                textcoords="offset points",
+                fontsize=9,
+                color=c,
+                fontweight="bold",
+                va="center",
+                path_effects=halo,
+                zorder=4,
+            )
         rel = fe / fc if fe is not None else np.array([np.nan])
         rel = rel[np.isfinite(rel)]
         lines = "critical rate per fracture stress" + (f" (bars <= {100 * rel.max():.2g} %)" if rel.size else "")
@@ -357,12 +391,25 @@ def fracture_map(ds, out):
             cs = ax.contour(x, y, sv, levels=inside * su, colors="white", linewidths=1.2)
             ax.clabel(cs, fmt=lambda v: _fmt_stress(v / su), fontsize=8)
         if pa and levels.size:
-            words = [f"{_fmt_stress(v)}: outside the mapped range {_fmt_stress(pos.min() / su)}-"
-                     f"{_fmt_stress(pos.max() / su)}" for v in levels if not pos.min() < v * su < pos.max()]
+            words = [
+                f"{_fmt_stress(v)}: outside the mapped range {_fmt_stress(pos.min() / su)}-"
+                f"{_fmt_stress(pos.max() / su)}"
+                for v in levels
+                if not pos.min() < v * su < pos.max()
+            ]
     if words:
         # upper left: slow drying, below every curve's lowest rate (the curves start at the quasi-static end)
-        ax.text(0.015, 0.97, "\n".join(words), transform=ax.transAxes, fontsize=9, va="top", ha="left",
-                bbox={"boxstyle": "round", "facecolor": "white", "alpha": 0.85, "edgecolor": "0.6"}, zorder=5)
+        ax.text(
+            0.015,
+            0.97,
+            "\n".join(words),
+            transform=ax.transAxes,
+            fontsize=9,
+            va="top",
+            ha="left",
+            bbox={"boxstyle": "round", "facecolor": "white", "alpha": 0.85, "edgecolor": "0.6"},
+            zorder=5,
+        )
     for a in (ax, ax_tc):
         a.set_xscale("log")
         a.set_xlim(x[0], x[-1])
@@ -373,8 +420,9 @@ def fracture_map(ds, out):
     ax.tick_params(labelbottom=False)
     ax_tc.set_xlabel("evaporation limit F_d* (dimensionless)")
     ax.set_title("overall max azimuthal effective stress; lines: " + lines, fontsize=10)
-    ax_tc.set_title("crossover time t_c (end of evaporation-limited drying)" + ("; lines as above" if curves else ""),
-                    fontsize=10)
+    ax_tc.set_title(
+        "crossover time t_c (end of evaporation-limited drying)" + ("; lines as above" if curves else ""), fontsize=10
+    )
     for key, vals, label in (("fA", fv, "free drying"), ("fC", None, "free drying:\nnever limited")):
         a = axd[key]
         a.sharey(ax)
@@ -384,9 +432,17 @@ def fracture_map(ds, out):
             _smooth(a, [0.0, 1.0], y, np.column_stack([vals, vals]), norm, "viridis")
             a.set_xlim(0.0, 1.0)
             finite = vals[np.isfinite(vals)]
-            if finite.size and np.ptp(finite) <= 1e-3 * finite.max():   # one value for every beta: say it once
-                a.text(0.5, 0.5, (_fmt_stress(finite[0] / su, 3) if pa else f"{finite[0]:.4g}").replace(" ", "\n"),
-                       transform=a.transAxes, ha="center", va="center", fontsize=8, color="black")
+            if finite.size and np.ptp(finite) <= 1e-3 * finite.max():  # one value for every beta: say it once
+                a.text(
+                    0.5,
+                    0.5,
+                    (_fmt_stress(finite[0] / su, 3) if pa else f"{finite[0]:.4g}").replace(" ", "\n"),
+                    transform=a.transAxes,
+                    ha="center",
+                    va="center",
+                    fontsize=8,
+                    color="black",
+                )
             a.set_title(label, fontsize=9)
         elif key == "fC" and fv is not None:
             a.text(0.5, 0.5, label, transform=a.transAxes, rotation=90, ha="center", va="center", fontsize=9)
@@ -407,7 +463,7 @@ def _critical_panels(ds, ax_r, ax_t, curves, y, k, hours):
     if hours and "tau" in ds and ds["tau"].ndim == 0:
         tau_h = float(ds["tau"]) / 3600.0
         if t99 is not None and np.isfinite(t99).any() and np.nanmax(t99) * tau_h < 2.0:
-            tau_h, t_unit = tau_h * 60.0, "min"     # 0.8-47 min reads better than 0.013-0.78 h
+            tau_h, t_unit = tau_h * 60.0, "min"  # 0.8-47 min reads better than 0.013-0.78 h
     f = 1.0 if k is None else k
     drawn = False
     for j, s_pa in enumerate(stresses):
@@ -417,22 +473,35 @@ def _critical_panels(ds, ax_r, ax_t, curves, y, k, hours):
         drawn = True
         c = CURVE_COLOURS[j % len(CURVE_COLOURS)]
         err = None if fe is None else np.where(np.isfinite(fe[:, j]), fe[:, j], 0.0)[ok] * f
-        ax_r.errorbar(y[ok], fc[ok, j] * f, yerr=err, fmt="-o", ms=3, lw=1.5, capsize=2.5, color=c,
-                      label=_fmt_stress(s_pa))
+        ax_r.errorbar(
+            y[ok], fc[ok, j] * f, yerr=err, fmt="-o", ms=3, lw=1.5, capsize=2.5, color=c, label=_fmt_stress(s_pa)
+        )
         first = np.flatnonzero(ok)[0]
-        ax_r.annotate(_fmt_stress(s_pa), (y[first], fc[first, j] * f), xytext=(2, 7), textcoords="offset points",
-                      ha="left", va="bottom", fontsize=9, color=c, fontweight="bold")
+        ax_r.annotate(
+            _fmt_stress(s_pa),
+            (y[first], fc[first, j] * f),
+            xytext=(2, 7),
+            textcoords="offset points",
+            ha="left",
+            va="bottom",
+            fontsize=9,
+            color=c,
+            fontweight="bold",
+        )
         if t99 is not None:
             tf = tau_h if tau_h is not None else 1.0
             te = None if t99e is None else np.where(np.isfinite(t99e[:, j]), t99e[:, j], 0.0)[ok] * tf
-            ax_t.errorbar(y[ok], t99[ok, j] * tf, yerr=te, fmt="-o", ms=3, lw=1.5, capsize=2.5, color=c,
-                          label=_fmt_stress(s_pa))
+            ax_t.errorbar(
+                y[ok], t99[ok, j] * tf, yerr=te, fmt="-o", ms=3, lw=1.5, capsize=2.5, color=c, label=_fmt_stress(s_pa)
+            )
     ax_r.set_yscale("log")
     ax_r.set_ylabel("critical drying rate [mm/h]" if k is not None else "critical evaporation limit F_d*")
     if k is not None:
         _rate_axis(ax_r, k, where="right")
-    ax_r.set_title("critical drying rate (dry slower than this), by fracture stress\n(root finding; bars: error "
-                   "estimate)", fontsize=10)
+    ax_r.set_title(
+        "critical drying rate (dry slower than this), by fracture stress\n(root finding; bars: error estimate)",
+        fontsize=10,
+    )
     ax_t.sharex(ax_r)
     ax_t.set_yscale("log")
     ax_t.set_ylabel("t99 at the critical rate " + (f"[{t_unit}]" if tau_h is not None else "(scaled by tau)"))
@@ -513,18 +582,31 @@ def max_stress_curve(ds, out, others=()):
     fig, ax = plt.subplots(figsize=(7.5, 5.8), constrained_layout=True)
     y = smax.values[finite]
     yerr = err.values[finite] if err is not None else None
-    ax.errorbar(fd[finite], y, yerr=yerr, fmt="o-", ms=3, lw=1, capsize=2, color="C0",
-                label="overall max s_theta" + bars)
+    ax.errorbar(
+        fd[finite], y, yerr=yerr, fmt="o-", ms=3, lw=1, capsize=2, color="C0", label="overall max s_theta" + bars
+    )
     if free.any() and np.isfinite(smax.values[free]).any():
         # free drying has no F_d*: drawn at its stand-in coordinate, right of the finite values
         xf = _free_x(fd, free)
-        ax.plot([xf], [smax.values[free][0]], "*", ms=11, color="C1")   # its value: the dotted line's label
-        ax.annotate("free drying", (xf, smax.values[free][0]), textcoords="offset points", xytext=(4, -14),
-                    ha="right", fontsize=8, color="C1")
+        ax.plot([xf], [smax.values[free][0]], "*", ms=11, color="C1")  # its value: the dotted line's label
+        ax.annotate(
+            "free drying",
+            (xf, smax.values[free][0]),
+            textcoords="offset points",
+            xytext=(4, -14),
+            ha="right",
+            fontsize=8,
+            color="C1",
+        )
     for other in others:
         _overlay(ax, other)
-    ax.axhline(meta.QUASI_STATIC_MAX, ls="-.", color="k", lw=1,
-               label=f"quasi-static limit 2/(3 sqrt 3) = {meta.QUASI_STATIC_MAX:.4f}")
+    ax.axhline(
+        meta.QUASI_STATIC_MAX,
+        ls="-.",
+        color="k",
+        lw=1,
+        label=f"quasi-static limit 2/(3 sqrt 3) = {meta.QUASI_STATIC_MAX:.4f}",
+    )
     ax.axhline(limit, ls=":", color="k", lw=1, label=limit_label)
     ax.set_xscale("log")
     ax.set_yscale("log")
@@ -545,9 +627,14 @@ def max_stress_curve(ds, out, others=()):
     plt.close(fig)
 
 
-PROFILE_PANELS = (("phi_f", "porosity $\\phi_f$"), ("s_r", "radial effective stress $s_r$"),
-                  ("p", "pressure $p$"), ("u_s", "displacement $u_s$"),
-                  ("s_theta", "azimuthal effective stress $s_\\theta$"), ("mu_f", "chemical potential $\\mu_f$"))
+PROFILE_PANELS = (
+    ("phi_f", "porosity $\\phi_f$"),
+    ("s_r", "radial effective stress $s_r$"),
+    ("p", "pressure $p$"),
+    ("u_s", "displacement $u_s$"),
+    ("s_theta", "azimuthal effective stress $s_\\theta$"),
+    ("mu_f", "chemical potential $\\mu_f$"),
+)
 
 
 def profiles(ds, out, title=None) -> None:
@@ -575,10 +662,12 @@ def profiles(ds, out, title=None) -> None:
     axes.flat[0].legend(fontsize=7, loc="best")
     a = ds.attrs
     fd = a.get("fd_star", math.inf)
-    head = title or (f"mu*_0 = {a.get('mu0'):g} -> mu* = {a.get('mu'):g}, "
-                     + ("free" if not math.isfinite(fd) else f"F_d* = {fd:g}")
-                     + f"; omega = {a.get('omega_ratio'):g}, alpha = {a.get('alpha'):g}, chi = {a.get('chi'):g}, "
-                     f"beta = {a.get('beta'):g}; {a.get('cells_fields')} cells")
+    head = title or (
+        f"mu*_0 = {a.get('mu0'):g} -> mu* = {a.get('mu'):g}, "
+        + ("free" if not math.isfinite(fd) else f"F_d* = {fd:g}")
+        + f"; omega = {a.get('omega_ratio'):g}, alpha = {a.get('alpha'):g}, chi = {a.get('chi'):g}, "
+        f"beta = {a.get('beta'):g}; {a.get('cells_fields')} cells"
+    )
     fig.suptitle(head, fontsize=10)
     _save(fig, out)
     plt.close(fig)

@@ -9,6 +9,7 @@ writes files; it hands the scene to the solver package (solver.resolution: the g
 its rules, solver.policy: their calibrated constants, solver.driver: the compiled solver), and
 the physics checks of validation are solver.physics's.
 """
+
 from __future__ import annotations
 
 import math
@@ -62,7 +63,7 @@ class Param:
     meaning: str
     units: str
     default: object
-    kind: str = "real"            # "real" | "whole" | "times" | "choice"
+    kind: str = "real"  # "real" | "whole" | "times" | "choice"
     lo: float | None = None
     hi: float | None = None
     lo_open: bool = False
@@ -70,9 +71,9 @@ class Param:
     why_lo: str = ""
     why_hi: str = ""
     hi_text: str = ""
-    also: str = ""                # a further condition, in words
-    choices: tuple = ()           # ((value, meaning), ...) for kind "choice"
-    default_text: str = ""        # the default in words, when its value alone does not say it
+    also: str = ""  # a further condition, in words
+    choices: tuple = ()  # ((value, meaning), ...) for kind "choice"
+    default_text: str = ""  # the default in words, when its value alone does not say it
 
     @property
     def option(self) -> str:
@@ -141,63 +142,166 @@ class Param:
             raise SceneError(f"{self.name} = {show(v)} is {rel} {bound} ({self.why_hi}); {allowed}")
 
 
-_MU_LO = "a sanity bound, RH = exp(omega_ratio*mu) = e**-128 there at the paper's omega_ratio; the equilibrium rule is stricter"
+_MU_LO = (
+    "a sanity bound, RH = exp(omega_ratio*mu) = e**-128 there at the paper's omega_ratio; "
+    "the equilibrium rule is stricter"
+)
 _MU_HI = "RH = exp(omega_ratio*mu) <= 1: no wetter than pure water"
 _SANITY = "a sanity bound"
 
 # The one table of Scene parameters, in the order of the dataclass fields below (and of the CLI
 # options and the README table).  Units: the paper's scales (Sec. III): stress and chemical
 # potential kB T/Omega_p, time tau = eta a_d**2 Omega_p/(k0 kB T), length a_d (dry radius).
-PARAMS = {p.name: p for p in (
-    Param("mu0", "ambient chemical potential before t = 0 (the gel starts in uniform equilibrium with it)",
-          "kB T/Omega_p", 0.0, lo=-1e6, hi=0.0, why_lo=_MU_LO, why_hi=_MU_HI),
-    Param("mu", "ambient chemical potential from t = 0+ (below mu0: drying, above: swelling); "
-          "mu = ln(RH)/omega_ratio", "kB T/Omega_p", -5e3, lo=-1e6, hi=0.0, why_lo=_MU_LO, why_hi=_MU_HI,
-          also="different from mu0"),
-    Param("fd_star", "evaporation limit F_d* on the drying flux F_d = -da/dt (inf: free drying)", "a_d/tau",
-          math.inf, lo=0.0, hi=math.inf, lo_open=True, why_lo="a zero limit never dries",
-          why_hi="free drying", default_text="inf (free drying)"),
-    Param("beta", "permeability exponent: k(phi) = phi/(1 - phi)**beta", "1", 1.5, lo=0.0, hi=4.0,
-          why_lo="k(phi) must grow with the porosity phi",
-          why_hi=f"{_SANITY} around the literature's 1.5-1.85"),
-    Param("omega_ratio", "w = Omega_f/Omega_p: volume of a solvent molecule over that of a polymer molecule",
-          "1", 1.28e-4, lo=1e-7, hi=0.1, lo_open=True,
-          why_lo=f"{_SANITY}, the osmotic pressure scales as 1/omega_ratio",
-          why_hi=f"{_SANITY}, a polymer molecule is far larger than a solvent molecule: the paper has ~1e-4"),
-    Param("alpha", "volume per polymer chain over that per solvent molecule (Flory-Huggins mixing entropy)",
-          "1", 250.0, lo=1.0, hi=1e6, why_lo="a polymer chain fills at least one solvent site",
-          why_hi=f"{_SANITY}, chi's critical value is within 0.2 % of 1/2 there"),
-    Param("chi", "Flory-Huggins interaction parameter (enthalpy of mixing); its critical value is "
-          f"{chi_critical(250.0):.6g} at the default alpha = 250", "1", 0.4, lo=-10.0, hi=None,
-          hi_open=True, hi_text="(1 + alpha**-0.5)**2/2",
-          why_lo=f"{_SANITY}, polymer-solvent pairs lie around 0-0.5",
-          why_hi="the Flory-Huggins critical value: at or above it the mixing free energy is not convex "
-                 "and the equilibrium is not unique"),
-    Param("rtol", "relative accuracy target on max_s_theta, t_crossover and t99 (grid ladder and time steps)",
-          "1", 1e-3, lo=1e-10, hi=0.1,
-          why_lo=f"{_SANITY}, the time steps grow like rtol**-1/3: 120,000 at 1e-10 on 100 cells",
-          why_hi=f"{_SANITY}, 10 % is no accuracy target"),
-    Param("cells", "cells of one fixed grid, without error estimates (default: the grid ladder chooses them "
-          "from rtol and gives error estimates)", "1", None, kind="whole", lo=8, hi=20000,
-          why_lo=f"{_SANITY}, the ladder starts at 24",
-          why_hi=f"{_SANITY} on the work, ~0.2 us per cell and step and more steps on more cells",
-          default_text="none (chosen from rtol)"),
-    Param("times", "times at which a(t) is reported (a_at)", "tau", (), kind="times",
-          why_lo="t = 0: the initial state", default_text="none"),
-    Param("method", "time integration", "-", "auto", kind="choice", choices=(
-        ("auto", "ROS34PW2 on the grid ladder, or the closed-form quasi-static model where its error "
-                 "estimate is below rtol/2 (very small fd_star)"),
-        ("rosenbrock", "ROS34PW2: order 3, L-stable, analytic tridiagonal Jacobian"),
-        ("ros2", "ROS2: order 2, L-stable"),
-        ("rkc", "RKC2: stabilised explicit, order 2"),
-        ("explicit", "Heun at its stability limit: a slow baseline"))),
-    Param("grid", "cells in the reference radius", "-", "clustered", kind="choice", choices=(
-        ("clustered", "widths shrinking 8x towards the surface (fast drying: a skin grid for the stress peak)"),
-        ("uniform", "equal widths"),
-        ("paper", "the paper's Eulerian scheme: N equal cells of the current radius (default "
-                  f"{DEFAULT_POLICY.paper_cells}), one grid, "
-                  "no extrapolation nor error estimate"))),
-)}
+PARAMS = {
+    p.name: p
+    for p in (
+        Param(
+            "mu0",
+            "ambient chemical potential before t = 0 (the gel starts in uniform equilibrium with it)",
+            "kB T/Omega_p",
+            0.0,
+            lo=-1e6,
+            hi=0.0,
+            why_lo=_MU_LO,
+            why_hi=_MU_HI,
+        ),
+        Param(
+            "mu",
+            "ambient chemical potential from t = 0+ (below mu0: drying, above: swelling); mu = ln(RH)/omega_ratio",
+            "kB T/Omega_p",
+            -5e3,
+            lo=-1e6,
+            hi=0.0,
+            why_lo=_MU_LO,
+            why_hi=_MU_HI,
+            also="different from mu0",
+        ),
+        Param(
+            "fd_star",
+            "evaporation limit F_d* on the drying flux F_d = -da/dt (inf: free drying)",
+            "a_d/tau",
+            math.inf,
+            lo=0.0,
+            hi=math.inf,
+            lo_open=True,
+            why_lo="a zero limit never dries",
+            why_hi="free drying",
+            default_text="inf (free drying)",
+        ),
+        Param(
+            "beta",
+            "permeability exponent: k(phi) = phi/(1 - phi)**beta",
+            "1",
+            1.5,
+            lo=0.0,
+            hi=4.0,
+            why_lo="k(phi) must grow with the porosity phi",
+            why_hi=f"{_SANITY} around the literature's 1.5-1.85",
+        ),
+        Param(
+            "omega_ratio",
+            "w = Omega_f/Omega_p: volume of a solvent molecule over that of a polymer molecule",
+            "1",
+            1.28e-4,
+            lo=1e-7,
+            hi=0.1,
+            lo_open=True,
+            why_lo=f"{_SANITY}, the osmotic pressure scales as 1/omega_ratio",
+            why_hi=f"{_SANITY}, a polymer molecule is far larger than a solvent molecule: the paper has ~1e-4",
+        ),
+        Param(
+            "alpha",
+            "volume per polymer chain over that per solvent molecule (Flory-Huggins mixing entropy)",
+            "1",
+            250.0,
+            lo=1.0,
+            hi=1e6,
+            why_lo="a polymer chain fills at least one solvent site",
+            why_hi=f"{_SANITY}, chi's critical value is within 0.2 % of 1/2 there",
+        ),
+        Param(
+            "chi",
+            "Flory-Huggins interaction parameter (enthalpy of mixing); its critical value is "
+            f"{chi_critical(250.0):.6g} at the default alpha = 250",
+            "1",
+            0.4,
+            lo=-10.0,
+            hi=None,
+            hi_open=True,
+            hi_text="(1 + alpha**-0.5)**2/2",
+            why_lo=f"{_SANITY}, polymer-solvent pairs lie around 0-0.5",
+            why_hi="the Flory-Huggins critical value: at or above it the mixing free energy is not convex "
+            "and the equilibrium is not unique",
+        ),
+        Param(
+            "rtol",
+            "relative accuracy target on max_s_theta, t_crossover and t99 (grid ladder and time steps)",
+            "1",
+            1e-3,
+            lo=1e-10,
+            hi=0.1,
+            why_lo=f"{_SANITY}, the time steps grow like rtol**-1/3: 120,000 at 1e-10 on 100 cells",
+            why_hi=f"{_SANITY}, 10 % is no accuracy target",
+        ),
+        Param(
+            "cells",
+            "cells of one fixed grid, without error estimates (default: the grid ladder chooses them "
+            "from rtol and gives error estimates)",
+            "1",
+            None,
+            kind="whole",
+            lo=8,
+            hi=20000,
+            why_lo=f"{_SANITY}, the ladder starts at 24",
+            why_hi=f"{_SANITY} on the work, ~0.2 us per cell and step and more steps on more cells",
+            default_text="none (chosen from rtol)",
+        ),
+        Param(
+            "times",
+            "times at which a(t) is reported (a_at)",
+            "tau",
+            (),
+            kind="times",
+            why_lo="t = 0: the initial state",
+            default_text="none",
+        ),
+        Param(
+            "method",
+            "time integration",
+            "-",
+            "auto",
+            kind="choice",
+            choices=(
+                (
+                    "auto",
+                    "ROS34PW2 on the grid ladder, or the closed-form quasi-static model where its error "
+                    "estimate is below rtol/2 (very small fd_star)",
+                ),
+                ("rosenbrock", "ROS34PW2: order 3, L-stable, analytic tridiagonal Jacobian"),
+                ("ros2", "ROS2: order 2, L-stable"),
+                ("rkc", "RKC2: stabilised explicit, order 2"),
+                ("explicit", "Heun at its stability limit: a slow baseline"),
+            ),
+        ),
+        Param(
+            "grid",
+            "cells in the reference radius",
+            "-",
+            "clustered",
+            kind="choice",
+            choices=(
+                ("clustered", "widths shrinking 8x towards the surface (fast drying: a skin grid for the stress peak)"),
+                ("uniform", "equal widths"),
+                (
+                    "paper",
+                    "the paper's Eulerian scheme: N equal cells of the current radius (default "
+                    f"{DEFAULT_POLICY.paper_cells}), one grid, "
+                    "no extrapolation nor error estimate",
+                ),
+            ),
+        ),
+    )
+}
 
 # Rules that join parameters (checked in Scene.__post_init__ and solver.physics.equilibrium_problem); the README and
 # --help quote them.  The -2.05e5 is measured (bisection on count_equilibria; tests/cli/test_docs_agree.py).
@@ -221,13 +325,16 @@ RTOL_RANGE = (PARAMS["rtol"].lo, PARAMS["rtol"].hi)
 
 def params_markdown() -> str:
     """The README's parameter table (between its ``scene-params`` markers), from PARAMS."""
+
     def md(s):
         return s.replace("|", "\\|").replace("*", "\\*")
 
     rows = ["| parameter | CLI option | meaning | units | default | allowed |", "|---|---|---|---|---|---|"]
     for p in PARAMS.values():
-        rows.append(f"| `{p.name}` | `{p.option}` | {md(p.meaning)} | {md(p.units)} | {md(p.default_words())} "
-                    f"| {md(p.allowed())} |")
+        rows.append(
+            f"| `{p.name}` | `{p.option}` | {md(p.meaning)} | {md(p.units)} | {md(p.default_words())} "
+            f"| {md(p.allowed())} |"
+        )
     rows.append("")
     rows.append("Together: " + "; ".join(md(r) for r in JOINT_RULES) + ".")
     for p in PARAMS.values():
@@ -271,8 +378,9 @@ class Scene:
             P[name].check(v)
             set_(name, v)
         if self.mu == self.mu0:
-            raise SceneError(f"mu = {show(self.mu)} equals mu0: nothing would happen; "
-                             f"allowed: mu in {P['mu'].range_text()}")
+            raise SceneError(
+                f"mu = {show(self.mu)} equals mu0: nothing would happen; allowed: mu in {P['mu'].range_text()}"
+            )
         chi = P["chi"].number(self.chi)
         P["chi"].check(chi, hi=chi_critical(self.alpha), where=f" for alpha = {show(self.alpha)}")
         set_("chi", chi)
@@ -299,7 +407,7 @@ class Scene:
     def drying(self) -> bool:
         return self.mu < self.mu0
 
-    def replace(self, **changes) -> "Scene":
+    def replace(self, **changes) -> Scene:
         kw = {f.name: getattr(self, f.name) for f in fields(self)}
         kw.update(changes)
         return Scene(**kw)

@@ -1,4 +1,5 @@
 """Helpers for tests of the sweep layer (small studies, result comparison, real dask processes)."""
+
 from __future__ import annotations
 
 import contextlib
@@ -49,13 +50,24 @@ source = "test"
 """
 
 
-def write_study(path, axes='fd_star = [1e4, 1e5, inf]\nbeta = [1.5, 1.85]', *, kind="fracture_map", batch=2,
-                rtol=1e-2, cells=24, tolerance_extra="") -> Path:
+def write_study(
+    path,
+    axes="fd_star = [1e4, 1e5, inf]\nbeta = [1.5, 1.85]",
+    *,
+    kind="fracture_map",
+    batch=2,
+    rtol=1e-2,
+    cells=24,
+    tolerance_extra="",
+) -> Path:
     """A small study file; cells=None leaves the grid to the solver (or to an axis)."""
     path = Path(path)
     cells_line = "" if cells is None else f"cells = {cells}"
-    path.write_text(SMALL_STUDY.format(axes=axes, kind=kind, batch=batch, rtol=rtol, cells_line=cells_line,
-                                       tolerance_extra=tolerance_extra))
+    path.write_text(
+        SMALL_STUDY.format(
+            axes=axes, kind=kind, batch=batch, rtol=rtol, cells_line=cells_line, tolerance_extra=tolerance_extra
+        )
+    )
     return path
 
 
@@ -113,18 +125,46 @@ def dask_processes(n_workers=2, nanny=True, log_dir=None):
     procs = []
     try:
         sched = subprocess.Popen(
-            dask_cmd("scheduler", "--host", "127.0.0.1", "--port", str(port), "--no-dashboard",
-                     "--dashboard-address", "127.0.0.1:0"),  # its HTTP endpoint stays up: keep it local
-            stdout=subprocess.DEVNULL, stderr=open(log_dir / "scheduler.log", "w"), cwd=REPO, env=env)
+            dask_cmd(
+                "scheduler",
+                "--host",
+                "127.0.0.1",
+                "--port",
+                str(port),
+                "--no-dashboard",
+                "--dashboard-address",
+                "127.0.0.1:0",
+            ),  # its HTTP endpoint stays up: keep it local
+            stdout=subprocess.DEVNULL,
+            stderr=open(log_dir / "scheduler.log", "w"),
+            cwd=REPO,
+            env=env,
+        )
         procs.append(sched)
         workers = []
         for k in range(n_workers):
-            args = ["worker", address, "--nthreads", "1", "--no-dashboard", "--host", "127.0.0.1",
-                    "--dashboard-address", "127.0.0.1:0", "--name", f"w{k}"]
+            args = [
+                "worker",
+                address,
+                "--nthreads",
+                "1",
+                "--no-dashboard",
+                "--host",
+                "127.0.0.1",
+                "--dashboard-address",
+                "127.0.0.1:0",
+                "--name",
+                f"w{k}",
+            ]
             if not nanny:
                 args.append("--no-nanny")
-            w = subprocess.Popen(dask_cmd(*args), stdout=subprocess.DEVNULL,
-                                 stderr=open(log_dir / f"worker{k}.log", "w"), cwd=REPO, env=env)
+            w = subprocess.Popen(
+                dask_cmd(*args),
+                stdout=subprocess.DEVNULL,
+                stderr=open(log_dir / f"worker{k}.log", "w"),
+                cwd=REPO,
+                env=env,
+            )
             procs.append(w)
             workers.append(w)
         from distributed import Client
@@ -153,6 +193,7 @@ def wait_for_lines(path, n, proc, timeout=60.0) -> int:
 
 
 # --- CLI bad-input checks (tests/cli/test_bad_input.py; other commands add rows in their files) ---
+
 
 def snapshot(root) -> dict:
     """{relative path: (size, mtime_ns, sha256)} of every file under root (a directory), for
@@ -200,7 +241,7 @@ def readme_params(text: str) -> str:
     """The README's generated parameter block (between the scene-params markers)."""
     i = text.index(PARAMS_BEGIN)
     i = text.index("\n", i) + 1
-    return text[i:text.index(PARAMS_END, i)]
+    return text[i : text.index(PARAMS_END, i)]
 
 
 def update_readme_params(path=README) -> bool:
@@ -215,7 +256,7 @@ def update_readme_params(path=README) -> bool:
     if old == new:
         return False
     i = text.index("\n", text.index(PARAMS_BEGIN)) + 1
-    path.write_text(text[:i] + new + text[i + len(old):])
+    path.write_text(text[:i] + new + text[i + len(old) :])
     return True
 
 

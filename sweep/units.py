@@ -18,6 +18,7 @@ Rules for values (one for every entry point: CLI, study TOML, Python):
 Errors are ``UnitsError`` (a ValueError): one line naming the option, what was given and what
 is allowed.
 """
+
 from __future__ import annotations
 
 import math
@@ -26,11 +27,13 @@ from dataclasses import dataclass, fields, replace
 
 import pint
 
-UREG = pint.UnitRegistry()   # the one registry: quantities from two registries cannot be combined
+UREG = pint.UnitRegistry()  # the one registry: quantities from two registries cannot be combined
 Q_ = UREG.Quantity
 
-PAPER_SOURCE = ("Bertrand et al., Phys. Rev. Applied 6, 064010 (2016), Sec. III.B: Omega_f = 2.99e-29 m^3, "
-                "eta = 1e-3 Pa s, kB = 1.38e-23 J/K, T = 295 K, k0 = 8.0e-20 m^2 (fitted to swelling)")
+PAPER_SOURCE = (
+    "Bertrand et al., Phys. Rev. Applied 6, 064010 (2016), Sec. III.B: Omega_f = 2.99e-29 m^3, "
+    "eta = 1e-3 Pa s, kB = 1.38e-23 J/K, T = 295 K, k0 = 8.0e-20 m^2 (fitted to swelling)"
+)
 
 
 class UnitsError(ValueError):
@@ -84,8 +87,7 @@ def parse_quantity(text: str, kind: str, option: str):
         raise UnitsError(f"{option}: {text!r} does not start with a number; {want}")
     number, unit = float(m.group(1)), m.group(2).strip()
     if not unit and kind != "fraction":
-        raise UnitsError(f"{option}: {text!r} has no unit (a bare number is refused for {words}: "
-                         f"m or mm?); {want}")
+        raise UnitsError(f"{option}: {text!r} has no unit (a bare number is refused for {words}: m or mm?); {want}")
     if _CHAINED_POWER.search(unit):
         raise UnitsError(f"{option}: {text!r} has chained powers; {want}")
     try:
@@ -125,8 +127,9 @@ def quantity(value, dimension: str, option: str) -> float:
         try:
             v = float(q.m_as(si)) if si else float(q.m_as(UREG.dimensionless))
         except pint.DimensionalityError:
-            raise UnitsError(f"{option}: {str(shown)!r} is {kind_words(q.dimensionality)}, not {words}; "
-                             f"{want}") from None
+            raise UnitsError(
+                f"{option}: {str(shown)!r} is {kind_words(q.dimensionality)}, not {words}; {want}"
+            ) from None
     if not (math.isfinite(v) and v > 0.0):
         raise UnitsError(f"{option}: {str(shown)!r} must be finite and > 0 ({v!r} {si or '(fraction)'}); {want}")
     return v
@@ -136,8 +139,10 @@ def relative_humidity(value, option: str) -> float:
     """RH as a fraction in (0, 1] from "40 %", "40%", "0.4" or a number (a fraction)."""
     rh = quantity(value, "fraction", option)
     if rh > 1.0:
-        raise UnitsError(f"{option}: {str(value)!r} is a relative humidity above 100 %; give a fraction in "
-                         "(0, 1] or a percentage, e.g. '40 %' or '0.4'")
+        raise UnitsError(
+            f"{option}: {str(value)!r} is a relative humidity above 100 %; give a fraction in "
+            "(0, 1] or a percentage, e.g. '40 %' or '0.4'"
+        )
     return rh
 
 
@@ -172,16 +177,22 @@ class Scales:
     since it is a scene parameter (it may be a study axis).
     """
 
-    a_d: float | None = None         # m, dry radius (paper Fig. 1 bead: 0.76 mm; no default: bead-specific)
-    k0: float = 8.0e-20              # m^2, permeability scale fitted to the swelling beads (Sec. III)
-    eta: float = 1e-3                # Pa s, water (Sec. III)
-    T: float = 295.0                 # K (Sec. III)
-    Omega_f: float = 2.99e-29        # m^3, volume per water molecule (Sec. III)
-    kB: float = 1.38e-23             # J/K, as the paper rounds it (exact SI: 1.380649e-23, meta.BOLTZMANN)
+    a_d: float | None = None  # m, dry radius (paper Fig. 1 bead: 0.76 mm; no default: bead-specific)
+    k0: float = 8.0e-20  # m^2, permeability scale fitted to the swelling beads (Sec. III)
+    eta: float = 1e-3  # Pa s, water (Sec. III)
+    T: float = 295.0  # K (Sec. III)
+    Omega_f: float = 2.99e-29  # m^3, volume per water molecule (Sec. III)
+    kB: float = 1.38e-23  # J/K, as the paper rounds it (exact SI: 1.380649e-23, meta.BOLTZMANN)
     source: str = PAPER_SOURCE
 
-    UNITS = {"a_d": "length", "k0": "area", "eta": "viscosity", "T": "temperature", "Omega_f": "volume",
-             "kB": "entropy"}
+    UNITS = {
+        "a_d": "length",
+        "k0": "area",
+        "eta": "viscosity",
+        "T": "temperature",
+        "Omega_f": "volume",
+        "kB": "entropy",
+    }
 
     def __post_init__(self):
         for name, kind in self.UNITS.items():
@@ -192,8 +203,10 @@ class Scales:
 
     def _need_a_d(self, what: str) -> float:
         if self.a_d is None:
-            raise UnitsError(f"{what} needs the dry radius a_d; give it (e.g. --a-d 0.76mm) or the swollen "
-                             "radius (--a-swollen 4.9mm)")
+            raise UnitsError(
+                f"{what} needs the dry radius a_d; give it (e.g. --a-d 0.76mm) or the swollen "
+                "radius (--a-swollen 4.9mm)"
+            )
         return self.a_d
 
     # -- scales (the formulas of sweep/result.py, so study twins and these agree bit for bit) --
@@ -208,7 +221,7 @@ class Scales:
     def tau(self, omega_ratio: float) -> float:
         """tau = eta a_d**2 Omega_p / (k0 kB T) [s] (eq:tau)."""
         a_d = self._need_a_d("the time scale tau")
-        return self.eta * a_d ** 2 * (self.Omega_f / omega_ratio) / (self.k0 * self.kB * self.T)
+        return self.eta * a_d**2 * (self.Omega_f / omega_ratio) / (self.k0 * self.kB * self.T)
 
     def rate_scale(self, omega_ratio: float) -> float:
         """a_d / tau [m/s]: the unit of F_d and F_d*."""
@@ -267,8 +280,12 @@ def scales_from_mapping(mapping, *, defaults: Scales | None = None, where: str =
 
 # -- dimensional twins of a run_scene result ------------------------------------------------------
 # SI and the lab units users type; the twin kinds come from sweep.meta (declared once there).
-LAB_UNITS = {"stress": (("_pa", 1.0), ("_kpa", 1e-3)), "time": (("_s", 1.0), ("_h", 1.0 / 3600.0)),
-             "length": (("_m", 1.0), ("_mm", 1e3)), "flux": (("_m_s", 1.0), ("_mm_h", 3.6e6))}
+LAB_UNITS = {
+    "stress": (("_pa", 1.0), ("_kpa", 1e-3)),
+    "time": (("_s", 1.0), ("_h", 1.0 / 3600.0)),
+    "length": (("_m", 1.0), ("_mm", 1e3)),
+    "flux": (("_m_s", 1.0), ("_mm_h", 3.6e6)),
+}
 EXTRA_TWINS = {"a_stop": "length", "t_stop": "time", "t50_err": "time", "t90_err": "time"}
 
 
@@ -298,8 +315,9 @@ def dimensional_twins(result: dict, scales: Scales, scene) -> dict:
     if scales.a_d is not None:
         tau = scales.tau(w)
         factor.update(time=tau, length=scales.a_d, flux=scales.rate_scale(w))
-        out.update(tau_s=tau, tau_h=tau / 3600.0, rate_scale_m_s=factor["flux"], a_d_m=scales.a_d,
-                   a_d_mm=scales.a_d * 1e3)
+        out.update(
+            tau_s=tau, tau_h=tau / 3600.0, rate_scale_m_s=factor["flux"], a_d_m=scales.a_d, a_d_mm=scales.a_d * 1e3
+        )
     out["rh0"] = rh_from_mu(scene.mu0, w)
     out["rh"] = rh_from_mu(scene.mu, w)
     items = list(result.items()) + [("fd_star", scene.fd_star)]
@@ -308,7 +326,7 @@ def dimensional_twins(result: dict, scales: Scales, scene) -> dict:
         if kind is None or kind not in factor:
             continue
         for suffix, unit in LAB_UNITS[kind]:
-            f = factor[kind] * unit if unit != 1.0 else factor[kind]   # SI twins: one multiplication
-            conv = lambda x: None if x is None else x * f  # noqa: E731
+            f = factor[kind] * unit if unit != 1.0 else factor[kind]  # SI twins: one multiplication
+            conv = lambda x: None if x is None else x * f  # noqa: B023, E731
             out[key + suffix] = [conv(x) for x in value] if isinstance(value, (list, tuple)) else conv(value)
     return out

@@ -9,6 +9,7 @@ resolved to project modules.  Specified:
 - no ``from X import _private`` across modules (a name another module needs is public).
 Tests are not checked: they may test private helpers.
 """
+
 from __future__ import annotations
 
 import ast
@@ -16,7 +17,8 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
 PACKAGES = ("kernels", "solver", "sweep", "bench")
-LAYER = {p: i for i, p in enumerate(PACKAGES)}   # a module imports only from its own layer or below
+LAYER = {p: i for i, p in enumerate(PACKAGES)}  # a module imports only from its own layer or below
+
 
 def module_files(root: Path, packages=PACKAGES) -> dict:
     """{dotted module name: path} of every .py file under the packages."""
@@ -52,7 +54,7 @@ def imports_of(name: str, path: Path, modules) -> list:
                 mod = node.module
             for a in node.names:
                 sub = f"{mod}.{a.name}"
-                if sub in modules:          # from pkg import submodule
+                if sub in modules:  # from pkg import submodule
                     out.append((sub, None, node.lineno))
                 elif mod in modules:
                     out.append((mod, a.name, node.lineno))
@@ -68,7 +70,7 @@ def cycles(graph) -> list:
     """The strongly connected components with more than one module (or a self-import)."""
     index, low, stack, on, out = {}, {}, [], set(), []
 
-    def visit(v):   # Tarjan; the graph is small, recursion is fine
+    def visit(v):  # Tarjan; the graph is small, recursion is fine
         index[v] = low[v] = len(index)
         stack.append(v)
         on.add(v)
@@ -97,13 +99,18 @@ def cycles(graph) -> list:
 
 def layer_breaches(graph) -> list:
     top = lambda m: m.split(".")[0]  # noqa: E731
-    return [f"{m} -> {t} (line {ln})" for m, edges in graph.items() for t, _, ln in edges
-            if LAYER[top(t)] > LAYER[top(m)]]
+    return [
+        f"{m} -> {t} (line {ln})" for m, edges in graph.items() for t, _, ln in edges if LAYER[top(t)] > LAYER[top(m)]
+    ]
 
 
 def private_imports(graph) -> set:
-    return {(m, t, n) for m, edges in graph.items() for t, n, _ in edges
-            if n is not None and n.startswith("_") and not n.startswith("__") and t != m}
+    return {
+        (m, t, n)
+        for m, edges in graph.items()
+        for t, n, _ in edges
+        if n is not None and n.startswith("_") and not n.startswith("__") and t != m
+    }
 
 
 def test_no_import_cycle():

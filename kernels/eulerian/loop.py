@@ -5,6 +5,7 @@ RHO_EVERY accepted steps and after every rejection or switch; surface modes FREE
 located switches (``_locate_switch``: Illinois on the step length, kernels.roots).  Observables
 go to a record (kernels.state.EULER_OBS), the status to a code of kernels/status.py.
 """
+
 import math
 
 from numba import njit
@@ -34,9 +35,9 @@ VEC_ROWS = (
 Vec = slots("EulerVec", VEC_ROWS)
 NVEC = len(Vec)
 
-SETTLE = 1e-4       # settled when |a - a_eq| <= SETTLE |a0 - a_eq|
-EVENT_TOL = 1e-6    # a located switch has |F_free - target| <= EVENT_TOL F_d*
-RHO_EVERY = 25      # accepted steps between spectral-radius updates
+SETTLE = 1e-4  # settled when |a - a_eq| <= SETTLE |a0 - a_eq|
+EVENT_TOL = 1e-6  # a located switch has |F_free - target| <= EVENT_TOL F_d*
+RHO_EVERY = 25  # accepted steps between spectral-radius updates
 
 
 @njit(cache=True, error_model="numpy")
@@ -90,8 +91,36 @@ def _linear_crossing(tk, frac, a0, dA, t_old, t, a_old, a_new):
 
 
 @njit(cache=True, error_model="numpy")
-def _locate_switch(y, f0, h, t, rho, g0, g1, sg, target, ctol, mode, xf, xc, vol, w, alpha, chi, beta, mu_star,
-                   fd_star, work, surf, yjm1, yjm2, fy, ynew, fnew, errv):
+def _locate_switch(
+    y,
+    f0,
+    h,
+    t,
+    rho,
+    g0,
+    g1,
+    sg,
+    target,
+    ctol,
+    mode,
+    xf,
+    xc,
+    vol,
+    w,
+    alpha,
+    chi,
+    beta,
+    mu_star,
+    fd_star,
+    work,
+    surf,
+    yjm1,
+    yjm2,
+    fy,
+    ynew,
+    fnew,
+    errv,
+):
     """The surface-mode switch inside the accepted step of length h: Illinois regula falsi
     (kernels.roots) on g(h) = sg (c(h) - target), c = F_free - F_d*, from g(0) = g0 < 0 and
     g(h) = g1 >= -ctol, until |g| <= ctol; a trial that leaves the domain shrinks the bracket.
@@ -113,8 +142,30 @@ def _locate_switch(y, f0, h, t, rho, g0, g1, sg, target, ctol, mode, xf, xc, vol
         if not (hh > hlo and hh < hhi):
             hh = 0.5 * (hlo + hhi)
         s2 = rkc2_stages(hh, rho, S_MAX)
-        st2 = rkc2_step(y, f0, hh, s2, mode, xf, xc, vol, w, alpha, chi, beta, mu_star, fd_star, work, surf,
-                        yjm1, yjm2, fy, ynew, fnew, errv)
+        st2 = rkc2_step(
+            y,
+            f0,
+            hh,
+            s2,
+            mode,
+            xf,
+            xc,
+            vol,
+            w,
+            alpha,
+            chi,
+            beta,
+            mu_star,
+            fd_star,
+            work,
+            surf,
+            yjm1,
+            yjm2,
+            fy,
+            ynew,
+            fnew,
+            errv,
+        )
         nrhs += s2
         if st2 != 0:
             hhi = hh
@@ -130,8 +181,30 @@ def _locate_switch(y, f0, h, t, rho, g0, g1, sg, target, ctol, mode, xf, xc, vol
     if not ok:
         # the last trial is not within ctol: take the bracket end past the switch
         s2 = rkc2_stages(hhi, rho, S_MAX)
-        st2 = rkc2_step(y, f0, hhi, s2, mode, xf, xc, vol, w, alpha, chi, beta, mu_star, fd_star,
-                        work, surf, yjm1, yjm2, fy, ynew, fnew, errv)
+        st2 = rkc2_step(
+            y,
+            f0,
+            hhi,
+            s2,
+            mode,
+            xf,
+            xc,
+            vol,
+            w,
+            alpha,
+            chi,
+            beta,
+            mu_star,
+            fd_star,
+            work,
+            surf,
+            yjm1,
+            yjm2,
+            fy,
+            ynew,
+            fnew,
+            errv,
+        )
         nrhs += s2
         if st2 != 0:
             return hhi, 1, nrhs
@@ -140,8 +213,9 @@ def _locate_switch(y, f0, h, t, rho, g0, g1, sg, target, ctol, mode, xf, xc, vol
 
 
 @njit(cache=True, error_model="numpy")
-def solve_loop(y, xf, xc, vol, w, alpha, chi, beta, mu_star, fd_star, a0, aeq, rtol, h0, max_steps,
-               obs, work, vecs, surf, tmp):
+def solve_loop(
+    y, xf, xc, vol, w, alpha, chi, beta, mu_star, fd_star, a0, aeq, rtol, h0, max_steps, obs, work, vecs, surf, tmp
+):
     """Integrate the paper's scheme from y (uniform equilibrium at t = 0) until settled.
 
     Whole loop in nopython.  Surface modes FREE/CAPPED with located switches: CAPPED -> FREE
@@ -182,8 +256,7 @@ def solve_loop(y, xf, xc, vol, w, alpha, chi, beta, mu_star, fd_star, a0, aeq, r
     a_scale = abs(dA)
     for i in range(n1):
         eig[i] = 0.0
-    rho = spectral_radius(y, f0, mode, xf, xc, vol, w, alpha, chi, beta, mu_star, fd_star, work, surf,
-                          eig, yt, ft, 50)
+    rho = spectral_radius(y, f0, mode, xf, xc, vol, w, alpha, chi, beta, mu_star, fd_star, work, surf, eig, yt, ft, 50)
     nrhs += 50
     o.rho_evals += 1
     if rho <= 0.0:
@@ -199,8 +272,9 @@ def solve_loop(y, xf, xc, vol, w, alpha, chi, beta, mu_star, fd_star, a0, aeq, r
     status = S_MAXSTEPS
     while steps + rejects < max_steps:
         if need_rho or since_rho >= RHO_EVERY:
-            r = spectral_radius(y, f0, mode, xf, xc, vol, w, alpha, chi, beta, mu_star, fd_star, work, surf,
-                                eig, yt, ft, 20)
+            r = spectral_radius(
+                y, f0, mode, xf, xc, vol, w, alpha, chi, beta, mu_star, fd_star, work, surf, eig, yt, ft, 20
+            )
             nrhs += 20
             o.rho_evals += 1
             if r > 0.0:
@@ -212,8 +286,30 @@ def solve_loop(y, xf, xc, vol, w, alpha, chi, beta, mu_star, fd_star, a0, aeq, r
         s = rkc2_stages(h, rho, S_MAX)
         if s == S_MAX and h > rkc2_h_max(rho, S_MAX):
             h = rkc2_h_max(rho, S_MAX)
-        st = rkc2_step(y, f0, h, s, mode, xf, xc, vol, w, alpha, chi, beta, mu_star, fd_star, work, surf,
-                       yjm1, yjm2, fy, ynew, fnew, errv)
+        st = rkc2_step(
+            y,
+            f0,
+            h,
+            s,
+            mode,
+            xf,
+            xc,
+            vol,
+            w,
+            alpha,
+            chi,
+            beta,
+            mu_star,
+            fd_star,
+            work,
+            surf,
+            yjm1,
+            yjm2,
+            fy,
+            ynew,
+            fnew,
+            errv,
+        )
         nrhs += s
         err = err_norm(y, errv, rtol, a_scale) if st == 0 else math.inf
         if not (err <= 1.0):
@@ -237,9 +333,36 @@ def solve_loop(y, xf, xc, vol, w, alpha, chi, beta, mu_star, fd_star, a0, aeq, r
             sg = -1.0 if mode == CAPPED else 1.0
             ctol = EVENT_TOL * fd_star
             if sg * (c1 - target) > -ctol:
-                h, failed, nc = _locate_switch(y, f0, h, t, rho, sg * (c - target), sg * (c1 - target), sg, target,
-                                               ctol, mode, xf, xc, vol, w, alpha, chi, beta, mu_star, fd_star, work,
-                                               surf, yjm1, yjm2, fy, ynew, fnew, errv)
+                h, failed, nc = _locate_switch(
+                    y,
+                    f0,
+                    h,
+                    t,
+                    rho,
+                    sg * (c - target),
+                    sg * (c1 - target),
+                    sg,
+                    target,
+                    ctol,
+                    mode,
+                    xf,
+                    xc,
+                    vol,
+                    w,
+                    alpha,
+                    chi,
+                    beta,
+                    mu_star,
+                    fd_star,
+                    work,
+                    surf,
+                    yjm1,
+                    yjm2,
+                    fy,
+                    ynew,
+                    fnew,
+                    errv,
+                )
                 nrhs += nc
                 if failed:
                     status = S_DOMAIN

@@ -3,10 +3,11 @@
 Unknowns y = (phi_0..phi_{N-1}, a) on N cells of equal width a/N (the package docstring has the
 scheme and the choices it makes where the paper does not spell them out).
 """
+
 import numpy as np
 from numba import njit
 
-from ..fv import AUTO, CAPPED   # the surface modes of kernels.fv
+from ..fv import AUTO, CAPPED  # the surface modes of kernels.fv
 from ..laws import osmotic_pressure, permeability, surface_J
 from ..roots import DONE, falling_root_next, falling_root_start
 from ..state import slots
@@ -40,7 +41,7 @@ N_WORK_ROWS = len(Work)
 def geometry(cells: int):
     """Unit-radius geometry of the uniformly stretched grid: faces, centres, cell volumes / a^3."""
     xf = np.linspace(0.0, 1.0, cells + 1)
-    xc = 0.5 * (xf[1:] + xf[:-1])        # r_i = (i - 1/2) dr (appendix), not volume midpoints
+    xc = 0.5 * (xf[1:] + xf[:-1])  # r_i = (i - 1/2) dr (appendix), not volume midpoints
     vol = (xf[1:] ** 3 - xf[:-1] ** 3) / 3.0
     return xf, xc, vol
 
@@ -62,7 +63,7 @@ def cell_states(phi, a, xf, xc, w, alpha, chi, beta, work):
         rhi = a * xf[i + 1]
         rc = a * xc[i]
         Sc = S + (1.0 - p) * (rc * rc * rc - rlo * rlo * rlo) / 3.0
-        Rc = (3.0 * Sc) ** (1.0 / 3.0)          # r - u_s at the centre (eq:phi_to_u)
+        Rc = (3.0 * Sc) ** (1.0 / 3.0)  # r - u_s at the centre (eq:phi_to_u)
         lam_t = rc / Rc
         J = 1.0 / (1.0 - p)
         lam_r = J / (lam_t * lam_t)
@@ -112,7 +113,7 @@ def rhs(y, mode, xf, xc, vol, w, alpha, chi, beta, mu_star, fd_star, work, surf,
     kk = work[Work.KK]
     rcs = work[Work.RC]
     B = work[Work.B]
-    tmp = surf[Surf.SCRATCH:Surf.SCRATCH + 1]
+    tmp = surf[Surf.SCRATCH : Surf.SCRATCH + 1]
     Qf = surface_flux(mu_star, a, m[n - 1], g[n - 1], rcs[n - 1], w, alpha, chi, beta, surf[Surf.JS], tmp)
     if not (tmp[0] > 1.0 and Qf == Qf):
         return 1
@@ -132,7 +133,7 @@ def rhs(y, mode, xf, xc, vol, w, alpha, chi, beta, mu_star, fd_star, work, surf,
     for f in range(1, n):
         rf = a * xf[f]
         dmudr = (m[f] - m[f - 1]) / dr + (g[f - 1] + g[f]) / rf
-        pu = phi[f - 1] if adot < 0.0 else phi[f]   # donor cell of the grid-motion flux
+        pu = phi[f - 1] if adot < 0.0 else phi[f]  # donor cell of the grid-motion flux
         B[f - 1] = rf * rf * rf * pu / a * adot + rf * rf * 0.5 * (kk[f - 1] + kk[f]) * dmudr
     B[n - 1] = a * a * adot
     a3 = a * a * a
@@ -173,7 +174,7 @@ def capped_surface_J(y, fd_star, mu_star, xf, xc, w, alpha, chi, beta, work, Js_
     g_in = work[Work.G, n - 1]
     rc_in = work[Work.RC, n - 1]
     target = a * a * fd_star
-    out[0] = Js_guess   # each surface solve starts from the last one's J_s
+    out[0] = Js_guess  # each surface solve starts from the last one's J_s
     s = falling_root_start(mu_star, max(1.0, abs(m_in - mu_star)), True)
     while s.phase != DONE:
         q = surface_flux(s.x, a, m_in, g_in, rc_in, w, alpha, chi, beta, out[0], out)

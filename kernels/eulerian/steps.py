@@ -1,5 +1,6 @@
 """Time stepping of the paper's Eulerian scheme (kernels/eulerian): RKC2 over its RHS, the spectral
 radius by power iteration, the error norm."""
+
 import math
 
 from numba import njit
@@ -9,8 +10,9 @@ from .model import Surf, rhs
 
 
 @njit(cache=True, error_model="numpy")
-def rkc2_step(y, f0, h, s, mode, xf, xc, vol, w, alpha, chi, beta, mu_star, fd_star, work, surf,
-              yjm1, yjm2, fy, ynew, fnew, errv):
+def rkc2_step(
+    y, f0, h, s, mode, xf, xc, vol, w, alpha, chi, beta, mu_star, fd_star, work, surf, yjm1, yjm2, fy, ynew, fnew, errv
+):
     """One RKC2 step: the recursion and error estimate of kernels/rkc.py (SSV98 eqs. 2.4-2.6, 2.9)
     over this scheme's rhs.
 
@@ -37,8 +39,9 @@ def rkc2_step(y, f0, h, s, mode, xf, xc, vol, w, alpha, chi, beta, mu_star, fd_s
 
 
 @njit(cache=True, error_model="numpy")
-def spectral_radius(y, fy, mode, xf, xc, vol, w, alpha, chi, beta, mu_star, fd_star, work, surf,
-                    vec, ytmp, ftmp, iters):
+def spectral_radius(
+    y, fy, mode, xf, xc, vol, w, alpha, chi, beta, mu_star, fd_star, work, surf, vec, ytmp, ftmp, iters
+):
     """Nonlinear power iteration on J d ~ (F(y + eps d) - F(y))/eps, warm-started from vec.
 
     |d|_2 = 1 and the perturbation has max-norm 1e-7 (phi stays in (0, 1): every phi is >= ~0.1
@@ -96,7 +99,7 @@ def err_norm(y, errv, rtol, a_scale):
     e = 0.0
     for i in range(n):
         p = y[i]
-        sc = rtol * max(p * (1.0 - p), 1e-6)   # error of J - 1 relative to J - 1
+        sc = rtol * max(p * (1.0 - p), 1e-6)  # error of J - 1 relative to J - 1
         q = abs(errv[i]) / sc
         if q > e or q != q:
             e = q

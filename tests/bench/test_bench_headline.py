@@ -3,6 +3,7 @@
 A hand edit of either, or a headline left from an older run, fails here; so does a headline in
 docs/bench_runs.json that does not follow from the run's own rows.
 """
+
 import json
 
 import pytest

@@ -1,4 +1,5 @@
 """The benchmark's parts: the reference cache key, the step budget, partial reports, bad arguments."""
+
 import os
 import subprocess
 import sys
@@ -54,12 +55,23 @@ def test_table_helper():
     assert report.table(["a", "b"], [["1", "2"]]) == ["| a | b |", "|---|---|", "| 1 | 2 |"]
 
 
-@pytest.mark.parametrize("args, says", [(["--scenes", "dry_1e3", "nope"], "unknown scene 'nope'; allowed: dry_1e1"),
-                                        (["--bogus"], "unrecognized arguments: --bogus; options:")])
+@pytest.mark.parametrize(
+    "args, says",
+    [
+        (["--scenes", "dry_1e3", "nope"], "unknown scene 'nope'; allowed: dry_1e1"),
+        (["--bogus"], "unrecognized arguments: --bogus; options:"),
+    ],
+)
 def test_bad_arguments_exit_2_with_one_line_and_write_nothing(args, says):
     before = {p: p.stat().st_mtime_ns for p in DOCS.iterdir()}
-    p = subprocess.run([sys.executable, "-m", "bench.run", *args], cwd=ROOT, capture_output=True, text=True,
-                       env=dict(os.environ), timeout=60)
+    p = subprocess.run(
+        [sys.executable, "-m", "bench.run", *args],
+        cwd=ROOT,
+        capture_output=True,
+        text=True,
+        env=dict(os.environ),
+        timeout=60,
+    )
     assert p.returncode == 2
     assert p.stderr.count("\n") == 1 and p.stderr.startswith("python -m bench.run: error: ") and says in p.stderr
     assert p.stdout == ""

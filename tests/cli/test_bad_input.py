@@ -10,6 +10,7 @@ directory before and after must be equal (a new trace file would show).
 Rows are plain (argv, expected substring); the helper is ``sweep.testing.assert_bad_input``
 so that the ``run`` and ``plot`` tables (in their own files) share it.
 """
+
 import pytest
 
 from sweep.testing import assert_bad_input

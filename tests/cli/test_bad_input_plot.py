@@ -6,6 +6,7 @@ work directory keeps its bytes and mtime; an existing figure given as --out is u
 Tests run as root, whom permissions do not stop: an unwritable place is a path under a
 regular file.
 """
+
 import subprocess
 
 import pytest
@@ -29,15 +30,17 @@ def work(tmp_path_factory):
     (w / "empty.nc").write_bytes(b"")
     (w / "adir").mkdir()
     xr.Dataset({"x": ("n", [1.0, 2.0])}, attrs={"title": "someone else's"}).to_netcdf(w / "foreign.nc")
-    (w / "old.png").write_bytes(b"sentinel figure")          # an existing figure: must survive bad input
+    (w / "old.png").write_bytes(b"sentinel figure")  # an existing figure: must survive bad input
     for p in w.glob("*.toml"):
         p.unlink()
     return w
 
 
 def snapshot(root):
-    return {p.relative_to(root): (p.stat().st_mtime_ns, p.read_bytes() if p.is_file() else None)
-            for p in sorted(root.rglob("*"))}
+    return {
+        p.relative_to(root): (p.stat().st_mtime_ns, p.read_bytes() if p.is_file() else None)
+        for p in sorted(root.rglob("*"))
+    }
 
 
 def refused(work, args, names):
@@ -68,8 +71,10 @@ ROWS = [
     (["map.nc", "--out", "fig"], ["fig", "no suffix", ".png"]),
     (["map.nc", "--out", "adir"], ["adir", "no suffix"]),
     (["curve.nc", "--compare", "notes.txt", "--out", "old.png"], ["--compare notes.txt", "not a netCDF file"]),
-    (["curve.nc", "--compare", "map.nc", "--out", "old.png"], ["--compare map.nc", "'fracture_map'",
-                                                             "max_stress_curve"]),
+    (
+        ["curve.nc", "--compare", "map.nc", "--out", "old.png"],
+        ["--compare map.nc", "'fracture_map'", "max_stress_curve"],
+    ),
     (["curve.nc", "--compare", "missing.nc"], ["--compare missing.nc", "no such file"]),
     (["map.nc", "--compare", "curve.nc", "--out", "old.png"], ["map.nc", "--compare overlays max-stress curves"]),
 ]
@@ -90,12 +95,17 @@ def test_an_existing_directory_as_out_is_refused(work):
 
 def test_good_input_still_plots_and_replaces_the_figure(work):
     """The control: the same files and --out that the rows above refuse are fine when correct."""
-    r = subprocess.run(sweep_cmd("plot", "curve.nc", "--compare", "curve.nc", "--out", "old.png"), cwd=work,
-                       capture_output=True, text=True, timeout=120)
+    r = subprocess.run(
+        sweep_cmd("plot", "curve.nc", "--compare", "curve.nc", "--out", "old.png"),
+        cwd=work,
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
     assert r.returncode == 0, r.stderr
     assert (work / "old.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
-    assert not [p for p in work.iterdir() if ".tmp" in p.name]     # the temp file was renamed away
-    (work / "old.png").write_bytes(b"sentinel figure")              # restore for the other tests
+    assert not [p for p in work.iterdir() if ".tmp" in p.name]  # the temp file was renamed away
+    (work / "old.png").write_bytes(b"sentinel figure")  # restore for the other tests
 
 
 def test_a_result_with_failed_scenes_plots_without_them_and_exits_3(work, tmp_path, monkeypatch):
@@ -108,11 +118,13 @@ def test_a_result_with_failed_scenes_plots_without_them_and_exits_3(work, tmp_pa
         if scene.beta == 1.85 and scene.fd_star == 1e5:
             raise FloatingPointError("synthetic failure")
         return real(scene)
+
     monkeypatch.setattr(scene_mod, "run_scene", flaky)
     study = write_study(tmp_path / "flaky.toml")
     cli.main(["run", str(study), "--out", str(tmp_path / "flaky.nc"), "--workers", "0", "--quiet"])
-    r = subprocess.run(sweep_cmd("plot", "flaky.nc", "--out", "flaky.png"), cwd=tmp_path, capture_output=True,
-                       text=True, timeout=120)
+    r = subprocess.run(
+        sweep_cmd("plot", "flaky.nc", "--out", "flaky.png"), cwd=tmp_path, capture_output=True, text=True, timeout=120
+    )
     assert r.returncode == 3, r.stderr
     assert (tmp_path / "flaky.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     assert "1 of 6 scenes failed" in r.stderr and "Traceback" not in r.stderr

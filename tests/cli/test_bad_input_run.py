@@ -6,6 +6,7 @@ before (nothing written, nothing overwritten; an existing result and a foreign f
 Tests run as root, so permission bits stop nothing: unwritable places are a path under a regular
 file, sysfs (read-only for root too) and, where the filesystem allows it, an immutable directory.
 """
+
 import hashlib
 import os
 import shutil
@@ -75,8 +76,10 @@ ROWS = [
     (["study.toml", "--out", "x.nc", "--batch", "0"], "--batch must be a whole number in [1, 1024]"),
     (["study.toml", "--out", "x.nc", "--batch", "5000"], "--batch must be a whole number in [1, 1024]"),
     (["study.toml", "--out", "x.nc", "--resume", "--restart"], "--resume and --restart exclude each other"),
-    (["study.toml", "--out", "x.nc", "--workers", "2", "--scheduler", "tcp://127.0.0.1:8786"],
-     "--workers and --scheduler exclude each other"),
+    (
+        ["study.toml", "--out", "x.nc", "--workers", "2", "--scheduler", "tcp://127.0.0.1:8786"],
+        "--workers and --scheduler exclude each other",
+    ),
     (["study.toml", "--out", "x.nc", "--scheduler", "localhost"], "is not a scheduler address"),
     (["study.toml", "--out", "x.nc", "--scheduler", "http://127.0.0.1:8786"], "is not a scheduler address"),
     (["study.toml", "--out", "x.nc", "--scheduler", "tcp://127.0.0.1:99999"], "is not a scheduler address"),
@@ -106,8 +109,12 @@ def test_read_only_filesystem(place):
     permission bits."""
     if not Path("/sys/kernel").is_dir():
         pytest.skip("no sysfs")
-    refused(["run", place / "study.toml", "--out", "/sys/kernel/x.nc", "--workers", "0"], "cannot write in /sys/kernel",
-            cwd=place, watch=place)
+    refused(
+        ["run", place / "study.toml", "--out", "/sys/kernel/x.nc", "--workers", "0"],
+        "cannot write in /sys/kernel",
+        cwd=place,
+        watch=place,
+    )
 
 
 def test_immutable_directory(place):
@@ -118,8 +125,12 @@ def test_immutable_directory(place):
         d.rmdir()
         pytest.skip("chattr +i is not available here")
     try:
-        refused(["run", place / "study.toml", "--out", d / "x.nc", "--workers", "0"], "cannot write in",
-                cwd=place, watch=place)
+        refused(
+            ["run", place / "study.toml", "--out", d / "x.nc", "--workers", "0"],
+            "cannot write in",
+            cwd=place,
+            watch=place,
+        )
         assert list(d.iterdir()) == []
     finally:
         subprocess.run(["chattr", "-i", str(d)], check=True)

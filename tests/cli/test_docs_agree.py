@@ -1,6 +1,7 @@
 """One source of truth: the Scene parameter table (sweep.scene.PARAMS) is what validation
 enforces, what ``scene --help`` and the CLI's messages quote and what the README shows; the
 study headers state the scene counts their files produce."""
+
 import math
 import re
 import subprocess
@@ -15,8 +16,11 @@ from sweep.testing import README, REPO, readme_params, sweep_cmd
 NUMERIC = [p for p in PARAMS.values() if p.kind in ("real", "whole") and p.name != "chi"]
 # A valid partner for the edges: mu0 = 0 can only be tested with a mu below it, and the lower
 # mu edges need a material whose equilibrium there is not numerically dry (small omega_ratio).
-PARTNER = {"mu0": {"mu": -1.0, "omega_ratio": 1.0000001e-7}, "mu": {"mu0": -2.0, "omega_ratio": 1.0000001e-7},
-           "omega_ratio": {"mu": -1.0}}
+PARTNER = {
+    "mu0": {"mu": -1.0, "omega_ratio": 1.0000001e-7},
+    "mu": {"mu0": -2.0, "omega_ratio": 1.0000001e-7},
+    "omega_ratio": {"mu": -1.0},
+}
 
 
 def test_readme_parameter_block_is_generated_from_the_table():
@@ -40,10 +44,15 @@ def test_scene_help_states_meaning_units_default_and_allowed_for_every_parameter
     """`python -m sweep scene --help` (a real process) quotes the table for every parameter."""
     p = subprocess.run(sweep_cmd("scene", "--help"), capture_output=True, text=True, cwd=REPO, timeout=120)
     assert p.returncode == 0, p.stderr
-    flat = "".join(p.stdout.split())           # argparse re-wraps lines (also at hyphens)
+    flat = "".join(p.stdout.split())  # argparse re-wraps lines (also at hyphens)
     for prm in PARAMS.values():
-        for part in (prm.option, prm.meaning, f"[units:{prm.units}]", f"default{prm.default_words()}",
-                     f"allowed:{prm.allowed()}"):
+        for part in (
+            prm.option,
+            prm.meaning,
+            f"[units:{prm.units}]",
+            f"default{prm.default_words()}",
+            f"allowed:{prm.allowed()}",
+        ):
             assert "".join(part.split()) in flat, (prm.name, part)
     for rule in JOINT_RULES:
         assert "".join(rule.split()) in flat
@@ -61,7 +70,7 @@ def test_validation_enforces_the_table_ends(p):
     base = PARTNER.get(p.name, {})
     for end, is_open, step in ((p.lo, p.lo_open, -1), (p.hi, p.hi_open, +1)):
         if math.isinf(end):
-            Scene(**base, **{p.name: end})            # fd_star = inf: free drying, allowed
+            Scene(**base, **{p.name: end})  # fd_star = inf: free drying, allowed
             continue
         if is_open:
             with pytest.raises(SceneError, match=re.escape(f"allowed: {p.range_text()}")):

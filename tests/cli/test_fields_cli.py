@@ -4,6 +4,7 @@ Specified: a fields file is written with the requested times and plots as the si
 figure (exit 0); bad input is one line on stderr, exit status 2, nothing written, an existing
 file that is not a fields file never overwritten.
 """
+
 from __future__ import annotations
 
 import subprocess
@@ -18,8 +19,9 @@ SWELL = ["--mu0", "-5e3", "--mu", "0", "--rtol", "1e-2"]
 
 
 def sweep(*args, cwd=None):
-    return subprocess.run([sys.executable, "-m", "sweep", *args], capture_output=True, text=True, cwd=cwd or ROOT,
-                          timeout=600)
+    return subprocess.run(
+        [sys.executable, "-m", "sweep", *args], capture_output=True, text=True, cwd=cwd or ROOT, timeout=600
+    )
 
 
 def test_fields_file_and_its_profile_figure(tmp_path):
@@ -36,15 +38,18 @@ def test_fields_file_and_its_profile_figure(tmp_path):
     assert png.stat().st_size > 10_000
 
 
-@pytest.mark.parametrize("args, words", [
-    (["--times", "0,-1"], "--times: times = -1 is not finite and >= 0"),
-    ([], "give exactly one of --times"),
-    (["--times", "1", "--log-times", "1,2,3"], "give exactly one of --times"),
-    (["--log-times", "1,0.5,3"], "0 < A < B"),
-    (["--log-times", "1e-3,1,x"], "must be numbers"),
-    (["--times", "1", "--grid", "paper"], "--grid paper has no fields"),
-    (["--times", "1", "--rtol", "5"], "--rtol"),
-])
+@pytest.mark.parametrize(
+    "args, words",
+    [
+        (["--times", "0,-1"], "--times: times = -1 is not finite and >= 0"),
+        ([], "give exactly one of --times"),
+        (["--times", "1", "--log-times", "1,2,3"], "give exactly one of --times"),
+        (["--log-times", "1,0.5,3"], "0 < A < B"),
+        (["--log-times", "1e-3,1,x"], "must be numbers"),
+        (["--times", "1", "--grid", "paper"], "--grid paper has no fields"),
+        (["--times", "1", "--rtol", "5"], "--rtol"),
+    ],
+)
 def test_bad_input_is_one_line_exit_2_nothing_written(tmp_path, args, words):
     out = tmp_path / "x.nc"
     p = sweep("fields", *args, "--out", str(out))

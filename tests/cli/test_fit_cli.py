@@ -2,6 +2,7 @@
 real processes where the test says so: the issue's two interface lines with --json (SI values, unit
 fields, the parameters recovered from engine data), --plot, one-line errors with exit 2 before any
 work and nothing written, exit 3 when the fit ran but did not converge."""
+
 import json
 import subprocess
 import sys
@@ -40,18 +41,22 @@ def engine_csv(path, kind, seed, n=40):
 @pytest.fixture(scope="module")
 def data(tmp_path_factory):
     d = tmp_path_factory.mktemp("fit")
-    return {"swelling": engine_csv(d / "swelling.csv", "swelling", 1),
-            "drying": engine_csv(d / "drying.csv", "drying", 2)}
+    return {
+        "swelling": engine_csv(d / "swelling.csv", "swelling", 1),
+        "drying": engine_csv(d / "drying.csv", "drying", 2),
+    }
 
 
 def sweep_fit(*args):
-    return subprocess.run([sys.executable, "-m", "sweep", "fit", *map(str, args)], capture_output=True,
-                          text=True, cwd=REPO, timeout=300)
+    return subprocess.run(
+        [sys.executable, "-m", "sweep", "fit", *map(str, args)], capture_output=True, text=True, cwd=REPO, timeout=300
+    )
 
 
 def strict_json(text):
     def bad(c):
         raise AssertionError(f"non-standard JSON constant {c}")
+
     return json.loads(text, parse_constant=bad)
 
 
@@ -66,8 +71,9 @@ def test_swelling_interface_line_in_a_real_process(data):
     """The issue's swelling line: exit 0, one JSON object with the contract keys, k0 in m^2 and
     omega_ratio in "1", both within 3 standard errors of the values the data were made with, and the
     same numbers as the Python function on the same file."""
-    p = sweep_fit(data["swelling"], "--rh0", "60%", "--rh", "100%", "--fix", "a_d=0.80mm", "--free", "omega_ratio,k0",
-                  "--json")
+    p = sweep_fit(
+        data["swelling"], "--rh0", "60%", "--rh", "100%", "--fix", "a_d=0.80mm", "--free", "omega_ratio,k0", "--json"
+    )
     assert p.returncode == 0, p.stderr
     r = strict_json(p.stdout)
     for k in KEYS:
@@ -77,8 +83,8 @@ def test_swelling_interface_line_in_a_real_process(data):
     recovered(r["params"], {"omega_ratio": W, "k0": K0})
     c = r["correlation"]
     assert set(c) == {"omega_ratio", "k0"} and c["k0"]["k0"] == 1.0 and c["k0"]["omega_ratio"] == c["omega_ratio"]["k0"]
-    assert r["rms_unit"] == "m" and 0 < r["rms"] < 1e-4          # SI: metres (noise ~ 0.02 mm)
-    assert r["experiments"][0]["rms_data_unit"] == pytest.approx(r["rms"] * 1e3, rel=1e-12)   # mm, as in the file
+    assert r["rms_unit"] == "m" and 0 < r["rms"] < 1e-4  # SI: metres (noise ~ 0.02 mm)
+    assert r["experiments"][0]["rms_data_unit"] == pytest.approx(r["rms"] * 1e3, rel=1e-12)  # mm, as in the file
     assert r["fixed"] == {"a_d": {"value": 0.0008, "unit": "m"}}
     py = fit([data["swelling"]], "omega_ratio,k0", {"a_d": "0.80mm"}, conditions={"rh0": "60%", "rh": "100%"})
     assert r["params"]["k0"]["value"] == py.values["k0"] and r["params"]["k0"]["stderr"] == py.stderr["k0"]
@@ -88,8 +94,20 @@ def test_drying_interface_line_with_plot_in_a_real_process(data, tmp_path):
     """The issue's drying line (evaporation-limited, from water into RH 40 %) with --plot: exit 0,
     drying_rate in m/s within 3 standard errors of 0.28 mm/h, omega_ratio too, and a PNG written."""
     out = tmp_path / "fit.png"
-    p = sweep_fit(data["drying"], "--rh0", "100%", "--rh", "40%", "--fix", "a_d=0.80mm", "--free",
-                  "omega_ratio,drying_rate", "--json", "--plot", out)
+    p = sweep_fit(
+        data["drying"],
+        "--rh0",
+        "100%",
+        "--rh",
+        "40%",
+        "--fix",
+        "a_d=0.80mm",
+        "--free",
+        "omega_ratio,drying_rate",
+        "--json",
+        "--plot",
+        out,
+    )
     assert p.returncode == 0, p.stderr
     r = strict_json(p.stdout)
     assert r["status"] == "ok" and r["warnings"] == []
@@ -100,11 +118,19 @@ def test_drying_interface_line_with_plot_in_a_real_process(data, tmp_path):
     assert f"wrote {out}" in p.stderr
 
 
-@pytest.mark.parametrize("args, expected", [
-    (["--free", "omega_ratio,kappa", "--fix", "a_d=0.80s"], ["'kappa' is not a parameter", "allowed: omega_ratio, k0"]),
-    (["BAD", "--free", "omega_ratio,k0", "--fix", "a_d=0.80mm"], ["bad.csv line 5, column 1 (time [min])",
-                                                                  "increase strictly"]),
-])
+@pytest.mark.parametrize(
+    "args, expected",
+    [
+        (
+            ["--free", "omega_ratio,kappa", "--fix", "a_d=0.80s"],
+            ["'kappa' is not a parameter", "allowed: omega_ratio, k0"],
+        ),
+        (
+            ["BAD", "--free", "omega_ratio,k0", "--fix", "a_d=0.80mm"],
+            ["bad.csv line 5, column 1 (time [min])", "increase strictly"],
+        ),
+    ],
+)
 def test_bad_input_in_a_real_process_one_line_exit_2_nothing_written(data, tmp_path, args, expected):
     """One line on stderr naming what is wrong and what is allowed (for data: file, line, column),
     exit 2, no traceback, no output, the --plot file not created.  (The other messages: in-process below.)"""
@@ -128,25 +154,36 @@ def run_main(capsys, argv):
     return rc, out, err
 
 
-@pytest.mark.parametrize("argv, expected", [
-    (["--free", "omega_ratio,k0", "--fix", "a_d=0.80mm", "--fix", "k0=8e-20m^2"], ["k0 is both free", "fixed"]),
-    (["--free", "omega_ratio,k0", "--a-d", "0.80mm", "--fix", "a_d=0.8mm"], ["--a-d and --fix a_d", "once"]),
-    (["--free", "omega_ratio,k0", "--fix", "zeta=1"], ["'zeta' is not a parameter"]),
-    (["--free", "omega_ratio,k0", "--fix", "a_d=0.80s"], ["--fix a_d", "'0.80s' is a time, not a length"]),
-    (["--free", "omega_ratio,k0", "--fix", "a_d=0.80mm", "--fix", "drying_rate=1mm/h", "--fix", "fd_star=40"],
-     ["drying_rate and fd_star", "one of them"]),
-    (["--free", "omega_ratio,k0", "--fix", "a_d"], ["give NAME=VALUE"]),
-    (["--free", "omega_ratio,k0", "--a-d", "0.80mm", "--k0", "8e-20 m"], ["--k0", "a length, not an area"]),
-    (["--free", "omega_ratio,k0", "--a-d", "0.80mm", "--rh0", "100%", "--rh", "40%"], ["the radius grows", "drying"]),
-    (["--free", "omega_ratio,k0", "--a-d", "0.80mm", "--rh0", "60%", "--mu0", "-4000"], ["exclude each other"]),
-    (["--free", "omega_ratio,k0", "--a-d", "0.80mm", "--kind", "wetting"], ["--kind", "swelling, drying"]),
-    (["--free", "omega_ratio,k0", "--a-d", "0.80mm", "--plot", "NODIR/fit.png"], ["--plot", "does not exist"]),
-    (["--free", "omega_ratio,k0", "--a-d", "0.80mm", "--plot", "fit.txt"], ["--plot", ".png"]),
-    (["--free", "omega_ratio,k0", "--a-d", "0.80mm", "--cells", "2.5"], ["--cells", "whole number"]),
-    (["--free", "omega_ratio,k0", "--a-d", "0.80mm", "--temperature", "20 m"], ["--temperature", "not a temperature"]),
-    (["--free", "omega_ratio,k0", "--a-d", "0.80mm", "--start", "chi=0.3"], ["--start chi", "not free"]),
-    (["--free", "omega_ratio,k0", "--a-d", "0.80mm", "--bogus"], ["unknown option --bogus"]),
-])
+@pytest.mark.parametrize(
+    "argv, expected",
+    [
+        (["--free", "omega_ratio,k0", "--fix", "a_d=0.80mm", "--fix", "k0=8e-20m^2"], ["k0 is both free", "fixed"]),
+        (["--free", "omega_ratio,k0", "--a-d", "0.80mm", "--fix", "a_d=0.8mm"], ["--a-d and --fix a_d", "once"]),
+        (["--free", "omega_ratio,k0", "--fix", "zeta=1"], ["'zeta' is not a parameter"]),
+        (["--free", "omega_ratio,k0", "--fix", "a_d=0.80s"], ["--fix a_d", "'0.80s' is a time, not a length"]),
+        (
+            ["--free", "omega_ratio,k0", "--fix", "a_d=0.80mm", "--fix", "drying_rate=1mm/h", "--fix", "fd_star=40"],
+            ["drying_rate and fd_star", "one of them"],
+        ),
+        (["--free", "omega_ratio,k0", "--fix", "a_d"], ["give NAME=VALUE"]),
+        (["--free", "omega_ratio,k0", "--a-d", "0.80mm", "--k0", "8e-20 m"], ["--k0", "a length, not an area"]),
+        (
+            ["--free", "omega_ratio,k0", "--a-d", "0.80mm", "--rh0", "100%", "--rh", "40%"],
+            ["the radius grows", "drying"],
+        ),
+        (["--free", "omega_ratio,k0", "--a-d", "0.80mm", "--rh0", "60%", "--mu0", "-4000"], ["exclude each other"]),
+        (["--free", "omega_ratio,k0", "--a-d", "0.80mm", "--kind", "wetting"], ["--kind", "swelling, drying"]),
+        (["--free", "omega_ratio,k0", "--a-d", "0.80mm", "--plot", "NODIR/fit.png"], ["--plot", "does not exist"]),
+        (["--free", "omega_ratio,k0", "--a-d", "0.80mm", "--plot", "fit.txt"], ["--plot", ".png"]),
+        (["--free", "omega_ratio,k0", "--a-d", "0.80mm", "--cells", "2.5"], ["--cells", "whole number"]),
+        (
+            ["--free", "omega_ratio,k0", "--a-d", "0.80mm", "--temperature", "20 m"],
+            ["--temperature", "not a temperature"],
+        ),
+        (["--free", "omega_ratio,k0", "--a-d", "0.80mm", "--start", "chi=0.3"], ["--start chi", "not free"]),
+        (["--free", "omega_ratio,k0", "--a-d", "0.80mm", "--bogus"], ["unknown option --bogus"]),
+    ],
+)
 def test_bad_options_one_line_exit_2(data, tmp_path, capsys, monkeypatch, argv, expected):
     monkeypatch.chdir(tmp_path)
     rc, out, err = run_main(capsys, [data["swelling"], *argv])
@@ -160,8 +197,9 @@ def test_bad_options_one_line_exit_2(data, tmp_path, capsys, monkeypatch, argv, 
 def test_missing_file_and_an_existing_plot_not_overwritten(data, tmp_path, capsys):
     out = tmp_path / "fit.png"
     out.write_bytes(b"old")
-    rc, _, err = run_main(capsys, [data["swelling"], tmp_path / "nope.csv", "--free", "omega_ratio,k0", "--a-d",
-                                   "0.80mm", "--plot", out])
+    rc, _, err = run_main(
+        capsys, [data["swelling"], tmp_path / "nope.csv", "--free", "omega_ratio,k0", "--a-d", "0.80mm", "--plot", out]
+    )
     assert rc == 2 and "nope.csv: no such file" in err and out.read_bytes() == b"old"
 
 
@@ -174,8 +212,9 @@ def test_missing_free_is_one_line_exit_2(data, capsys):
 def test_not_converged_is_exit_3_with_the_last_point(data, capsys):
     """A solve budget too small to converge: the work ran but did not succeed, exit 3, status
     not_converged in the JSON and a warning saying so."""
-    rc, out, _ = run_main(capsys, [data["swelling"], "--free", "omega_ratio,k0", "--a-d", "0.80mm", "--max-solves", "8",
-                                   "--json"])
+    rc, out, _ = run_main(
+        capsys, [data["swelling"], "--free", "omega_ratio,k0", "--a-d", "0.80mm", "--max-solves", "8", "--json"]
+    )
     r = strict_json(out)
     assert rc == 3 and r["status"] == "not_converged" and any("not converged" in w for w in r["warnings"])
     assert r["params"]["k0"]["value"] > 0
@@ -184,8 +223,9 @@ def test_not_converged_is_exit_3_with_the_last_point(data, capsys):
 def test_text_output_in_lab_units(data, capsys):
     """Without --json: a table with the values in lab units (drying rate in mm/h) and the RMS in the
     data's unit."""
-    rc, out, _ = run_main(capsys, [data["drying"], "--rh", "40%", "--free", "omega_ratio,drying_rate", "--a-d",
-                                   "0.80mm"])
+    rc, out, _ = run_main(
+        capsys, [data["drying"], "--rh", "40%", "--free", "omega_ratio,drying_rate", "--a-d", "0.80mm"]
+    )
     assert rc == 0
     row = next(line for line in out.splitlines() if line.startswith("drying_rate"))
     assert row.split()[-1] == "mm/h" and float(row.split()[1]) == pytest.approx(0.28, rel=0.01)
@@ -198,8 +238,13 @@ def test_a_failed_scene_is_exit_3_with_its_message(data, capsys, monkeypatch):
     from sweep import fit as fit_mod
 
     def failing(scene):
-        return {"status_code": 2, "status": "max_steps", "message": "step budget exhausted",
-                "a_at": [None] * len(scene.times)}
+        return {
+            "status_code": 2,
+            "status": "max_steps",
+            "message": "step budget exhausted",
+            "a_at": [None] * len(scene.times),
+        }
+
     monkeypatch.setattr(fit_mod, "_run_scene", failing)
     rc, out, err = run_main(capsys, [data["swelling"], "--free", "omega_ratio,k0", "--a-d", "0.80mm", "--json"])
     r = strict_json(out)

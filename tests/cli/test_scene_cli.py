@@ -1,4 +1,5 @@
 """`python -m sweep scene`: argument parsing, errors, JSON output."""
+
 import json
 import math
 import subprocess
@@ -22,12 +23,18 @@ def run_main(capsys, argv):
 def strict_json(text):
     def bad(c):
         raise AssertionError(f"non-standard JSON constant {c}")
+
     return json.loads(text, parse_constant=bad)
 
 
 def test_join_negative_values():
-    assert cli.join_negative_values(["scene", "--mu", "-5e3", "--mu0=-1", "--beta", "1.5"]) == \
-        ["scene", "--mu=-5e3", "--mu0=-1", "--beta", "1.5"]
+    assert cli.join_negative_values(["scene", "--mu", "-5e3", "--mu0=-1", "--beta", "1.5"]) == [
+        "scene",
+        "--mu=-5e3",
+        "--mu0=-1",
+        "--beta",
+        "1.5",
+    ]
     # a following option is not swallowed
     assert cli.join_negative_values(["scene", "--json", "--mu", "--json"]) == ["scene", "--json", "--mu", "--json"]
 
@@ -59,11 +66,15 @@ def test_json_encodes_none_and_inf(capsys):
     assert rc == 0
     r = strict_json(out)
     direct = scene_mod.run_scene(scene_mod.Scene(fd_star=math.inf, cells=24, rtol=1e-2))
-    assert set(r) == set(direct) | {"startup_s"}   # the CLI adds its start-up time
-    assert r["t_crossover"] is None             # free drying is never evaporation-limited
-    assert r["max_s_theta"] == direct["max_s_theta"]   # full precision, bit for bit
-    assert cli.jsonable({"x": math.inf, "y": -math.inf, "z": math.nan, "n": None}) == \
-        {"x": "inf", "y": "-inf", "z": "nan", "n": None}
+    assert set(r) == set(direct) | {"startup_s"}  # the CLI adds its start-up time
+    assert r["t_crossover"] is None  # free drying is never evaporation-limited
+    assert r["max_s_theta"] == direct["max_s_theta"]  # full precision, bit for bit
+    assert cli.jsonable({"x": math.inf, "y": -math.inf, "z": math.nan, "n": None}) == {
+        "x": "inf",
+        "y": "-inf",
+        "z": "nan",
+        "n": None,
+    }
     assert math.isinf(cli.from_jsonable("inf")) and cli.from_jsonable("-inf") < 0
 
 
@@ -75,29 +86,33 @@ def test_table_output(capsys):
         json.loads(out)
 
 
-@pytest.mark.parametrize("argv, names", [
-    (["--beta", "abc"], ["--beta", "[0, 4]"]),
-    (["--beta", "nan"], ["--beta", "NaN", "[0, 4]"]),
-    (["--beta", "7"], ["beta", "[0, 4]"]),
-    (["--mu", "5"], ["mu", "[-1e6, 0]"]),
-    (["--mu", "-5e3", "--mu0", "-5e3"], ["mu", "differ"]),
-    (["--fd-star", "-1"], ["fd_star", "(0, inf]"]),
-    (["--fd-star=0"], ["fd_star", "(0, inf]"]),
-    (["--chi", "0.9"], ["chi", "critical"]),
-    (["--omega-ratio", "0"], ["omega_ratio", "(1e-7, 0.1]"]),
-    (["--cells", "3.5"], ["--cells", "whole"]),
-    (["--cells", "4"], ["cells", "[8, 20000]"]),
-    (["--rtol", "1"], ["rtol", "[1e-10, 0.1]"]),
-    (["--times", "1,x"], ["--times", "not a number"]),
-    (["--times=-1"], ["times", ">= 0"]),
-    (["--trace-rows", "0", "--trace", "never.csv"], ["--trace-rows", "[1, 2000001]"]),
-    (["--trace", "no/such/dir/t.csv"], ["--trace", "does not exist"]),
-    (["--method", "euler"], ["method", "rosenbrock"]),
-    (["--grid", "hex"], ["grid", "uniform"]),
-])
+@pytest.mark.parametrize(
+    "argv, names",
+    [
+        (["--beta", "abc"], ["--beta", "[0, 4]"]),
+        (["--beta", "nan"], ["--beta", "NaN", "[0, 4]"]),
+        (["--beta", "7"], ["beta", "[0, 4]"]),
+        (["--mu", "5"], ["mu", "[-1e6, 0]"]),
+        (["--mu", "-5e3", "--mu0", "-5e3"], ["mu", "differ"]),
+        (["--fd-star", "-1"], ["fd_star", "(0, inf]"]),
+        (["--fd-star=0"], ["fd_star", "(0, inf]"]),
+        (["--chi", "0.9"], ["chi", "critical"]),
+        (["--omega-ratio", "0"], ["omega_ratio", "(1e-7, 0.1]"]),
+        (["--cells", "3.5"], ["--cells", "whole"]),
+        (["--cells", "4"], ["cells", "[8, 20000]"]),
+        (["--rtol", "1"], ["rtol", "[1e-10, 0.1]"]),
+        (["--times", "1,x"], ["--times", "not a number"]),
+        (["--times=-1"], ["times", ">= 0"]),
+        (["--trace-rows", "0", "--trace", "never.csv"], ["--trace-rows", "[1, 2000001]"]),
+        (["--trace", "no/such/dir/t.csv"], ["--trace", "does not exist"]),
+        (["--method", "euler"], ["method", "rosenbrock"]),
+        (["--grid", "hex"], ["grid", "uniform"]),
+    ],
+)
 def test_bad_input_exit_2_before_any_work(capsys, monkeypatch, argv, names):
     def must_not_run(scene):
         raise AssertionError("run_scene called despite bad input")
+
     monkeypatch.setattr(scene_mod, "run_scene", must_not_run)
     rc, out, err = run_main(capsys, ["scene", *argv])
     assert rc == 2
@@ -128,16 +143,17 @@ def test_trace_csv_is_the_time_series_of_the_scene(capsys, tmp_path):
     t, a, fd, phi_s, smax, mu_s, capped = tr.T
     assert len(tr) == r["steps"] + 1 and t[0] == 0.0 and np.all(np.diff(t) > 0)
     assert a[0] == pytest.approx(r["a0"]) and a[-1] == pytest.approx(r["a_final"])
-    assert np.all(np.diff(a) < 0)                        # drying: the radius only shrinks
+    assert np.all(np.diff(a) < 0)  # drying: the radius only shrinks
     assert np.all((phi_s > 0) & (phi_s < 1))
     lim = capped > 0.5
-    assert lim[0] and not lim[-1]                        # limited first, free at the end
-    assert np.allclose(fd[lim], 1e3, rtol=1e-9)          # the plateau of the flux at F_d*
+    assert lim[0] and not lim[-1]  # limited first, free at the end
+    assert np.allclose(fd[lim], 1e3, rtol=1e-9)  # the plateau of the flux at F_d*
     assert t[lim][-1] <= r["t_crossover"] <= t[~lim][0]
     assert smax.max() <= r["max_s_theta"] * (1 + 1e-12)  # the overall max includes between-step samples
 
 
 # --- exit status, trace writing, what the CLI says before a long solve, timing (issue #9) ---
+
 
 def test_a_scene_whose_status_is_not_ok_exits_3_and_still_prints_its_result(capsys, monkeypatch):
     """Exit status 3: the work ran, the scene failed (here: a real solve out of step budget, a
@@ -167,11 +183,12 @@ def test_a_failed_trace_write_leaves_no_partial_file_and_keeps_the_old_one(capsy
     def full_disk(path, *a, **k):
         Path(path).write_text("partial")
         raise OSError(28, "No space left on device")
+
     monkeypatch.setattr(np, "savetxt", full_disk)
     rc, out, err = run_main(capsys, ["scene", *FAST, "--trace", str(old), "--json"])
-    assert rc == 1                                   # not bad input: the path was fine before the solve
-    assert strict_json(out)["status"] == "ok"        # the result is printed before the trace is written
-    lines = err.splitlines()   # (a fixed grid also warns that rtol is not checked: the result's own warning)
+    assert rc == 1  # not bad input: the path was fine before the solve
+    assert strict_json(out)["status"] == "ok"  # the result is printed before the trace is written
+    lines = err.splitlines()  # (a fixed grid also warns that rtol is not checked: the result's own warning)
     assert lines[-1] == f"python -m sweep scene: error: cannot write the trace {old}: No space left on device"
     assert all(ln.startswith("warning: rtol = ") for ln in lines[:-1])
     assert old.read_text() == "old\n" and sorted(p.name for p in tmp_path.iterdir()) == ["t.csv"]
@@ -183,8 +200,14 @@ def _first_stderr_line(argv, env=None, timeout=60.0):
     import os
     import time
 
-    p = subprocess.Popen(sweep_cmd(*argv), stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=REPO,
-                         env=dict(os.environ, **(env or {})))
+    p = subprocess.Popen(
+        sweep_cmd(*argv),
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        cwd=REPO,
+        env=dict(os.environ, **(env or {})),
+    )
     t0 = time.monotonic()
     try:
         line = p.stderr.readline()
@@ -200,12 +223,12 @@ def test_a_cold_cache_is_announced_before_compiling(tmp_path):
     output, says the kernels are being compiled (first run only, with the expected time)."""
     line, dt, out = _first_stderr_line(["scene", *FAST], env={"GELSWEEP_CACHE_DIR": str(tmp_path / "cache")})
     assert line.startswith("python -m sweep scene: compiling kernels (first run only: the ROS34PW2 solver, ~25 s")
-    assert dt < 15.0, dt        # 1.2-1.4 s measured (validation compiles the small equilibrium kernels)
+    assert dt < 15.0, dt  # 1.2-1.4 s measured (validation compiles the small equilibrium kernels)
     assert out == ""
 
 
 def test_a_warm_cache_says_nothing_and_a_small_scene_gets_no_warning():
-    scene_mod.run_scene(scene_mod.Scene(fd_star=1e4, cells=24, rtol=1e-2))   # fills the cache (if cold)
+    scene_mod.run_scene(scene_mod.Scene(fd_star=1e4, cells=24, rtol=1e-2))  # fills the cache (if cold)
     p = subprocess.run(sweep_cmd("scene", *FAST), capture_output=True, text=True, cwd=REPO, timeout=120)
     # nothing but the result's own tolerance warning (a fixed grid: rtol not checked); no compile line
     assert p.returncode == 0
@@ -234,7 +257,7 @@ def test_the_work_estimate_is_the_measured_wall_within_3x():
     assert 1 / 3 <= est / wall <= 3, (est, wall)
     assert what == "400 cells, rtol 1e-6, method rosenbrock"
     assert cli.estimated_seconds(scene_mod.Scene(fd_star=1e4))[0] < cli.WARN_SECONDS / 100
-    assert cli.estimated_seconds(scene_mod.Scene(cells=20000, rtol=1e-10))[0] > 1800   # ran > 250 s here
+    assert cli.estimated_seconds(scene_mod.Scene(cells=20000, rtol=1e-10))[0] > 1800  # ran > 250 s here
 
 
 def test_one_shot_wall_s_is_the_steady_state_solve_and_startup_s_the_rest():
@@ -247,8 +270,9 @@ def test_one_shot_wall_s_is_the_steady_state_solve_and_startup_s_the_rest():
     scene_mod.run_scene(s)
     steady = min(scene_mod.run_scene(s)["wall_s"] for _ in range(3))
     t0 = time.monotonic()
-    p = subprocess.run(sweep_cmd("scene", "--fd-star", "1e3", "--json"), capture_output=True, text=True, cwd=REPO,
-                       timeout=120)
+    p = subprocess.run(
+        sweep_cmd("scene", "--fd-star", "1e3", "--json"), capture_output=True, text=True, cwd=REPO, timeout=120
+    )
     elapsed = time.monotonic() - t0
     assert p.returncode == 0, p.stderr
     r = strict_json(p.stdout)
@@ -262,10 +286,13 @@ def test_an_unwritable_trace_directory_is_refused_before_any_work(capsys, monkey
 
     def must_not_run(*a, **k):
         raise AssertionError("solved despite an unwritable trace directory")
+
     monkeypatch.setattr(scene_mod, "run_scene", must_not_run)
     monkeypatch.setattr(os, "access", lambda path, mode: Path(path) != tmp_path)
     rc, out, err = run_main(capsys, ["scene", *FAST, "--trace", str(tmp_path / "t.csv")])
     assert rc == 2 and out == ""
-    assert err.splitlines() == [f"python -m sweep scene: error: --trace {tmp_path / 't.csv'}: directory "
-                                f"'{tmp_path}' is not writable; allowed: a file path in an existing, writable directory"]
+    assert err.splitlines() == [
+        f"python -m sweep scene: error: --trace {tmp_path / 't.csv'}: directory "
+        f"'{tmp_path}' is not writable; allowed: a file path in an existing, writable directory"
+    ]
     assert list(tmp_path.iterdir()) == []

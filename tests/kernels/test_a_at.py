@@ -5,6 +5,7 @@ Until issue #9 a requested time after settling was integrated to with steps grow
 a(t) was the Hermite cubic across such a step, whose end slopes are round-off of the rhs: free
 drying gave a(3e5) = 1.0764 for a_eq = 1.0672 (1.298 at rtol 1e-6) with status ok.
 """
+
 import json
 import math
 import subprocess
@@ -19,7 +20,7 @@ from solver.resolution import resolve
 from sweep.scene import Scene, run_scene
 
 ROOT = Path(__file__).resolve().parents[2]
-LATE = (1e3, 3e5, 1e6)   # all well after t99 (< 1 for these scenes)
+LATE = (1e3, 3e5, 1e6)  # all well after t99 (< 1 for these scenes)
 
 # name -> scene: free drying, evaporation-limited drying (F_d* 1e4: one ladder; 1e6: the split path,
 # its a(t) from the time-course ladder), swelling
@@ -31,11 +32,19 @@ SCENES = {
 }
 
 
-@pytest.mark.parametrize("scene", [
-    Scene(), Scene(fd_star=1e4), Scene(fd_star=1e6), Scene(mu0=-5e3, mu=0.0),
-    # tight rtol, kept cheap: one small grid (tol = rtol), free drying and swelling
-    Scene(rtol=1e-6, cells=48), Scene(mu0=-5e3, mu=0.0, rtol=1e-6, cells=24),
-], ids=["free", "fd1e4", "fd1e6_split", "swelling", "free_rtol1e-6_48cells", "swelling_rtol1e-6_24cells"])
+@pytest.mark.parametrize(
+    "scene",
+    [
+        Scene(),
+        Scene(fd_star=1e4),
+        Scene(fd_star=1e6),
+        Scene(mu0=-5e3, mu=0.0),
+        # tight rtol, kept cheap: one small grid (tol = rtol), free drying and swelling
+        Scene(rtol=1e-6, cells=48),
+        Scene(mu0=-5e3, mu=0.0, rtol=1e-6, cells=24),
+    ],
+    ids=["free", "fd1e4", "fd1e6_split", "swelling", "free_rtol1e-6_48cells", "swelling_rtol1e-6_24cells"],
+)
 def test_late_times_give_a_eq_to_the_solvers_tolerance(scene):
     """Long after settling a(t) is a_eq within rtol, and within a_at_err, which is within rtol."""
     r = run_scene(scene.replace(times=LATE))
@@ -57,8 +66,13 @@ def test_a_time_past_the_solvers_t_max_is_answered():
 
 def test_the_issue_command_reports_a_eq_after_settling():
     """`python -m sweep scene --times 1e-2,1,1e3,3e5 --json` (the issue's reproduction, real CLI)."""
-    p = subprocess.run([sys.executable, "-m", "sweep", "scene", "--times", "1e-2,1,1e3,3e5", "--json"],
-                       cwd=ROOT, capture_output=True, text=True, timeout=600)
+    p = subprocess.run(
+        [sys.executable, "-m", "sweep", "scene", "--times", "1e-2,1,1e3,3e5", "--json"],
+        cwd=ROOT,
+        capture_output=True,
+        text=True,
+        timeout=600,
+    )
     assert p.returncode == 0, p.stderr
     r = json.loads(p.stdout)
     assert r["status"] == "ok" and len(r["a_at_err"]) == 4
@@ -73,7 +87,7 @@ def test_a_is_monotone_over_a_dense_time_list(name):
     times = (0.0,) + tuple(np.geomspace(1e-9, 1e6, 300))
     r = run_scene(SCENES[name].replace(times=times))
     assert r["status"] == "ok"
-    assert ("time_levels" in r) == (name == "fd1e6_split")   # a(t) from the split's time-course ladder
+    assert ("time_levels" in r) == (name == "fd1e6_split")  # a(t) from the split's time-course ladder
     a = np.array(r["a_at"])
     s = math.copysign(1.0, r["a_eq"] - r["a0"])
     assert a[0] == r["a0"]
@@ -85,12 +99,15 @@ def test_a_is_monotone_over_a_dense_time_list(name):
 # reference: Richardson (order 2) from grids 2x and 4x finer than the result's finest, at a 25x
 # tighter time tolerance, with its own bound err_ref = 2/3 |a_4N - a_2N| (any order >= 1; it is
 # <= 1/5 of a_at_err at these times)
-@pytest.mark.parametrize("name,times", [
-    ("free", (1e-6, 1e-5, 1e-4, 2e-4, 3e-4, 1e3)),
-    ("fd1e4", (2e-4, 5e-4, 6e-4, 7e-4, 1e-3, 1e3)),
-    ("fd1e6_split", (1e-6, 1e-5, 1e-4, 3e-4, 1e3)),
-    ("swelling", (1e-4, 1e-3, 1e-2, 3e-2, 6e-2, 1e3)),
-])
+@pytest.mark.parametrize(
+    "name,times",
+    [
+        ("free", (1e-6, 1e-5, 1e-4, 2e-4, 3e-4, 1e3)),
+        ("fd1e4", (2e-4, 5e-4, 6e-4, 7e-4, 1e-3, 1e3)),
+        ("fd1e6_split", (1e-6, 1e-5, 1e-4, 3e-4, 1e3)),
+        ("swelling", (1e-4, 1e-3, 1e-2, 3e-2, 6e-2, 1e3)),
+    ],
+)
 def test_a_at_err_bounds_the_error_against_a_finer_reference(name, times):
     """|a_at - a_ref| + err_ref <= a_at_err: the bound holds against a reference whose own error is
     accounted for (free drying converges at order 1.2-1.8 on these grids, the others at ~2)."""
@@ -118,8 +135,11 @@ def test_single_grid_bounds_only_the_settled_times():
     assert abs(r["a_final"] - r["a_eq"]) < e2 <= 0.2 * sc.rtol * r["a_eq"]
 
 
-@pytest.mark.parametrize("scene", [Scene(cells=24), Scene(fd_star=1e4, cells=24), Scene(mu0=-5e3, mu=0.0, cells=24)],
-                         ids=["free", "fd1e4", "swelling"])
+@pytest.mark.parametrize(
+    "scene",
+    [Scene(cells=24), Scene(fd_star=1e4, cells=24), Scene(mu0=-5e3, mu=0.0, cells=24)],
+    ids=["free", "fd1e4", "swelling"],
+)
 def test_requested_times_do_not_change_the_other_observables(scene):
     """Asking for a(t) late does not change the stress peak, t_c, t50..t99 or the trace; the run
     may go on a few steps to settle a to the step control's tolerance (its trace rows follow)."""
@@ -148,4 +168,4 @@ def test_quasi_static_a_at_agrees_with_the_full_model():
         assert abs(a - b) <= e + eb, (t / t_eq, a, b, e, eb)
     assert qs["a_at"][0] == qs["a0"] and qs["a_at"][-1] == qs["a_eq"]
     assert np.all(np.diff(qs["a_at"]) <= 0.0)
-    assert qs["a_at_err"][1] == 0.0 and qs["a_at_err"][-1] > 0.0   # exact while capped
+    assert qs["a_at_err"][1] == 0.0 and qs["a_at_err"][-1] > 0.0  # exact while capped

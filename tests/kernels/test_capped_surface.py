@@ -1,5 +1,6 @@
 """The evaporation-limited surface state: the direct solve in J_s (capped_surface_state, used by
 the observers) against the nested solve in mu (capped_surface_mu), on real capped states."""
+
 import math
 
 import numpy as np
@@ -18,10 +19,31 @@ def capped_state(fd_star, beta, cells, t_end):
     a0, aeq = a_eq(0.0, W, ALPHA, CHI), a_eq(-5e3, W, ALPHA, CHI)
     R_f = grid.reference_faces(cells)
     dvref, Rc = grid.geometry(R_f)
-    v = grid.uniform_state(R_f, a0 ** 3)
-    solve.solve_scene(solve.M_ROS34, v, dvref, Rc, W, ALPHA, CHI, beta, -5e3, fd_star, a0, aeq, 1e-4, 1e-14,
-                      t_end, 10 ** 6, 1e-5, np.zeros(0), np.zeros(0), np.zeros((0, state.NTRACE_COLS)), state.OBS.new(),
-                      *state.scratch(cells))
+    v = grid.uniform_state(R_f, a0**3)
+    solve.solve_scene(
+        solve.M_ROS34,
+        v,
+        dvref,
+        Rc,
+        W,
+        ALPHA,
+        CHI,
+        beta,
+        -5e3,
+        fd_star,
+        a0,
+        aeq,
+        1e-4,
+        1e-14,
+        t_end,
+        10**6,
+        1e-5,
+        np.zeros(0),
+        np.zeros(0),
+        np.zeros((0, state.NTRACE_COLS)),
+        state.OBS.new(),
+        *state.scratch(cells),
+    )
     work, _, surf, _ = state.scratch(cells)
     f = np.zeros(cells)
     surf[Surf.JS] = 2.0
@@ -30,8 +52,7 @@ def capped_state(fd_star, beta, cells, t_end):
     return work, surf
 
 
-@pytest.mark.parametrize("fd_star,frac", [(1e2, 0.3), (1e3, 0.5), (1e4, 0.2), (1e4, 0.8), (1e5, 0.5),
-                                          (1e6, 0.9)])
+@pytest.mark.parametrize("fd_star,frac", [(1e2, 0.3), (1e3, 0.5), (1e4, 0.2), (1e4, 0.8), (1e5, 0.5), (1e6, 0.9)])
 @pytest.mark.parametrize("beta", [1.0, 1.85])
 def test_direct_and_nested_capped_surface_agree(fd_star, frac, beta):
     t_c_guess = {1e2: 0.049, 1e3: 0.0049, 1e4: 4.5e-4, 1e5: 2.5e-5, 1e6: 4.6e-7}[fd_star]

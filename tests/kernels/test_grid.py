@@ -1,4 +1,5 @@
 """Reference grids (kernels/grid.py): the clustered grid and the skin grid of fast-drying peak runs."""
+
 import numpy as np
 import pytest
 
@@ -13,7 +14,7 @@ def test_skin_grid_has_equal_widths_in_the_skin_and_a_graded_core(cells, r_skin)
     assert np.all(w > 0.0)
     n_skin = int(round(0.9 * cells))
     h = (1.0 - r_skin) / n_skin
-    np.testing.assert_allclose(w[-n_skin:], h, rtol=1e-9)          # uniform in [r_skin, 1]
+    np.testing.assert_allclose(w[-n_skin:], h, rtol=1e-9)  # uniform in [r_skin, 1]
     assert R[cells - n_skin] == pytest.approx(r_skin, abs=1e-12)
     core = w[: cells - n_skin]
     assert core.sum() == pytest.approx(r_skin, rel=1e-12)

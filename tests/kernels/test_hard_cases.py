@@ -9,6 +9,7 @@ a warning saying so.  F_d* = 0.1 is inside the quasi-static shortcut's range, so
 method "rosenbrock" to run the solver (the shortcut has its own tests: tests/kernels/
 test_quasistatic.py, test_quasi_static_shortcut_is_used_only_within_tolerance).
 """
+
 import math
 
 import pytest
@@ -37,7 +38,7 @@ def test_hard_case_settles_cleanly(name):
     sc = Scene(**HARD[name])
     r = run_scene(sc)
     assert r["status"] == "ok" and r["status_code"] == 0, r["message"]
-    assert r["method"] == "rosenbrock" and r["steps"] > 0        # the solver ran
+    assert r["method"] == "rosenbrock" and r["steps"] > 0  # the solver ran
     assert r["min_J"] > 1.0
     for key in KEYS:
         assert r[key] is not None and math.isfinite(r[key]), key

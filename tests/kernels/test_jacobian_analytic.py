@@ -1,4 +1,5 @@
 """kernels.jacobian.analytic_jacobian against high-accuracy finite differences of rhs_mode."""
+
 import functools
 import math
 
@@ -40,13 +41,34 @@ def _solve(cells, chi, beta, fd_star, steps):
     a0, aeq = a_eq(0.0, W, ALPHA, chi), a_eq(MU, W, ALPHA, chi)
     v = grid.uniform_state(R_f, a0**3)
     obs = state.OBS.new()
-    st = solve.solve_scene(solve.M_ROS34, v, dvref, Rc, W, ALPHA, chi, beta, MU, fd_star, a0, aeq, 1e-3, 1e-14,
-                           1e6, steps, 1e-5, np.zeros(0), np.zeros(0), np.zeros((0, state.NTRACE_COLS)), obs,
-                           *state.scratch(cells))
+    st = solve.solve_scene(
+        solve.M_ROS34,
+        v,
+        dvref,
+        Rc,
+        W,
+        ALPHA,
+        chi,
+        beta,
+        MU,
+        fd_star,
+        a0,
+        aeq,
+        1e-3,
+        1e-14,
+        1e6,
+        steps,
+        1e-5,
+        np.zeros(0),
+        np.zeros(0),
+        np.zeros((0, state.NTRACE_COLS)),
+        obs,
+        *state.scratch(cells),
+    )
     return st, v, (a0 - (3.0 * v[-1]) ** (1.0 / 3.0)) / (a0 - aeq), int(obs[0]["steps"])
 
 
-@functools.lru_cache(maxsize=None)
+@functools.cache
 def _drying_state(cells, chi, beta, fd_star):
     st, _, _, steps = _solve(cells, chi, beta, fd_star, 10**6)
     assert st == S_OK
@@ -106,8 +128,7 @@ def reference_jacobian(v, dvref, Rc, chi, beta, mode, fd_star=FD_STAR):
         vp, vm = v.copy(), v.copy()
         vp[cols] += s * h[cols]
         vm[cols] -= s * h[cols]
-        return (rhs_at(vp, dvref, Rc, chi, beta, mode, fd_star)[0]
-                - rhs_at(vm, dvref, Rc, chi, beta, mode, fd_star)[0])
+        return rhs_at(vp, dvref, Rc, chi, beta, mode, fd_star)[0] - rhs_at(vm, dvref, Rc, chi, beta, mode, fd_star)[0]
 
     for colour in range(3):
         cols = np.arange(colour, n, 3)
@@ -154,14 +175,39 @@ def test_matches_richardson_fd_midway_through_drying(cells, chi, beta, mode, fd_
 def test_agrees_with_fd_jacobian(cells, chi, beta, mode):
     # the difference is fd_jacobian's error (forward difference, 1e-7 of a cell's fluid volume): up to
     # ~4e-5 here, largest in the surface row, where that step is ~1e-12 of v[N-1] and roundoff dominates
-    for v, dvref, Rc in (perturbed_state(cells, chi), drying_state(cells, chi, beta, FD_STAR),
-                         drying_state(cells, chi, beta, math.inf)):
+    for v, dvref, Rc in (
+        perturbed_state(cells, chi),
+        drying_state(cells, chi, beta, FD_STAR),
+        drying_state(cells, chi, beta, math.inf),
+    ):
         n = v.shape[0]
         lo, di, up = analytic(v, dvref, Rc, chi, beta, mode)
         f0, work, surf = rhs_at(v, dvref, Rc, chi, beta, mode)
         flo, fdi, fup = np.zeros(n), np.zeros(n), np.zeros(n)
-        assert fd_jacobian(v, f0, dvref, Rc, W, ALPHA, chi, beta, MU, FD_STAR, mode, work, surf,
-                           np.zeros(n), np.zeros(n), np.zeros(n), flo, fdi, fup) == 0
+        assert (
+            fd_jacobian(
+                v,
+                f0,
+                dvref,
+                Rc,
+                W,
+                ALPHA,
+                chi,
+                beta,
+                MU,
+                FD_STAR,
+                mode,
+                work,
+                surf,
+                np.zeros(n),
+                np.zeros(n),
+                np.zeros(n),
+                flo,
+                fdi,
+                fup,
+            )
+            == 0
+        )
         assert row_scaled_error(dense(lo, di, up), dense(flo, fdi, fup)) < 1e-4
 
 

@@ -1,4 +1,5 @@
 """Constitutive laws and equilibria (eq:PiMix_nondim, eq:sigprime, eq:permeability, eq. 29)."""
+
 import math
 
 import numpy as np

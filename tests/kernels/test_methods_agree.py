@@ -1,4 +1,5 @@
 """Switching the time integrator never changes a result by more than the tolerance (same grid)."""
+
 import pytest
 
 from sweep.scene import Scene, run_scene

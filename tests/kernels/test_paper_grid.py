@@ -4,6 +4,7 @@ An independent second discretisation; these tests check its own properties (cons
 its truncation level, positivity, fixed point, the grid-dependence of the free-drying flux,
 the quasi-static limit), not agreement with the converged Lagrangian solver.
 """
+
 import math
 
 import numpy as np
@@ -53,7 +54,7 @@ def test_semidiscrete_scheme_conserves_solid_to_round_off():
     for mode, fd in ((FREE, math.inf), (CAPPED, 3e4)):
         assert pg.rhs(y, mode, xf, xc, vol, W, ALPHA, CHI, BETA, -5e3, fd, work, surf, f) == 0
         a = y[n]
-        dsolid = -a**3 * np.sum(vol * f[:n]) + 3.0 * a**2 * f[n] * np.sum(vol * (1.0 - y[:n]))
+        dsolid = -(a**3) * np.sum(vol * f[:n]) + 3.0 * a**2 * f[n] * np.sum(vol * (1.0 - y[:n]))
         scale = a**2 * abs(f[n])  # the fluid outflow rate
         assert scale > 1.0
         assert abs(dsolid) <= 1e-12 * scale

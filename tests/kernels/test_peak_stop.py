@@ -2,11 +2,12 @@
 
 The rule is not a theorem: it stops a drying run once the limit has released (or never bound),
 the outflow is well below the limit, and max_r s_t is falling and PEAK_DROP (the policy's
-peak_drop, solver.policy) below its running maximum.  These tests are its specification: on every scene of a box over the drying speed and
-the material, on coarse and fine grids and at two tolerances, the stopped run reports exactly
-(bit for bit) the same stress maximum, its time and place, and t_crossover as the run to
-equilibrium, because up to the stop both runs take identical steps.
+peak_drop, solver.policy) below its running maximum.  These tests are its specification: on
+every scene of a box over the drying speed and the material, on coarse and fine grids and at
+two tolerances, the stopped run reports exactly (bit for bit) the same stress maximum, its time
+and place, and t_crossover as the run to equilibrium, because up to the stop both runs take identical steps.
 """
+
 import itertools
 import math
 
@@ -22,8 +23,9 @@ PEAK_KEYS = ("max_s_theta", "t_max_s_theta", "r_max_s_theta", "max_at_surface", 
 
 
 def _scenes():
-    box = itertools.product([1e2, 1e3, 1e4, 1e5, 1e6, 1e7, math.inf], [1.0, 1.5, 2.5], [0.0, 0.4],
-                            [5e-5, 1.28e-4, 5e-4], [-5e3, -2e4])
+    box = itertools.product(
+        [1e2, 1e3, 1e4, 1e5, 1e6, 1e7, math.inf], [1.0, 1.5, 2.5], [0.0, 0.4], [5e-5, 1.28e-4, 5e-4], [-5e3, -2e4]
+    )
     for fd, beta, chi, w, mu in box:
         try:
             yield Scene(fd_star=fd, beta=beta, chi=chi, omega_ratio=w, mu=mu)
@@ -54,8 +56,17 @@ def test_peak_stop_reproduces_the_full_run_on_a_parameter_box():
     assert sorted(saved)[len(saved) // 2] < 0.7
 
 
-@pytest.mark.parametrize("fd,cells,tol", [(1e4, 96, 2.5e-4), (1e5, 192, 2.5e-4), (1e6, 200, 2.5e-4),
-                                          (1e5, 96, 1e-2), (math.inf, 96, 2.5e-4), (3e2, 48, 2.5e-4)])
+@pytest.mark.parametrize(
+    "fd,cells,tol",
+    [
+        (1e4, 96, 2.5e-4),
+        (1e5, 192, 2.5e-4),
+        (1e6, 200, 2.5e-4),
+        (1e5, 96, 1e-2),
+        (math.inf, 96, 2.5e-4),
+        (3e2, 48, 2.5e-4),
+    ],
+)
 def test_peak_stop_on_finer_grids_and_other_tolerances(fd, cells, tol):
     for beta in (1.5, 1.85):
         _check(Scene(fd_star=fd, beta=beta), cells, tol)

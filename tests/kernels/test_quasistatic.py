@@ -1,4 +1,5 @@
 """Quasi-static limit (appendix Quasi-static model): tiny F_d* keeps the sphere uniform."""
+
 import math
 from dataclasses import replace
 

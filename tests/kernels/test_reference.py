@@ -6,6 +6,7 @@ to 1e-7..1e-5 on max_s_theta and t_crossover at F_d* = 1e3 and to ~4e-5 on t99 f
 swelling pair.  The tolerances are 50 rtol on the headline observables (200-1000 rtol on the
 event times, whose control is indirect), still 10x below the change from doubling the grid.
 """
+
 import math
 
 import numpy as np
@@ -19,10 +20,35 @@ CASES = {
     "drying_fd1e3": (Scene(fd_star=1e3, times=(1e-3, 3e-3)), ("max_s_theta", "t_crossover", "t50", "t90", "t99")),
     "swelling_small": (Scene(mu0=-5e3, mu=-4.3e3, times=(1e-5, 3e-5)), ("max_s_theta", "t50", "t90", "t99")),
 }
-CORE_KEYS = ("a0", "a_eq", "a_final", "t_final", "max_s_theta", "t_max_s_theta", "r_max_s_theta",
-             "max_at_surface", "t_crossover", "t50", "t90", "t99", "a_at", "fd_initial", "fd_max", "steps",
-             "rejected", "rhs_evals", "wall_s", "method", "cells", "grid", "status", "status_code", "message",
-             "events", "min_J")
+CORE_KEYS = (
+    "a0",
+    "a_eq",
+    "a_final",
+    "t_final",
+    "max_s_theta",
+    "t_max_s_theta",
+    "r_max_s_theta",
+    "max_at_surface",
+    "t_crossover",
+    "t50",
+    "t90",
+    "t99",
+    "a_at",
+    "fd_initial",
+    "fd_max",
+    "steps",
+    "rejected",
+    "rhs_evals",
+    "wall_s",
+    "method",
+    "cells",
+    "grid",
+    "status",
+    "status_code",
+    "message",
+    "events",
+    "min_J",
+)
 TOL = {"max_s_theta": 5e-5, "t_crossover": 5e-5, "t50": 2e-4, "t90": 2e-4, "t99": 1e-3}
 
 

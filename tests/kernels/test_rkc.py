@@ -6,6 +6,7 @@ lambda_k = -(4/dx^2) sin^2(k pi dx/2), so the semi-discrete system has the exact
 sum_k c_k exp(lambda_k t) sin(k pi x_i) and a known spectral radius rho = -lambda_N: the
 time-stepping error is measured alone (no spatial error).
 """
+
 import math
 
 import numpy as np
@@ -50,8 +51,9 @@ class Stepper:
         self.ym1, self.ym2, self.fy, self.vnew, self.fnew, self.errv = (np.zeros(N) for _ in range(6))
 
     def step(self, y, f0, h, s):
-        st = rkc2_step_tridiag(y, f0, h, s, LO, DI, UP, self.work, self.surf,
-                               self.ym1, self.ym2, self.fy, self.vnew, self.fnew, self.errv)
+        st = rkc2_step_tridiag(
+            y, f0, h, s, LO, DI, UP, self.work, self.surf, self.ym1, self.ym2, self.fy, self.vnew, self.fnew, self.errv
+        )
         assert st == 0
         return self.vnew.copy(), self.fnew.copy()
 
@@ -194,8 +196,10 @@ def test_model_rhs_step_agrees_with_fine_heun():
         h = hr / rho
         s = rkc2_stages(h, rho, S_MAX)
         assert s >= 9  # really beyond the explicit limit
-        assert rkc2_step(v, f0, h, s, dvref, Rc, w, al, ch, be, mu, fd, AUTO, work, surf,
-                         ym1, ym2, fy, vnew, fnew, errv) == 0
+        assert (
+            rkc2_step(v, f0, h, s, dvref, Rc, w, al, ch, be, mu, fd, AUTO, work, surf, ym1, ym2, fy, vnew, fnew, errv)
+            == 0
+        )
         a_new = surf[Surf.A]
         f_of(vnew, fchk)
         np.testing.assert_allclose(fnew, fchk, rtol=1e-12, atol=1e-12 * np.abs(fchk).max())

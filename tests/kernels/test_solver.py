@@ -1,4 +1,5 @@
 """The finite-volume scene solver: exact limits, conservation, anchors and convergence."""
+
 import math
 
 import numpy as np
@@ -41,9 +42,30 @@ def test_scene_started_at_equilibrium_stays_there():
     obs = OBS.new()
     times = np.array([1e-3, 1.0])
     a_at = np.zeros(2)
-    st = solve.solve_scene(solve.M_ROS2, v, dvref, Rc, W, ALPHA, CHI, BETA, -5e3, math.inf, a, a + 1e-3,
-                           1e-3, 1e-6, 10.0, 10000, 1e-5, times, a_at, np.zeros((0, NTRACE_COLS)), obs,
-                           *scratch(cells))
+    st = solve.solve_scene(
+        solve.M_ROS2,
+        v,
+        dvref,
+        Rc,
+        W,
+        ALPHA,
+        CHI,
+        BETA,
+        -5e3,
+        math.inf,
+        a,
+        a + 1e-3,
+        1e-3,
+        1e-6,
+        10.0,
+        10000,
+        1e-5,
+        times,
+        a_at,
+        np.zeros((0, NTRACE_COLS)),
+        obs,
+        *scratch(cells),
+    )
     # a_eq passed as a + 1e-3 so the loop cannot 'settle': it must run to t_max and stay put
     assert st == S_TMAX
     assert np.max(np.abs(v - v0) / v0) < 1e-10
@@ -61,12 +83,33 @@ def test_free_drying_conserves_solid_and_keeps_J_above_one():
     a0 = a_eq(0.0, W, ALPHA, CHI)
     v = grid.uniform_state(R_f, a0**3)
     obs = OBS.new()
-    st = solve.solve_scene(solve.M_ROS2, v, dvref, Rc, W, ALPHA, CHI, BETA, -5e3, math.inf, a0, aeq, 1e-3,
-                           1e-14, 1e6, 10**6, 1e-5, np.zeros(0), np.zeros(0), np.zeros((0, NTRACE_COLS)), obs,
-                           *scratch(60))
+    st = solve.solve_scene(
+        solve.M_ROS2,
+        v,
+        dvref,
+        Rc,
+        W,
+        ALPHA,
+        CHI,
+        BETA,
+        -5e3,
+        math.inf,
+        a0,
+        aeq,
+        1e-3,
+        1e-14,
+        1e6,
+        10**6,
+        1e-5,
+        np.zeros(0),
+        np.zeros(0),
+        np.zeros((0, NTRACE_COLS)),
+        obs,
+        *scratch(60),
+    )
     assert st == S_OK
-    r3 = np.concatenate(([0.0], 3.0 * v))          # r^3 at faces
-    cell_vol = (r3[1:] - r3[:-1]) / 3.0            # current volume / 4 pi
+    r3 = np.concatenate(([0.0], 3.0 * v))  # r^3 at faces
+    cell_vol = (r3[1:] - r3[:-1]) / 3.0  # current volume / 4 pi
     J = cell_vol / dvref
     phi = 1.0 - 1.0 / J
     solid = np.sum((1.0 - phi) * cell_vol)
@@ -81,9 +124,32 @@ def _kernel_run(method, steppers, fd_star=1e4, cells=40):
     aeq, a0 = a_eq(-5e3, W, ALPHA, CHI), a_eq(0.0, W, ALPHA, CHI)
     v = grid.uniform_state(R_f, a0**3)
     obs = OBS.new()
-    st = solve.solve_scene(method, v, dvref, Rc, W, ALPHA, CHI, BETA, -5e3, fd_star, a0, aeq, 1e-3,
-                           1e-14, 1e6, 10**6, 1e-5, np.zeros(0), np.zeros(0), np.zeros((0, NTRACE_COLS)), obs,
-                           *scratch(cells), 0.0, steppers)
+    st = solve.solve_scene(
+        method,
+        v,
+        dvref,
+        Rc,
+        W,
+        ALPHA,
+        CHI,
+        BETA,
+        -5e3,
+        fd_star,
+        a0,
+        aeq,
+        1e-3,
+        1e-14,
+        1e6,
+        10**6,
+        1e-5,
+        np.zeros(0),
+        np.zeros(0),
+        np.zeros((0, NTRACE_COLS)),
+        obs,
+        *scratch(cells),
+        0.0,
+        steppers,
+    )
     return st, v, obs
 
 

@@ -12,6 +12,7 @@ Specified here:
 - one status table: each code has one word and one message, every scheme's result and the
   result file's flag_meanings use it.
 """
+
 import math
 
 import numpy as np
@@ -67,10 +68,33 @@ def test_the_loop_resets_every_field_to_its_declared_initial_value():
         obs = state.OBS.new()
         if fill is not None:
             obs.view(np.float64)[:] = fill
-        v = grid.uniform_state(R_f, a0 ** 3)
-        st = solve.solve_scene(solve.M_ROS34, v, dvref, Rc, 1.28e-4, 250.0, 0.4, 1.5, -5e3, 1e4, a0, aeq, 1e-3,
-                               1e-14, 1e6, 10 ** 6, 1e-5, np.zeros(0), np.zeros(0),
-                               np.zeros((0, state.NTRACE_COLS)), obs, *state.scratch(cells), 0.0, None)
+        v = grid.uniform_state(R_f, a0**3)
+        st = solve.solve_scene(
+            solve.M_ROS34,
+            v,
+            dvref,
+            Rc,
+            1.28e-4,
+            250.0,
+            0.4,
+            1.5,
+            -5e3,
+            1e4,
+            a0,
+            aeq,
+            1e-3,
+            1e-14,
+            1e6,
+            10**6,
+            1e-5,
+            np.zeros(0),
+            np.zeros(0),
+            np.zeros((0, state.NTRACE_COLS)),
+            obs,
+            *state.scratch(cells),
+            0.0,
+            None,
+        )
         assert st == status.S_OK
         out.append(obs.copy())
     np.testing.assert_array_equal(out[0].view(np.float64), out[1].view(np.float64))
@@ -105,12 +129,15 @@ def test_one_status_table_for_every_scheme_and_the_result_file():
     codes = [c for c, _, _ in status.ROWS]
     words = [w for _, w, _ in status.ROWS]
     assert len(set(codes)) == len(codes) and len(set(words)) == len(words)
-    assert all(" " not in w for w in words)   # CF flag_meanings tokens
+    assert all(" " not in w for w in words)  # CF flag_meanings tokens
     assert codes == sorted(codes)
     # every scheme reports its status through the table
-    runs = [solve_on_grid(Scene(fd_star=1e4), 24, 1e-3), solve_paper(Scene(fd_star=1e4), 16, 1e-2),
-            solve_reference(Scene(mu0=-5e3, mu=-4.3e3), cells=10, rtol=1e-4),
-            solve_reference(Scene(mu0=-5e3, mu=-4.3e3), cells=10, rtol=1e-4, max_wall=0.0)]
+    runs = [
+        solve_on_grid(Scene(fd_star=1e4), 24, 1e-3),
+        solve_paper(Scene(fd_star=1e4), 16, 1e-2),
+        solve_reference(Scene(mu0=-5e3, mu=-4.3e3), cells=10, rtol=1e-4),
+        solve_reference(Scene(mu0=-5e3, mu=-4.3e3), cells=10, rtol=1e-4, max_wall=0.0),
+    ]
     for r in runs:
         assert r["status"] == status.word(r["status_code"]) and r["message"] == status.message(r["status_code"])
     assert [r["status"] for r in runs] == ["ok", "ok", "ok", "budget"]

@@ -1,4 +1,5 @@
 """Vectorised log and exp (kernels/vecmath.py) and the cell states computed with them."""
+
 import math
 
 import numpy as np
@@ -15,12 +16,15 @@ def ulps(got, want):
     return np.max(np.abs(got - want) / np.spacing(np.maximum(np.abs(want), 1e-300)))
 
 
-@pytest.mark.parametrize("x", [
-    np.exp(RNG.uniform(-690.0, 690.0, 100_000)),          # the whole normal range
-    1.0 + RNG.uniform(-0.3, 0.3, 100_000),                 # near 1, where log cancels
-    1.0 + 10.0 ** RNG.uniform(-15, -1, 10_000),
-    RNG.uniform(1.0, 2000.0, 100_000),                     # J, 3 v and 1.5 (v_lo + v_hi) of the model
-])
+@pytest.mark.parametrize(
+    "x",
+    [
+        np.exp(RNG.uniform(-690.0, 690.0, 100_000)),  # the whole normal range
+        1.0 + RNG.uniform(-0.3, 0.3, 100_000),  # near 1, where log cancels
+        1.0 + 10.0 ** RNG.uniform(-15, -1, 10_000),
+        RNG.uniform(1.0, 2000.0, 100_000),  # J, 3 v and 1.5 (v_lo + v_hi) of the model
+    ],
+)
 def test_vlog_is_within_one_ulp_of_libm(x):
     out, ib = np.empty_like(x), np.empty(x.size, np.int64)
     vlog(x, out, ib)
@@ -28,7 +32,7 @@ def test_vlog_is_within_one_ulp_of_libm(x):
 
 
 def test_vlog_exact_values_and_in_place():
-    x = np.array([1.0, 2.0, 0.5, 1024.0, 2.0 ** -1000])
+    x = np.array([1.0, 2.0, 0.5, 1024.0, 2.0**-1000])
     out, ib = np.empty_like(x), np.empty(x.size, np.int64)
     vlog(x, out, ib)
     np.testing.assert_array_equal(out[:1], [0.0])
@@ -38,12 +42,15 @@ def test_vlog_exact_values_and_in_place():
     np.testing.assert_array_equal(y, out)
 
 
-@pytest.mark.parametrize("x", [
-    RNG.uniform(-700.0, 700.0, 100_000),
-    RNG.uniform(-1.0, 1.0, 100_000),
-    RNG.uniform(-1e-10, 1e-10, 10_000),
-    RNG.uniform(-5.0, 30.0, 100_000),                      # ln r_c, beta ln J, 2/3 ln 3v
-])
+@pytest.mark.parametrize(
+    "x",
+    [
+        RNG.uniform(-700.0, 700.0, 100_000),
+        RNG.uniform(-1.0, 1.0, 100_000),
+        RNG.uniform(-1e-10, 1e-10, 10_000),
+        RNG.uniform(-5.0, 30.0, 100_000),  # ln r_c, beta ln J, 2/3 ln 3v
+    ],
+)
 def test_vexp_is_within_one_ulp_of_libm(x):
     out, ib = np.empty_like(x), np.empty(x.size, np.int64)
     vexp(x, out, ib)
@@ -55,7 +62,7 @@ def test_vexp_exact_values_and_in_place():
     out, ib = np.empty_like(x), np.empty(x.size, np.int64)
     vexp(x, out, ib)
     assert out[0] == 1.0
-    np.testing.assert_allclose(out[1:], [2.0, 2.0 ** -10], rtol=2e-16)
+    np.testing.assert_allclose(out[1:], [2.0, 2.0**-10], rtol=2e-16)
     y = x.copy()
     vexp(y, y, ib)
     np.testing.assert_array_equal(y, out)

@@ -1,5 +1,6 @@
 """The critical drying rate (sweep.critical): consistent with forward scenes, edge cases in words,
 a checked bracket, reuse of solved scenes, and the inverse question (stress at a given rate)."""
+
 import math
 
 import pytest
@@ -9,9 +10,9 @@ from sweep.critical import CriticalError, at_rate, clear_memo, critical_rate
 from sweep.scene import Scene, run_scene
 from sweep.units import Scales
 
-W = 1.09e-4                       # the paper's beads
-SCALES = Scales(a_d="0.76 mm")    # the bead of the paper's Fig. 1; the rest from its Sec. III
-SCENE = Scene(omega_ratio=W, rtol=1e-2)   # drying from water (mu*_0 = 0) into mu* = -5e3 (RH 0.58)
+W = 1.09e-4  # the paper's beads
+SCALES = Scales(a_d="0.76 mm")  # the bead of the paper's Fig. 1; the rest from its Sec. III
+SCENE = Scene(omega_ratio=W, rtol=1e-2)  # drying from water (mu*_0 = 0) into mu* = -5e3 (RH 0.58)
 QS = 2.0 / (3.0 * math.sqrt(3.0))
 
 
@@ -63,8 +64,9 @@ def test_critical_rate_in_lab_units(crit):
     assert crit["stress_scale_pa"] == SCALES.stress_scale(W)
     assert crit["fracture_stress_pa"] == pytest.approx(1e5, rel=1e-15)
     assert crit["critical_rate_mm_h"] == pytest.approx(crit["critical_fd_star"] * 0.76e-3 / tau * 3.6e6, rel=1e-14)
-    assert crit["critical_rate_mm_h_err"] == pytest.approx(crit["critical_fd_star_err"] * 0.76e-3 / tau * 3.6e6,
-                                                           rel=1e-14)
+    assert crit["critical_rate_mm_h_err"] == pytest.approx(
+        crit["critical_fd_star_err"] * 0.76e-3 / tau * 3.6e6, rel=1e-14
+    )
     assert crit["critical_rate_m_s"] == pytest.approx(crit["critical_rate_mm_h"] / 3.6e6, rel=1e-14)
     # the inverse question at that rate in mm/h: just below 100 kPa; 1 % faster: above
     below = at_rate(SCENE, f"{crit['critical_rate_mm_h']!r} mm/h", SCALES)
@@ -82,11 +84,12 @@ def test_a_dimensionless_fracture_stress_is_in_units_of_the_stress_scale(crit):
 
 
 def test_second_call_reuses_every_solved_scene(crit):
-    assert crit["solves"] >= 4                      # free drying, two bracket ends, root iterations
+    assert crit["solves"] >= 4  # free drying, two bracket ends, root iterations
     again = critical_rate(SCENE, "100 kPa", SCALES)
     assert again["solves"] == 0
-    assert {k: v for k, v in again.items() if k != "wall_s"} == \
-        {k: v for k, v in crit.items() if k not in ("wall_s", "solves")} | {"solves": 0}
+    assert {k: v for k, v in again.items() if k != "wall_s"} == {
+        k: v for k, v in crit.items() if k not in ("wall_s", "solves")
+    } | {"solves": 0}
 
 
 def test_below_the_quasi_static_stress_it_cracks_at_any_rate():
@@ -113,7 +116,7 @@ def test_just_above_the_quasi_static_stress_the_critical_rate_is_slow():
     assert r["verdict"] == "critical"
     assert r["critical_fd_star"] < 1e3
     assert max_s(r["critical_fd_star"])[0] < QS * 1.01 < max_s(1.05 * r["critical_fd_star"])[0]
-    assert r["critical_rate_mm_h"] is None                  # no dry radius given
+    assert r["critical_rate_mm_h"] is None  # no dry radius given
 
 
 def test_no_bracket_is_said_in_words(monkeypatch):
@@ -162,6 +165,6 @@ def test_at_rate_of_the_paper_bead():
     assert r["max_s_theta"] == direct["max_s_theta"] == pytest.approx(QS, rel=0.02)
     assert r["max_s_theta_pa"] == r["max_s_theta"] * SCALES.stress_scale(W)
     assert r["t_crossover_h"] == pytest.approx(direct["t_crossover"] * SCALES.tau(W) / 3600, rel=1e-15)
-    assert 10 < r["t_crossover_h"] < 20            # the paper's beads take ~15 h to dry
+    assert 10 < r["t_crossover_h"] < 20  # the paper's beads take ~15 h to dry
     assert r["rate_mm_h"] == pytest.approx(0.284, rel=1e-14)
     assert at_rate(SCENE, r["fd_star"], SCALES)["max_s_theta"] == r["max_s_theta"]

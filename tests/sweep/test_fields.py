@@ -6,6 +6,7 @@ leaves the run itself unchanged; the paper's qualitative statements on free swel
 free drying (Sec. V.A) and evaporation-limited drying (the crossover, Sec. V.C) hold on the fields.
 Small scenes at rtol 1e-2 (grid ladders of 24-96 cells): nothing here depends on accuracy.
 """
+
 from __future__ import annotations
 
 import math
@@ -61,7 +62,7 @@ def test_surface_radius_is_a_at_within_its_error(swell):
 def test_solid_volume_of_the_field_is_the_dry_volume(swell, dry):
     """sum over cells of (1 - phi_f) d(r**3)/3 = 1/3 (the dry sphere) to round-off, every time."""
     for ds in (swell, dry):
-        solid = ((1.0 - ds.phi_f.isel(R=slice(0, -1)).values) * np.diff(ds.r_face.values ** 3, axis=1) / 3.0).sum(1)
+        solid = ((1.0 - ds.phi_f.isel(R=slice(0, -1)).values) * np.diff(ds.r_face.values**3, axis=1) / 3.0).sum(1)
         np.testing.assert_allclose(solid, 1.0 / 3.0, rtol=1e-13)
 
 
@@ -71,10 +72,10 @@ def test_late_fields_are_the_uniform_equilibrium(swell):
     late = swell.sel(time=1e4)
     ae = a_eq(SWELL.mu, SWELL.omega_ratio, SWELL.alpha, SWELL.chi)
     a0 = swell.attrs["a0"]
-    Jeq = ae ** 3
-    dJ = 1e-5 * abs(a0 ** 3 - Jeq)
+    Jeq = ae**3
+    dJ = 1e-5 * abs(a0**3 - Jeq)
     assert np.all(np.abs(late.J.values - Jeq) <= dJ)
-    s_eq = (ae ** 2 - 1.0) / Jeq
+    s_eq = (ae**2 - 1.0) / Jeq
     for name in ("s_r", "s_theta"):
         np.testing.assert_allclose(late[name].values, s_eq, rtol=1e-4)
     for name in ("sigma_r", "sigma_theta"):
@@ -102,12 +103,12 @@ def test_free_drying_front_moves_in_ahead_of_a_quiescent_core_at_rising_pressure
     """Sec. V.A: a drying front moves inward (the core-shell interface a_core falls); ahead of it
     the core keeps its initial J (and so its effective stresses) while the pressure rises,
     uniformly across the core and monotonically in time."""
-    before = dry.sel(time=slice(1e-9, 1e-6))   # the front is still outside R = 0.5 (it reaches R ~ 0.55 at 1e-5)
+    before = dry.sel(time=slice(1e-9, 1e-6))  # the front is still outside R = 0.5 (it reaches R ~ 0.55 at 1e-5)
     core = before.where(before.R < 0.5, drop=True)
     J0 = dry.attrs["a0"] ** 3
     np.testing.assert_allclose(core.J.values, J0, rtol=1e-9)
     p = core.p.values
-    np.testing.assert_allclose(p, np.broadcast_to(p[:, :1], p.shape), rtol=1e-9)     # uniform across the core
+    np.testing.assert_allclose(p, np.broadcast_to(p[:, :1], p.shape), rtol=1e-9)  # uniform across the core
     p0 = dry.p.sel(time=0.0).values[0]
     assert np.all(np.diff(np.concatenate(([p0], p[:, 0]))) > 0.0)
     front = dry.a_core.sel(time=slice(1e-9, 1e-4)).values
@@ -158,9 +159,10 @@ def test_dimensional_twins_with_scales():
     assert ds.s_theta_pa.attrs["units"] == "Pa" and ds.r_m.attrs["units"] == "m"
 
 
-@pytest.mark.parametrize("times, words", [([], "no field times"), ([-1.0], "not finite and >= 0"),
-                                          ([math.nan], "not finite"), (["x"], "must be numbers")])
+@pytest.mark.parametrize(
+    "times, words",
+    [([], "no field times"), ([-1.0], "not finite and >= 0"), ([math.nan], "not finite"), (["x"], "must be numbers")],
+)
 def test_bad_times_are_refused_before_any_work(times, words):
     with pytest.raises(FieldsError, match=words):
         run_scene(SWELL, fields_at=times)
-

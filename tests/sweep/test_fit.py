@@ -2,6 +2,7 @@
 synthetic data made by the engine (on a finer grid and tolerance than the fit's, with its own
 mapping to lab units written out here, not fit.py's), standard errors that match the scatter,
 identifiability warnings, and one-line errors naming file, line and column for bad data."""
+
 import math
 
 import numpy as np
@@ -9,14 +10,22 @@ import pytest
 
 from kernels.laws import a_eq
 from sweep import fit as fit_mod
-from sweep.fit import (CurveError, Experiment, FitInputError, fit, load_experiment, noise_estimate,
-                       omega_ratio_from_size, read_curve)
+from sweep.fit import (
+    CurveError,
+    Experiment,
+    FitInputError,
+    fit,
+    load_experiment,
+    noise_estimate,
+    omega_ratio_from_size,
+    read_curve,
+)
 from sweep.scene import Scene, run_scene
 from sweep.units import Scales, mu_from_rh
 
-A_D = 0.80e-3          # m
-W = 1.10e-4            # omega_ratio, near the paper's beads (1.09e-4)
-K0 = 8.0e-20           # m^2, the paper's
+A_D = 0.80e-3  # m
+W = 1.10e-4  # omega_ratio, near the paper's beads (1.09e-4)
+K0 = 8.0e-20  # m^2, the paper's
 RATE = 0.28e-3 / 3600  # m/s, the paper's bead drying rates are 0.23-0.28 mm/h
 SWELL = {"rh0": 0.6, "rh": 1.0}
 DRY = {"rh0": 1.0, "rh": 0.4}
@@ -36,8 +45,9 @@ def engine_curve(kind, n=40, *, w=W, k0=K0, a_d=A_D, rate=RATE, t_shift=0.0, t_e
     if t_end is None:
         t_end = (1.2 * r["t99"] if kind == "swelling" else 1.3 * r["t_final"]) * tau
     t = np.linspace(0.0, t_end, n)
-    fine = run_scene(scene.replace(cells=768 if kind == "swelling" else 384, rtol=1e-7,
-                                   times=tuple((t + t_shift) / tau)))
+    fine = run_scene(
+        scene.replace(cells=768 if kind == "swelling" else 384, rtol=1e-7, times=tuple((t + t_shift) / tau))
+    )
     assert fine["status"] == "ok"
     return t, a_d * np.array(fine["a_at"])
 
@@ -47,8 +57,10 @@ def noisy(a, seed, rel=0.005):
 
 
 def write_csv(path, t, a, sigma=None, header="time [min], radius [mm]", ft=60.0, fl=1e-3):
-    rows = [header] + [f"{float(ti) / ft!r}, {float(ai) / fl!r}" + ("" if sigma is None else f", {float(si) / fl!r}")
-                       for ti, ai, si in zip(t, a, sigma if sigma is not None else a)]
+    rows = [header] + [
+        f"{float(ti) / ft!r}, {float(ai) / fl!r}" + ("" if sigma is None else f", {float(si) / fl!r}")
+        for ti, ai, si in zip(t, a, sigma if sigma is not None else a)
+    ]
     path.write_text("\n".join(rows) + "\n")
     return path
 
@@ -64,14 +76,18 @@ def drying():
 
 
 def curve(t, a, sigma=None, path="synthetic.csv"):
-    return fit_mod.Curve(path=path, t=np.asarray(t, float), a=np.asarray(a, float),
-                         sigma=None if sigma is None else np.asarray(sigma, float))
+    return fit_mod.Curve(
+        path=path,
+        t=np.asarray(t, float),
+        a=np.asarray(a, float),
+        sigma=None if sigma is None else np.asarray(sigma, float),
+    )
 
 
 def within_three(res, truth):
     for name, true in truth.items():
         se = res.stderr[name]
-        assert se is not None and 0 < se < 0.05 * true, (name, se)     # an error bar that means something
+        assert se is not None and 0 < se < 0.05 * true, (name, se)  # an error bar that means something
         assert abs(res.values[name] - true) < 3 * se, (name, res.values[name], true, se)
 
 
@@ -85,7 +101,7 @@ def test_swelling_recovers_omega_ratio_and_k0_within_three_standard_errors(swell
     assert res.start["k0"] != res.values["k0"] and res.start["omega_ratio"] != res.values["omega_ratio"]
     assert res.stderr_from == "residual variance" and res.chi2 is None
     # residual RMS ~ the noise (0.5 % of radii 0.87..5.1 mm)
-    assert 0.5 * 0.005 * np.sqrt(np.mean(a ** 2)) < res.rms < 1.5 * 0.005 * np.sqrt(np.mean(a ** 2))
+    assert 0.5 * 0.005 * np.sqrt(np.mean(a**2)) < res.rms < 1.5 * 0.005 * np.sqrt(np.mean(a**2))
     c = res.correlation
     assert c["k0"]["omega_ratio"] == c["omega_ratio"]["k0"] and abs(c["k0"]["omega_ratio"]) < 0.99
     assert res.solves > 0 and res.wall_s > 0
@@ -102,14 +118,16 @@ def test_drying_recovers_rate_and_omega_ratio_within_three_standard_errors_with_
     within_three(res, {"omega_ratio": W, "drying_rate": RATE})
     assert res.stderr_from.startswith("sigma") and 0.5 < res.chi2 / res.dof < 1.6
     assert res.units == {"omega_ratio": "1", "drying_rate": "m/s"}
-    assert res.experiments[0]["fd_star_fit"] == pytest.approx(50.8, rel=0.03)   # the paper's first bead: 50.8
+    assert res.experiments[0]["fd_star_fit"] == pytest.approx(50.8, rel=0.03)  # the paper's first bead: 50.8
 
 
 def test_standard_errors_scale_with_the_noise(swelling):
     """Twice the noise, twice the standard errors (within 25 %): they come from the residuals."""
     t, a = swelling
-    se = [fit([Experiment(curve(t, noisy(a, 5, rel)))], "omega_ratio,k0", {"a_d": A_D}, conditions=SWELL).stderr
-          for rel in (0.005, 0.01)]
+    se = [
+        fit([Experiment(curve(t, noisy(a, 5, rel)))], "omega_ratio,k0", {"a_d": A_D}, conditions=SWELL).stderr
+        for rel in (0.005, 0.01)
+    ]
     for name in ("omega_ratio", "k0"):
         assert se[1][name] / se[0][name] == pytest.approx(2.0, rel=0.25)
 
@@ -120,8 +138,11 @@ def test_standard_errors_match_the_scatter_over_20_noise_seeds(kind, swelling, d
     """Over 20 noise seeds the mean standard error is within a factor 2 of the standard deviation of
     the fitted values, and at most one seed in 20 lands beyond 3 standard errors."""
     t, a = swelling if kind == "swelling" else drying
-    free, truth, cond = (("omega_ratio,k0", {"omega_ratio": W, "k0": K0}, SWELL) if kind == "swelling" else
-                         ("omega_ratio,drying_rate", {"omega_ratio": W, "drying_rate": RATE}, DRY))
+    free, truth, cond = (
+        ("omega_ratio,k0", {"omega_ratio": W, "k0": K0}, SWELL)
+        if kind == "swelling"
+        else ("omega_ratio,drying_rate", {"omega_ratio": W, "drying_rate": RATE}, DRY)
+    )
     vals = {n: [] for n in truth}
     errs = {n: [] for n in truth}
     for seed in range(100, 120):
@@ -166,8 +187,9 @@ def test_no_time_origin_warns_that_a_d_and_t_offset_cannot_be_separated():
     t, a = engine_curve("drying", 20, t_shift=7200.0, t_end=4.0 * 3600)
     c = curve(t, noisy(a, 3))
     bad = fit([Experiment(c)], "a_d,t_offset", {"omega_ratio": W, "drying_rate": RATE}, conditions=DRY)
-    assert any("a_d" in m and "t_offset" in m and ("not determined" in m or "correlated" in m) for m in bad.warnings), \
+    assert any("a_d" in m and "t_offset" in m and ("not determined" in m or "correlated" in m) for m in bad.warnings), (
         bad.warnings
+    )
     assert bad.stderr["a_d"] is None and bad.stderr["t_offset"] is None
     good = fit([Experiment(c)], "t_offset,drying_rate", {"omega_ratio": W, "a_d": A_D}, conditions=DRY)
     assert good.warnings == []
@@ -194,7 +216,7 @@ def test_k0_columns_of_swelling_cost_no_extra_solve(swelling, monkeypatch):
     before = pb.solves
     base, k0_col = pb.evaluate([x, pts[1]])
     assert pb.solves - before == 1
-    assert not np.array_equal(base[0], k0_col[0])        # a different curve, from the same solve
+    assert not np.array_equal(base[0], k0_col[0])  # a different curve, from the same solve
     pb.evaluate([pts[0]])
     assert pb.solves - before == 2
 
@@ -205,7 +227,7 @@ def test_closed_form_start_inverts_the_equilibrium_size():
         a = a_eq(mu_from_rh(rh, W), W, 250.0, 0.4)
         assert omega_ratio_from_size(a, ("rh", rh), 250.0, 0.4) == pytest.approx(W, rel=1e-9)
     assert omega_ratio_from_size(a_eq(-2e3, W, 250.0, 0.4), ("mu", -2e3), 250.0, 0.4) == pytest.approx(W, rel=1e-9)
-    assert omega_ratio_from_size(0.9, ("rh", 1.0), 250.0, 0.4) is None      # smaller than dry: no w gives it
+    assert omega_ratio_from_size(0.9, ("rh", 1.0), 250.0, 0.4) is None  # smaller than dry: no w gives it
 
 
 def test_noise_estimate_from_the_data_alone(swelling, drying):
@@ -223,8 +245,10 @@ def test_read_curve_units_diameter_sigma_comments(tmp_path):
     """Units are converted (h, um), a diameter is halved (and its sigma), '#' lines and blank lines are
     skipped, and line numbers are kept for messages."""
     p = tmp_path / "d.csv"
-    p.write_text("# bead 3\ndiameter [um], time [h], sigma [um]\n\n1600, 0, 8\n1700, 0.5, 8\n# a note\n"
-                 "1800, 1, 8\n1900, 1.5, 8\n2000, 2, 8\n")
+    p.write_text(
+        "# bead 3\ndiameter [um], time [h], sigma [um]\n\n1600, 0, 8\n1700, 0.5, 8\n# a note\n"
+        "1800, 1, 8\n1900, 1.5, 8\n2000, 2, 8\n"
+    )
     c = read_curve(p)
     assert c.measured == "diameter" and c.length_unit == "um" and c.time_unit == "h"
     np.testing.assert_allclose(c.t, [0, 1800, 3600, 5400, 7200])
@@ -236,29 +260,34 @@ def test_read_curve_units_diameter_sigma_comments(tmp_path):
 GOOD = "time [min], radius [mm]\n0, 1.0\n1, 1.5\n2, 2.0\n3, 2.4\n4, 2.7\n"
 
 
-@pytest.mark.parametrize("content, expected", [
-    ("time [min], radius\n0, 1\n1, 2\n2, 3\n3, 4\n4, 5\n", ["line 1, column 2", "no unit", "radius [mm]"]),
-    ("time, radius [mm]\n0, 1\n1, 2\n2, 3\n3, 4\n4, 5\n", ["line 1, column 1", "no unit", "s, min, h"]),
-    ("time [min], radius [zorkmid]\n0, 1\n", ["line 1, column 2", "'zorkmid' is not a unit", "mm"]),
-    ("time [mm], radius [mm]\n0, 1\n", ["line 1, column 1", "'mm' is a length, not a time"]),
-    ("time [min], radius [s]\n0, 1\n", ["line 1, column 2", "'s' is a time, not a length"]),
-    ("time [min], size [mm]\n0, 1\n", ["line 1, column 2", "unknown column 'size'", "radius"]),
-    ("time [min], radius [mm]\n0, 1\n1, 2\n3, 3\n2, 4\n4, 5\n",
-     ["line 5, column 1", "2 min is not after 3 min (line 4)", "increase strictly"]),
-    ("time [min], radius [mm]\n0, 1\n1, 2\n2, 2\n2, 4\n4, 5\n", ["line 5, column 1", "increase strictly"]),
-    ("time [min], radius [mm]\n0, 1\n1, 2\n2, -3\n3, 4\n4, 5\n", ["line 4, column 2", "-3 mm is not > 0"]),
-    ("time [min], radius [mm]\n0, 1\n1, 2\n2, 0\n3, 4\n4, 5\n", ["line 4, column 2", "not > 0"]),
-    ("time [min], radius [mm]\n0, 1\n1, 2\n2, 3\n", ["line 4", "3 data rows", "at least 5"]),
-    ("time [min], radius [mm]\n0, 1\n1, 2\n2, abc\n3, 4\n4, 5\n", ["line 4, column 2", "'abc' is not a number"]),
-    ("time [min], radius [mm]\n0, 1\n1, 2\n2, nan\n3, 4\n4, 5\n", ["line 4, column 2", "not a finite number"]),
-    ("time [min], radius [mm]\n0, 1\n1, \n2, 3\n3, 4\n4, 5\n", ["line 3, column 2", "empty cell"]),
-    ("time [min], radius [mm]\n0, 1\n1, 2, 7\n2, 3\n3, 4\n4, 5\n", ["line 3", "3 cells", "2 columns"]),
-    ("time [min]; radius [mm]\n0; 1\n1; 2\n", ["line 1", "one column", "commas"]),
-    ('{"time": [0, 1, 2], "radius": [1, 2, 3]}\n', ["line 1, column 1", "not 'name [unit]'"]),
-    (b"\x89PNG\r\n\x1a\n\x00\x00\x00\rIHDR", ["line 1", "not a CSV text file"]),
-    (b"time [min], radius [mm]\n0, 1\n\xff\xfe, 2\n", ["line 3", "not a CSV text file"]),
-    ("", ["no header and no data"]),
-])
+@pytest.mark.parametrize(
+    "content, expected",
+    [
+        ("time [min], radius\n0, 1\n1, 2\n2, 3\n3, 4\n4, 5\n", ["line 1, column 2", "no unit", "radius [mm]"]),
+        ("time, radius [mm]\n0, 1\n1, 2\n2, 3\n3, 4\n4, 5\n", ["line 1, column 1", "no unit", "s, min, h"]),
+        ("time [min], radius [zorkmid]\n0, 1\n", ["line 1, column 2", "'zorkmid' is not a unit", "mm"]),
+        ("time [mm], radius [mm]\n0, 1\n", ["line 1, column 1", "'mm' is a length, not a time"]),
+        ("time [min], radius [s]\n0, 1\n", ["line 1, column 2", "'s' is a time, not a length"]),
+        ("time [min], size [mm]\n0, 1\n", ["line 1, column 2", "unknown column 'size'", "radius"]),
+        (
+            "time [min], radius [mm]\n0, 1\n1, 2\n3, 3\n2, 4\n4, 5\n",
+            ["line 5, column 1", "2 min is not after 3 min (line 4)", "increase strictly"],
+        ),
+        ("time [min], radius [mm]\n0, 1\n1, 2\n2, 2\n2, 4\n4, 5\n", ["line 5, column 1", "increase strictly"]),
+        ("time [min], radius [mm]\n0, 1\n1, 2\n2, -3\n3, 4\n4, 5\n", ["line 4, column 2", "-3 mm is not > 0"]),
+        ("time [min], radius [mm]\n0, 1\n1, 2\n2, 0\n3, 4\n4, 5\n", ["line 4, column 2", "not > 0"]),
+        ("time [min], radius [mm]\n0, 1\n1, 2\n2, 3\n", ["line 4", "3 data rows", "at least 5"]),
+        ("time [min], radius [mm]\n0, 1\n1, 2\n2, abc\n3, 4\n4, 5\n", ["line 4, column 2", "'abc' is not a number"]),
+        ("time [min], radius [mm]\n0, 1\n1, 2\n2, nan\n3, 4\n4, 5\n", ["line 4, column 2", "not a finite number"]),
+        ("time [min], radius [mm]\n0, 1\n1, \n2, 3\n3, 4\n4, 5\n", ["line 3, column 2", "empty cell"]),
+        ("time [min], radius [mm]\n0, 1\n1, 2, 7\n2, 3\n3, 4\n4, 5\n", ["line 3", "3 cells", "2 columns"]),
+        ("time [min]; radius [mm]\n0; 1\n1; 2\n", ["line 1", "one column", "commas"]),
+        ('{"time": [0, 1, 2], "radius": [1, 2, 3]}\n', ["line 1, column 1", "not 'name [unit]'"]),
+        (b"\x89PNG\r\n\x1a\n\x00\x00\x00\rIHDR", ["line 1", "not a CSV text file"]),
+        (b"time [min], radius [mm]\n0, 1\n\xff\xfe, 2\n", ["line 3", "not a CSV text file"]),
+        ("", ["no header and no data"]),
+    ],
+)
 def test_bad_data_one_line_naming_file_line_column(tmp_path, content, expected):
     p = tmp_path / "bead.csv"
     (p.write_bytes if isinstance(content, bytes) else p.write_text)(content)
@@ -281,27 +310,32 @@ def test_a_good_file_reads_and_a_missing_one_is_named(tmp_path):
 @pytest.fixture
 def no_solves(monkeypatch):
     """Bad input must be refused before any scene is solved."""
+
     def refuse(*a, **k):
         raise AssertionError("a scene was solved for bad input")
+
     monkeypatch.setattr(fit_mod, "_run_scene", refuse)
 
 
-@pytest.mark.parametrize("free, fixed, cond, expected", [
-    ("omega_ratio,kk", {"a_d": A_D}, SWELL, ["'kk' is not a parameter", "allowed: omega_ratio, k0"]),
-    ("omega_ratio@all", {"a_d": A_D}, SWELL, ["@each"]),
-    ("omega_ratio,k0,k0", {"a_d": A_D}, SWELL, ["k0 is given twice"]),
-    ("omega_ratio,k0", {"a_d": A_D, "k0": 8e-20}, SWELL, ["k0 is both free", "and fixed"]),
-    ("omega_ratio,k0", {"a_d": "0.8 s"}, SWELL, ["a time, not a length"]),
-    ("omega_ratio,k0", {"a_d": "0.8"}, SWELL, ["no unit"]),
-    ("omega_ratio,k0", {"zeta": 1.0}, SWELL, ["'zeta' is not a parameter"]),
-    ("omega_ratio,k0", {}, SWELL, ["the dry radius a_d is needed"]),
-    ("omega_ratio,k0", {"a_d": A_D, "chi": 0.9}, SWELL, ["chi = 0.9 is at or above 0.565246"]),
-    ("omega_ratio,k0", {"a_d": A_D, "fd_star": 40.0, "drying_rate": "1 mm/h"}, SWELL, ["free or fix one of them"]),
-    ("omega_ratio,drying_rate", {"a_d": A_D}, SWELL, ["no curve dries"]),
-    ("omega_ratio,k0", {"a_d": A_D}, DRY, ["the radius grows", "give drying"]),
-    ("omega_ratio,k0", {"a_d": A_D}, {"rh0": "160 %"}, ["above 100 %"]),
-    ("omega_ratio,k0", {"a_d": A_D}, {"kind": "drying"}, ["kind drying", "grows"]),
-])
+@pytest.mark.parametrize(
+    "free, fixed, cond, expected",
+    [
+        ("omega_ratio,kk", {"a_d": A_D}, SWELL, ["'kk' is not a parameter", "allowed: omega_ratio, k0"]),
+        ("omega_ratio@all", {"a_d": A_D}, SWELL, ["@each"]),
+        ("omega_ratio,k0,k0", {"a_d": A_D}, SWELL, ["k0 is given twice"]),
+        ("omega_ratio,k0", {"a_d": A_D, "k0": 8e-20}, SWELL, ["k0 is both free", "and fixed"]),
+        ("omega_ratio,k0", {"a_d": "0.8 s"}, SWELL, ["a time, not a length"]),
+        ("omega_ratio,k0", {"a_d": "0.8"}, SWELL, ["no unit"]),
+        ("omega_ratio,k0", {"zeta": 1.0}, SWELL, ["'zeta' is not a parameter"]),
+        ("omega_ratio,k0", {}, SWELL, ["the dry radius a_d is needed"]),
+        ("omega_ratio,k0", {"a_d": A_D, "chi": 0.9}, SWELL, ["chi = 0.9 is at or above 0.565246"]),
+        ("omega_ratio,k0", {"a_d": A_D, "fd_star": 40.0, "drying_rate": "1 mm/h"}, SWELL, ["free or fix one of them"]),
+        ("omega_ratio,drying_rate", {"a_d": A_D}, SWELL, ["no curve dries"]),
+        ("omega_ratio,k0", {"a_d": A_D}, DRY, ["the radius grows", "give drying"]),
+        ("omega_ratio,k0", {"a_d": A_D}, {"rh0": "160 %"}, ["above 100 %"]),
+        ("omega_ratio,k0", {"a_d": A_D}, {"kind": "drying"}, ["kind drying", "grows"]),
+    ],
+)
 def test_bad_fit_input_is_refused_before_any_solve(tmp_path, no_solves, free, fixed, cond, expected):
     p = tmp_path / "bead.csv"
     p.write_text(GOOD)

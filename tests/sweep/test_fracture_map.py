@@ -16,6 +16,7 @@ material), 30 kPa (in range) and 1 MPa (above the free-drying maximum, 501 kPa):
 - the plot is written and its kind recognised, also for a result file without critical variables
   (written before this issue); the shipped study spans beta 1.5-1.85 with its three references.
 """
+
 import math
 import subprocess
 import tomllib
@@ -48,8 +49,13 @@ def run(tmp_path_factory):
     work = tmp_path_factory.mktemp("fmap")
     path = small_study(work / "fmap.toml")
     out = work / "fmap.nc"
-    r = subprocess.run(sweep_cmd("run", path, "--out", out, "--workers", "0", "--quiet"), cwd=REPO,
-                       capture_output=True, text=True, timeout=300)
+    r = subprocess.run(
+        sweep_cmd("run", path, "--out", out, "--workers", "0", "--quiet"),
+        cwd=REPO,
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
     assert r.returncode == 0, r.stderr
     return load_study(path), open_result(out), out
 
@@ -118,9 +124,11 @@ def test_out_of_range_stresses_have_their_verdicts_and_no_rate(run):
     words = dict(meta.CRITICAL["critical_verdict"].flags)
     qs = ds.quasi_static_max_s_theta_pa.values
     free = ds.max_s_theta_pa.isel(fd_star=ds.free_drying.values).values.ravel()
-    assert (qs > 3e3).all() and (free < 1e6).all()          # the stresses are out of range indeed
-    for s, verdict, phrase in ((3e3, "cracks-at-any-rate", "cracks at any drying rate"),
-                               (1e6, "never-cracks", "never cracks by drying")):
+    assert (qs > 3e3).all() and (free < 1e6).all()  # the stresses are out of range indeed
+    for s, verdict, phrase in (
+        (3e3, "cracks-at-any-rate", "cracks at any drying rate"),
+        (1e6, "never-cracks", "never cracks by drying"),
+    ):
         at = ds.sel(fracture_stress=s)
         assert [words[int(v)] for v in at.critical_verdict.values] == [verdict] * len(BETAS)
         assert all(phrase in str(m) for m in at.critical_message.values)
@@ -155,8 +163,9 @@ def test_the_grid_seeds_the_memo_and_failed_scenes_are_not_seeded(run):
     clear_memo()
     seeded = fracture.critical_curves(study, records)
     clear_memo()
-    failed = fracture.critical_curves(study, {i: {"status_code": -1, "status": "exception", "message": "lost"}
-                                              for i in free})
+    failed = fracture.critical_curves(
+        study, {i: {"status_code": -1, "status": "exception", "message": "lost"} for i in free}
+    )
     n_plain, n_seeded = int(plain.critical_solves.sum()), int(seeded.critical_solves.sum())
     assert n_seeded == n_plain - len(BETAS)
     assert int(failed.critical_solves.sum()) == n_plain
@@ -177,8 +186,10 @@ def test_row_tasks_run_on_dask_workers_with_the_same_numbers(run):
     study, ds, _ = run
     task = (scene_of(study, 1.5), [3e4], Scales(a_d=0.76e-3).as_dict(), [])
     assert pickle.loads(pickle.dumps(task)) == task
-    with LocalCluster(n_workers=1, threads_per_worker=1, processes=False, dashboard_address=None) as cluster, \
-            Client(cluster) as client:
+    with (
+        LocalCluster(n_workers=1, threads_per_worker=1, processes=False, dashboard_address=None) as cluster,
+        Client(cluster) as client,
+    ):
         clear_memo()
         curves = fracture.critical_curves(study, map_fn=fracture.client_map(client))
     for k in fracture.FLOAT_KEYS:
@@ -186,8 +197,7 @@ def test_row_tasks_run_on_dask_workers_with_the_same_numbers(run):
 
 
 def plot(src, out):
-    return subprocess.run(sweep_cmd("plot", src, "--out", out), cwd=REPO, capture_output=True, text=True,
-                          timeout=120)
+    return subprocess.run(sweep_cmd("plot", src, "--out", out), cwd=REPO, capture_output=True, text=True, timeout=120)
 
 
 def test_the_map_is_plotted_through_the_cli(run, tmp_path):

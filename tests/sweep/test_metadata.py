@@ -12,6 +12,7 @@
 - plain xarray `.plot()` works on every numeric variable (strings cannot be plotted by xarray);
 - a CF checker (cfchecker, when installed: it needs the udunits C library) finds no error.
 """
+
 import math
 import shutil
 import subprocess
@@ -73,7 +74,7 @@ def test_dimensional_twins_agree_with_their_units(result):
         assert ds[base].attrs["units"] == "1"
         assert scaled == f"{v.attrs['long_name']}, scaled by {meta.TWIN_SCALE[kind]}", name
         assert v.attrs["units"] == meta.TWIN[kind][1] and "scaled" not in v.attrs["long_name"], name
-    assert twins >= 15     # lengths, times, stresses and fluxes of the default observables
+    assert twins >= 15  # lengths, times, stresses and fluxes of the default observables
 
 
 def test_paper_equation_only_on_physical_quantities(result):
@@ -98,7 +99,7 @@ def test_free_drying_is_a_flagged_finite_coordinate(result):
     assert ds.free_drying.dtype == bool and list(ds.free_drying.values) == [False, False, True]
     standin = ds.attrs["free_drying_fd_star"]
     assert ds.fd_star.values[-1] == standin == free_drying_standin([1e4, 1e5, math.inf]) == 1e8
-    assert float(ds.max_s_theta.sel(fd_star=1e4, beta=1.5)) < 10.0           # finite values select as before
+    assert float(ds.max_s_theta.sel(fd_star=1e4, beta=1.5)) < 10.0  # finite values select as before
     free = ds.isel(fd_star=ds.free_drying)
     assert free.sizes["fd_star"] == 1 and bool(free.free_drying.all())
     # free drying: the surface maximum at t = 0+, (a0**2 - 1)/J_s(a0), on any grid; never limited
@@ -107,8 +108,8 @@ def test_free_drying_is_a_flagged_finite_coordinate(result):
 
 
 def test_free_drying_stand_in_rule():
-    assert free_drying_standin([1e1, 1e7, math.inf]) == 1e8      # the shipped studies: all 1e8
-    assert free_drying_standin([1e4, 5e8, math.inf]) == 1e10     # >= 10x the largest finite value
+    assert free_drying_standin([1e1, 1e7, math.inf]) == 1e8  # the shipped studies: all 1e8
+    assert free_drying_standin([1e4, 5e8, math.inf]) == 1e10  # >= 10x the largest finite value
     assert free_drying_standin([math.inf]) == 1e8
 
 
@@ -118,7 +119,7 @@ def test_fixed_free_drying_is_a_flagged_scalar(tmp_path):
     assert cli.main(["run", str(study), "--out", str(out), "--workers", "0", "--quiet"]) == 0
     ds = open_result(out)
     assert ds.fd_star.ndim == 0 and math.isinf(float(ds.fd_star)) and bool(ds.free_drying)
-    ds.max_s_theta.plot()          # a scalar inf coordinate only goes into the title
+    ds.max_s_theta.plot()  # a scalar inf coordinate only goes into the title
 
 
 def test_plain_xarray_plot_of_every_numeric_variable(result):
@@ -128,7 +129,7 @@ def test_plain_xarray_plot_of_every_numeric_variable(result):
     plotted = []
     for name, v in all_variables(ds):
         if v.dtype == object or v.ndim == 0:
-            continue           # strings cannot be plotted by xarray; scalars have nothing to plot
+            continue  # strings cannot be plotted by xarray; scalars have nothing to plot
         v.plot()
         plt.close("all")
         plotted.append(name)
@@ -144,6 +145,21 @@ def test_cf_checker_finds_no_error(result, tmp_path):
     # the checker downloads its tables; offline, empty ones do (the file uses no standard_name)
     (tmp_path / "names.xml").write_text(CF_TABLE.format("<last_modified>none</last_modified>"))
     (tmp_path / "areas.xml").write_text(CF_TABLE.format("<date>none</date>"))
-    r = subprocess.run(["cfchecks", "-v", "1.8", "-s", str(tmp_path / "names.xml"), "-a", str(tmp_path / "areas.xml"),
-                        "-r", str(tmp_path / "areas.xml"), str(path)], capture_output=True, text=True, timeout=120)
+    r = subprocess.run(
+        [
+            "cfchecks",
+            "-v",
+            "1.8",
+            "-s",
+            str(tmp_path / "names.xml"),
+            "-a",
+            str(tmp_path / "areas.xml"),
+            "-r",
+            str(tmp_path / "areas.xml"),
+            str(path),
+        ],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
     assert "ERRORS detected: 0" in r.stdout and "WARNINGS given: 0" in r.stdout, r.stdout[-3000:]

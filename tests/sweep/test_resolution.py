@@ -13,6 +13,7 @@ within the tolerance.
 - the ladder itself, driven by a synthetic second-order observable instead of the solver, stops
   at the first level whose estimate meets rtol and its Richardson value is exact for it.
 """
+
 import math
 from dataclasses import replace
 
@@ -34,10 +35,11 @@ def test_first_grid_grows_with_peclet_number_and_falls_with_rtol():
     assert n == sorted(n) and n[0] < n[-1]
     assert all(x % 8 == 0 and P.min_cells <= x <= P.max_cells // 2 for x in n)
     pe = drying_peclet(Scene(fd_star=1e5))
-    assert first_grid(Scene(fd_star=1e5)) == 8 * math.ceil(P.grid_c * pe ** P.grid_q / 8 - 1e-9)
+    assert first_grid(Scene(fd_star=1e5)) == 8 * math.ceil(P.grid_c * pe**P.grid_q / 8 - 1e-9)
     # 100x tighter rtol: 10x the cells (capped); 10x looser: ~1/3
-    assert first_grid(Scene(fd_star=1e4, rtol=1e-5)) == min(P.max_cells // 2, 8 * math.ceil(
-        P.grid_c * drying_peclet(Scene(fd_star=1e4)) ** P.grid_q * 10 / 8 - 1e-9))
+    assert first_grid(Scene(fd_star=1e4, rtol=1e-5)) == min(
+        P.max_cells // 2, 8 * math.ceil(P.grid_c * drying_peclet(Scene(fd_star=1e4)) ** P.grid_q * 10 / 8 - 1e-9)
+    )
     assert first_grid(Scene(fd_star=1e5, rtol=1e-2)) < first_grid(Scene(fd_star=1e5)) / 2
     # no finite drying limit: base_cells
     assert first_grid(Scene()) == P.base_cells
@@ -45,7 +47,7 @@ def test_first_grid_grows_with_peclet_number_and_falls_with_rtol():
 
 
 def test_first_grid_lands_two_level_ladders_on_most_of_the_fracture_map_workload():
-    fds = [10 ** (k / 3) for k in range(9, 16)]   # 1e3 .. 1e5 (cheap enough for the suite)
+    fds = [10 ** (k / 3) for k in range(9, 16)]  # 1e3 .. 1e5 (cheap enough for the suite)
     runs = [run_scene(Scene(fd_star=f, beta=b)) for f in fds for b in (1.5, 1.85)]
     assert all(r["resolved"] == 1 for r in runs)
     two = sum(len(r["levels"]) == 2 for r in runs)
@@ -66,8 +68,8 @@ def test_three_level_estimate_is_never_stricter_than_the_last_pair():
 def test_time_tolerance_policy():
     assert R.resolve(Scene(fd_star=1e6))[2] == 1e-3
     assert R.resolve(Scene(fd_star=1e3))[2] == 1e-3 * P.time_tol_factor
-    assert R.resolve(Scene(fd_star=1e3, cells=50))[2] == 1e-3      # one grid as asked: tol = rtol
-    assert R.resolve(Scene())[2] == 1e-3 * P.time_tol_factor         # free drying
+    assert R.resolve(Scene(fd_star=1e3, cells=50))[2] == 1e-3  # one grid as asked: tol = rtol
+    assert R.resolve(Scene())[2] == 1e-3 * P.time_tol_factor  # free drying
 
 
 @pytest.fixture(scope="module")
@@ -75,7 +77,7 @@ def split_and_plain():
     sc = Scene(fd_star=5e5, beta=1.85, times=(2e-6, 2e-5))
     assert drying_peclet(sc) >= P.pe_split
     split = run_scene(sc)
-    plain = run_scene(sc, policy=replace(P, pe_split=math.inf))   # the single ladder of full runs
+    plain = run_scene(sc, policy=replace(P, pe_split=math.inf))  # the single ladder of full runs
     return sc, split, plain
 
 
@@ -83,7 +85,7 @@ def test_fast_drying_splits_peak_and_time_course(split_and_plain):
     sc, split, plain = split_and_plain
     assert split["stopped"] == "peak" and plain["stopped"] == "settled"
     assert "time_levels" in split and "time_levels" not in plain
-    assert max(split["time_levels"]) < max(split["levels"])     # the time course on coarser grids
+    assert max(split["time_levels"]) < max(split["levels"])  # the time course on coarser grids
     assert split["resolved"] == 1 and split["time_resolved"] == 1
     assert split["t99_err"] <= sc.rtol * split["t99"]
     assert split["status"] == "ok" and split["a_final"] == pytest.approx(split["a_eq"], rel=1e-4)
@@ -144,7 +146,8 @@ def test_fast_drying_peak_ladder_runs_on_the_skin_grid(skin_ladder):
     assert full["levels"] == res["levels"] and full["max_s_theta"] == res["max_s_theta"]
     assert len(pilots) == 2 and all(p["cells"] == P.skin_pilot_cells and p["stopped"] == "peak" for p in pilots)
     assert full["steps"] == res["steps"] + sum(p["steps"] for p in pilots) + sum(
-        SOLVE(sc, n, tol)["steps"] for n in full["time_levels"])
+        SOLVE(sc, n, tol)["steps"] for n in full["time_levels"]
+    )
 
 
 def test_skin_zone_covers_the_front_of_the_finest_peak_run(skin_ladder):
@@ -153,7 +156,7 @@ def test_skin_zone_covers_the_front_of_the_finest_peak_run(skin_ladder):
     a0, aeq, a_stop = res["a0"], res["a_eq"], res["a_stop"]
     R_s = (1.0 - (a0**3 - a_stop**3) / (a0**3 - aeq**3)) ** (1.0 / 3.0)
     assert 0.5 < r_skin < R_s < 1.0
-    assert (1.0 - r_skin) == pytest.approx(P.skin_margin * (1.0 - R_s), rel=0.1)   # pilots: within 10 %
+    assert (1.0 - r_skin) == pytest.approx(P.skin_margin * (1.0 - R_s), rel=0.1)  # pilots: within 10 %
 
 
 def test_skin_ladder_is_within_its_estimate_of_a_fine_skin_reference(skin_ladder):
@@ -180,8 +183,17 @@ def test_skin_radius_margin_does_not_move_the_result_beyond_rtol(skin_ladder):
     wide = replace(P, skin_margin=1.5)
     r2, _ = R.skin_radius(R.solve_with(wide), sc, tol, wide)
     assert r2 < r_skin
-    lad = R.ladder(R.solve_with(wide), sc, tol, R.skin_first_grid(sc, wide), P.targets, wide, peak_drop=P.peak_drop,
-                   times=(), r_skin=r2)
+    lad = R.ladder(
+        R.solve_with(wide),
+        sc,
+        tol,
+        R.skin_first_grid(sc, wide),
+        P.targets,
+        wide,
+        peak_drop=P.peak_drop,
+        times=(),
+        r_skin=r2,
+    )
     other = R.ladder_result(sc, lad, P.targets, wide)
     for k in P.targets:
         assert other[k] == pytest.approx(res[k], rel=sc.rtol)
@@ -193,7 +205,7 @@ def test_skin_pilots_shrink_with_a_loose_tolerance():
     n1 = R.skin_first_grid(sc)
     r_skin, pilots = R.skin_radius(SOLVE, sc, R.resolve(sc)[2], P)
     assert all(p["cells"] == max(P.min_cells, 8 * math.ceil(n1 / 16)) < P.skin_pilot_cells for p in pilots)
-    r48, _ = R.skin_radius(SOLVE, Scene(fd_star=1e6), 1e-2, P)   # 48-cell pilots (default rtol), same time tolerance
+    r48, _ = R.skin_radius(SOLVE, Scene(fd_star=1e6), 1e-2, P)  # 48-cell pilots (default rtol), same time tolerance
     assert abs((1 - r_skin) / (1 - r48) - 1) < 0.05
 
 
@@ -204,8 +216,15 @@ def test_last_level_uses_the_cell_budget():
     assert ref["levels"] == [48, 96, 192]
     small = replace(P, max_cells=160)
     sc = Scene()
-    lad = R.ladder(R.solve_with(small), sc, R.resolve(sc, small)[2], 48, P.targets + P.time_reported, small,
-                   done_keys=P.targets + P.time_targets)
+    lad = R.ladder(
+        R.solve_with(small),
+        sc,
+        R.resolve(sc, small)[2],
+        48,
+        P.targets + P.time_reported,
+        small,
+        done_keys=P.targets + P.time_targets,
+    )
     assert [lv["cells"] for lv in lad["levels"]] == [48, 96, 160]
     c, f = lad["levels"][-2], lad["levels"][-1]
     assert lad["extrap"]["t99"] == f["t99"] + (f["t99"] - c["t99"]) / (16.0 / 9.0)
@@ -217,19 +236,31 @@ def test_last_level_uses_the_cell_budget():
 # The ladder's rules on a synthetic solve (no solver): x and y are exactly second order,
 # x(N) = x* + C / N**2, so the fine grid's true error is C / N_fine**2 and the order-2 Richardson
 # value is x* itself (to rounding) for any refinement ratio; z has a third-order term D / N**3 too.
-SYNTH = {"x": (2.0, 50.0, 0.0), "y": (-3.0, 2000.0, 0.0), "z": (1.0, 10.0, 100.0)}     # key: (x*, C, D)
+SYNTH = {"x": (2.0, 50.0, 0.0), "y": (-3.0, 2000.0, 0.0), "z": (1.0, 10.0, 100.0)}  # key: (x*, C, D)
 
 
 def synthetic_solve(calls, fail_at=None):
     def solve(scene, cells, tol, *, trace_rows=0, peak_drop=0.0, times=None, r_skin=None):
-        calls.append(dict(cells=cells, tol=tol, trace_rows=trace_rows, peak_drop=peak_drop, times=times,
-                          r_skin=r_skin))
+        calls.append(dict(cells=cells, tol=tol, trace_rows=trace_rows, peak_drop=peak_drop, times=times, r_skin=r_skin))
         bad = cells == fail_at
-        out = {k: xs + c / cells ** 2 + d / cells ** 3 for k, (xs, c, d) in SYNTH.items()}
-        out.update(cells=cells, status_code=2 if bad else 0, status="max_steps" if bad else "ok", message="m",
-                   wall_s=0.5, steps=cells, rhs_evals=3 * cells, rejected=1, a_at=[], a0=2.0, a_eq=1.0,
-                   a_final=1.0, t_final=1.0)
+        out = {k: xs + c / cells**2 + d / cells**3 for k, (xs, c, d) in SYNTH.items()}
+        out.update(
+            cells=cells,
+            status_code=2 if bad else 0,
+            status="max_steps" if bad else "ok",
+            message="m",
+            wall_s=0.5,
+            steps=cells,
+            rhs_evals=3 * cells,
+            rejected=1,
+            a_at=[],
+            a0=2.0,
+            a_eq=1.0,
+            a_final=1.0,
+            t_final=1.0,
+        )
         return out
+
     return solve
 
 
@@ -245,7 +276,7 @@ def test_ladder_on_a_second_order_observable_stops_at_the_first_pair_that_meets_
     lad = R.ladder(synthetic_solve(calls), SYNTH_SCENE, 2.5e-4, 96, ("x",), SYNTH_POLICY)
     assert [c["cells"] for c in calls] == [96, 192] and lad["done"]
     assert all(c["tol"] == 2.5e-4 for c in calls)
-    assert lad["errs"]["x"] == pytest.approx(50.0 / 192 ** 2, rel=1e-9)
+    assert lad["errs"]["x"] == pytest.approx(50.0 / 192**2, rel=1e-9)
     assert lad["extrap"]["x"] == pytest.approx(2.0, rel=1e-13) and lad["extrap"]["y"] == pytest.approx(-3.0, rel=1e-13)
     out = R.ladder_result(SYNTH_SCENE, lad, ("x",), SYNTH_POLICY)
     assert out["x"] == lad["extrap"]["x"] and out["x_err"] == lad["errs"]["x"] and "y_err" not in out
@@ -259,7 +290,7 @@ def test_ladder_from_three_levels_uses_the_change_of_the_extrapolation():
     calls = []
     lad = R.ladder(synthetic_solve(calls), SYNTH_SCENE, 2.5e-4, 48, ("x",), SYNTH_POLICY)
     assert [c["cells"] for c in calls] == [48, 96, 192] and lad["done"]
-    assert lad["errs"]["x"] < 1e-12 < 50.0 / 192 ** 2
+    assert lad["errs"]["x"] < 1e-12 < 50.0 / 192**2
 
 
 def test_ladder_stops_on_done_keys_and_still_estimates_every_target():
@@ -269,10 +300,10 @@ def test_ladder_stops_on_done_keys_and_still_estimates_every_target():
     calls = []
     lad = R.ladder(synthetic_solve(calls), SYNTH_SCENE, 2.5e-4, 96, ("x", "y"), SYNTH_POLICY, done_keys=("x",))
     assert [c["cells"] for c in calls] == [96, 192] and lad["done"]
-    assert lad["errs"]["y"] == pytest.approx(2000.0 / 192 ** 2, rel=1e-9) and lad["errs"]["y"] > 1e-3 * 3.0
+    assert lad["errs"]["y"] == pytest.approx(2000.0 / 192**2, rel=1e-9) and lad["errs"]["y"] > 1e-3 * 3.0
     calls.clear()
     lad = R.ladder(synthetic_solve(calls), SYNTH_SCENE, 2.5e-4, 96, ("x", "y"), SYNTH_POLICY)
-    assert lad["done"] and [c["cells"] for c in calls] == [96, 192, 384]   # y's change of extrapolation
+    assert lad["done"] and [c["cells"] for c in calls] == [96, 192, 384]  # y's change of extrapolation
 
 
 def test_ladder_at_its_cell_budget_extrapolates_with_the_shorter_ratio_and_says_it_is_not_resolved():
@@ -283,13 +314,14 @@ def test_ladder_at_its_cell_budget_extrapolates_with_the_shorter_ratio_and_says_
     small = replace(SYNTH_POLICY, max_cells=160)
     sc = Scene(rtol=1e-9)
     calls = []
-    lad = R.ladder(synthetic_solve(calls), sc, 1e-9, 48, ("x", "z"), small, trace_rows=7, peak_drop=0.05,
-                   times=(), r_skin=0.9)
+    lad = R.ladder(
+        synthetic_solve(calls), sc, 1e-9, 48, ("x", "z"), small, trace_rows=7, peak_drop=0.05, times=(), r_skin=0.9
+    )
     assert [c["cells"] for c in calls] == [48, 96, 160] and not lad["done"]
     assert [c["trace_rows"] for c in calls] == [0, 0, 7]
     assert all(c["peak_drop"] == 0.05 and c["times"] == () and c["r_skin"] == 0.9 for c in calls)
     assert lad["extrap"]["x"] == pytest.approx(2.0, rel=1e-13)
-    z_c, z_f = (1.0 + 10.0 / n ** 2 + 100.0 / n ** 3 for n in (96, 160))
+    z_c, z_f = (1.0 + 10.0 / n**2 + 100.0 / n**3 for n in (96, 160))
     assert lad["extrap"]["z"] == z_f + (z_f - z_c) / (16.0 / 9.0)
     assert abs(lad["extrap"]["z"] - 1.0) == pytest.approx(2.54e-5, rel=1e-2)
     out = R.ladder_result(sc, lad, ("x", "z"), small)
@@ -302,7 +334,7 @@ def test_a_failed_level_ends_the_ladder_without_an_estimate():
     assert [c["cells"] for c in calls] == [48, 96] and not lad["done"]
     out = R.ladder_result(SYNTH_SCENE, lad, ("x",), SYNTH_POLICY)
     assert out["resolved"] == -1 and not out["extrapolated"] and out["x_err"] is None
-    assert out["status_code"] == 2 and out["x"] == 2.0 + 50.0 / 96 ** 2   # the failed level's own value
+    assert out["status_code"] == 2 and out["x"] == 2.0 + 50.0 / 96**2  # the failed level's own value
 
 
 def test_run_uses_the_given_solve_and_policy_on_every_grid():
@@ -320,7 +352,7 @@ def test_run_uses_the_given_solve_and_policy_on_every_grid():
 
     sc = Scene(fd_star=1e6, rtol=1e-2)
     r = R.run(sc, policy=small, solve=solve)
-    assert calls == [24, 24, 24, 48, 48, 96]          # two pilots, the peak ladder, the time course
+    assert calls == [24, 24, 24, 48, 48, 96]  # two pilots, the peak ladder, the time course
     assert r["levels"] == [24, 48] and r["time_levels"] == [48, 96] and r["resolved"] == 0
     assert r["warnings"] and "max_cells = 48" in r["warnings"][0]
     assert run_scene(sc)["levels"] == [56, 112]
@@ -329,7 +361,7 @@ def test_run_uses_the_given_solve_and_policy_on_every_grid():
 # Slow (-m slow): the ladder's promise against fine grids.  A reference per scene from full runs on
 # 400/800/1600 clustered cells at time tolerance 1e-6 (rtol/1000), order-2 extrapolated; measured
 # observed orders 1.82 (free drying t99, still pre-asymptotic) to 2.02, ~12 s for all scenes.
-SLOW = {   # scene, the stopping keys whose reference is in the asymptotic range (order ~2)
+SLOW = {  # scene, the stopping keys whose reference is in the asymptotic range (order ~2)
     "free drying": (Scene(), ("t99",)),
     "F_d* = 1e3": (Scene(fd_star=1e3), ("max_s_theta",)),
     "F_d* = 1e4": (Scene(fd_star=1e4), ("max_s_theta", "t_crossover", "t99")),

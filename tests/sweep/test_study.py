@@ -1,4 +1,5 @@
 """Study files: expansion of axes, validation messages that name the key, the shipped studies."""
+
 import math
 import tomllib
 
@@ -14,15 +15,18 @@ STUDIES = REPO / "studies"
 
 
 def base_doc(**axes):
-    return {"study": {"title": "t"}, "tolerance": {"cells": 24, "rtol": 1e-2},
-            "axes": axes or {"fd_star": [1e4, math.inf]}}
+    return {
+        "study": {"title": "t"},
+        "tolerance": {"cells": 24, "rtol": 1e-2},
+        "axes": axes or {"fd_star": [1e4, math.inf]},
+    }
 
 
 def test_per_decade_gives_exact_decades():
     v = expand_axis("fd_star", {"start": 1e1, "stop": 1e7, "per_decade": 6})
     assert len(v) == 6 * 6 + 1
     for d in (1e1, 1e2, 1e3, 1e4, 1e5, 1e6, 1e7):
-        assert d in v                        # exact, not approximately
+        assert d in v  # exact, not approximately
     r = np.diff(np.log10(v))
     assert np.allclose(r, 1 / 6)
 
@@ -31,33 +35,36 @@ def test_linear_log_explicit_and_extra():
     assert expand_axis("beta", {"start": 1.5, "stop": 1.8, "num": 4}) == pytest.approx((1.5, 1.6, 1.7, 1.8))
     lg = expand_axis("omega_ratio", {"start": 1e-4, "stop": 1e-2, "num": 3, "spacing": "log"})
     assert lg == pytest.approx((1e-4, 1e-3, 1e-2))
-    assert expand_axis("fd_star", [1e5, 1e3]) == (1e3, 1e5)          # sorted coordinates
+    assert expand_axis("fd_star", [1e5, 1e3]) == (1e3, 1e5)  # sorted coordinates
     v = expand_axis("fd_star", {"values": [1e3], "extra": [math.inf]})
     assert v == (1e3, math.inf)
     assert expand_axis("cells", [24, 48]) == (24, 48) and isinstance(expand_axis("cells", [24.0])[0], int)
 
 
-@pytest.mark.parametrize("doc_change, key", [
-    ({"axes": {"fd_stra": [1e3]}}, "fd_stra"),                    # unknown parameter
-    ({"axes": {"beta": []}}, "axes.beta"),                        # empty list
-    ({"axes": {"fd_star": [1e3, 0.0]}}, "axes.fd_star"),          # fd_star <= 0
-    ({"axes": {"fd_star": [-5.0]}}, "axes.fd_star"),
-    ({"axes": {"fd_star": {"start": 1, "stop": 10, "nmu": 3}}}, "nmu"),
-    ({"axes": {"fd_star": {"start": 1, "stop": 10}}}, "axes.fd_star"),
-    ({"axes": {"fd_star": {"start": 2, "stop": 10, "per_decade": 3}}}, "axes.fd_star.start"),
-    ({"axes": {"beta": [1.5, 1.5]}}, "axes.beta"),                # repeated coordinate
-    ({"axes": {"beta": [1.5, 9.0]}}, "axes.beta[1]"),             # outside the Scene range
-    ({"axes": {"chi": [0.4, 0.6]}}, "axes.chi[1]"),               # above the critical chi
-    ({"axes": {"times": [1.0]}}, "times"),                        # not an axis parameter
-    ({"tolerence": {"rtol": 1e-3}}, "tolerence"),                 # typo at top level
-    ({"tolerance": {"rtl": 1e-3}}, "rtl"),                        # typo in a section
-    ({"scene": {"fd_star": 1e3}}, "scene.fd_star"),               # both fixed and an axis
-    ({"study": {"title": "t", "observables": ["max_s_thta"]}}, "max_s_thta"),
-    ({"study": {"title": "t", "kind": "map"}}, "study.kind"),
-    ({"tolerance": {"refine": True}}, "tolerance.refine"),        # refine without cells
-    ({"scales": {"a_d": 1e-3}}, "scales.k0"),
-    ({"scene": {"mu": "wet"}}, "scene.mu"),
-])
+@pytest.mark.parametrize(
+    "doc_change, key",
+    [
+        ({"axes": {"fd_stra": [1e3]}}, "fd_stra"),  # unknown parameter
+        ({"axes": {"beta": []}}, "axes.beta"),  # empty list
+        ({"axes": {"fd_star": [1e3, 0.0]}}, "axes.fd_star"),  # fd_star <= 0
+        ({"axes": {"fd_star": [-5.0]}}, "axes.fd_star"),
+        ({"axes": {"fd_star": {"start": 1, "stop": 10, "nmu": 3}}}, "nmu"),
+        ({"axes": {"fd_star": {"start": 1, "stop": 10}}}, "axes.fd_star"),
+        ({"axes": {"fd_star": {"start": 2, "stop": 10, "per_decade": 3}}}, "axes.fd_star.start"),
+        ({"axes": {"beta": [1.5, 1.5]}}, "axes.beta"),  # repeated coordinate
+        ({"axes": {"beta": [1.5, 9.0]}}, "axes.beta[1]"),  # outside the Scene range
+        ({"axes": {"chi": [0.4, 0.6]}}, "axes.chi[1]"),  # above the critical chi
+        ({"axes": {"times": [1.0]}}, "times"),  # not an axis parameter
+        ({"tolerence": {"rtol": 1e-3}}, "tolerence"),  # typo at top level
+        ({"tolerance": {"rtl": 1e-3}}, "rtl"),  # typo in a section
+        ({"scene": {"fd_star": 1e3}}, "scene.fd_star"),  # both fixed and an axis
+        ({"study": {"title": "t", "observables": ["max_s_thta"]}}, "max_s_thta"),
+        ({"study": {"title": "t", "kind": "map"}}, "study.kind"),
+        ({"tolerance": {"refine": True}}, "tolerance.refine"),  # refine without cells
+        ({"scales": {"a_d": 1e-3}}, "scales.k0"),
+        ({"scene": {"mu": "wet"}}, "scene.mu"),
+    ],
+)
 def test_bad_study_is_refused_naming_the_key(doc_change, key):
     doc = base_doc(fd_star=[1e4, math.inf])
     for sec, val in doc_change.items():
@@ -88,6 +95,7 @@ def test_invalid_grid_point_combination_is_named():
 def test_cli_refuses_bad_study_before_any_scene(tmp_path, capsys, monkeypatch):
     def must_not_run(*a, **k):
         raise AssertionError("a scene ran for an invalid study")
+
     monkeypatch.setattr(scene_mod, "run_scene", must_not_run)
     monkeypatch.setattr(scene_mod, "run_batch", must_not_run)
     bad = write_study(tmp_path / "bad.toml", axes="fd_star = [1e4, 0.0]\nbeta = [1.5]")
@@ -116,7 +124,7 @@ def test_shipped_small_studies():
         assert d in fd
     assert min(fd) == 1e1 and max(x for x in fd if math.isfinite(x)) == 1e7
     assert sum(1e3 <= x < 1e4 for x in fd) >= 6
-    assert len(fm.axes["beta"]) == 15 and {1.5, 1.75, 1.85} <= set(fm.axes["beta"])   # issue #11: 1.5..1.85
+    assert len(fm.axes["beta"]) == 15 and {1.5, 1.75, 1.85} <= set(fm.axes["beta"])  # issue #11: 1.5..1.85
     msc = load_study(STUDIES / "max_stress_curve.toml")
     fd = msc.axes["fd_star"]
     assert min(fd) == 1e0 and 1e7 in fd and math.inf in fd

@@ -7,6 +7,7 @@ rtol.  The quasi-static shortcut meets rtol (resolved 1, no warning).  `scene` p
 warning as a line on stderr; a study result keeps them per scene (variable `warnings`) and
 counts the unresolved scenes (attribute `unresolved_scenes`).
 """
+
 import json
 import subprocess
 from dataclasses import replace
@@ -19,7 +20,7 @@ from sweep import cli
 from sweep.scene import Scene, run_scene
 from sweep.testing import REPO, open_result, sweep_cmd, write_study
 
-CONVERGED_1E4 = 2.93005     # max_s_theta at F_d* = 1e4, default material (tests/kernels/test_reference.py)
+CONVERGED_1E4 = 2.93005  # max_s_theta at F_d* = 1e4, default material (tests/kernels/test_reference.py)
 
 
 def consistent(r):
@@ -80,20 +81,26 @@ def test_quasi_static_shortcut_meets_rtol():
 
 
 def test_scene_cli_prints_the_warning_on_stderr():
-    r = subprocess.run(sweep_cmd("scene", "--json", "--fd-star", "1e4", "--grid", "paper", "--cells", "20"),
-                       cwd=REPO, capture_output=True, text=True, timeout=300)
+    r = subprocess.run(
+        sweep_cmd("scene", "--json", "--fd-star", "1e4", "--grid", "paper", "--cells", "20"),
+        cwd=REPO,
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
     out = json.loads(r.stdout)
     lines = [ln for ln in r.stderr.splitlines() if ln.startswith("warning: ")]
     assert out["resolved"] == -1 and out["warnings"] and lines == [f"warning: {w}" for w in out["warnings"]]
-    r = subprocess.run(sweep_cmd("scene", "--json", "--fd-star", "1e3"), cwd=REPO, capture_output=True, text=True,
-                       timeout=300)
+    r = subprocess.run(
+        sweep_cmd("scene", "--json", "--fd-star", "1e3"), cwd=REPO, capture_output=True, text=True, timeout=300
+    )
     assert json.loads(r.stdout)["warnings"] == [] and "warning" not in r.stderr
 
 
 def test_study_result_keeps_the_warnings(tmp_path):
     study = write_study(tmp_path / "w.toml", axes="fd_star = [1e3, 1e4]", kind="grid")
-    text = study.read_text().replace('batch = 2\n', 'batch = 2\nobservables = ["max_s_theta"]\n')
-    study.write_text(text)            # `resolved` is written even when not asked for
+    text = study.read_text().replace("batch = 2\n", 'batch = 2\nobservables = ["max_s_theta"]\n')
+    study.write_text(text)  # `resolved` is written even when not asked for
     out = tmp_path / "w.nc"
     assert cli.main(["run", str(study), "--out", str(out), "--workers", "0", "--quiet"]) == 0
     ds = open_result(out)

@@ -1,5 +1,6 @@
 """Lab units (sweep.units): conversions checked against the paper's own numbers, exact round
 trips, one-line errors naming the option, the study [scales] table in SI or with units."""
+
 import math
 import tomllib
 
@@ -9,11 +10,21 @@ import pytest
 from kernels.laws import a_eq
 from sweep.scene import Scene, run_scene
 from sweep.testing import REPO
-from sweep.units import (Q_, Scales, UnitsError, a_d_from_swollen, dimensional_twins, mu_from_rh, quantity,
-                         relative_humidity, rh_from_mu, scales_from_mapping)
+from sweep.units import (
+    Q_,
+    Scales,
+    UnitsError,
+    a_d_from_swollen,
+    dimensional_twins,
+    mu_from_rh,
+    quantity,
+    relative_humidity,
+    rh_from_mu,
+    scales_from_mapping,
+)
 
-W_BEADS = 1.09e-4      # Omega_f/Omega_p fitted to the paper's beads (Sec. III.B)
-A_D = "0.76 mm"        # the bead of the paper's Fig. 1
+W_BEADS = 1.09e-4  # Omega_f/Omega_p fitted to the paper's beads (Sec. III.B)
+A_D = "0.76 mm"  # the bead of the paper's Fig. 1
 
 
 def test_tau_of_the_paper_bead():
@@ -21,12 +32,16 @@ def test_tau_of_the_paper_bead():
     values is ~4.9e5 s (1 %), inside the paper's "tau ~ 4.5e5 s, 20 % spread over the beads"."""
     tau = Scales(a_d=A_D).tau(W_BEADS)
     # the same formula, evaluated independently by pint from the paper's numbers with their units
-    ref = (Q_("1e-3 Pa s") * Q_("0.76 mm") ** 2 * (Q_("2.99e-29 m^3") / W_BEADS)
-           / (Q_("8.0e-20 m^2") * Q_("1.38e-23 J/K") * Q_("295 K"))).m_as("s")
+    ref = (
+        Q_("1e-3 Pa s")
+        * Q_("0.76 mm") ** 2
+        * (Q_("2.99e-29 m^3") / W_BEADS)
+        / (Q_("8.0e-20 m^2") * Q_("1.38e-23 J/K") * Q_("295 K"))
+    ).m_as("s")
     assert tau == pytest.approx(ref, rel=1e-12)
     assert tau == pytest.approx(4.9e5, rel=0.01)
     assert abs(tau / 4.5e5 - 1.0) <= 0.20
-    assert Scales(a_d="1.5 mm").tau(W_BEADS) > 3 * tau   # tau ~ a_d**2: a_d is needed and used
+    assert Scales(a_d="1.5 mm").tau(W_BEADS) > 3 * tau  # tau ~ a_d**2: a_d is needed and used
 
 
 def test_drying_rate_of_the_paper_bead_is_fd_star_50():
@@ -36,7 +51,7 @@ def test_drying_rate_of_the_paper_bead_is_fd_star_50():
     assert fd == pytest.approx(50.5, rel=2e-3)
     assert fd == pytest.approx(50.8, rel=0.01)
     assert s.fd_star("0.284mm/h", W_BEADS) == fd == s.fd_star(Q_(0.284, "mm/h"), W_BEADS)
-    assert s.fd_star(0.284e-3 / 3600, W_BEADS) == pytest.approx(fd, rel=1e-15)   # a number is SI (m/s)
+    assert s.fd_star(0.284e-3 / 3600, W_BEADS) == pytest.approx(fd, rel=1e-15)  # a number is SI (m/s)
     # the stress scale kB T/Omega_p = kB T w/Omega_f needs no dry radius
     assert Scales().stress_scale(W_BEADS) == pytest.approx(1.38e-23 * 295 * W_BEADS / 2.99e-29, rel=1e-15)
     assert Scales().stress_scale(W_BEADS) == pytest.approx(14841, rel=1e-4)
@@ -65,7 +80,7 @@ def test_dry_radius_from_the_swollen_radius():
     assert a_eq(0.0, W_BEADS, 250.0, 0.4) == pytest.approx(6.4, rel=5e-3)
     a_d = a_d_from_swollen(6.4 * 0.76e-3, W_BEADS, 250.0, 0.4)
     assert a_d == pytest.approx(0.76e-3, rel=5e-3)
-    assert a_d_from_swollen(6.4 * 0.76e-3, 1.28e-4, 250.0, 0.4) > 1.05 * a_d   # it depends on the material
+    assert a_d_from_swollen(6.4 * 0.76e-3, 1.28e-4, 250.0, 0.4) > 1.05 * a_d  # it depends on the material
 
 
 def _ulps(x, y):
@@ -111,45 +126,48 @@ def test_chemical_potential_round_trip_is_as_exact_as_rh_allows():
             assert abs(back - mu) <= 2 * math.ulp(1.0) / w, (w, mu, back)
 
 
-@pytest.mark.parametrize("value, kind, option, words", [
-    ("3 s", "length", "--a-d", ["a time", "not a length"]),
-    ("5s", "length", "--a-d", ["a time", "not a length"]),
-    ("100 mm", "stress", "--fracture-stress", ["a length", "not a stress"]),
-    ("0.284 mm", "speed", "--drying-rate", ["a length", "not a drying rate"]),
-    ("1 m^2", "volume", "--omega-f", ["an area", "not a volume"]),
-    ("0.76", "length", "--a-d", ["no unit", "bare number"]),
-    ("100", "stress", "--fracture-stress", ["no unit"]),
-    ("5 foo", "length", "--a-d", ["unknown unit", "foo"]),
-    ("mm", "length", "--a-d", ["does not start with a number"]),
-    ("1 +", "length", "--a-d", ["not a quantity"]),
-    ("-1 mm", "length", "--a-d", ["finite and > 0"]),
-    ("0 kPa", "stress", "--fracture-stress", ["finite and > 0"]),
-    ("nan mm", "length", "--a-d", ["finite and > 0"]),
-    ("1e400 mm", "length", "--a-d", ["finite and > 0"]),
-    ("-300 degC", "temperature", "--temperature", ["finite and > 0"]),
-    ("40 mm", "fraction", "--rh", ["a length"]),
-])
+@pytest.mark.parametrize(
+    "value, kind, option, words",
+    [
+        ("3 s", "length", "--a-d", ["a time", "not a length"]),
+        ("5s", "length", "--a-d", ["a time", "not a length"]),
+        ("100 mm", "stress", "--fracture-stress", ["a length", "not a stress"]),
+        ("0.284 mm", "speed", "--drying-rate", ["a length", "not a drying rate"]),
+        ("1 m^2", "volume", "--omega-f", ["an area", "not a volume"]),
+        ("0.76", "length", "--a-d", ["no unit", "bare number"]),
+        ("100", "stress", "--fracture-stress", ["no unit"]),
+        ("5 foo", "length", "--a-d", ["unknown unit", "foo"]),
+        ("mm", "length", "--a-d", ["does not start with a number"]),
+        ("1 +", "length", "--a-d", ["not a quantity"]),
+        ("-1 mm", "length", "--a-d", ["finite and > 0"]),
+        ("0 kPa", "stress", "--fracture-stress", ["finite and > 0"]),
+        ("nan mm", "length", "--a-d", ["finite and > 0"]),
+        ("1e400 mm", "length", "--a-d", ["finite and > 0"]),
+        ("-300 degC", "temperature", "--temperature", ["finite and > 0"]),
+        ("40 mm", "fraction", "--rh", ["a length"]),
+    ],
+)
 def test_bad_quantity_is_a_one_line_error_naming_the_option(value, kind, option, words):
     with pytest.raises(UnitsError) as e:
         quantity(value, kind, option)
     msg = str(e.value)
     assert msg.startswith(option + ": ") and repr(value) in msg
     assert "\n" not in msg
-    assert "; give " in msg                       # what is allowed, after what is wrong
+    assert "; give " in msg  # what is allowed, after what is wrong
     for w in words:
         assert w in msg, (w, msg)
 
 
 def test_good_quantities():
     assert quantity("0.76mm", "length", "x") == quantity("0.76 mm", "length", "x") == pytest.approx(7.6e-4, rel=1e-15)
-    assert quantity(7.6e-4, "length", "x") == 7.6e-4            # a number is SI
+    assert quantity(7.6e-4, "length", "x") == 7.6e-4  # a number is SI
     assert quantity("22 degC", "temperature", "x") == pytest.approx(295.15, rel=1e-15)
     assert quantity("100kPa", "stress", "x") == quantity("1e5 Pa", "stress", "x") == 1e5
     assert quantity("1 cP", "viscosity", "x") == pytest.approx(1e-3, rel=1e-15)
     assert quantity("8e-20 m^2", "area", "x") == pytest.approx(8e-20, rel=1e-15)
     assert relative_humidity("40 %", "x") == relative_humidity("40%", "x") == relative_humidity("0.4", "x") == 0.4
     with pytest.raises(UnitsError, match="above 100 %"):
-        relative_humidity("40", "--rh")          # a bare 40 is not 40 %
+        relative_humidity("40", "--rh")  # a bare 40 is not 40 %
 
 
 def test_study_scales_table_in_si_or_with_units():
@@ -161,8 +179,16 @@ def test_study_scales_table_in_si_or_with_units():
     for k in ("a_d", "k0", "eta", "T", "Omega_f", "kB"):
         assert getattr(s, k) == doc[k]
     assert s.source == doc["source"]
-    u = scales_from_mapping({"a_d": "0.76 mm", "k0": "8.0e-20 m^2", "eta": "1 mPa s", "T": "295 K",
-                             "Omega_f": "2.99e-29 m^3", "kB": "1.38e-23 J/K"})
+    u = scales_from_mapping(
+        {
+            "a_d": "0.76 mm",
+            "k0": "8.0e-20 m^2",
+            "eta": "1 mPa s",
+            "T": "295 K",
+            "Omega_f": "2.99e-29 m^3",
+            "kB": "1.38e-23 J/K",
+        }
+    )
     assert u.tau(1.28e-4) == pytest.approx(s.tau(1.28e-4), rel=1e-15)
     assert u.stress_scale(1.28e-4) == pytest.approx(s.stress_scale(1.28e-4), rel=1e-15)
     assert scales_from_mapping({"T": "300 K"}).T == 300.0 and scales_from_mapping({}).a_d is None
