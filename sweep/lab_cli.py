@@ -58,21 +58,6 @@ def add_scale_options(parser: argparse.ArgumentParser) -> None:
         (length if name in ("--a-d", "--a-swollen") else g).add_argument(name, dest=dest, metavar=metavar, help=help_)
 
 
-def join_negative_values(argv):
-    """sweep.cli.join_negative_values, also for the lab options ("--temperature -5degC")."""
-    out, i = [], 0
-    while i < len(argv):
-        tok = argv[i]
-        nxt = argv[i + 1] if i + 1 < len(argv) else None
-        if tok in LAB_VALUE_OPTIONS and nxt is not None and len(nxt) > 1 and nxt[0] == "-" and nxt[1] != "-":
-            out.append(f"{tok}={nxt}")
-            i += 2
-            continue
-        out.append(tok)
-        i += 1
-    return _cli.join_negative_values(out)
-
-
 def _default(name):
     from .scene import Scene
 
