@@ -3,7 +3,7 @@
 PY      := .venv/bin/python
 STAMP   := .venv/.installed
 
-.PHONY: test bench fracture-map max-stress-curve paper-figures clean venv
+.PHONY: test lint bench fracture-map max-stress-curve paper-figures clean venv
 
 # WARM: the kernels compiled into numba's cache (python -m sweep.warm, ~25-75 s once, ~2 s when
 # warm), so that a user's first `scene`, `run` or test starts solving at once.  Numba's cache
@@ -18,12 +18,17 @@ $(STAMP): pyproject.toml
 	$(PY) -m pip install --quiet -e '.[test]'
 	touch $(STAMP)
 
-$(WARM): $(STAMP) $(wildcard kernels/*.py)
+$(WARM): $(STAMP) $(wildcard kernels/*.py kernels/*/*.py)
 	$(PY) -m sweep.warm
 	mkdir -p $(dir $(WARM)) && touch $(WARM)
 
 test: $(STAMP) $(WARM)
 	$(PY) -m pytest -q
+
+# ruff (configured in pyproject.toml): lint, and the formatting checked (`ruff format .` applies it)
+lint: $(STAMP)
+	$(PY) -m ruff check .
+	$(PY) -m ruff format --check .
 
 bench: $(STAMP) $(WARM)
 	$(PY) -m bench.run
@@ -40,7 +45,7 @@ max-stress-curve: $(STAMP) $(WARM)
 
 # The paper's model figures that are done so far (docs/figures.md lists each, and those not done).
 FIG := docs/figures
-paper-figures: $(STAMP)
+paper-figures: $(STAMP) $(WARM)
 	$(PY) -m sweep fields --mu0 -5e3 --mu 0 --log-times 1e-6,1e-1,6 --out $(FIG)/free_swelling.nc
 	$(PY) -m sweep plot $(FIG)/free_swelling.nc --out $(FIG)/free_swelling.png
 	$(PY) -m sweep fields --mu0 0 --mu -5e3 --log-times 1e-12,1e-3,10 --out $(FIG)/free_drying.nc

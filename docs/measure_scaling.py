@@ -14,6 +14,7 @@ workers) and CPU time are printed with the wall time, one line of JSON per N.
 the checkpoint holds half of them, reruns with ``--resume`` and compares the result with
 OUTDIR/cutN.nc (an uninterrupted run of the same cut, from the first form) variable by variable.
 """
+
 import json
 import re
 import subprocess
@@ -43,8 +44,9 @@ def cut(n: int, out: Path) -> Path:
 
 
 def _client(args, **kw):
-    return subprocess.Popen([sys.executable, "-c", CLIENT, *map(str, args)], cwd=REPO, stderr=subprocess.PIPE,
-                            text=True, **kw)
+    return subprocess.Popen(
+        [sys.executable, "-c", CLIENT, *map(str, args)], cwd=REPO, stderr=subprocess.PIPE, text=True, **kw
+    )
 
 
 def kill_resume(out: Path, n: int):
@@ -80,13 +82,31 @@ def kill_resume(out: Path, n: int):
     if ref.exists():
         with xr.open_dataset(res, chunks={}) as a, xr.open_dataset(ref, chunks={}) as b:
             names = [v for v in a.data_vars if v not in ("wall_s",) and a[v].dtype.kind in "fiub"]
-            same = all(bool(((a[v] == b[v]) | (np.isnan(a[v]) & np.isnan(b[v])) if a[v].dtype.kind == "f"
-                             else (a[v] == b[v])).all()) for v in names)
+            same = all(
+                bool(
+                    (
+                        (a[v] == b[v]) | (np.isnan(a[v]) & np.isnan(b[v])) if a[v].dtype.kind == "f" else (a[v] == b[v])
+                    ).all()
+                )
+                for v in names
+            )
             same = same and bool((a["message"] == b["message"]).all())
-    print(json.dumps({"scenes": n, "killed_after_s": round(first, 1), "saved_at_kill": saved,
-                      "resume": reused[0] if reused else None, "resume_rc": int(rc), "resume_wall_s": round(wall, 1),
-                      "resume_client_peak_rss_mb": round(float(rss), 1), "resume_client_cpu_s": round(float(cpu), 1),
-                      "equals_uninterrupted": same}), flush=True)
+    print(
+        json.dumps(
+            {
+                "scenes": n,
+                "killed_after_s": round(first, 1),
+                "saved_at_kill": saved,
+                "resume": reused[0] if reused else None,
+                "resume_rc": int(rc),
+                "resume_wall_s": round(wall, 1),
+                "resume_client_peak_rss_mb": round(float(rss), 1),
+                "resume_client_cpu_s": round(float(cpu), 1),
+                "equals_uninterrupted": same,
+            }
+        ),
+        flush=True,
+    )
 
 
 def main():
@@ -100,19 +120,43 @@ def main():
         n = int(float(arg))
         study = cut(n, out)
         t0 = time.perf_counter()
-        r = subprocess.run([sys.executable, "-c", CLIENT, "run", str(study), "--out", str(out / f"cut{n}.nc"),
-                            "--workers", "2", "--quiet", "--restart"], cwd=REPO, capture_output=True, text=True)
+        r = subprocess.run(
+            [
+                sys.executable,
+                "-c",
+                CLIENT,
+                "run",
+                str(study),
+                "--out",
+                str(out / f"cut{n}.nc"),
+                "--workers",
+                "2",
+                "--quiet",
+                "--restart",
+            ],
+            cwd=REPO,
+            capture_output=True,
+            text=True,
+        )
         wall = time.perf_counter() - t0
         line = [x for x in r.stderr.splitlines() if x.startswith("CLIENT")]
         if r.returncode != 0 or not line:
             print(r.stderr, file=sys.stderr)
             sys.exit(1)
         _, rc, inner, rss, cpu = line[-1].split()
-        print(json.dumps({"scenes": n, "wall_s": round(wall, 2), "client_peak_rss_mb": round(float(rss), 1),
-                          "client_cpu_s": round(float(cpu), 2),
-                          "client_cpu_us_per_scene": round(float(cpu) / n * 1e6, 1),
-                          "result_mb": round((out / f"cut{n}.nc").stat().st_size / 1e6, 2)}), flush=True)
-
+        print(
+            json.dumps(
+                {
+                    "scenes": n,
+                    "wall_s": round(wall, 2),
+                    "client_peak_rss_mb": round(float(rss), 1),
+                    "client_cpu_s": round(float(cpu), 2),
+                    "client_cpu_us_per_scene": round(float(cpu) / n * 1e6, 1),
+                    "result_mb": round((out / f"cut{n}.nc").stat().st_size / 1e6, 2),
+                }
+            ),
+            flush=True,
+        )
 
 
 def parts(out: Path, n: int = 100_000):
@@ -128,7 +172,7 @@ def parts(out: Path, n: int = 100_000):
 
     out.mkdir(parents=True, exist_ok=True)
     path = cut(n, out)
-    load_study(path)                                   # imports and numba's cache, not timed
+    load_study(path)  # imports and numba's cache, not timed
     t = time.perf_counter()
     study = load_study(path)
     res = {"validation (load_study)": time.perf_counter() - t}
@@ -163,8 +207,10 @@ def parts(out: Path, n: int = 100_000):
     ck.remove()
     for k, v in res.items():
         print(f"{k}: {v / n * 1e6:.2f} us/scene ({v:.2f} s)")
-    print(f"client total: {sum(res.values()) / n * 1e6:.2f} us/scene; worker (run_task: scenes built, solved, "
-          f"packed, one process): {worker / n * 1e6:.1f} us/scene")
+    print(
+        f"client total: {sum(res.values()) / n * 1e6:.2f} us/scene; worker (run_task: scenes built, solved, "
+        f"packed, one process): {worker / n * 1e6:.1f} us/scene"
+    )
 
 
 if __name__ == "__main__":

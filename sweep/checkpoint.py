@@ -25,6 +25,7 @@ the client kept every record as a dict (~5.5 KB per scene: 797 MB at 100,000 sce
 client keeps a bit per scene (``done``) and the batch in hand; the result is assembled from the
 log (``Reader``, sweep.result) in chunks of contiguous scenes.
 """
+
 from __future__ import annotations
 
 import fcntl
@@ -41,12 +42,22 @@ import numpy as np
 LOG = "scenes.bin"
 MAGIC = b"GSB1"
 HEAD = struct.Struct("<4sIQI")
-FSYNC_EVERY = 1.0   # s; a fsync per task cost ~2-8 ms here, i.e. more than the 1024 cheap scenes it holds
+FSYNC_EVERY = 1.0  # s; a fsync per task cost ~2-8 ms here, i.e. more than the 1024 cheap scenes it holds
 
 # run_scene keys recorded for every scene besides the study's observables (the dataset's bookkeeping
 # variables, sweep.meta.BOOKKEEPING, under their run_scene names)
-BOOKKEEPING_KEYS = ("status_code", "message", "warnings", "wall_s", "steps", "rejected", "rhs_evals", "cells",
-                    "method", "grid")
+BOOKKEEPING_KEYS = (
+    "status_code",
+    "message",
+    "warnings",
+    "wall_s",
+    "steps",
+    "rejected",
+    "rhs_evals",
+    "cells",
+    "method",
+    "grid",
+)
 # what critical_rate reads from a seeded grid scene of a fracture map (sweep.fracture.seed_memo)
 SEED_KEYS = ("max_s_theta", "max_s_theta_err", "t99", "t99_err")
 
@@ -87,6 +98,7 @@ def describe(header: dict) -> str:
 
 
 # --- what is recorded per scene, and the batch of a task -----------------------------------------
+
 
 class Schema:
     """The recorded keys of a study: ((run_scene key, kind), ...) with kind "f8", "i8", "str" or
@@ -150,7 +162,7 @@ class Batch:
     def __del__(self):
         Batch.live -= self.n
 
-    def __reduce__(self):   # through __init__, so the counters see unpickled batches too
+    def __reduce__(self):  # through __init__, so the counters see unpickled batches too
         return (Batch, (self.idx, self.cols, self.words))
 
     def __len__(self):
@@ -212,8 +224,9 @@ def encode(batch: Batch) -> bytes:
             a = a.astype(a.dtype.newbyteorder("<"), copy=False)
             entry = [key, a.dtype.str, list(a.shape)] + add(a.tobytes())
         layout.append(entry)
-    meta = json.dumps({"n": batch.n, "cols": layout, "words": {str(k): w for k, w in batch.words.items()}},
-                      separators=(",", ":")).encode()
+    meta = json.dumps(
+        {"n": batch.n, "cols": layout, "words": {str(k): w for k, w in batch.words.items()}}, separators=(",", ":")
+    ).encode()
     payload = b"".join(parts)
     crc = zlib.crc32(payload, zlib.crc32(meta))
     return HEAD.pack(MAGIC, len(meta), len(payload), crc) + meta + payload
@@ -232,11 +245,11 @@ def _decode_column(meta: dict, key: str, payload: memoryview):
     for e in meta["cols"]:
         if e[0] == key:
             if e[1] == "str":
-                blob = bytes(payload[e[3]:e[3] + e[4]])
-                lens = np.frombuffer(payload[e[5]:e[5] + e[6]], dtype="<i4")
+                blob = bytes(payload[e[3] : e[3] + e[4]])
+                lens = np.frombuffer(payload[e[5] : e[5] + e[6]], dtype="<i4")
                 ends = np.cumsum(lens)
-                return [blob[b - n:b].decode() for b, n in zip(ends.tolist(), lens.tolist())]
-            return np.frombuffer(payload[e[3]:e[3] + e[4]], dtype=e[1]).reshape(e[2])
+                return [blob[b - n : b].decode() for b, n in zip(ends.tolist(), lens.tolist())]
+            return np.frombuffer(payload[e[3] : e[3] + e[4]], dtype=e[1]).reshape(e[2])
     return None
 
 
@@ -286,8 +299,9 @@ def scan(path, total: int | None = None, verify: bool = True):
                 # the rest of the file must be a torn tail: no record marker after this point
                 rest = os.pread(fd, size - pos, pos)
                 if rest.find(MAGIC, 1) != -1:
-                    raise CheckpointError(f"{path}: the record at byte {pos} is damaged ({bad}) and more follow; "
-                                          "use --restart")
+                    raise CheckpointError(
+                        f"{path}: the record at byte {pos} is damaged ({bad}) and more follow; use --restart"
+                    )
                 return entries, done, pos, words, longest
             n = int(meta["n"])
             if n:
@@ -358,14 +372,17 @@ class Reader:
         self.words = dict(words)
         self.longest = dict(longest)
         self.path = path
-        self._batches = batches      # in memory (out=None): the Batch objects, else None
+        self._batches = batches  # in memory (out=None): the Batch objects, else None
         self._cache = OrderedDict()  # record -> (meta, payload) or Batch; a few records only
         self._fd = None
         los = np.array([e.lo for e in entries], dtype=np.int64)
         self._order = np.argsort(los, kind="stable")
         self._los = los[self._order]
-        self._his = np.maximum.accumulate(np.array([entries[k].hi for k in self._order], dtype=np.int64)) \
-            if len(entries) else np.zeros(0, np.int64)
+        self._his = (
+            np.maximum.accumulate(np.array([entries[k].hi for k in self._order], dtype=np.int64))
+            if len(entries)
+            else np.zeros(0, np.int64)
+        )
 
     def _record(self, k: int):
         hit = self._cache.get(k)
@@ -405,7 +422,7 @@ class Reader:
         # records with lo < b (sorted by lo) whose hi >= a: the running max of hi bounds the search
         stop = int(np.searchsorted(self._los, b, side="left"))
         start = int(np.searchsorted(self._his[:stop], a, side="left"))
-        for k in sorted(self._order[start:stop].tolist()):     # file order: a later record wins
+        for k in sorted(self._order[start:stop].tolist()):  # file order: a later record wins
             e = self.entries[k]
             if e.hi < a or e.lo >= b:
                 continue
@@ -481,8 +498,10 @@ class Checkpoint:
         self.total = int(header.get("scenes", 0) if total is None else total)
         self.log = self.dir / LOG
         if self.dir.exists() and not self.dir.is_dir():
-            raise CheckpointError(f"{self.dir} exists and is not a directory (the checkpoint of {out} goes there); "
-                                  "remove it or choose another --out")
+            raise CheckpointError(
+                f"{self.dir} exists and is not a directory (the checkpoint of {out} goes there); "
+                "remove it or choose another --out"
+            )
         exists = (self.dir / "study.json").exists()
         self.dir.mkdir(parents=True, exist_ok=True)
         self._lock = open(self.dir / "lock", "w")
@@ -494,7 +513,7 @@ class Checkpoint:
         try:
             saved = sum(e.n for e in scan(self.log, verify=False)[0]) if exists else 0
             if exists and saved == 0:
-                exists = False   # an empty checkpoint: nothing to lose (see the class docstring)
+                exists = False  # an empty checkpoint: nothing to lose (see the class docstring)
             if exists:
                 try:
                     old = json.loads((self.dir / "study.json").read_text())
@@ -507,11 +526,13 @@ class Checkpoint:
                         raise CheckpointError(
                             f"{self.dir} holds a checkpoint ({n}) of a different study "
                             f"{describe(old)}; this study is {describe(header)}: use --restart to discard it, "
-                            "or choose another --out")
+                            "or choose another --out"
+                        )
                     if not resume:
                         raise CheckpointError(
                             f"{self.dir} holds a checkpoint ({n}) from an earlier run: pass "
-                            "--resume to reuse it, or --restart to discard it")
+                            "--resume to reuse it, or --restart to discard it"
+                        )
             if exists and resume and not restart:
                 self.old_header = old
                 self.created = False
@@ -525,7 +546,7 @@ class Checkpoint:
             else:
                 self.old_header = None
                 self.created = True
-                for name in (LOG, "results.jsonl", "study.json"):   # results.jsonl: the format before issue #14
+                for name in (LOG, "results.jsonl", "study.json"):  # results.jsonl: the format before issue #14
                     (self.dir / name).unlink(missing_ok=True)
                 atomic_write_bytes(self.dir / "study.json", json.dumps(header, indent=1).encode())
                 self.entries, self.words, self.longest = [], {}, {}

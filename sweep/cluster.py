@@ -28,6 +28,7 @@ Every job first runs ``python -m sweep.warm --quiet`` (numba's cache is keyed by
 a new node type compiles once per job, then its workers load the cache instead of racing to
 compile it, numba #4807) with the project on PYTHONPATH.
 """
+
 from __future__ import annotations
 
 import re
@@ -37,10 +38,29 @@ import tomllib
 from pathlib import Path
 
 REPO = Path(__file__).resolve().parent.parent
-SYSTEMS = {"slurm": "SLURMCluster", "pbs": "PBSCluster", "sge": "SGECluster", "lsf": "LSFCluster",
-           "local": "LocalCluster"}
-KEYS = ("system", "cores", "memory", "walltime", "queue", "account", "jobs", "minimum", "maximum", "cache_dir",
-        "python", "prologue", "directives", "interface")
+SYSTEMS = {
+    "slurm": "SLURMCluster",
+    "pbs": "PBSCluster",
+    "sge": "SGECluster",
+    "lsf": "LSFCluster",
+    "local": "LocalCluster",
+}
+KEYS = (
+    "system",
+    "cores",
+    "memory",
+    "walltime",
+    "queue",
+    "account",
+    "jobs",
+    "minimum",
+    "maximum",
+    "cache_dir",
+    "python",
+    "prologue",
+    "directives",
+    "interface",
+)
 _MEMORY = re.compile(r"\s*\d+(\.\d+)?\s*(k|m|g|t|ki|mi|gi|ti)?b\s*", re.I)
 _WALLTIME = re.compile(r"(\d+:)?[0-5]?\d:[0-5]\d")
 
@@ -79,16 +99,17 @@ def parse_cluster(doc, where: str = "cluster.") -> dict:
         raise ClusterError(f"{where}system = {system!r} is not known; allowed: {', '.join(SYSTEMS)}")
     c = {"system": system, "cores": _whole(where, "cores", doc.get("cores", 1), 1)}
     if "memory" not in doc:
-        raise ClusterError(f"{where}memory is required; give the memory per job, e.g. \"4GB\"")
+        raise ClusterError(f'{where}memory is required; give the memory per job, e.g. "4GB"')
     mem = doc["memory"]
     if not isinstance(mem, str) or not _MEMORY.fullmatch(mem):
-        raise ClusterError(f"{where}memory = {mem!r} is not a memory size; give e.g. \"4GB\", \"500MB\", \"16GiB\"")
+        raise ClusterError(f'{where}memory = {mem!r} is not a memory size; give e.g. "4GB", "500MB", "16GiB"')
     c["memory"] = mem.strip()
     if "walltime" in doc:
         w = doc["walltime"]
         if not isinstance(w, str) or not _WALLTIME.fullmatch(w.strip()):
-            raise ClusterError(f"{where}walltime = {w!r} is not a wall time; give \"HH:MM:SS\" or \"MM:SS\", "
-                               "e.g. \"02:00:00\"")
+            raise ClusterError(
+                f'{where}walltime = {w!r} is not a wall time; give "HH:MM:SS" or "MM:SS", e.g. "02:00:00"'
+            )
         c["walltime"] = w.strip()
     for k in ("queue", "account", "interface"):
         if k in doc:
@@ -96,23 +117,28 @@ def parse_cluster(doc, where: str = "cluster.") -> dict:
     fixed = "jobs" in doc
     adaptive = "minimum" in doc or "maximum" in doc
     if fixed and adaptive:
-        raise ClusterError(f"{where}jobs (a fixed number) and minimum/maximum (adaptive) exclude each other; "
-                           "give one of them")
+        raise ClusterError(
+            f"{where}jobs (a fixed number) and minimum/maximum (adaptive) exclude each other; give one of them"
+        )
     if fixed:
         c["jobs"] = _whole(where, "jobs", doc["jobs"], 1)
     elif adaptive:
         if "maximum" not in doc:
-            raise ClusterError(f"{where}minimum needs {where}maximum; give both (the adaptive range of jobs), "
-                               "or jobs")
+            raise ClusterError(f"{where}minimum needs {where}maximum; give both (the adaptive range of jobs), or jobs")
         c["minimum"] = _whole(where, "minimum", doc.get("minimum", 0), 0)
         c["maximum"] = _whole(where, "maximum", doc["maximum"], 1)
         if c["minimum"] > c["maximum"]:
-            raise ClusterError(f"{where}minimum = {c['minimum']} is above {where}maximum = {c['maximum']}; "
-                               "allowed: 0 <= minimum <= maximum")
+            raise ClusterError(
+                f"{where}minimum = {c['minimum']} is above {where}maximum = {c['maximum']}; "
+                "allowed: 0 <= minimum <= maximum"
+            )
     else:
         c["jobs"] = 1
-    c["cache_dir"] = str(Path(_text(where, "cache_dir", doc["cache_dir"])).expanduser()) if "cache_dir" in doc \
+    c["cache_dir"] = (
+        str(Path(_text(where, "cache_dir", doc["cache_dir"])).expanduser())
+        if "cache_dir" in doc
         else str(REPO / ".numba-cache")
+    )
     c["python"] = _text(where, "python", doc["python"]) if "python" in doc else sys.executable
     for k in ("prologue", "directives"):
         v = doc.get(k, [])
@@ -128,14 +154,16 @@ def load_cluster_file(path) -> dict:
     try:
         doc = tomllib.loads(path.read_text())
     except OSError as e:
-        raise ClusterError(f"--cluster {path}: cannot read it ({e.strerror}); give a TOML file with a [cluster] "
-                           "table") from None
+        raise ClusterError(
+            f"--cluster {path}: cannot read it ({e.strerror}); give a TOML file with a [cluster] table"
+        ) from None
     except tomllib.TOMLDecodeError as e:
-        raise ClusterError(f"--cluster {path}: not valid TOML ({e}); give a TOML file with a [cluster] table") \
-            from None
+        raise ClusterError(f"--cluster {path}: not valid TOML ({e}); give a TOML file with a [cluster] table") from None
     if set(doc) != {"cluster"}:
-        raise ClusterError(f"--cluster {path}: expected exactly one [cluster] table, found "
-                           f"{', '.join(map(repr, doc)) or 'nothing'}; allowed keys: {', '.join(KEYS)}")
+        raise ClusterError(
+            f"--cluster {path}: expected exactly one [cluster] table, found "
+            f"{', '.join(map(repr, doc)) or 'nothing'}; allowed keys: {', '.join(KEYS)}"
+        )
     try:
         return parse_cluster(doc["cluster"])
     except ClusterError as e:
@@ -144,13 +172,15 @@ def load_cluster_file(path) -> dict:
 
 def job_kwargs(c: dict) -> dict:
     """Keyword arguments of the dask_jobqueue cluster class for a checked [cluster] dict."""
-    env = [f"export GELSWEEP_CACHE_DIR={shlex.quote(c['cache_dir'])}",
-           "unset NUMBA_CACHE_DIR",            # kernels/__init__.py keys the cache dir by the kernel sources
-           f"export PYTHONPATH={shlex.quote(str(REPO))}${{PYTHONPATH:+:$PYTHONPATH}}",
-           f"cd {shlex.quote(str(REPO))}"]
+    env = [
+        f"export GELSWEEP_CACHE_DIR={shlex.quote(c['cache_dir'])}",
+        "unset NUMBA_CACHE_DIR",  # kernels/__init__.py keys the cache dir by the kernel sources
+        f"export PYTHONPATH={shlex.quote(str(REPO))}${{PYTHONPATH:+:$PYTHONPATH}}",
+        f"cd {shlex.quote(str(REPO))}",
+    ]
     kw = {
         "cores": c["cores"],
-        "processes": c["cores"],           # one worker process per core, each --nthreads 1
+        "processes": c["cores"],  # one worker process per core, each --nthreads 1
         "memory": c["memory"],
         "python": c["python"],
         "job_script_prologue": list(c["prologue"]) + env + [f"{shlex.quote(c['python'])} -m sweep.warm --quiet"],
@@ -195,8 +225,11 @@ def workers_expected(c: dict) -> int:
 
 
 def describe(c: dict) -> str:
-    size = f"{c['jobs']} job{'s' if c['jobs'] != 1 else ''}" if "jobs" in c else \
-        f"{c['minimum']}-{c['maximum']} jobs (adaptive)"
+    size = (
+        f"{c['jobs']} job{'s' if c['jobs'] != 1 else ''}"
+        if "jobs" in c
+        else f"{c['minimum']}-{c['maximum']} jobs (adaptive)"
+    )
     return f"{c['system'].upper()} {size} x {c['cores']} worker{'s' if c['cores'] != 1 else ''}"
 
 
@@ -210,9 +243,11 @@ def check_submit(c: dict) -> None:
 
     cmd = SUBMIT.get(c["system"])
     if cmd is not None and shutil.which(cmd) is None:
-        raise ClusterError(f"cluster.system = {c['system']!r} submits jobs with {cmd}, which is not on PATH here; "
-                           "run on the cluster's login node (python -m sweep cluster-script STUDY prints the job "
-                           "script without submitting anything)")
+        raise ClusterError(
+            f"cluster.system = {c['system']!r} submits jobs with {cmd}, which is not on PATH here; "
+            "run on the cluster's login node (python -m sweep cluster-script STUDY prints the job "
+            "script without submitting anything)"
+        )
 
 
 def start(c: dict):
@@ -232,5 +267,3 @@ def start(c: dict):
         cluster.close()
         raise
     return cluster
-
-

@@ -15,6 +15,7 @@ the threads that spawn workers (also for restarts) and the worker processes inhe
 survives fork and exec), so only the client's main thread takes the interrupt and stops the
 workers itself (``Dask.close(fast=True)``).
 """
+
 from __future__ import annotations
 
 import itertools
@@ -32,7 +33,7 @@ from . import meta
 from . import scene as _scene
 from .checkpoint import pack
 
-TASK_RETRIES = 3   # a task whose worker dies is retried by the scheduler
+TASK_RETRIES = 3  # a task whose worker dies is retried by the scheduler
 
 
 def _plain(x):
@@ -47,9 +48,14 @@ def _plain(x):
 
 
 def _failure(scene, exc: BaseException) -> dict:
-    return {"status": meta.STATUS_WORDS[meta.STATUS_EXCEPTION], "status_code": meta.STATUS_EXCEPTION,
-            "message": f"{type(exc).__name__}: {exc}", "cells": scene.cells, "method": scene.method,
-            "grid": scene.grid}
+    return {
+        "status": meta.STATUS_WORDS[meta.STATUS_EXCEPTION],
+        "status_code": meta.STATUS_EXCEPTION,
+        "message": f"{type(exc).__name__}: {exc}",
+        "cells": scene.cells,
+        "method": scene.method,
+        "grid": scene.grid,
+    }
 
 
 def run_one(scene) -> dict:
@@ -170,7 +176,7 @@ def warm(scenes) -> None:
     for method, grid in kinds:
         run_one(_scene.Scene(fd_star=math.inf, cells=16, rtol=1e-2, method=method, grid=grid))
     if any(m == "auto" and g != "paper" for m, g in kinds):
-        run_one(_scene.Scene(fd_star=0.5, rtol=1e-2))    # the closed-form quasi-static model (its own kernel)
+        run_one(_scene.Scene(fd_star=0.5, rtol=1e-2))  # the closed-form quasi-static model (its own kernel)
 
 
 def representatives(kinds) -> list:
@@ -179,7 +185,7 @@ def representatives(kinds) -> list:
     return [_scene.Scene(fd_star=math.inf, cells=16, rtol=1e-2, method=m, grid=g) for m, g in kinds]
 
 
-LOAD_BALANCE = 4   # tasks per worker at least, when the study is small enough to need it
+LOAD_BALANCE = 4  # tasks per worker at least, when the study is small enough to need it
 
 
 def choose_batch(todo: int, workers: int, study_batch: int, explicit: int | None = None) -> int:
@@ -257,8 +263,7 @@ class Progress:
             fill = int(width * self.done / self.total) if self.total else width
             bar = "#" * fill + "." * (width - fill)
             eta = "?" if math.isinf(left) else _hms(left)
-            line = (f"[{bar}] {self.done}/{self.total} scenes  {rate:.2f} scenes/s  "
-                    f"elapsed {_hms(el)}  left {eta}")
+            line = f"[{bar}] {self.done}/{self.total} scenes  {rate:.2f} scenes/s  elapsed {_hms(el)}  left {eta}"
             if self.tty:
                 self.stream.write("\r" + line + end)
             else:
@@ -298,8 +303,8 @@ class InProcess:
         pass
 
 
-CONNECT_TIMEOUT = 5.0   # s; a refused or unreachable scheduler used to take 16 s to report
-CLOSE_TIMEOUT = 10.0    # s; a bound, not a wait: closing idle workers takes ~0.7 s (several s under load)
+CONNECT_TIMEOUT = 5.0  # s; a refused or unreachable scheduler used to take 16 s to report
+CLOSE_TIMEOUT = 10.0  # s; a bound, not a wait: closing idle workers takes ~0.7 s (several s under load)
 
 
 class SchedulerError(OSError):
@@ -329,14 +334,16 @@ def _sigint_blocked():
         finally:
             # a Ctrl-C pressed meanwhile is pending and is delivered here, to this (main) thread
             signal.pthread_sigmask(signal.SIG_SETMASK, old)
+
     return cm()
 
 
 class Dask:
     """dask.distributed: a LocalCluster of worker processes, or an existing scheduler."""
 
-    def __init__(self, address: str | None = None, workers: int = 2, window: int | None = None,
-                 jobqueue: dict | None = None):
+    def __init__(
+        self, address: str | None = None, workers: int = 2, window: int | None = None, jobqueue: dict | None = None
+    ):
         from distributed import Client, LocalCluster
 
         self.cluster = None
@@ -364,11 +371,16 @@ class Dask:
                 # Logs at CRITICAL only: what distributed logs at ERROR here are races of a close
                 # (a worker's heartbeat to a scheduler already gone, with a traceback; seen after
                 # 1 of 8 interrupts); a lost task and a failed scene are reported by us.
-                self.cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
-                                            host="127.0.0.1", dashboard_address=None,
-                                            scheduler_kwargs={"dashboard": False,
-                                                              "dashboard_address": "127.0.0.1:0"},
-                                            worker_dashboard_address=None, silence_logs=50)
+                self.cluster = LocalCluster(
+                    n_workers=workers,
+                    threads_per_worker=1,
+                    processes=True,
+                    host="127.0.0.1",
+                    dashboard_address=None,
+                    scheduler_kwargs={"dashboard": False, "dashboard_address": "127.0.0.1:0"},
+                    worker_dashboard_address=None,
+                    silence_logs=50,
+                )
                 try:
                     self.client = Client(self.cluster)
                 except BaseException:
@@ -376,8 +388,9 @@ class Dask:
                     raise
                 self.name = f"dask LocalCluster ({workers} worker processes)"
             else:
-                import dask
                 import logging
+
+                import dask
 
                 # distributed logs every failed attempt at ERROR level before it gives up
                 log = logging.getLogger("distributed")
@@ -389,8 +402,11 @@ class Dask:
                 except Exception as e:  # noqa: BLE001 -- whatever answers there (or nothing) is no scheduler
                     # a refused port is retried until the timeout; a non-dask server answering the
                     # handshake with garbage ended in a MemoryError ("cannot allocate 3 EiB")
-                    why = (f"no answer within {CONNECT_TIMEOUT:g} s" if isinstance(e, (OSError, TimeoutError))
-                           and "timed out" in str(e).lower() else f"{type(e).__name__}: {str(e)[:200]}")
+                    why = (
+                        f"no answer within {CONNECT_TIMEOUT:g} s"
+                        if isinstance(e, (OSError, TimeoutError)) and "timed out" in str(e).lower()
+                        else f"{type(e).__name__}: {str(e)[:200]}"
+                    )
                     raise SchedulerError(f"cannot connect to the dask scheduler at {address} ({why})") from None
                 finally:
                     log.setLevel(level)
@@ -403,7 +419,7 @@ class Dask:
 
         fn = fn or run_chunk
         it = iter(chunks)
-        pending = {}   # key -> (future, chunk)
+        pending = {}  # key -> (future, chunk)
 
         def submit(c):
             f = self.client.submit(fn, c, retries=TASK_RETRIES, pure=False)
@@ -458,8 +474,10 @@ class Dask:
                 nannies = list(self.cluster.workers.values())
 
                 async def kill_all():
-                    await asyncio.gather(*(n.kill(timeout=0.2, reason="sweep-interrupted") for n in nannies),
-                                         return_exceptions=True)
+                    await asyncio.gather(
+                        *(n.kill(timeout=0.2, reason="sweep-interrupted") for n in nannies), return_exceptions=True
+                    )
+
                 with contextlib.suppress(Exception):
                     self.cluster.sync(kill_all)
             try:
@@ -489,8 +507,11 @@ def fan_out(scenes, todo, batch, executor, on_results, progress=None):
 
     def gone(chunk, exc):
         lost.extend(i for i, _ in chunk)
-        print(f"\nwarning: a task of {len(chunk)} scenes was lost after {TASK_RETRIES} retries "
-              f"({type(exc).__name__}: {exc}); rerun with --resume to compute them", file=sys.stderr)
+        print(
+            f"\nwarning: a task of {len(chunk)} scenes was lost after {TASK_RETRIES} retries "
+            f"({type(exc).__name__}: {exc}); rerun with --resume to compute them",
+            file=sys.stderr,
+        )
 
     # longest first (LPT): the expensive fast-drying scenes start at once instead of forming the tail
     order = sorted(todo, key=lambda i: -cost_hint(scenes[i]))
@@ -499,7 +520,7 @@ def fan_out(scenes, todo, batch, executor, on_results, progress=None):
     return lost
 
 
-SAMPLES = 4   # scenes per task whose cost_hint orders the tasks (cost_hint takes ~16 us a scene here)
+SAMPLES = 4  # scenes per task whose cost_hint orders the tasks (cost_hint takes ~16 us a scene here)
 
 
 def make_tasks(scenes, todo, batch: int) -> list:
@@ -512,7 +533,7 @@ def make_tasks(scenes, todo, batch: int) -> list:
     the expensive fast-drying scenes still start first: ~0.07 s for 1e6 scenes in 977 tasks,
     against 16 s for a cost_hint per scene (and a Scene object each, ~0.5 KB)."""
     todo = np.sort(np.asarray(todo, dtype=np.int64))
-    tasks = [todo[k:k + batch] for k in range(0, len(todo), batch)]
+    tasks = [todo[k : k + batch] for k in range(0, len(todo), batch)]
     cost = np.empty(len(tasks))
     for k, t in enumerate(tasks):
         pos = np.unique(np.linspace(0, len(t) - 1, min(SAMPLES, len(t))).round().astype(np.int64))
@@ -535,8 +556,11 @@ def fan_out_study(scenes, todo, batch, executor, schema, on_batch, progress=None
 
     def gone(task, exc):
         lost.extend(int(i) for i in task[1])
-        print(f"\nwarning: a task of {len(task[1])} scenes was lost after {TASK_RETRIES} retries "
-              f"({type(exc).__name__}: {exc}); rerun with --resume to compute them", file=sys.stderr)
+        print(
+            f"\nwarning: a task of {len(task[1])} scenes was lost after {TASK_RETRIES} retries "
+            f"({type(exc).__name__}: {exc}); rerun with --resume to compute them",
+            file=sys.stderr,
+        )
 
     work = ((scenes, idx, schema) for idx in make_tasks(scenes, todo, batch))
     executor.map(work, got, gone, fn=run_task)

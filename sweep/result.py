@@ -9,6 +9,7 @@ xarray plotting (pcolormesh needs finite coordinates) and CF tools then accept t
 ``ds.sel(fd_star=...)`` still works for every finite value.  Strings are written as CF character
 arrays (CF checkers refuse netCDF-4 variable-length strings); they read back as str.
 """
+
 from __future__ import annotations
 
 import datetime as _dt
@@ -29,7 +30,7 @@ FLOAT_FILL = np.nan
 INT_FILL = -1
 FREE_DRYING_STANDIN_MIN = 1e8
 COMPRESSION = {"zlib": True, "complevel": 1, "shuffle": True}
-CHUNK_CACHE_BYTES = 2 << 20   # per variable while writing (write_atomic)
+CHUNK_CACHE_BYTES = 2 << 20  # per variable while writing (write_atomic)
 
 
 def free_drying_standin(values) -> float:
@@ -51,8 +52,12 @@ def package_version() -> str:
 def git_commit() -> str:
     root = Path(__file__).resolve().parent.parent
     try:
-        out = subprocess.run(["git", "-C", str(root), "describe", "--always", "--dirty", "--abbrev=40"],
-                             capture_output=True, text=True, timeout=10)
+        out = subprocess.run(
+            ["git", "-C", str(root), "describe", "--always", "--dirty", "--abbrev=40"],
+            capture_output=True,
+            text=True,
+            timeout=10,
+        )
     except (OSError, subprocess.SubprocessError):
         return "unknown"
     return out.stdout.strip() if out.returncode == 0 and out.stdout.strip() else "unknown"
@@ -68,8 +73,10 @@ def _col(study, records, key, dtype, fill):
     shape = study.shape
     n = int(np.prod(shape))
     if dtype == "str":
+
         def text(v):
             return "; ".join(map(str, v)) if isinstance(v, (list, tuple)) else str(v or "")
+
         arr = np.array([text(records[i].get(key)) for i in range(n)], dtype=object)
     else:
         arr = np.full(n, fill, dtype=dtype)
@@ -106,7 +113,7 @@ def _coords(study):
         if name in ("times", "method", "grid") or v is None:
             continue
         coords[name] = ((), np.array(v, dtype=meta.PARAMETERS[name].dtype), meta.attrs_of(name))
-        if name == "fd_star":   # a scalar inf plots and checks fine: it stays, flagged like an axis
+        if name == "fd_star":  # a scalar inf plots and checks fine: it stays, flagged like an axis
             coords["free_drying"] = ((), np.array(math.isinf(v)), meta.attrs_of("free_drying"))
     times = tuple(study.fixed.get("times") or ())
     if times:
@@ -144,8 +151,11 @@ def build_dataset(study, records: dict, info: dict) -> xr.Dataset:
             data[name] = (dims + ["time"], arr, meta.attrs_of(name))
         else:
             dt = meta.OBSERVABLES[name].dtype
-            data[name] = (dims, _col(study, records, name, dt, FLOAT_FILL if dt == "f8" else INT_FILL),
-                          meta.attrs_of(name))
+            data[name] = (
+                dims,
+                _col(study, records, name, dt, FLOAT_FILL if dt == "f8" else INT_FILL),
+                meta.attrs_of(name),
+            )
     for key in BOOKKEEPING_KEYS:
         name = meta.RENAMED.get(key, key)
         v = meta.BOOKKEEPING[name]
@@ -173,8 +183,7 @@ def _finish(study, ds: xr.Dataset, words: dict, standin, info: dict, records) ->
         tau = sc["eta"] * sc["a_d"] ** 2 * (sc["Omega_f"] / w) / (sc["k0"] * sc["kB"] * sc["T"])
         ds["stress_scale"] = stress.reset_coords(drop=True).pipe(_with_attrs, "stress_scale")
         ds["tau"] = tau.reset_coords(drop=True).pipe(_with_attrs, "tau")
-        factor = {"stress": ds["stress_scale"], "time": ds["tau"], "length": sc["a_d"],
-                  "flux": sc["a_d"] / ds["tau"]}
+        factor = {"stress": ds["stress_scale"], "time": ds["tau"], "length": sc["a_d"], "flux": sc["a_d"] / ds["tau"]}
         for name in study.observables:
             kind = meta.OBSERVABLES[name].twin
             if kind is None:
@@ -183,7 +192,7 @@ def _finish(study, ds: xr.Dataset, words: dict, standin, info: dict, records) ->
             twin = (ds[name] * factor[kind]).transpose(*ds[name].dims)
             ds[name + suffix] = _with_attrs(twin, name + suffix)
 
-    now = _dt.datetime.now(_dt.timezone.utc).replace(microsecond=0).isoformat()
+    now = _dt.datetime.now(_dt.UTC).replace(microsecond=0).isoformat()
     fixed_plain = {k: (list(v) if isinstance(v, tuple) else v) for k, v in study.fixed.items()}
     cells_attr = study.fixed.get("cells")
     if "cells" in study.axes:
@@ -230,7 +239,7 @@ def _finish(study, ds: xr.Dataset, words: dict, standin, info: dict, records) ->
 
 # --- the streaming path: the dataset from the checkpoint's columns, in chunks ---------------------
 
-CHUNK_SCENES = 65536   # scenes per chunk of the assembly: 0.5 MB per float variable, ~U(width) x 4 per string
+CHUNK_SCENES = 65536  # scenes per chunk of the assembly: 0.5 MB per float variable, ~U(width) x 4 per string
 
 
 def contiguous_chunks(shape, target: int = CHUNK_SCENES) -> tuple:
@@ -238,11 +247,11 @@ def contiguous_chunks(shape, target: int = CHUNK_SCENES) -> tuple:
     order (so a block is one range of the checkpoint's flat indices) of about ``target`` elements."""
     shape = tuple(int(s) for s in shape)
     for k in range(len(shape)):
-        rest = int(np.prod(shape[k + 1:], dtype=np.int64))
+        rest = int(np.prod(shape[k + 1 :], dtype=np.int64))
         if rest <= target:
             step = max(1, target // max(rest, 1))
             along = tuple(min(step, shape[k] - j) for j in range(0, shape[k], step)) or (0,)
-            return tuple((1,) * shape[j] for j in range(k)) + (along,) + tuple((s,) for s in shape[k + 1:])
+            return tuple((1,) * shape[j] for j in range(k)) + (along,) + tuple((s,) for s in shape[k + 1 :])
     return tuple((s,) for s in shape)
 
 
@@ -267,7 +276,7 @@ class _Column:
             key = (key,)
         key = key + (slice(None),) * (self.ndim - len(key))
         ranges = [range(*k.indices(n)) for k, n in zip(key, self.shape)]
-        scene_ranges = ranges[:len(self.scene_shape)]
+        scene_ranges = ranges[: len(self.scene_shape)]
         out_shape = tuple(len(r) for r in ranges)
         if 0 in out_shape:
             return np.empty(out_shape, dtype=self.dtype)
@@ -336,8 +345,14 @@ def dataset_from_reader(study, reader, info: dict) -> xr.Dataset:
     def column(key):
         col = _Column(reader, key, kinds[key], shape, schema.ntimes)
         ch = chunks + (((schema.ntimes,),) if kinds[key] == "times" else ())
-        return da.from_array(col, chunks=ch, asarray=False, lock=False, name=f"gelsweep-{key}-{token}",
-                             meta=np.empty((0,) * col.ndim, dtype=col.dtype))
+        return da.from_array(
+            col,
+            chunks=ch,
+            asarray=False,
+            lock=False,
+            name=f"gelsweep-{key}-{token}",
+            meta=np.empty((0,) * col.ndim, dtype=col.dtype),
+        )
 
     data = {}
     for name in _observables(study):
@@ -372,10 +387,11 @@ def _chars_by_chunk(ds: xr.Dataset) -> xr.Dataset:
     for name, v in ds.data_vars.items():
         if v.dtype.kind != "U" or not isinstance(v.data, da.Array):
             continue
-        w = v.dtype.itemsize // 4      # sized by the longest UTF-8 string in bytes (checkpoint.Reader)
+        w = v.dtype.itemsize // 4  # sized by the longest UTF-8 string in bytes (checkpoint.Reader)
 
         def utf8(b, w=w):
             return np.char.encode(b, "utf-8").astype(f"S{w}")
+
         # fixed-width bytes: xarray splits those into characters lazily, block by block
         data = v.data.map_blocks(utf8, dtype=f"S{w}")
         if out is ds:
@@ -424,4 +440,3 @@ def write_atomic(ds: xr.Dataset, out) -> None:
         netCDF4.set_chunk_cache(*cache)
         if tmp.exists():
             tmp.unlink()
-

@@ -30,6 +30,7 @@ checkpoint survives even SIGKILL).  Before, the count was taken from an in-memor
 the signal could hit between the fsync and the update ("0 of 8 saved" with 1 on disk), and an
 interrupt during the final cluster shutdown left both the result and the checkpoint.
 """
+
 from __future__ import annotations
 
 import contextlib
@@ -45,7 +46,7 @@ from pathlib import Path
 
 SCHEDULER_SCHEMES = ("tcp", "tls", "ws", "wss", "ucx")
 _ADDRESS = re.compile(r"(?:(?P<scheme>[a-z]+)://)?(?P<host>\[[0-9A-Fa-f:.]+\]|[A-Za-z0-9_.\-]+):(?P<port>\d+)")
-MAX_BATCH = 1024   # as study.batch (sweep.study)
+MAX_BATCH = 1024  # as study.batch (sweep.study)
 
 
 class RunError(ValueError):
@@ -56,8 +57,11 @@ class Interrupted(KeyboardInterrupt):
     """The run was interrupted; ``saved`` of ``total`` scenes are on disk (checkpoint or result)."""
 
     def __init__(self, saved: int, total):
-        super().__init__(f"interrupted: {saved} of {total} scenes saved; rerun with --resume" if total is not None
-                         else "interrupted before any work: nothing was run or saved")
+        super().__init__(
+            f"interrupted: {saved} of {total} scenes saved; rerun with --resume"
+            if total is not None
+            else "interrupted before any work: nothing was run or saved"
+        )
         self.saved, self.total = saved, total
 
 
@@ -65,7 +69,11 @@ class LostScenes(RuntimeError):
     """Some tasks were lost after their retries: no result; the other scenes are in the checkpoint."""
 
     def __init__(self, lost: int, saved: int, total: int, where):
-        kept = f"are saved in {where}; rerun with --resume" if where is not None else "were computed (out=None: no checkpoint)"
+        kept = (
+            f"are saved in {where}; rerun with --resume"
+            if where is not None
+            else "were computed (out=None: no checkpoint)"
+        )
         super().__init__(f"{lost} scenes were lost (their tasks failed after the retries); {saved} of {total} {kept}")
         self.lost, self.saved, self.total, self.where = lost, saved, total, where
 
@@ -126,9 +134,11 @@ def check_scheduler(address: str) -> str:
     m = _ADDRESS.fullmatch(address.strip()) if isinstance(address, str) else None
     ok = m is not None and (m["scheme"] in (None, *SCHEDULER_SCHEMES)) and 1 <= int(m["port"]) <= 65535
     if not ok:
-        raise RunError(f"--scheduler {address!r} is not a scheduler address; give SCHEME://HOST:PORT with "
-                       f"SCHEME one of {', '.join(SCHEDULER_SCHEMES)} and PORT in [1, 65535], "
-                       "e.g. tcp://10.0.0.1:8786")
+        raise RunError(
+            f"--scheduler {address!r} is not a scheduler address; give SCHEME://HOST:PORT with "
+            f"SCHEME one of {', '.join(SCHEDULER_SCHEMES)} and PORT in [1, 65535], "
+            "e.g. tcp://10.0.0.1:8786"
+        )
     return address.strip()
 
 
@@ -143,11 +153,13 @@ def check_out(out) -> Path:
 
     ck = partial_dir(out)
     if ck.exists() and not ck.is_dir():
-        raise RunError(f"--out {out}: {ck} exists and is not a directory (the checkpoint goes there); "
-                       "remove it or choose another --out")
+        raise RunError(
+            f"--out {out}: {ck} exists and is not a directory (the checkpoint goes there); "
+            "remove it or choose another --out"
+        )
     parent = Path(os.path.abspath(out)).parent
     base = parent
-    while not base.exists():          # also False for a path under a regular file (ENOTDIR)
+    while not base.exists():  # also False for a path under a regular file (ENOTDIR)
         base = base.parent
     if not base.is_dir():
         raise RunError(f"--out {out}: cannot create the directory {parent}: {base} is a file, not a directory")
@@ -171,11 +183,15 @@ def _existing_result(out: Path):
         with netCDF4.Dataset(out, "r") as nc:
             attrs = {k: nc.getncattr(k) for k in nc.ncattrs()}
     except OSError as e:
-        raise RunError(f"--out {out} exists and is not a netCDF file ({e.strerror or e}); it will not be "
-                       "overwritten: choose another --out or remove it") from None
-    if "study_hash" not in attrs:       # every result has it (sweep.result.build_dataset)
-        raise RunError(f"--out {out} exists and is not a gelsweep result (no study_hash attribute); it will not "
-                       "be overwritten: choose another --out or remove it")
+        raise RunError(
+            f"--out {out} exists and is not a netCDF file ({e.strerror or e}); it will not be "
+            "overwritten: choose another --out or remove it"
+        ) from None
+    if "study_hash" not in attrs:  # every result has it (sweep.result.build_dataset)
+        raise RunError(
+            f"--out {out} exists and is not a gelsweep result (no study_hash attribute); it will not "
+            "be overwritten: choose another --out or remove it"
+        )
     return attrs
 
 
@@ -194,11 +210,15 @@ def _plan_existing(out: Path, study, resume: bool, restart: bool):
     if attrs["study_hash"] != study.hash:
         if continuing:
             return "new"
-        raise RunError(f"--out {out} holds the result of a different study {describe(attrs)}; this study is "
-                       f"{describe(mine)}: use --restart to overwrite it, or choose another --out")
+        raise RunError(
+            f"--out {out} holds the result of a different study {describe(attrs)}; this study is "
+            f"{describe(mine)}: use --restart to overwrite it, or choose another --out"
+        )
     if not resume:
-        raise RunError(f"--out {out} already holds the result of this study (hash {study.hash}): --resume reuses "
-                       "it, --restart recomputes it")
+        raise RunError(
+            f"--out {out} already holds the result of this study (hash {study.hash}): --resume reuses "
+            "it, --restart recomputes it"
+        )
     return "new" if continuing else "reuse"
 
 
@@ -208,10 +228,15 @@ def _note(log, text: str) -> None:
 
 def _commit_warning(log, old: dict, header: dict, what: str) -> None:
     if old is not None and old.get("git_commit") != header["git_commit"]:
-        tail = ("reused and new scenes may come from different code" if what == "checkpoint" else
-                "this code may compute other numbers (--restart recomputes it)")
-        _note(log, f"warning: the {what} was made at commit {old.get('git_commit')}, this is "
-                   f"{header['git_commit']}: {tail}")
+        tail = (
+            "reused and new scenes may come from different code"
+            if what == "checkpoint"
+            else "this code may compute other numbers (--restart recomputes it)"
+        )
+        _note(
+            log,
+            f"warning: the {what} was made at commit {old.get('git_commit')}, this is {header['git_commit']}: {tail}",
+        )
 
 
 def _run(study_or_path, out, *, workers, scheduler, resume, restart, batch, progress, command, log, cluster=None):
@@ -220,9 +245,21 @@ def _run(study_or_path, out, *, workers, scheduler, resume, restart, batch, prog
     sig = _Signals()
     with sig:
         try:
-            return _steps(st, sig, study_or_path, out, workers=workers, scheduler=scheduler, resume=resume,
-                          restart=restart, batch=batch, progress=progress, command=command, log=log,
-                          cluster=cluster)
+            return _steps(
+                st,
+                sig,
+                study_or_path,
+                out,
+                workers=workers,
+                scheduler=scheduler,
+                resume=resume,
+                restart=restart,
+                batch=batch,
+                progress=progress,
+                command=command,
+                log=log,
+                cluster=cluster,
+            )
         except KeyboardInterrupt:
             store = st["store"]
             saved = st["total"] if st["written"] else (store.count if store is not None else 0)
@@ -232,7 +269,7 @@ def _run(study_or_path, out, *, workers, scheduler, resume, restart, batch, prog
             if store is not None and not st["written"]:
                 with sig.shielded():
                     if store.created and not store.count:
-                        store.remove()     # a run that computed nothing leaves nothing
+                        store.remove()  # a run that computed nothing leaves nothing
                     else:
                         store.close()
 
@@ -249,8 +286,9 @@ def _cluster_config(cluster, study):
         raise RunError(str(e)) from None
 
 
-def _steps(st, sig, study_or_path, out, *, workers, scheduler, resume, restart, batch, progress, command, log,
-           cluster=None):
+def _steps(
+    st, sig, study_or_path, out, *, workers, scheduler, resume, restart, batch, progress, command, log, cluster=None
+):
     from .study import Study, StudyError, load_study
 
     # -- everything that can be refused is refused here, before any work (and before the heavy
@@ -276,8 +314,10 @@ def _steps(st, sig, study_or_path, out, *, workers, scheduler, resume, restart, 
     jobqueue = _cluster_config(cluster, study)
     if jobqueue is not None:
         if scheduler is not None:
-            raise RunError("--scheduler and a [cluster] (the study's, or --cluster) exclude each other: the job "
-                           "queue's scheduler runs here")
+            raise RunError(
+                "--scheduler and a [cluster] (the study's, or --cluster) exclude each other: the job "
+                "queue's scheduler runs here"
+            )
         from .cluster import ClusterError, check_submit
 
         try:
@@ -290,17 +330,32 @@ def _steps(st, sig, study_or_path, out, *, workers, scheduler, resume, restart, 
     import numpy as np
 
     from .checkpoint import Checkpoint, CheckpointError, Memory, record_schema
-    from .execute import (Dask, InProcess, Progress, SchedulerError, choose_batch, fan_out_study,
-                          kernels_need_compiling, representatives, warm)
+    from .execute import (
+        Dask,
+        InProcess,
+        Progress,
+        SchedulerError,
+        choose_batch,
+        fan_out_study,
+        kernels_need_compiling,
+        representatives,
+        warm,
+    )
     from .result import dataset_from_reader, provenance, write_atomic
 
-    header = {"study_hash": study.hash, "study_file": str(study.path), "title": study.title, "scenes": m,
-              "normalised_study": study.normalised(), **provenance()}
+    header = {
+        "study_hash": study.hash,
+        "study_file": str(study.path),
+        "title": study.title,
+        "scenes": m,
+        "normalised_study": study.normalised(),
+        **provenance(),
+    }
 
     if plan == "reuse":
         import xarray as xr
 
-        ds = xr.open_dataset(out, engine="netcdf4", chunks={})   # lazily: a million scenes stay on disk
+        ds = xr.open_dataset(out, engine="netcdf4", chunks={})  # lazily: a million scenes stay on disk
         _note(log, f"reused {m} of {m} scenes: {out} is complete")
         _commit_warning(log, {"git_commit": ds.attrs.get("git_commit")}, header, "result")
         return ds, True
@@ -308,8 +363,9 @@ def _steps(st, sig, study_or_path, out, *, workers, scheduler, resume, restart, 
     # -- the work
     with sig.critical():
         try:
-            store = st["store"] = Memory(m) if out is None else Checkpoint(out, header, resume=resume,
-                                                                           restart=restart, total=m)
+            store = st["store"] = (
+                Memory(m) if out is None else Checkpoint(out, header, resume=resume, restart=restart, total=m)
+            )
         except CheckpointError as e:
             raise RunError(str(e)) from None
     done = store.done[:m]
@@ -319,13 +375,19 @@ def _steps(st, sig, study_or_path, out, *, workers, scheduler, resume, restart, 
     todo = np.flatnonzero(~done)
     executor = None
     if len(todo):
-        stopping = True   # until the fan-out returns; then the workers are idle and close gently
+        stopping = True  # until the fan-out returns; then the workers are idle and close gently
         try:
             with sig.critical():
                 try:
-                    executor = (Dask(jobqueue=jobqueue) if jobqueue is not None else
-                                InProcess() if scheduler is None and workers == 0 else
-                                Dask(address=scheduler) if scheduler else Dask(workers=workers))
+                    executor = (
+                        Dask(jobqueue=jobqueue)
+                        if jobqueue is not None
+                        else InProcess()
+                        if scheduler is None and workers == 0
+                        else Dask(address=scheduler)
+                        if scheduler
+                        else Dask(workers=workers)
+                    )
                 except SchedulerError as e:
                     raise RunError(f"--scheduler: {e}") from None
             nb = choose_batch(len(todo), executor.nthreads, study.batch, batch)
@@ -333,8 +395,11 @@ def _steps(st, sig, study_or_path, out, *, workers, scheduler, resume, restart, 
                 # printed once the executor is up, so that a scheduler that cannot be reached is one
                 # line on stderr like any other refusal (the LocalCluster starts in ~1-3 s)
                 n = executor.nthreads
-                _note(log, f"{study.title}: {len(todo)} scenes to run ({m} in the study) on {executor.name}, "
-                           f"{nb} per task ({math.ceil(len(todo) / nb)} tasks for {n} worker{'s' if n != 1 else ''})")
+                _note(
+                    log,
+                    f"{study.title}: {len(todo)} scenes to run ({m} in the study) on {executor.name}, "
+                    f"{nb} per task ({math.ceil(len(todo) / nb)} tasks for {n} worker{'s' if n != 1 else ''})",
+                )
             reps = representatives(study.scenes.kinds())
             if progress and kernels_need_compiling(reps):
                 _note(log, "compiling kernels (first run only, ~20 s)")
@@ -346,6 +411,7 @@ def _steps(st, sig, study_or_path, out, *, workers, scheduler, resume, restart, 
             def save(b):
                 with sig.critical():
                     store.append(b)
+
             try:
                 lost = fan_out_study(study.scenes, todo, nb, executor, schema, save, bar)
             finally:
@@ -373,7 +439,7 @@ def _steps(st, sig, study_or_path, out, *, workers, scheduler, resume, restart, 
     if out is not None:
         import xarray as xr
 
-        ds = xr.open_dataset(out, engine="netcdf4", chunks={})   # lazily: a million scenes stay on disk
+        ds = xr.open_dataset(out, engine="netcdf4", chunks={})  # lazily: a million scenes stay on disk
     return ds, False
 
 
@@ -386,8 +452,18 @@ def _in_memory(ds):
     return ds
 
 
-def run_study(study_or_path, out=None, *, workers=2, scheduler=None, resume=False, restart=False, batch=None,
-              progress=True, cluster=None):
+def run_study(
+    study_or_path,
+    out=None,
+    *,
+    workers=2,
+    scheduler=None,
+    resume=False,
+    restart=False,
+    batch=None,
+    progress=True,
+    cluster=None,
+):
     """Run every scene of a study and return the labelled result; the code path of ``python -m sweep run``.
 
     Parameters
@@ -440,11 +516,24 @@ def run_study(study_or_path, out=None, *, workers=2, scheduler=None, resume=Fals
     Interrupted
         (a ``KeyboardInterrupt``) Ctrl-C; ``.saved`` of ``.total`` scenes are kept on disk.
     """
-    command = (f"sweep.run_study({str(study_or_path) if not hasattr(study_or_path, 'scenes') else study_or_path.path!r}, "
-               f"out={None if out is None else str(out)!r}, workers={workers!r}, scheduler={scheduler!r}, "
-               f"resume={resume!r}, restart={restart!r}, batch={batch!r})")
-    ds, _ = _run(study_or_path, out, workers=workers, scheduler=scheduler, resume=resume, restart=restart,
-                 batch=batch, progress=progress, command=command, log=sys.stderr, cluster=cluster)
+    command = (
+        f"sweep.run_study({str(study_or_path) if not hasattr(study_or_path, 'scenes') else study_or_path.path!r}, "
+        f"out={None if out is None else str(out)!r}, workers={workers!r}, scheduler={scheduler!r}, "
+        f"resume={resume!r}, restart={restart!r}, batch={batch!r})"
+    )
+    ds, _ = _run(
+        study_or_path,
+        out,
+        workers=workers,
+        scheduler=scheduler,
+        resume=resume,
+        restart=restart,
+        batch=batch,
+        progress=progress,
+        command=command,
+        log=sys.stderr,
+        cluster=cluster,
+    )
     return ds
 
 
@@ -456,13 +545,24 @@ def cli_run(args) -> int:
         raise InputError("--workers and --scheduler exclude each other (the scheduler's cluster has its workers)")
     cluster = getattr(args, "cluster", None)
     if cluster is not None and (args.workers is not None or args.scheduler):
-        raise InputError("--cluster excludes --workers and --scheduler; give one of them (the job queue's jobs "
-                         "are the workers)")
+        raise InputError(
+            "--cluster excludes --workers and --scheduler; give one of them (the job queue's jobs are the workers)"
+        )
     command = "python -m sweep " + " ".join(shlex.quote(a) for a in args.argv)
     try:
-        ds, reused = _run(args.study, args.out, workers=2 if args.workers is None else args.workers,
-                          scheduler=args.scheduler, resume=args.resume, restart=args.restart, batch=args.batch,
-                          progress=not args.quiet, command=command, log=sys.stderr, cluster=cluster)
+        ds, reused = _run(
+            args.study,
+            args.out,
+            workers=2 if args.workers is None else args.workers,
+            scheduler=args.scheduler,
+            resume=args.resume,
+            restart=args.restart,
+            batch=args.batch,
+            progress=not args.quiet,
+            command=command,
+            log=sys.stderr,
+            cluster=cluster,
+        )
     except RunError as e:
         raise InputError(str(e)) from None
     except Interrupted as e:
@@ -474,8 +574,10 @@ def cli_run(args) -> int:
     m = int(ds.attrs["scenes"])
     failed = int(ds.attrs["failed_scenes"])
     if not reused:
-        print(f"wrote {args.out}: {m} scenes" + (f", {failed} failed (see variables status, message)" if failed else ""),
-              file=sys.stderr)
+        print(
+            f"wrote {args.out}: {m} scenes" + (f", {failed} failed (see variables status, message)" if failed else ""),
+            file=sys.stderr,
+        )
     elif failed:
         print(f"{args.out}: {failed} of {m} scenes failed (see variables status, message)", file=sys.stderr)
     return 3 if failed else 0
@@ -497,9 +599,13 @@ def cli_cluster_script(args) -> int:
     except RunError as e:
         raise InputError(str(e)) from None
     if c is None:
-        raise InputError(f"{args.study} has no [cluster] section and no --cluster FILE.toml was given; add a "
-                         "[cluster] table (system, cores, memory, walltime, ...: docs/cluster.md)")
-    print(f"# {describe(c)}: the job script dask-jobqueue submits for {args.study} (SCHEDULER-ADDRESS and the "
-          "worker name are filled in at submission)")
+        raise InputError(
+            f"{args.study} has no [cluster] section and no --cluster FILE.toml was given; add a "
+            "[cluster] table (system, cores, memory, walltime, ...: docs/cluster.md)"
+        )
+    print(
+        f"# {describe(c)}: the job script dask-jobqueue submits for {args.study} (SCHEDULER-ADDRESS and the "
+        "worker name are filled in at submission)"
+    )
     print(job_script(c), end="")
     return 0

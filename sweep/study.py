@@ -25,6 +25,7 @@ study validates each axis value alone and every combination of the JOINT axes on
 few hundred points), and ``study.scenes`` is a lazy sequence (``Scenes``) that builds a scene
 when asked, without checking it again.
 """
+
 from __future__ import annotations
 
 import difflib
@@ -53,7 +54,7 @@ SECTIONS = {
     "axes": AXIS_PARAMS,
     "scales": ("a_d", "k0", "eta", "T", "Omega_f", "kB", "source"),
     "fracture": ("stresses_pa", "source"),
-    "cluster": (),   # checked by sweep.cluster.parse_cluster
+    "cluster": (),  # checked by sweep.cluster.parse_cluster
 }
 AXIS_KEYS = ("start", "stop", "num", "per_decade", "spacing", "extra", "values")
 SCALE_UNITS = {"a_d": "m", "k0": "m^2", "eta": "Pa s", "T": "K", "Omega_f": "m^3", "kB": "J/K"}
@@ -74,15 +75,15 @@ class Study:
     title: str
     kind: str
     description: str
-    fixed: dict                     # every Scene field not swept -> value
-    axes: dict                      # name -> tuple of values, in file order (dims of the result)
+    fixed: dict  # every Scene field not swept -> value
+    axes: dict  # name -> tuple of values, in file order (dims of the result)
     observables: tuple
     batch: int
     scales: dict | None
     fracture: dict | None
     refine: bool
-    scenes: "Scenes" = field(repr=False)   # flat, C order over the axes (a lazy sequence)
-    cluster: dict | None = field(default=None, repr=False)   # [cluster], sweep.cluster.parse_cluster
+    scenes: Scenes = field(repr=False)  # flat, C order over the axes (a lazy sequence)
+    cluster: dict | None = field(default=None, repr=False)  # [cluster], sweep.cluster.parse_cluster
 
     @property
     def shape(self):
@@ -91,9 +92,13 @@ class Study:
     def normalised(self) -> dict:
         """Everything that defines the study, fully resolved (defaults filled in, axes expanded)."""
         return {
-            "title": self.title, "kind": self.kind, "fixed": _plain(self.fixed),
+            "title": self.title,
+            "kind": self.kind,
+            "fixed": _plain(self.fixed),
             "axes": {k: _plain(list(v)) for k, v in self.axes.items()},
-            "observables": list(self.observables), "scales": self.scales, "fracture": self.fracture,
+            "observables": list(self.observables),
+            "scales": self.scales,
+            "fracture": self.fracture,
             "refine": self.refine,
         }
 
@@ -150,13 +155,18 @@ class Scenes:
             yield self[i]
 
     def __eq__(self, other):
-        return isinstance(other, Scenes) and (self.names, self.values, self.fixed) == (other.names, other.values,
-                                                                                        other.fixed)
+        return isinstance(other, Scenes) and (self.names, self.values, self.fixed) == (
+            other.names,
+            other.values,
+            other.fixed,
+        )
 
     def kinds(self) -> list:
         """The (method, grid) pairs of the grid: what the compiled kernels depend on (sweep.execute.warm)."""
+
         def vals(name):
             return self.values[self.names.index(name)] if name in self.names else (self.fixed[name],)
+
         return sorted({(m, g) for m in vals("method") for g in vals("grid")})
 
 
@@ -222,8 +232,10 @@ def expand_axis(name: str, spec) -> tuple:
                 for k, v in (("start", start), ("stop", stop)):
                     x = math.log10(v) * pd
                     if abs(x - round(x)) > 1e-9:
-                        raise StudyError(f"{key}.{k} = {v!r} is not on the lattice 10**(k/{pd}); "
-                                         "use start/stop/num with spacing = \"log\" instead")
+                        raise StudyError(
+                            f"{key}.{k} = {v!r} is not on the lattice 10**(k/{pd}); "
+                            'use start/stop/num with spacing = "log" instead'
+                        )
                     ks.append(round(x))
                 if ks[1] < ks[0]:
                     raise StudyError(f"{key}: stop must be >= start")
@@ -243,7 +255,7 @@ def expand_axis(name: str, spec) -> tuple:
                         raise StudyError(f"{key}: log spacing needs start, stop > 0, got {start!r}, {stop!r}")
                     values = list(np.geomspace(start, stop, num))
                 else:
-                    raise StudyError(f"{key}.spacing must be \"linear\" or \"log\", got {spacing!r}")
+                    raise StudyError(f'{key}.spacing must be "linear" or "log", got {spacing!r}')
                 values = [float(v) for v in values]
         values = values + list(extra)
     else:
@@ -413,9 +425,22 @@ def parse_study(doc: dict, text: str = "", path: str = "<string>") -> Study:
             raise StudyError("[fracture] stresses are in Pa: the study needs [scales] too")
         fracture = {"stresses_pa": sorted(vals), "source": str(fd.get("source", ""))}
     if kind == "fracture_map" and not {"fd_star", "beta"} <= set(axes):
-        raise StudyError("study.kind = \"fracture_map\" needs axes fd_star and beta")
+        raise StudyError('study.kind = "fracture_map" needs axes fd_star and beta')
     if kind == "max_stress_curve" and "fd_star" not in axes:
-        raise StudyError("study.kind = \"max_stress_curve\" needs an fd_star axis")
-    return Study(path=path, text=text, title=st["title"], kind=kind, description=str(st.get("description", "")),
-                 fixed=fixed, axes=axes, observables=tuple(obs), batch=batch, scales=scales,
-                 fracture=fracture, refine=refine, scenes=scenes, cluster=cluster)
+        raise StudyError('study.kind = "max_stress_curve" needs an fd_star axis')
+    return Study(
+        path=path,
+        text=text,
+        title=st["title"],
+        kind=kind,
+        description=str(st.get("description", "")),
+        fixed=fixed,
+        axes=axes,
+        observables=tuple(obs),
+        batch=batch,
+        scales=scales,
+        fracture=fracture,
+        refine=refine,
+        scenes=scenes,
+        cluster=cluster,
+    )

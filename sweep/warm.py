@@ -11,6 +11,7 @@ one tiny scene of each (sweep.execute.warm).
 Prints one line: ``kernels compiled into numba's cache in 24.1 s (...)`` or ``kernels already in
 numba's cache (1.3 s to load ...)``; ``--quiet``: nothing unless it compiled.
 """
+
 from __future__ import annotations
 
 import sys

@@ -10,6 +10,7 @@ directory before and after must be equal (a new trace file would show).
 Rows are plain (argv, expected substring); the helper is ``sweep.testing.assert_bad_input``
 so that the ``run`` and ``plot`` tables (in their own files) share it.
 """
+
 import pytest
 
 from sweep.testing import assert_bad_input
@@ -62,7 +63,11 @@ SCENE_ROWS = [
 
 TOP_ROWS = [
     ([], "python -m sweep: error: the following arguments are required"),
-    (["simulate"], "python -m sweep: error: argument {scene,run,plot,critical,fit,fields,cluster-script}: invalid choice: 'simulate'"),
+    (
+        ["simulate"],
+        "python -m sweep: error: argument {scene,run,plot,critical,fit,fields,cluster-script}: "
+        "invalid choice: 'simulate'",
+    ),
 ]
 
 

@@ -8,6 +8,7 @@ a few seconds (measured ~2 s here) and leaves no worker process behind; the chec
 consistent (no result file, or a complete one and no checkpoint); `--resume` then reuses
 exactly those K scenes, bit for bit.
 """
+
 import os
 import re
 import signal
@@ -25,7 +26,7 @@ from sweep.testing import REPO, open_result, sweep_cmd, wait_for_saved, write_st
 # scenes a loaded machine once let the whole study finish before the signal)
 AXES = "fd_star = [inf]\nbeta = [1.5, 1.6, 1.7, 1.75, 1.8, 1.85]"
 M = 6
-EXIT_WITHIN = 6.0   # s from the signal to the exit of the client (measured 1.7-2.3 s, loaded machine)
+EXIT_WITHIN = 6.0  # s from the signal to the exit of the client (measured 1.7-2.3 s, loaded machine)
 LINE = re.compile(r"interrupted: (\d+) of (\d+) scenes saved; rerun with --resume")
 OWN = re.compile(r"(test study: \d+ scenes to run .*|\[[#.]+\] \d+/\d+ scenes .*)")
 
@@ -33,9 +34,15 @@ OWN = re.compile(r"(test study: \d+ scenes to run .*|\[[#.]+\] \d+/\d+ scenes .*
 def start(study, out):
     # A session of its own, as a shell job is a process group of its own; SIGINT at its default
     # disposition, as an interactive shell leaves it (under `cmd &` in CI it is inherited ignored).
-    return subprocess.Popen(sweep_cmd("run", study, "--out", out), cwd=REPO, stdout=subprocess.PIPE,
-                            stderr=subprocess.PIPE, text=True, start_new_session=True,
-                            preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
+    return subprocess.Popen(
+        sweep_cmd("run", study, "--out", out),
+        cwd=REPO,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        start_new_session=True,
+        preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL),
+    )
 
 
 def descendants(pid):
@@ -67,7 +74,7 @@ def check_clean(err):
     assert "Traceback" not in err and "KeyboardInterrupt" not in err and "distributed." not in err, err
     hits = [ln for ln in lines if LINE.fullmatch(ln)]
     assert len(hits) == 1, err
-    assert all(OWN.fullmatch(ln) or LINE.fullmatch(ln) for ln in lines), err   # nothing else at all
+    assert all(OWN.fullmatch(ln) or LINE.fullmatch(ln) for ln in lines), err  # nothing else at all
     k, m = map(int, LINE.fullmatch(hits[0]).groups())
     return k, m
 
@@ -94,8 +101,13 @@ def test_ctrl_c_mid_study_then_resume(tmp_path):
     assert len(workers) >= 2 and gone(workers), [w.pid for w in workers]
     assert not out.exists()
 
-    r = subprocess.run(sweep_cmd("run", study, "--out", out, "--resume", "--quiet"), cwd=REPO,
-                       capture_output=True, text=True, timeout=300)
+    r = subprocess.run(
+        sweep_cmd("run", study, "--out", out, "--resume", "--quiet"),
+        cwd=REPO,
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
     assert r.returncode == 0, r.stderr
     assert f"reused {k} of {M} scenes" in r.stderr
     assert not partial_dir(out).exists()
@@ -103,7 +115,7 @@ def test_ctrl_c_mid_study_then_resume(tmp_path):
     assert (ds.status == 0).all()
     flat = ds.max_s_theta.values.reshape(-1)
     for i, rec in on_disk.items():
-        assert flat[i] == rec["max_s_theta"]                      # the saved scenes, bit for bit
+        assert flat[i] == rec["max_s_theta"]  # the saved scenes, bit for bit
     assert np.isfinite(flat).all()
 
 
@@ -126,6 +138,7 @@ def test_ctrl_c_while_the_cluster_starts_leaves_nothing(tmp_path):
                 except Exception:  # noqa: BLE001 -- a process that just ended
                     pass
             time.sleep(0.02)
+
     err, dt, workers = interrupt(p, workers_spawned)
     assert p.returncode == 130, err
     k, m = check_clean(err)

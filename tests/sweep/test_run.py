@@ -1,4 +1,5 @@
 """`python -m sweep run`: executors agree, checkpoint survives SIGKILL, result format, plots."""
+
 import json
 import math
 import os
@@ -18,11 +19,19 @@ from sweep.execute import run_chunk
 from sweep.plot import free_drying_limit
 from sweep.result import build_dataset, write_atomic
 from sweep.study import load_study
-from sweep.testing import (REPO, comparable, dask_processes, free_port, open_result, sweep_cmd, wait_for_saved,
-                           write_study)
+from sweep.testing import (
+    REPO,
+    comparable,
+    dask_processes,
+    free_port,
+    open_result,
+    sweep_cmd,
+    wait_for_saved,
+    write_study,
+)
 
-SLOW_AXES = "fd_star = [1e5, inf]\nbeta = [1.5, 1.6, 1.7, 1.85]"   # 8 scenes of ~0.05-0.5 s at 800 cells
-SLOW_CELLS = 800   # the study outlasts the signal by seconds (at 96 cells all 8 scenes now take ~0.2 s)
+SLOW_AXES = "fd_star = [1e5, inf]\nbeta = [1.5, 1.6, 1.7, 1.85]"  # 8 scenes of ~0.05-0.5 s at 800 cells
+SLOW_CELLS = 800  # the study outlasts the signal by seconds (at 96 cells all 8 scenes now take ~0.2 s)
 
 
 def run(argv, capsys=None):
@@ -87,8 +96,13 @@ def test_worker_killed_mid_study_loses_nothing(slow, work, external):
     study, ref = slow
     address, workers = external
     out = work / "slow_killed_worker.nc"
-    p = subprocess.Popen(sweep_cmd("run", study, "--out", out, "--scheduler", address), cwd=REPO,
-                         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    p = subprocess.Popen(
+        sweep_cmd("run", study, "--out", out, "--scheduler", address),
+        cwd=REPO,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
     try:
         n = wait_for_saved(out, 1, p)
         assert p.poll() is None and n < 8, "study finished before a worker could be killed"
@@ -108,12 +122,17 @@ def test_worker_killed_mid_study_loses_nothing(slow, work, external):
 def test_sigkill_then_resume_equals_uninterrupted(slow, work):
     study, ref = slow
     out = work / "slow_sigkill.nc"
-    p = subprocess.Popen(sweep_cmd("run", study, "--out", out, "--workers", "0"), cwd=REPO,
-                         stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True)
+    p = subprocess.Popen(
+        sweep_cmd("run", study, "--out", out, "--workers", "0"),
+        cwd=REPO,
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+        start_new_session=True,
+    )
     try:
         n = wait_for_saved(out, 2, p)
         assert p.poll() is None and n < 8, "study finished before it could be killed"
-        os.killpg(p.pid, signal.SIGKILL)      # the whole process group, at an arbitrary moment
+        os.killpg(p.pid, signal.SIGKILL)  # the whole process group, at an arbitrary moment
         p.wait(30)
     finally:
         if p.poll() is None:
@@ -122,8 +141,13 @@ def test_sigkill_then_resume_equals_uninterrupted(slow, work):
     assert not out.exists()
     saved = peek(out)[1]
     assert saved >= 2
-    r = subprocess.run(sweep_cmd("run", study, "--out", out, "--workers", "0", "--resume"), cwd=REPO,
-                       capture_output=True, text=True, timeout=180)
+    r = subprocess.run(
+        sweep_cmd("run", study, "--out", out, "--workers", "0", "--resume"),
+        cwd=REPO,
+        capture_output=True,
+        text=True,
+        timeout=180,
+    )
     assert r.returncode == 0, r.stderr
     line = next(x for x in r.stderr.splitlines() if x.startswith("reused"))
     k, m = int(line.split()[1]), int(line.split()[3])
@@ -137,9 +161,14 @@ def test_sigint_stops_cleanly_and_keeps_work(slow, work):
     out = work / "slow_sigint.nc"
     # the child gets the default SIGINT disposition: under a non-interactive `cmd &` (a CI runner,
     # nohup) SIGINT is inherited as ignored, and Python then installs no KeyboardInterrupt handler
-    p = subprocess.Popen(sweep_cmd("run", study, "--out", out, "--workers", "0"), cwd=REPO,
-                         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-                         preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
+    p = subprocess.Popen(
+        sweep_cmd("run", study, "--out", out, "--workers", "0"),
+        cwd=REPO,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL),
+    )
     n = wait_for_saved(out, 1, p)
     assert p.poll() is None and n < 8
     p.send_signal(signal.SIGINT)
@@ -188,7 +217,7 @@ def test_torn_last_record_is_dropped(work):
     log = partial_dir(out) / LOG
     whole = log.stat().st_size
     with open(log, "ab") as f:
-        f.write(encode(_one_scene_batch(1, {"max_s_theta": 2.0}))[:HEAD.size + 7])   # SIGKILL mid-write
+        f.write(encode(_one_scene_batch(1, {"max_s_theta": 2.0}))[: HEAD.size + 7])  # SIGKILL mid-write
     ck = Checkpoint(out, hdr, resume=True, restart=False, total=6)
     assert list(ck.done.nonzero()[0]) == [0] and ck.count == 1 and log.stat().st_size == whole
     back = saved_records(out)[0]
@@ -207,30 +236,53 @@ def test_result_format_and_bit_exact_round_trip(work):
     ds = build_dataset(study, dict(pairs), {"command": "test", "executor": "test"})
     out = work / "fmt.nc"
     write_atomic(ds, out)
-    back = xr.open_dataset(out, engine="netcdf4")       # plain xarray
+    back = xr.open_dataset(out, engine="netcdf4")  # plain xarray
     back.load()
-    xr.testing.assert_identical(back, ds)               # every number and attribute, bit for bit
+    xr.testing.assert_identical(back, ds)  # every number and attribute, bit for bit
     assert list(back.max_s_theta.dims) == ["fd_star", "beta"]
     # free drying: a finite stand-in fd_star (plots, CF tools), flagged by free_drying
     assert list(back.free_drying.values) == [False, True]
     assert back.fd_star.values[-1] == back.attrs["free_drying_fd_star"] and np.isfinite(back.fd_star).all()
     for name, v in list(back.data_vars.items()) + list(back.coords.items()):
         assert "long_name" in v.attrs, name
-        assert ("units" in v.attrs) == (v.dtype != object), name      # CF: no units on strings
-    for name in ("max_s_theta", "t_max_s_theta", "r_max_s_theta", "t_crossover", "t99", "a_final", "status",
-                 "wall_s", "max_s_theta_pa", "t_crossover_s", "message"):
+        assert ("units" in v.attrs) == (v.dtype != object), name  # CF: no units on strings
+    for name in (
+        "max_s_theta",
+        "t_max_s_theta",
+        "r_max_s_theta",
+        "t_crossover",
+        "t99",
+        "a_final",
+        "status",
+        "wall_s",
+        "max_s_theta_pa",
+        "t_crossover_s",
+        "message",
+    ):
         assert name in back, name
     assert back.max_s_theta_pa.attrs["units"] == "Pa" and back.t99_s.attrs["units"] == "s"
     assert "eq:sigprime" in back.max_s_theta.attrs["paper_equation"]
     # dimensional twins: stress scale kB T w/Omega_f, tau = eta a_d^2 Omega_p/(k0 kB T)
     s = 1.38e-23 * 295.0 * 1.28e-4 / 2.99e-29
-    tau = 1e-3 * 0.76e-3 ** 2 * (2.99e-29 / 1.28e-4) / (8.0e-20 * 1.38e-23 * 295.0)
+    tau = 1e-3 * 0.76e-3**2 * (2.99e-29 / 1.28e-4) / (8.0e-20 * 1.38e-23 * 295.0)
     np.testing.assert_allclose(back.max_s_theta_pa, back.max_s_theta * s, rtol=1e-14)
     np.testing.assert_allclose(back.t99_s, back.t99 * tau, rtol=1e-14)
-    assert np.isnan(back.t_crossover.isel(fd_star=back.free_drying)).all()      # free drying: never limited
+    assert np.isnan(back.t_crossover.isel(fd_star=back.free_drying)).all()  # free drying: never limited
     assert np.isfinite(back.t_crossover.sel(fd_star=1e4)).all()
-    for key in ("title", "source", "history", "references", "study_file", "package_version", "git_commit",
-                "numba_version", "method", "tolerance", "cells", "creation_time"):
+    for key in (
+        "title",
+        "source",
+        "history",
+        "references",
+        "study_file",
+        "package_version",
+        "git_commit",
+        "numba_version",
+        "method",
+        "tolerance",
+        "cells",
+        "creation_time",
+    ):
         assert key in back.attrs, key
     back.close()
 
@@ -242,11 +294,12 @@ def test_scene_failure_is_recorded_not_fatal(work, capsys, monkeypatch):
         if scene.beta == 1.85 and scene.fd_star == 1e5:
             raise FloatingPointError("synthetic failure")
         return real(scene)
+
     monkeypatch.setattr(scene_mod, "run_scene", flaky)
     study = write_study(work / "flaky.toml")
     out = work / "flaky.nc"
     rc, err = run(["run", study, "--out", out, "--workers", "0", "--quiet"], capsys)
-    assert rc == 3 and "1 failed" in err      # exit status 3: the result is written, a scene failed
+    assert rc == 3 and "1 failed" in err  # exit status 3: the result is written, a scene failed
     ds = open_result(out)
     bad = ds.sel(fd_star=1e5, beta=1.85)
     assert int(bad.status) == meta.STATUS_EXCEPTION and "synthetic failure" in str(bad.message.values)
@@ -257,15 +310,47 @@ def test_scene_failure_is_recorded_not_fatal(work, capsys, monkeypatch):
 
 def test_map_equals_scene_json(small):
     _, ds = small
-    r = subprocess.run(sweep_cmd("scene", "--json", "--fd-star", "1e5", "--beta", "1.85", "--mu0", "0",
-                                 "--mu", "-5e3", "--cells", "24", "--rtol", "1e-2"),
-                       cwd=REPO, capture_output=True, text=True, timeout=120)
+    r = subprocess.run(
+        sweep_cmd(
+            "scene",
+            "--json",
+            "--fd-star",
+            "1e5",
+            "--beta",
+            "1.85",
+            "--mu0",
+            "0",
+            "--mu",
+            "-5e3",
+            "--cells",
+            "24",
+            "--rtol",
+            "1e-2",
+        ),
+        cwd=REPO,
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
     assert r.returncode == 0, r.stderr
     one = cli.from_jsonable(json.loads(r.stdout))
     point = ds.sel(fd_star=1e5, beta=1.85)
     compared = 0
-    for name in ("a0", "a_eq", "a_final", "t_final", "max_s_theta", "t_max_s_theta", "r_max_s_theta",
-                 "t_crossover", "t50", "t90", "t99", "fd_initial", "fd_max"):
+    for name in (
+        "a0",
+        "a_eq",
+        "a_final",
+        "t_final",
+        "max_s_theta",
+        "t_max_s_theta",
+        "r_max_s_theta",
+        "t_crossover",
+        "t50",
+        "t90",
+        "t99",
+        "fd_initial",
+        "fd_max",
+    ):
         v = float(point[name])
         want = math.nan if one[name] is None else one[name]
         assert (v == want) or (math.isnan(v) and math.isnan(want)), (name, v, want)
@@ -283,8 +368,9 @@ def test_plots(small, work, capsys):
     rc, err = run(["plot", src, "--out", png], capsys)
     assert rc == 0, err
     assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
-    curve = write_study(work / "curve.toml", kind="max_stress_curve", axes="fd_star = [1e4, 1e5, inf]",
-                        tolerance_extra="refine = true")
+    curve = write_study(
+        work / "curve.toml", kind="max_stress_curve", axes="fd_star = [1e4, 1e5, inf]", tolerance_extra="refine = true"
+    )
     out = work / "curve.nc"
     assert cli.main(["run", str(curve), "--out", str(out), "--workers", "0", "--quiet"]) == 0
     cds = open_result(out)
@@ -304,7 +390,7 @@ def test_local_cluster_listens_on_localhost_only():
     from sweep.execute import Dask
 
     me = psutil.Process()
-    before = {c.pid for c in me.children(recursive=True)}     # e.g. the module's external cluster
+    before = {c.pid for c in me.children(recursive=True)}  # e.g. the module's external cluster
     d = Dask(workers=1)
     try:
         listening = []
@@ -314,7 +400,7 @@ def test_local_cluster_listens_on_localhost_only():
             except (psutil.NoSuchProcess, psutil.AccessDenied):
                 continue
             listening += [c.laddr for c in conns if c.status == psutil.CONN_LISTEN]
-        assert len(listening) >= 3, listening          # scheduler, its HTTP endpoint, the worker
+        assert len(listening) >= 3, listening  # scheduler, its HTTP endpoint, the worker
         assert all(a.ip == "127.0.0.1" for a in listening), listening
         assert 8787 not in {a.port for a in listening}
     finally:
@@ -324,7 +410,7 @@ def test_local_cluster_listens_on_localhost_only():
 def test_requested_times_become_a_time_dimension(work):
     path = write_study(work / "times.toml", axes="fd_star = [1e4, inf]", kind="grid")
     text = path.read_text().replace("mu = -5e3\n", "mu = -5e3\ntimes = [1e-5, 1e-4, 1e3]\n")
-    text = text.replace('batch = 2\n', 'batch = 2\nobservables = ["max_s_theta", "a_at", "a_at_err"]\n')
+    text = text.replace("batch = 2\n", 'batch = 2\nobservables = ["max_s_theta", "a_at", "a_at_err"]\n')
     path.write_text(text)
     study = load_study(path)
     ds = build_dataset(study, dict(run_chunk(list(enumerate(study.scenes)))), {})
@@ -338,7 +424,7 @@ def test_requested_times_become_a_time_dimension(work):
     written = ds.a_at_err.isel(fd_star=0).values
     assert np.isnan(written[:2]).all() and direct["a_at_err"][:2] == [None, None]
     assert written[2] == direct["a_at_err"][2] > 0.0
-    assert ds.a_at.isel(fd_star=1, time=0) > ds.a_at.isel(fd_star=1, time=1)    # drying: a shrinks
+    assert ds.a_at.isel(fd_star=1, time=0) > ds.a_at.isel(fd_star=1, time=1)  # drying: a shrinks
 
 
 def test_progress_line():
@@ -360,8 +446,14 @@ def test_paper_grid_comparison_curve(work, capsys):
 
     On that grid the free-drying flux at t = 0+ is finite, ~396 N: an F_d* above it never binds,
     so the maximum jumps to the free-drying plateau, and where it does so moves with N."""
-    paper = write_study(work / "paper.toml", kind="max_stress_curve", cells=None, rtol=1e-3,
-                        axes="fd_star = [1e4, 2.5e4, inf]\ncells = [20, 40]", tolerance_extra='grid = "paper"')
+    paper = write_study(
+        work / "paper.toml",
+        kind="max_stress_curve",
+        cells=None,
+        rtol=1e-3,
+        axes="fd_star = [1e4, 2.5e4, inf]\ncells = [20, 40]",
+        tolerance_extra='grid = "paper"',
+    )
     pout = work / "paper.nc"
     assert cli.main(["run", str(paper), "--out", str(pout), "--workers", "0", "--quiet"]) == 0
     pds = open_result(pout)
@@ -372,8 +464,9 @@ def test_paper_grid_comparison_curve(work, capsys):
     # 40-cell grid's ~1.6e4 (limited: far below the plateau)
     assert float(pds.max_s_theta.sel(fd_star=1e4, cells=20)) == pytest.approx(free, rel=1e-9)
     assert float(pds.max_s_theta.sel(fd_star=1e4, cells=40)) < 0.9 * free
-    conv = write_study(work / "conv.toml", kind="max_stress_curve", axes="fd_star = [1e4, 2.5e4, inf]",
-                       cells=None, rtol=1e-2)
+    conv = write_study(
+        work / "conv.toml", kind="max_stress_curve", axes="fd_star = [1e4, 2.5e4, inf]", cells=None, rtol=1e-2
+    )
     cout = work / "conv.nc"
     assert cli.main(["run", str(conv), "--out", str(cout), "--workers", "0", "--quiet"]) == 0
     png = work / "compare.png"
@@ -386,13 +479,14 @@ def test_paper_grid_comparison_curve(work, capsys):
 
 # --- issue #9: run_study, exit statuses, existing results, scheduler failures, batch, progress
 
+
 def test_run_study_api_same_numbers_as_the_cli(small, work):
     """sweep.run_study is the CLI's code path: in-process and on a LocalCluster it returns (and
     writes) the dataset the CLI wrote, number for number."""
     from sweep import run_study
 
     study, ref = small
-    mem = run_study(study, workers=0, progress=False)                 # out=None: nothing written
+    mem = run_study(study, workers=0, progress=False)  # out=None: nothing written
     xr.testing.assert_identical(comparable(mem), comparable(ref))
     out = work / "api_cluster.nc"
     ds = run_study(str(study), out, workers=2, progress=False)
@@ -407,9 +501,13 @@ def test_run_study_api_refuses_bad_input(small, work):
     from sweep.runner import RunError
 
     study, _ = small
-    for kw, text in (({"out": work / "x.txt"}, "ending in .nc"), ({"workers": -1}, "--workers"),
-                     ({"batch": 0}, "--batch"), ({"resume": True}, "need an output file"),
-                     ({"scheduler": "nohost"}, "not a scheduler address")):
+    for kw, text in (
+        ({"out": work / "x.txt"}, "ending in .nc"),
+        ({"workers": -1}, "--workers"),
+        ({"batch": 0}, "--batch"),
+        ({"resume": True}, "need an output file"),
+        ({"scheduler": "nohost"}, "not a scheduler address"),
+    ):
         with pytest.raises(RunError, match=text):
             run_study(study, **{"workers": 0, **kw})
     assert not (work / "x.txt").exists()
@@ -421,8 +519,13 @@ def test_failed_scene_exits_3_and_the_result_is_written(work):
     the scene does not settle before t_max = 1e6 (status "t_max")."""
     study = write_study(work / "fails.toml", axes="fd_star = [1e-6, inf]\nbeta = [1.5]")
     out = work / "fails.nc"
-    r = subprocess.run(sweep_cmd("run", study, "--out", out, "--workers", "0", "--quiet"), cwd=REPO,
-                       capture_output=True, text=True, timeout=300)
+    r = subprocess.run(
+        sweep_cmd("run", study, "--out", out, "--workers", "0", "--quiet"),
+        cwd=REPO,
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
     assert r.returncode == 3, r.stderr
     assert "1 failed" in r.stderr and "Traceback" not in r.stderr
     ds = open_result(out)
@@ -430,8 +533,13 @@ def test_failed_scene_exits_3_and_the_result_is_written(work):
     assert int(bad.status) != 0 and "t_max" in str(bad.message.values) and int(good.status) == 0
     assert int(ds.attrs["failed_scenes"]) == 1 and not partial_dir(out).exists()
     # reusing that result with --resume reports the same state: exit 3, nothing recomputed
-    r = subprocess.run(sweep_cmd("run", study, "--out", out, "--workers", "0", "--resume"), cwd=REPO,
-                       capture_output=True, text=True, timeout=120)
+    r = subprocess.run(
+        sweep_cmd("run", study, "--out", out, "--workers", "0", "--resume"),
+        cwd=REPO,
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
     assert r.returncode == 3 and "reused 2 of 2 scenes" in r.stderr and "1 of 2 scenes failed" in r.stderr
 
 
@@ -443,11 +551,11 @@ def test_resume_reuses_a_complete_result_of_the_same_study(small, work, capsys):
     rc, err = run(["run", study, "--out", out, "--workers", "0", "--resume"], capsys)
     assert rc == 0 and "reused 6 of 6 scenes" in err and "wrote" not in err
     assert out.read_bytes() == before and not partial_dir(out).exists()
-    rc, err = run(["run", study, "--out", out, "--workers", "0"], capsys)      # plain run: refused
+    rc, err = run(["run", study, "--out", out, "--workers", "0"], capsys)  # plain run: refused
     assert rc == 2 and "already holds the result of this study" in err and "--resume" in err
     assert out.read_bytes() == before
     rc, err = run(["run", study, "--out", out, "--workers", "0", "--restart", "--quiet"], capsys)
-    assert rc == 0 and "wrote" in err and out.read_bytes() != before           # recomputed
+    assert rc == 0 and "wrote" in err and out.read_bytes() != before  # recomputed
 
 
 def test_restart_overwrites_a_result_of_another_study(small, work, capsys):
@@ -468,8 +576,9 @@ def test_resume_continues_the_checkpoint_of_a_restarted_run(small, work, capsys)
     out = work / "rerun.nc"
     out.write_bytes((work / "small_inproc.nc").read_bytes())
     st = load_study(study)
-    ck = Checkpoint(out, {"study_hash": st.hash, "study_file": str(study)}, resume=False, restart=True,
-                    total=len(st.scenes))
+    ck = Checkpoint(
+        out, {"study_hash": st.hash, "study_file": str(study)}, resume=False, restart=True, total=len(st.scenes)
+    )
     ck.append(pack([0], [r for _, r in run_chunk([(0, st.scenes[0])])], record_schema(st)))
     ck.close()
     rc, err = run(["run", study, "--out", out, "--workers", "0", "--resume", "--quiet"], capsys)
@@ -492,19 +601,29 @@ def test_an_empty_checkpoint_does_not_block_the_next_run(small, work, capsys):
 def test_unreachable_scheduler_one_line_fast_nothing_left(small, work):
     study, _ = small
     out = work / "nosched.nc"
-    address = f"tcp://127.0.0.1:{free_port()}"          # nobody listens there
+    address = f"tcp://127.0.0.1:{free_port()}"  # nobody listens there
     t0 = time.monotonic()
-    r = subprocess.run(sweep_cmd("run", study, "--out", out, "--scheduler", address), cwd=REPO,
-                       capture_output=True, text=True, timeout=120)
+    r = subprocess.run(
+        sweep_cmd("run", study, "--out", out, "--scheduler", address),
+        cwd=REPO,
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
     dt = time.monotonic() - t0
     assert r.returncode == 2, r.stderr
     lines = r.stderr.splitlines()
     assert len(lines) == 1 and address in lines[0] and "cannot connect" in lines[0], r.stderr
-    assert dt < 12, dt          # 5 s connection timeout + start-up (it was 16 s + start-up)
+    assert dt < 12, dt  # 5 s connection timeout + start-up (it was 16 s + start-up)
     assert not out.exists() and not partial_dir(out).exists()
-    r = subprocess.run(sweep_cmd("run", study, "--out", out, "--workers", "0", "--quiet"), cwd=REPO,
-                       capture_output=True, text=True, timeout=120)
-    assert r.returncode == 0, r.stderr            # the next run is not blocked
+    r = subprocess.run(
+        sweep_cmd("run", study, "--out", out, "--workers", "0", "--quiet"),
+        cwd=REPO,
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
+    assert r.returncode == 0, r.stderr  # the next run is not blocked
 
 
 def test_batch_is_chosen_so_every_worker_gets_work(work):
@@ -532,11 +651,15 @@ def test_batch_is_chosen_so_every_worker_gets_work(work):
 
 def test_progress_shows_from_the_start(work):
     """`0/M` is on stderr before the first scene has finished (here a ~2 s scene, in-process)."""
-    study = write_study(work / "prog.toml", axes="fd_star = [inf]\nbeta = [1.5, 1.6]", batch=1, cells=3200,
-                        rtol=1e-3)
+    study = write_study(work / "prog.toml", axes="fd_star = [inf]\nbeta = [1.5, 1.6]", batch=1, cells=3200, rtol=1e-3)
     out = work / "prog.nc"
-    p = subprocess.Popen(sweep_cmd("run", study, "--out", out, "--workers", "0"), cwd=REPO,
-                         stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+    p = subprocess.Popen(
+        sweep_cmd("run", study, "--out", out, "--workers", "0"),
+        cwd=REPO,
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
     try:
         seen = []
         for line in p.stderr:
@@ -562,8 +685,14 @@ def test_compile_notice(monkeypatch, work, capsys):
     execute.warm([Scene()])
     assert not execute.kernels_need_compiling([Scene(fd_star=1e4)])
     code = "from sweep.execute import kernels_need_compiling as k; from sweep.scene import Scene; print(k([Scene()]))"
-    r = subprocess.run([sys.executable, "-c", code], cwd=REPO, capture_output=True, text=True, timeout=120,
-                       env=dict(os.environ, GELSWEEP_CACHE_DIR=str(work / "empty-cache")))
+    r = subprocess.run(
+        [sys.executable, "-c", code],
+        cwd=REPO,
+        capture_output=True,
+        text=True,
+        timeout=120,
+        env=dict(os.environ, GELSWEEP_CACHE_DIR=str(work / "empty-cache")),
+    )
     assert r.stdout.strip() == "True", r.stderr
     monkeypatch.setattr(execute, "kernels_need_compiling", lambda scenes: True)
     rc, err = run(["run", write_study(work / "notice.toml"), "--out", work / "notice.nc", "--workers", "0"], capsys)
@@ -610,6 +739,7 @@ def test_interrupt_during_the_final_write_keeps_a_complete_result(small, work, m
         os.kill(os.getpid(), signal.SIGINT)
         time.sleep(0.05)
         real(ds, path)
+
     monkeypatch.setattr(result_mod, "write_atomic", interrupted_write)
     with pytest.raises(Interrupted) as e:
         run_study(study, out, workers=0, progress=False)

@@ -15,6 +15,7 @@ Specified here:
   still refused before any work with the point named;
 - tasks are sorted runs of the flat order that cover the work exactly once, longest first.
 """
+
 import dataclasses
 import os
 import signal
@@ -33,17 +34,21 @@ from sweep.scene import Scene, cost_hint
 from sweep.study import StudyError, load_study, parse_study
 from sweep.testing import REPO, comparable, open_result, sweep_cmd, wait_for_saved, write_study
 
-CHEAP = ('fd_star = {start = 1e-3, stop = 0.3, num = 20, spacing = "log"}\n'
-         "beta = {start = 1.5, stop = 1.85, num = 10}\nchi = [0.3, 0.4]")   # 400 quasi-static scenes, ~0.05 ms each
+CHEAP = (
+    'fd_star = {start = 1e-3, stop = 0.3, num = 20, spacing = "log"}\n'
+    "beta = {start = 1.5, stop = 1.85, num = 10}\nchi = [0.3, 0.4]"
+)  # 400 quasi-static scenes, ~0.05 ms each
 
 
 def _same_file_content(a, b):
     """Every variable, coordinate and attribute equal (bit for bit) but the creation stamps and the
     timing of the critical-curve search, which each build takes afresh."""
+
     def strip(ds):
         ds = ds.drop_vars([v for v in ("critical_wall_s",) if v in ds.variables])
         ds.attrs = {k: v for k, v in ds.attrs.items() if k not in ("history", "creation_time", "critical_wall_s")}
         return ds
+
     xr.testing.assert_identical(strip(a), strip(b))
 
 
@@ -66,7 +71,7 @@ def _streamed(study, records, path, info, batch=2):
 @pytest.mark.parametrize("case", ["fracture_map", "times_and_failure"])
 def test_streamed_result_equals_the_in_memory_build(tmp_path, case, monkeypatch):
     if case == "fracture_map":
-        study = load_study(write_study(tmp_path / "s.toml"))           # 6 scenes, [fracture]: critical curves
+        study = load_study(write_study(tmp_path / "s.toml"))  # 6 scenes, [fracture]: critical curves
     else:
         path = write_study(tmp_path / "s.toml", axes="fd_star = [1e4, inf]\nbeta = [1.5, 1.85]", kind="grid")
         text = path.read_text().replace("mu = -5e3\n", "mu = -5e3\ntimes = [1e-5, 1e-4, 1e3]\n")
@@ -75,11 +80,18 @@ def test_streamed_result_equals_the_in_memory_build(tmp_path, case, monkeypatch)
         study = load_study(path)
     pairs = dict(run_chunk(list(enumerate(study.scenes))))
     if case == "times_and_failure":
-        pairs[3] = {"status": "exception", "status_code": -1, "message": "FloatingPointError: synthetic",
-                    "cells": 24, "method": "auto", "grid": "clustered", "wall_s": 0.5}
+        pairs[3] = {
+            "status": "exception",
+            "status_code": -1,
+            "message": "FloatingPointError: synthetic",
+            "cells": 24,
+            "method": "auto",
+            "grid": "clustered",
+            "wall_s": 0.5,
+        }
     info = {"command": "test", "executor": "test"}
     old = tmp_path / "old.nc"
-    critical.clear_memo()       # critical_solves counts solves beyond the (process-wide) memo: start each empty
+    critical.clear_memo()  # critical_solves counts solves beyond the (process-wide) memo: start each empty
     write_atomic(build_dataset(study, pairs, info), old)
     new = tmp_path / "new.nc"
     critical.clear_memo()
@@ -107,7 +119,7 @@ def test_run_study_writes_what_the_in_memory_build_gives(tmp_path):
     study = load_study(write_study(tmp_path / "s.toml", axes=CHEAP, kind="grid", batch=16, cells=None, rtol=1e-3))
     out = tmp_path / "r.nc"
     ds = run_study(study, out, workers=0, progress=False)
-    assert ds.max_s_theta.chunks is not None                          # returned lazily
+    assert ds.max_s_theta.chunks is not None  # returned lazily
     ref = build_dataset(study, dict(run_chunk(list(enumerate(study.scenes)))), {})
     xr.testing.assert_identical(comparable(open_result(out)), comparable(ref.load()))
     assert set(np.unique(open_result(out).method_used.values)) == {"quasi-static"}
@@ -116,11 +128,16 @@ def test_run_study_writes_what_the_in_memory_build_gives(tmp_path):
 def test_sigkill_mid_run_then_resume_reuses_the_checkpoint(tmp_path):
     """SIGKILL of the client mid-run (a real process, its whole process group): every task in the
     checkpoint survives and --resume computes only the others, to the uninterrupted result."""
-    axes = "fd_star = [1e5, inf]\nbeta = [1.5, 1.6, 1.7, 1.85]"   # 8 scenes of 0.05-0.5 s at 800 cells
+    axes = "fd_star = [1e5, inf]\nbeta = [1.5, 1.6, 1.7, 1.85]"  # 8 scenes of 0.05-0.5 s at 800 cells
     study = write_study(tmp_path / "slow.toml", axes=axes, batch=1, cells=800, rtol=1e-3)
     out = tmp_path / "slow.nc"
-    p = subprocess.Popen(sweep_cmd("run", study, "--out", out, "--workers", "0"), cwd=REPO,
-                         stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True)
+    p = subprocess.Popen(
+        sweep_cmd("run", study, "--out", out, "--workers", "0"),
+        cwd=REPO,
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+        start_new_session=True,
+    )
     try:
         n = wait_for_saved(out, 3, p)
         assert p.poll() is None and n < 8, "study finished before it could be killed"
@@ -135,13 +152,22 @@ def test_sigkill_mid_run_then_resume_reuses_the_checkpoint(tmp_path):
 
     saved = peek(out)[1]
     assert 3 <= saved < 8
-    r = subprocess.run(sweep_cmd("run", study, "--out", out, "--workers", "0", "--resume"), cwd=REPO,
-                       capture_output=True, text=True, timeout=300)
+    r = subprocess.run(
+        sweep_cmd("run", study, "--out", out, "--workers", "0", "--resume"),
+        cwd=REPO,
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
     assert r.returncode == 0, r.stderr
     assert f"reused {saved} of 8 scenes" in r.stderr and f"{8 - saved} scenes to run" in r.stderr
     ref = tmp_path / "ref.nc"
-    assert subprocess.run(sweep_cmd("run", study, "--out", ref, "--workers", "0", "--quiet"), cwd=REPO,
-                          timeout=300).returncode == 0
+    assert (
+        subprocess.run(
+            sweep_cmd("run", study, "--out", ref, "--workers", "0", "--quiet"), cwd=REPO, timeout=300
+        ).returncode
+        == 0
+    )
     xr.testing.assert_identical(comparable(open_result(out)), comparable(open_result(ref)))
 
 
@@ -159,7 +185,7 @@ def test_damage_before_good_records_is_refused(tmp_path):
     log = partial_dir(out) / LOG
     data = bytearray(log.read_bytes())
     first = len(encode(pack([0], [{"max_s_theta": 0.0}], Schema([("max_s_theta", "f8")]))))
-    data[first - 1] ^= 0xFF                                   # the last byte of the first record
+    data[first - 1] ^= 0xFF  # the last byte of the first record
     log.write_bytes(bytes(data))
     with pytest.raises(CheckpointError, match="damaged .*--restart"):
         Checkpoint(out, header, resume=True, restart=False)
@@ -181,28 +207,33 @@ def test_the_client_holds_at_most_two_tasks_of_results(tmp_path, workers):
     def watch(self, b):
         seen.append(Batch.live - base)
         real(self, b)
+
     try:
         Checkpoint.append = watch
         run_study(study, out, workers=workers, batch=16, progress=False)
     finally:
         Checkpoint.append = real
-    assert len(seen) == 25                                 # 400 / 16 tasks, each appended once
+    assert len(seen) == 25  # 400 / 16 tasks, each appended once
     assert Batch.peak - base <= 2 * 16, Batch.peak - base
     assert max(seen) <= 2 * 16 and Batch.live == base
     assert int(open_result(out).attrs["scenes"]) == 400
 
 
 def test_lazy_grid_equals_validated_scenes(tmp_path):
-    study = load_study(write_study(tmp_path / "s.toml", axes=CHEAP + "\nomega_ratio = [1e-4, 1.28e-4]", kind="grid",
-                                   cells=None, rtol=1e-3))
+    study = load_study(
+        write_study(
+            tmp_path / "s.toml", axes=CHEAP + "\nomega_ratio = [1e-4, 1.28e-4]", kind="grid", cells=None, rtol=1e-3
+        )
+    )
     assert len(study.scenes) == 800
     for i in range(0, 800, 37):
         point = study.scenes.point(i)
         want = Scene(**{**study.fixed, **point})
         got = study.scenes[i]
         assert got == want and hash(got) == hash(want)
-        assert [type(getattr(got, f.name)) for f in dataclasses.fields(Scene)] == \
-            [type(getattr(want, f.name)) for f in dataclasses.fields(Scene)]
+        assert [type(getattr(got, f.name)) for f in dataclasses.fields(Scene)] == [
+            type(getattr(want, f.name)) for f in dataclasses.fields(Scene)
+        ]
         assert vars(got) == vars(want)
     assert study.scenes[-1] == study.scenes[799]
     assert study.scenes.kinds() == [("auto", "clustered")]
@@ -213,7 +244,7 @@ def test_million_scene_study_loads_fast_and_bad_joint_points_are_refused():
     study = load_study(REPO / "studies" / "million_cheap.toml")
     dt = time.perf_counter() - t0
     assert len(study.scenes) == 1_000_000 and study.shape == (100, 100, 100)
-    assert dt < 5.0, dt            # ~0.6 s here; building 1e6 Scene objects took ~31 s
+    assert dt < 5.0, dt  # ~0.6 s here; building 1e6 Scene objects took ~31 s
     assert study.scenes[999_999] == Scene(**{**study.fixed, **study.scenes.point(999_999)})
     # chi = 0.55 passes with the default alpha (critical chi 0.565) and alpha = 1e6 with the default
     # chi, but not the two together (critical chi 0.501 at alpha = 1e6)
@@ -223,8 +254,13 @@ def test_million_scene_study_loads_fast_and_bad_joint_points_are_refused():
 
 
 def test_tasks_are_sorted_runs_longest_first():
-    study = parse_study({"study": {"title": "t"}, "tolerance": {"rtol": 1e-2},
-                         "axes": {"fd_star": [1e2, 1e4, 1e6], "beta": [1.5, 1.6, 1.7, 1.8]}})
+    study = parse_study(
+        {
+            "study": {"title": "t"},
+            "tolerance": {"rtol": 1e-2},
+            "axes": {"fd_star": [1e2, 1e4, 1e6], "beta": [1.5, 1.6, 1.7, 1.8]},
+        }
+    )
     todo = np.array([0, 1, 2, 3, 5, 7, 8, 9, 10, 11])
     tasks = make_tasks(study.scenes, todo, 3)
     assert sorted(np.concatenate(tasks).tolist()) == todo.tolist()
