@@ -537,7 +537,7 @@ def make_tasks(scenes, todo, batch: int) -> list:
     cost = np.empty(len(tasks))
     for k, t in enumerate(tasks):
         pos = np.unique(np.linspace(0, len(t) - 1, min(SAMPLES, len(t))).round().astype(np.int64))
-        cost[k] = len(t) * np.mean([_scene.cost_hint(scenes[int(t[p])]) for p in pos])
+        cost[k] = len(t) * np.mean([cost_hint(scenes[int(t[p])]) for p in pos])
     return [tasks[k] for k in np.argsort(-cost, kind="stable")]
 
 

@@ -11,7 +11,8 @@ Layout of a study file (every key is checked; unknown keys are errors)::
                   NAME = {start, stop, per_decade}          log-spaced on the lattice 10**(k/per_decade)
                   any table form may add  extra = [values]  (e.g. extra = [inf] for free drying;
                   the result flags it with a coordinate free_drying, see sweep.result)
-    [scales]      a_d [m], k0 [m^2], eta [Pa s], T [K], Omega_f [m^3], kB [J/K, optional], source
+    [scales]      a_d [m], k0 [m^2], eta [Pa s], T [K], Omega_f [m^3], kB [J/K, optional], source;
+                  each an SI number or a quantity with its unit ("0.76 mm", "8e-20 m^2", "295 K")
     [fracture]    stresses_pa = [...], source
     [cluster]     where to run on an HPC job queue (sweep.cluster): system, cores, memory, walltime,
                   queue, account, jobs or minimum/maximum, ...; not part of the study's hash
@@ -41,6 +42,7 @@ import numpy as np
 
 from . import meta
 from .scene import Scene, SceneError
+from .units import Scales, UnitsError, quantity
 
 SCENE_FIELDS = tuple(f.name for f in fields(Scene))
 PHYSICAL = ("mu0", "mu", "fd_star", "beta", "omega_ratio", "alpha", "chi", "times")
@@ -406,6 +408,11 @@ def parse_study(doc: dict, text: str = "", path: str = "<string>") -> Study:
             if k not in sd:
                 raise StudyError(f"scales.{k} is required when [scales] is given ({SCALE_UNITS[k]})")
         for k, v in sd.items():
+            if isinstance(v, str) and k in Scales.UNITS:  # a quantity with its unit, e.g. "0.76 mm"
+                try:
+                    v = quantity(v, Scales.UNITS[k], f"scales.{k}")
+                except UnitsError as e:
+                    raise StudyError(str(e)) from None
             v = _number(f"scales.{k}", v)
             if not (v > 0 and math.isfinite(v)):
                 raise StudyError(f"scales.{k} = {v!r} must be finite and > 0 ({SCALE_UNITS[k]})")
@@ -418,7 +425,16 @@ def parse_study(doc: dict, text: str = "", path: str = "<string>") -> Study:
         s = fd.get("stresses_pa")
         if not isinstance(s, list) or not s:
             raise StudyError("fracture.stresses_pa must be a non-empty list of stresses in Pa")
-        vals = [_number(f"fracture.stresses_pa[{i}]", v) for i, v in enumerate(s)]
+        try:  # Pa, or quantities with their unit ("100 kPa")
+            vals = [
+                _number(
+                    f"fracture.stresses_pa[{i}]",
+                    quantity(v, "stress", f"fracture.stresses_pa[{i}]") if isinstance(v, str) else v,
+                )
+                for i, v in enumerate(s)
+            ]
+        except UnitsError as e:
+            raise StudyError(str(e)) from None
         if any(not (v > 0 and math.isfinite(v)) for v in vals):
             raise StudyError(f"fracture.stresses_pa must be finite and > 0, got {vals}")
         if scales is None:

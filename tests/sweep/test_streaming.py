@@ -26,11 +26,12 @@ import numpy as np
 import pytest
 import xarray as xr
 
+from solver.resolution import cost_hint
 from sweep import critical, run_study
 from sweep.checkpoint import LOG, Batch, Checkpoint, CheckpointError, Memory, encode, pack, partial_dir, record_schema
 from sweep.execute import InProcess, fan_out_study, make_tasks, run_chunk
 from sweep.result import build_dataset, contiguous_chunks, dataset_from_reader, write_atomic
-from sweep.scene import Scene, cost_hint
+from sweep.scene import Scene
 from sweep.study import StudyError, load_study, parse_study
 from sweep.testing import REPO, comparable, open_result, sweep_cmd, wait_for_saved, write_study
 

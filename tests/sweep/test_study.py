@@ -148,3 +148,24 @@ def test_cluster_large_has_10000_scenes():
 def test_cluster_large_validates():
     s = load_study(STUDIES / "cluster_large.toml")
     assert len(s.scenes) >= 10_000
+
+
+def test_scales_and_fracture_stresses_take_quantities_with_units():
+    """[scales] and [fracture] accept lab units (issue #11): the same study written with unit
+    strings gives the same SI scales and stresses; a wrong dimension names the key, exit-2 style."""
+    base = (REPO / "studies" / "fracture_map.toml").read_text()
+    si = parse_study(tomllib.loads(base), base)
+    lab_text = (
+        base.replace("a_d = 0.76e-3", 'a_d = "0.76 mm"')
+        .replace("k0 = 8.0e-20", 'k0 = "8e-20 m^2"')
+        .replace("T = 295.0", 'T = "295 K"')
+        .replace("stresses_pa = [1e4, 3e4, 1e5, 3e5, 1e6]", 'stresses_pa = ["10 kPa", 3e4, "100kPa", 3e5, "1 MPa"]')
+    )
+    assert lab_text != base
+    lab = parse_study(tomllib.loads(lab_text), lab_text)
+    assert lab.scales == si.scales
+    assert lab.fracture["stresses_pa"] == si.fracture["stresses_pa"]
+    with pytest.raises(StudyError, match=r"scales\.a_d: '0\.76 s' is a time, not a length"):
+        parse_study(tomllib.loads(base.replace("a_d = 0.76e-3", 'a_d = "0.76 s"')), "")
+    with pytest.raises(StudyError, match=r"fracture\.stresses_pa\[0\]"):
+        parse_study(tomllib.loads(base.replace("stresses_pa = [1e4,", 'stresses_pa = ["10 mm",')), "")
