@@ -586,7 +586,7 @@ def cli_run(args) -> int:
 def cli_cluster_script(args) -> int:
     """``python -m sweep cluster-script STUDY [--cluster FILE.toml]``: print the job script that
     ``run`` would submit (dask-jobqueue's, for the study's [cluster] or FILE's), start nothing."""
-    from .cli import InputError
+    from .cliargs import InputError
     from .cluster import describe, job_script
     from .study import StudyError, load_study
 
