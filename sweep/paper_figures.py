@@ -1,0 +1,162 @@
+"""Paper figures drawn from per-step traces (issue #12): ``python -m sweep.paper_figures KIND OUT``.
+
+KIND:
+  family       evaporation-limited drying (paper Fig. 6): free drying and nine F_d* 1e5..1e3,
+               panels a(t), F_d(t), phi_s(t), max_r s_theta(t), crossover times dashed, inset F_d(0)
+  powerlaw     early-time free swelling, a/a_0 - 1 against t on log-log axes with the fitted exponent
+  quasistatic  the closed-form quasi-static model against the full model at F_d* = 1
+
+Each scene is solved once (run_scene with trace_rows: every accepted step of the finest grid).
+Prints the numbers docs/figures.md records.
+"""
+
+from __future__ import annotations
+
+import math
+import sys
+
+import numpy as np
+
+from sweep.plot import _save, pyplot
+from sweep.scene import Scene, run_scene
+
+# columns of a trace (kernels.state.TRACE_COLS; sweep.cli.TRACE_HEADER)
+T, A, FD, PHI_S, S_MAX, MU_S, CAPPED = range(7)
+# rows allocated for a trace: free drying to t = 1e1 takes ~1-3e3 accepted steps on the finest
+# grid; unused rows cost nothing but memory
+TRACE_ROWS = 200_000
+FAMILY_FD = tuple(float(x) for x in np.logspace(5, 3, 9))
+# early-time window of the swelling power law: after the first steps (t < 1e-7 the surface layer
+# is a few cells thick) and well before a grows by more than ~10% of a_0
+POWER_WINDOWS = ((1e-6, 1e-5), (1e-5, 1e-4))
+
+
+def trace_of(scene: Scene) -> tuple[dict, np.ndarray]:
+    r = run_scene(scene, trace_rows=TRACE_ROWS)
+    tr = np.asarray(r.pop("trace"))
+    return r, tr[tr[:, T] > 0.0]  # t = 0 has no place on a log axis
+
+
+def family(out) -> dict:
+    plt = pyplot()
+    runs = [(math.inf, *trace_of(Scene(mu0=0.0, mu=-5e3)))]
+    runs += [(fd, *trace_of(Scene(mu0=0.0, mu=-5e3, fd_star=fd))) for fd in FAMILY_FD]
+    fig, axes = plt.subplots(2, 2, figsize=(10, 7.5), sharex=True)
+    cmap = plt.get_cmap("viridis")
+    cols = ("a", "F_d", r"$\phi_f(a, t)$", r"$\max_r\ \sigma'_\theta$")
+    numbers = {}
+    for k, (fd, r, tr) in enumerate(runs):
+        colour = "k" if math.isinf(fd) else cmap(0.85 * (k - 1) / (len(FAMILY_FD) - 1))
+        label = "free" if math.isinf(fd) else f"{fd:.3g}"
+        for ax, c in zip(axes.flat, (A, FD, PHI_S, S_MAX)):
+            ax.plot(tr[:, T], tr[:, c], color=colour, lw=1.2, label=label)
+            tc = r.get("t_crossover")
+            if tc is not None and math.isfinite(tc):
+                ax.axvline(tc, color=colour, ls="--", lw=0.7)
+        numbers[label] = (r.get("t_crossover"), r["max_s_theta"], r.get("t_max_s_theta"), r.get("fd_initial"))
+    for ax, name in zip(axes.flat, cols):
+        ax.set_xscale("log")
+        ax.set_ylabel(name)
+    axes[0, 1].set_yscale("log")
+    axes[1, 1].set_yscale("log")
+    for ax in axes[1]:
+        ax.set_xlabel("t")
+    axes[1, 0].legend(title="F_d*", fontsize=7, ncol=2, loc="center left")  # the empty middle
+    # between the free-drying curve (F_d > 1e8 at t < 1e-8) and the plateaus (F_d <= 1e5)
+    inset = axes[0, 1].inset_axes([0.13, 0.53, 0.26, 0.19])
+    fds = np.array([fd for fd, _, _ in runs[1:]])
+    f0 = np.array([r["fd_initial"] for _, r, _ in runs[1:]])
+    inset.loglog(fds, f0, "o-", ms=3)
+    inset.set_xlabel("F_d*", fontsize=7)
+    inset.set_ylabel("F_d(0)", fontsize=7)
+    inset.tick_params(labelsize=6)
+    fig.suptitle("evaporation-limited drying, mu*_0 = 0 -> -5e3 (dashed: crossover t_c)")
+    fig.tight_layout()
+    _save(fig, out)
+    for label, (tc, smax, tmax, f0) in numbers.items():
+        print(f"F_d* {label:>8}: t_c {tc}  max s_theta {smax:.4g} at t {tmax}  F_d(0) {f0}")
+    return numbers
+
+
+def power_fit(tr: np.ndarray, a0: float, lo: float, hi: float) -> float:
+    """Least-squares slope of log(a/a_0 - 1) against log t over lo <= t <= hi."""
+    m = (tr[:, T] >= lo) & (tr[:, T] <= hi)
+    if m.sum() < 3:
+        raise ValueError(f"only {int(m.sum())} steps in the window [{lo:g}, {hi:g}]")
+    return float(np.polyfit(np.log(tr[m, T]), np.log(tr[m, A] / a0 - 1.0), 1)[0])
+
+
+def swelling_exponents(scene: Scene | None = None) -> tuple[dict, np.ndarray, list]:
+    r, tr = trace_of(scene or Scene(mu0=-5e3, mu=0.0))
+    return r, tr, [power_fit(tr, r["a0"], lo, hi) for lo, hi in POWER_WINDOWS]
+
+
+def powerlaw(out) -> list:
+    plt = pyplot()
+    r, tr, ns = swelling_exponents()
+    fig, ax = plt.subplots(figsize=(6, 4.5))
+    ax.loglog(tr[:, T], tr[:, A] / r["a0"] - 1.0, "k", lw=1.2, label="model")
+    for (lo, hi), n, c in zip(POWER_WINDOWS, ns, ("#ff4b4b", "#00bbf9")):
+        m = (tr[:, T] >= lo) & (tr[:, T] <= hi)
+        t = tr[m, T]
+        y = tr[m, A] / r["a0"] - 1.0
+        ax.loglog(t, y[0] * (t / t[0]) ** n, "--", color=c, lw=2, label=f"n = {n:.3f} on [{lo:g}, {hi:g}]")
+    ax.set_xlabel("t")
+    ax.set_ylabel("a/a_0 - 1")
+    ax.set_title("free swelling, mu*_0 = -5e3 -> 0: early-time power law")
+    ax.legend()
+    fig.tight_layout()
+    _save(fig, out)
+    print(f"a0 {r['a0']:.5g}; exponents {[round(n, 4) for n in ns]} on windows {POWER_WINDOWS}")
+    return ns
+
+
+def quasistatic(out) -> dict:
+    from kernels.quasistatic import s_qs
+    from solver.driver import run_quasi_static
+
+    plt = pyplot()
+    scene = Scene(mu0=0.0, mu=-5e3, fd_star=1.0)
+    r, tr = trace_of(scene)  # a trace always runs the full model (solver.resolution.uses_quasi_static)
+    qs = run_quasi_static(scene)
+    a0, aeq = qs["a0"], qs["a_eq"]
+    t = np.logspace(math.log10(tr[0, T]), math.log10(tr[-1, T]), 400)
+    a_qs = np.maximum(a0 - scene.fd_star * t, aeq)
+    fig, (ax1, ax2) = plt.subplots(1, 2, figsize=(10, 4))
+    ax1.plot(tr[:, T], tr[:, A], "k", lw=1.5, label="full model")
+    ax1.plot(t, a_qs, "--", color="#ff4b4b", lw=1.5, label="quasi-static")
+    ax2.plot(tr[:, T], tr[:, S_MAX], "k", lw=1.5, label="full model")
+    ax2.plot(t, s_qs(a_qs), "--", color="#ff4b4b", lw=1.5, label="quasi-static")
+    for ax, name in ((ax1, "a"), (ax2, r"$\max_r\ \sigma'_\theta$")):
+        ax.set_xscale("log")
+        ax.set_xlabel("t")
+        ax.set_ylabel(name)
+        ax.legend()
+    fig.suptitle("drying mu*_0 = 0 -> -5e3 at F_d* = 1: quasi-static against full model")
+    fig.tight_layout()
+    _save(fig, out)
+    nums = {
+        "full": (r["max_s_theta"], r.get("t_max_s_theta"), r.get("t_crossover")),
+        "qs": (qs["max_s_theta"], qs.get("t_max_s_theta"), qs.get("t_crossover")),
+    }
+    print(f"max s_theta, t of max, t_c: full {nums['full']}  quasi-static {nums['qs']}")
+    return nums
+
+
+KINDS = {"family": family, "powerlaw": powerlaw, "quasistatic": quasistatic}
+
+
+def main(argv=None) -> int:
+    argv = sys.argv[1:] if argv is None else argv
+    if len(argv) != 2 or argv[0] not in KINDS:
+        print(
+            f"python -m sweep.paper_figures: error: expected KIND OUT; KIND one of {', '.join(KINDS)}",
+            file=sys.stderr,
+        )
+        return 2
+    KINDS[argv[0]](argv[1])
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
