@@ -53,6 +53,7 @@ paper-figures: $(STAMP) $(WARM)
 	$(PY) -m sweep fields --mu0 0 --mu -5e3 --fd-star 1e4 --log-times 1e-6,1e-2,5 --out $(FIG)/limited_drying_1e4.nc
 	$(PY) -m sweep plot $(FIG)/limited_drying_1e4.nc --out $(FIG)/limited_drying_1e4.png
 	$(PY) -m sweep.paper_figures family $(FIG)/limited_drying_family.png
+	$(PY) -m sweep.paper_figures powerlaw $(FIG)/swelling_power_law.png
 	rm -f $(FIG)/*.nc
 
 # Drops the numba caches too: edits in one kernel file can leave a stale cached caller.

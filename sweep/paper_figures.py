@@ -26,9 +26,14 @@ T, A, FD, PHI_S, S_MAX, MU_S, CAPPED = range(7)
 # grid; unused rows cost nothing but memory
 TRACE_ROWS = 200_000
 FAMILY_FD = tuple(float(x) for x in np.logspace(5, 3, 9))
-# early-time window of the swelling power law: after the first steps (t < 1e-7 the surface layer
-# is a few cells thick) and well before a grows by more than ~10% of a_0
-POWER_WINDOWS = ((1e-6, 1e-5), (1e-5, 1e-4))
+# The early-time swelling power law is fitted as (a/a_d - 1) ~ t**n, the paper's form (its
+# experiments start from the dry bead; a_d = 1 in the model's units).  a/a_d - 1 starts at
+# a_0 - 1 = 0.067 (mu*_0 = -5e3 is not bone dry), which flattens it until a - 1 >> a_0 - 1: at
+# t = 1e-5, a - 1 = 0.4.  Window from there to 1e-3 (a - 1 = 2.4, a third of the way to a_eq = 6;
+# swelling ends near t99 = 0.03); local exponents per decade there, measured: 0.395, 0.380.
+POWER_WINDOW = (1e-5, 1e-3)
+POWER_HALVES = ((1e-5, 1e-4), (1e-4, 1e-3))
+A_DRY = 1.0
 
 
 def trace_of(scene: Scene) -> tuple[dict, np.ndarray]:
@@ -78,37 +83,46 @@ def family(out) -> dict:
     return numbers
 
 
-def power_fit(tr: np.ndarray, a0: float, lo: float, hi: float) -> float:
-    """Least-squares slope of log(a/a_0 - 1) against log t over lo <= t <= hi."""
+def power_fit(tr: np.ndarray, a_ref: float, lo: float, hi: float) -> float:
+    """Least-squares slope of log(a/a_ref - 1) against log t over the steps with lo <= t <= hi."""
     m = (tr[:, T] >= lo) & (tr[:, T] <= hi)
     if m.sum() < 3:
         raise ValueError(f"only {int(m.sum())} steps in the window [{lo:g}, {hi:g}]")
-    return float(np.polyfit(np.log(tr[m, T]), np.log(tr[m, A] / a0 - 1.0), 1)[0])
+    return float(np.polyfit(np.log(tr[m, T]), np.log(tr[m, A] / a_ref - 1.0), 1)[0])
 
 
-def swelling_exponents(scene: Scene | None = None) -> tuple[dict, np.ndarray, list]:
+def swelling_exponents(scene: Scene | None = None) -> tuple[dict, np.ndarray, float, list]:
+    """Free swelling's trace, its exponent n on POWER_WINDOW and on each of POWER_HALVES."""
     r, tr = trace_of(scene or Scene(mu0=-5e3, mu=0.0))
-    return r, tr, [power_fit(tr, r["a0"], lo, hi) for lo, hi in POWER_WINDOWS]
+    n = power_fit(tr, A_DRY, *POWER_WINDOW)
+    return r, tr, n, [power_fit(tr, A_DRY, lo, hi) for lo, hi in POWER_HALVES]
 
 
-def powerlaw(out) -> list:
+def powerlaw(out) -> float:
     plt = pyplot()
-    r, tr, ns = swelling_exponents()
+    r, tr, n, halves = swelling_exponents()
     fig, ax = plt.subplots(figsize=(6, 4.5))
-    ax.loglog(tr[:, T], tr[:, A] / r["a0"] - 1.0, "k", lw=1.2, label="model")
-    for (lo, hi), n, c in zip(POWER_WINDOWS, ns, ("#ff4b4b", "#00bbf9")):
-        m = (tr[:, T] >= lo) & (tr[:, T] <= hi)
-        t = tr[m, T]
-        y = tr[m, A] / r["a0"] - 1.0
-        ax.loglog(t, y[0] * (t / t[0]) ** n, "--", color=c, lw=2, label=f"n = {n:.3f} on [{lo:g}, {hi:g}]")
+    ax.loglog(tr[:, T], tr[:, A] / A_DRY - 1.0, "k", lw=1.2, label="model, a/a_d - 1")
+    ax.loglog(tr[:, T], tr[:, A] / r["a0"] - 1.0, color="0.6", lw=1.0, label="model, a/a_0 - 1 (for comparison)")
+    m = (tr[:, T] >= POWER_WINDOW[0]) & (tr[:, T] <= POWER_WINDOW[1])
+    t, y = tr[m, T], tr[m, A] / A_DRY - 1.0
+    c = math.exp(np.mean(np.log(y) - n * np.log(t)))
+    ax.loglog(
+        t,
+        3 * c * t**n,
+        "--",
+        color="#ff4b4b",
+        lw=2,
+        label=f"t^{n:.3f} on [{POWER_WINDOW[0]:g}, {POWER_WINDOW[1]:g}] (x3)",
+    )
     ax.set_xlabel("t")
-    ax.set_ylabel("a/a_0 - 1")
-    ax.set_title("free swelling, mu*_0 = -5e3 -> 0: early-time power law")
-    ax.legend()
+    ax.set_ylabel("a/a_d - 1")
+    ax.set_title(f"free swelling, mu*_0 = -5e3 -> 0: n = {n:.3f} (paper: ~0.38)")
+    ax.legend(fontsize=8)
     fig.tight_layout()
     _save(fig, out)
-    print(f"a0 {r['a0']:.5g}; exponents {[round(n, 4) for n in ns]} on windows {POWER_WINDOWS}")
-    return ns
+    print(f"a0 {r['a0']:.5g}; n {n:.4f} on {POWER_WINDOW}; halves {[round(h, 4) for h in halves]} on {POWER_HALVES}")
+    return n
 
 
 def quasistatic(out) -> dict:
