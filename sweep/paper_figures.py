@@ -134,16 +134,19 @@ def quasistatic(out) -> dict:
     r, tr = trace_of(scene)  # a trace always runs the full model (solver.resolution.uses_quasi_static)
     qs = run_quasi_static(scene)
     a0, aeq = qs["a0"], qs["a_eq"]
-    t = np.logspace(math.log10(tr[0, T]), math.log10(tr[-1, T]), 400)
+    t = np.linspace(0.0, tr[-1, T], 400)
     a_qs = np.maximum(a0 - scene.fd_star * t, aeq)
+    # the closed form on the full model's own steps: the largest gaps
+    a_qs_tr = np.maximum(a0 - scene.fd_star * tr[:, T], aeq)
+    da = float(np.max(np.abs(tr[:, A] - a_qs_tr)))
+    ds = float(np.max(np.abs(tr[:, S_MAX] - s_qs(a_qs_tr))))
     fig, (ax1, ax2) = plt.subplots(1, 2, figsize=(10, 4))
     ax1.plot(tr[:, T], tr[:, A], "k", lw=1.5, label="full model")
     ax1.plot(t, a_qs, "--", color="#ff4b4b", lw=1.5, label="quasi-static")
     ax2.plot(tr[:, T], tr[:, S_MAX], "k", lw=1.5, label="full model")
     ax2.plot(t, s_qs(a_qs), "--", color="#ff4b4b", lw=1.5, label="quasi-static")
     for ax, name in ((ax1, "a"), (ax2, r"$\max_r\ \sigma'_\theta$")):
-        ax.set_xscale("log")
-        ax.set_xlabel("t")
+        ax.set_xlabel("t (linear: a_qs falls at the constant rate F_d*)")
         ax.set_ylabel(name)
         ax.legend()
     fig.suptitle("drying mu*_0 = 0 -> -5e3 at F_d* = 1: quasi-static against full model")
@@ -152,8 +155,10 @@ def quasistatic(out) -> dict:
     nums = {
         "full": (r["max_s_theta"], r.get("t_max_s_theta"), r.get("t_crossover")),
         "qs": (qs["max_s_theta"], qs.get("t_max_s_theta"), qs.get("t_crossover")),
+        "max_gap": (da, ds),
     }
     print(f"max s_theta, t of max, t_c: full {nums['full']}  quasi-static {nums['qs']}")
+    print(f"max |a - a_qs| {da:.3g}, max |max_r s_theta - s_qs| {ds:.3g}")
     return nums
 
 
