@@ -22,8 +22,9 @@ from sweep.scene import Scene, run_scene
 
 # columns of a trace (kernels.state.TRACE_COLS; sweep.cli.TRACE_HEADER)
 T, A, FD, PHI_S, S_MAX, MU_S, CAPPED = range(7)
-# rows allocated for a trace: free drying to t = 1e1 takes ~1-3e3 accepted steps on the finest
-# grid; unused rows cost nothing but memory
+# rows allocated for a trace (it stops filling when they run out): measured on the finest grid,
+# free drying 1269 accepted steps, free swelling 124, F_d* = 1e3 80, F_d* = 1 54; spare rows
+# cost only memory (7 floats each)
 TRACE_ROWS = 200_000
 FAMILY_FD = tuple(float(x) for x in np.logspace(5, 3, 9))
 # The early-time swelling power law is fitted as (a/a_d - 1) ~ t**n, the paper's form (its
