@@ -17,7 +17,7 @@ import sys
 
 import numpy as np
 
-from sweep.plot import _save, pyplot
+from sweep.plot import pyplot, save_figure
 from sweep.scene import Scene, run_scene
 
 # columns of a trace (kernels.state.TRACE_COLS; sweep.cli.TRACE_HEADER)
@@ -78,7 +78,7 @@ def family(out) -> dict:
     inset.tick_params(labelsize=6)
     fig.suptitle("evaporation-limited drying, mu*_0 = 0 -> -5e3 (dashed: crossover t_c)")
     fig.tight_layout()
-    _save(fig, out)
+    save_figure(fig, out)
     for label, (tc, smax, tmax, f0) in numbers.items():
         print(f"F_d* {label:>8}: t_c {tc}  max s_theta {smax:.4g} at t {tmax}  F_d(0) {f0}")
     return numbers
@@ -121,7 +121,7 @@ def powerlaw(out) -> float:
     ax.set_title(f"free swelling, mu*_0 = -5e3 -> 0: n = {n:.3f} (paper: ~0.38)")
     ax.legend(fontsize=8)
     fig.tight_layout()
-    _save(fig, out)
+    save_figure(fig, out)
     print(f"a0 {r['a0']:.5g}; n {n:.4f} on {POWER_WINDOW}; halves {[round(h, 4) for h in halves]} on {POWER_HALVES}")
     return n
 
@@ -152,7 +152,7 @@ def quasistatic(out) -> dict:
         ax.legend()
     fig.suptitle("drying mu*_0 = 0 -> -5e3 at F_d* = 1: quasi-static against full model")
     fig.tight_layout()
-    _save(fig, out)
+    save_figure(fig, out)
     nums = {
         "full": (r["max_s_theta"], r.get("t_max_s_theta"), r.get("t_crossover")),
         "qs": (qs["max_s_theta"], qs.get("t_max_s_theta"), qs.get("t_crossover")),

@@ -175,7 +175,7 @@ def _edges(v, log=False):
     return 10.0**e if log else e
 
 
-def _save(fig, out) -> None:
+def save_figure(fig, out) -> None:
     """Temp file + rename: an existing figure is replaced whole or not at all."""
     out = Path(out)
     tmp = out.with_name(f".{out.name}.tmp{os.getpid()}{out.suffix}")
@@ -451,7 +451,7 @@ def fracture_map(ds, out):
     if right:
         _critical_panels(ds, axd["B"], axd["D"], curves, y, k, hours)
     fig.suptitle(ds.attrs.get("title", "") + (f"  [{', '.join(note)}]" if note else ""), fontsize=12)
-    _save(fig, out)
+    save_figure(fig, out)
     plt.close(fig)
 
 
@@ -623,7 +623,7 @@ def max_stress_curve(ds, out, others=()):
     else:
         ax.legend(fontsize=8, loc="upper center", bbox_to_anchor=(0.5, -0.13), ncol=2)
     ax.set_title(ds.attrs.get("title", "") + (f"  [{', '.join(note)}]" if note else ""), fontsize=10)
-    _save(fig, out)
+    save_figure(fig, out)
     plt.close(fig)
 
 
@@ -669,7 +669,7 @@ def profiles(ds, out, title=None) -> None:
         f"beta = {a.get('beta'):g}; {a.get('cells_fields')} cells"
     )
     fig.suptitle(head, fontsize=10)
-    _save(fig, out)
+    save_figure(fig, out)
     plt.close(fig)
 
 
