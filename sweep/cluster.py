@@ -199,6 +199,8 @@ def job_kwargs(c: dict) -> dict:
         kw.pop("walltime", None)
         kw.pop("queue", None)
         kw["job_script_prologue"] = []
+        # on one machine everything stays on the loopback interface (scheduler and workers)
+        kw.setdefault("interface", "lo")
     return kw
 
 
@@ -257,7 +259,8 @@ def start(c: dict):
     cls = cluster_class(c["system"])
     # the scheduler's dashboard on a free port (not *:8787, which a shared login node may have taken)
     with dask.config.set({"distributed.scheduler.work-stealing": True}):
-        cluster = cls(scheduler_options={"dashboard_address": ":0"}, **job_kwargs(c))
+        dash = "127.0.0.1:0" if c["system"] == "local" else ":0"
+        cluster = cls(scheduler_options={"dashboard_address": dash}, **job_kwargs(c))
     try:
         if "jobs" in c:
             cluster.scale(jobs=c["jobs"])

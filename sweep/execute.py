@@ -464,11 +464,13 @@ class Dask:
 
         log = logging.getLogger("distributed")
         level = log.level
-        if fast:
-            # The scheduler runs in this process and logs at ERROR what a stop by force entails,
-            # e.g. "Couldn't gather keys" for a result that was on its way from a killed worker
-            # (seen in 2 of 6 interrupts); on purpose here, so not shown.
-            log.setLevel(logging.CRITICAL)
+        # The scheduler runs in this process and logs what a shutdown entails: at ERROR for a stop
+        # by force, e.g. "Couldn't gather keys" for a result that was on its way from a killed
+        # worker (seen in 2 of 6 interrupts), and even an orderly close of a dask-jobqueue cluster
+        # logged a "Batched Comm Closed" traceback at INFO (seen once in ~10 runs of
+        # tests/sweep/test_cluster.py).  Both are the close itself, so not shown; errors of the run
+        # are reported by our own messages.
+        log.setLevel(logging.CRITICAL)
         try:
             if self.cluster is not None and fast and self.local:
                 nannies = list(self.cluster.workers.values())
