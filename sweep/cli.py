@@ -180,17 +180,12 @@ def _duration(sec: float) -> str:
 
 
 def _compiled(disp, last_arg=None) -> bool:
-    """The numba dispatcher has an overload (whose last argument has type ``last_arg``) loaded
-    in this process or in its on-disk cache index for this machine and source."""
-    from kernels.solve import STEPPERS_ARG
+    """The numba dispatcher has an overload (whose steppers argument has type ``last_arg``; any
+    overload when None) loaded in this process or in its on-disk cache (execute.compiled_kinds)."""
+    from .execute import compiled_kinds
 
-    # the steppers argument of solve_scene (the last one before the optional snapshot arrays)
-    ok = lambda sig: last_arg is None or (len(sig) > STEPPERS_ARG and str(sig[STEPPERS_ARG]) == last_arg)  # noqa: E731
-    if any(ok(sig) for sig in disp.overloads):
-        return True
-    cache = disp._cache
-    _, magic, code = cache._index_key((), disp.targetctx.codegen())
-    return any(k[1] == magic and k[2] == code and ok(k[0]) for k in cache._cache_file._load_index())
+    kinds = compiled_kinds(disp)
+    return bool(kinds) if last_arg is None else last_arg in kinds
 
 
 # Cold compile of the solver, measured on this machine: the ROS34PW2-only build (method auto /

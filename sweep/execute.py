@@ -127,6 +127,26 @@ def _stepper_kind(method: str) -> str:
     return "none" if method in ("auto", "rosenbrock") else "int64"
 
 
+def compiled_kinds(disp) -> set:
+    """The build kinds of a solver entry point (the numba type of solve_scene's steppers argument,
+    "" for an entry without one) loaded in this process or in numba's on-disk cache index for this
+    machine and source.  Reads the index through the dispatcher's own cache object, which checks
+    the source stamp and the CPU: an entry counts only if its key equals the one this process would
+    look up.  Private numba API: callers treat any exception as "cannot tell"."""
+    from kernels.solve import STEPPERS_ARG
+
+    def kind(sig):
+        return str(sig[STEPPERS_ARG]) if len(sig) > STEPPERS_ARG else ""
+
+    kinds = {kind(sig) for sig in disp.overloads}
+    cache = disp._cache
+    codegen = disp.targetctx.codegen()
+    for key in cache._cache_file._load_index():
+        if key == cache._index_key(key[0], codegen):
+            kinds.add(kind(key[0]))
+    return kinds
+
+
 def kernels_need_compiling(scenes) -> bool:
     """True when ``warm(scenes)`` will compile kernels rather than load them from numba's cache.
 
@@ -143,21 +163,12 @@ def kernels_need_compiling(scenes) -> bool:
         from kernels import solve
         from kernels.eulerian import loop as paper_loop
 
-        def cached_kinds(disp):
-            cache = disp._cache
-            codegen = disp.targetctx.codegen()
-            kinds = set()
-            for key in cache._cache_file._load_index():
-                if key == cache._index_key(key[0], codegen):
-                    kinds.add(str(key[0][solve.STEPPERS_ARG]) if len(key[0]) > solve.STEPPERS_ARG else "")
-            return kinds
-
         need = {(s.grid == "paper", _stepper_kind(s.method)) for s in scenes}
         if any(not paper for paper, _ in need):
-            have = cached_kinds(solve.solve_scene)
+            have = compiled_kinds(solve.solve_scene)
             if not {k for paper, k in need if not paper} <= have:
                 return True
-        if any(paper for paper, _ in need) and not cached_kinds(paper_loop.solve_loop):
+        if any(paper for paper, _ in need) and not compiled_kinds(paper_loop.solve_loop):
             return True
         return False
     except Exception:  # noqa: BLE001 -- a private numba API; see the docstring
