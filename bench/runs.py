@@ -307,10 +307,10 @@ def fracture_map_in_process(log, quick: bool = False) -> dict:
 
 
 def fracture_map_two_workers(log, workers: int = FM_WORKERS, repeats: int = FM_REPEATS) -> dict:
-    """The same workload on a LocalCluster of worker processes (sweep.execute.Dask, run_study,
+    """The same workload on a LocalCluster of worker processes (sweep.execute.Dask, fan_out,
     batches of FM_BATCH, longest first), timed from the first submit to the last result with the
     workers started and warm; median of ``repeats`` passes."""
-    from sweep.execute import Dask, run_study, warm
+    from sweep.execute import Dask, fan_out, warm
 
     scenes = fracture_map_scenes()
     ex = Dask(workers=workers)
@@ -320,7 +320,7 @@ def fracture_map_two_workers(log, workers: int = FM_WORKERS, repeats: int = FM_R
         for _ in range(repeats):
             got = []
             t0 = time.perf_counter()
-            lost = run_study(scenes, list(range(len(scenes))), FM_BATCH, ex, got.extend)
+            lost = fan_out(scenes, list(range(len(scenes))), FM_BATCH, ex, got.extend)
             walls.append(time.perf_counter() - t0)
             status = dict(collections.Counter(_status_word(r) for _, r in got))
             if lost:

@@ -578,8 +578,3 @@ def fan_out_study(scenes, todo, batch, executor, schema, on_batch, progress=None
     work = ((scenes, idx, schema) for idx in make_tasks(scenes, todo, batch))
     executor.map(work, got, gone, fn=run_task)
     return lost
-
-
-# The old name of fan_out, still imported by bench/run.py and tests/sweep/test_resolution.py
-# (bench/ is being split in issue #10); remove once they import fan_out.
-run_study = fan_out
