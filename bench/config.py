@@ -125,6 +125,18 @@ def ladder(method: str, quick: bool):
     return LADDERS.get(method, DEFAULT_LADDER)
 
 
+# ----------------------------------------------------------------------------- fields cost
+# The issue's fields line: a scene with fields at 50 times against the same scene without, whole
+# run_scene calls in one process, alternated pair by pair (plain, fields, plain, ...), medians.
+# Times: t = 0 and 49 log-spaced over [t_final 1e-6, t_final] of the plain run (what a user asks
+# for a profile figure).  Scenes: cheap to expensive, swelling and drying, limited and free.
+FIELDS_SCENES = ("swell", "small_swell", "dry_1e3", "dry_1e4", "dry_inf")
+FIELDS_QUICK_SCENES = ("swell", "dry_1e4")
+FIELDS_TIMES = 50
+FIELDS_PAIRS, FIELDS_QUICK_PAIRS = 15, 5
+FIELDS_TARGET = 1.5  # issue #12: "at most 1.5x the same scene without"
+
+
 def make_scene(name: str, **over):
     """The benchmark scene ``name`` as a sweep.scene.Scene, with keyword overrides."""
     from sweep.scene import Scene
@@ -143,4 +155,6 @@ def run_config() -> dict:
         "ref_skin": {k: list(v) for k, v in REF_SKIN.items()},
         "study_timeout_s": STUDY_TIMEOUT,
         "fracture_map": FM_WORKLOAD,
+        "fields_times": FIELDS_TIMES,
+        "fields_target": FIELDS_TARGET,
     }

@@ -445,7 +445,7 @@ def _throughput(run):
     if tw:
         L.append(
             f"- **Two cores** (the issue's measure): the same {tw['scenes']} scenes on a LocalCluster of "
-            f"{tw['workers']} worker processes (`sweep.execute.Dask` + `run_study`, 4 scenes per task, longest "
+            f"{tw['workers']} worker processes (`sweep.execute.Dask` + `fan_out`, 4 scenes per task, longest "
             f"first; workers started and warm, timed from the first submit to the last result, median of "
             f"{len(tw['walls_s'])}: " + ", ".join(f"{w:.2f}" for w in tw["walls_s"]) + f" s): "
             f"**{tw['scenes_per_s']:.1f} scenes/s** (issue target >= 20); status {tw['status']}."
@@ -466,6 +466,53 @@ def _throughput(run):
             )
     if "error" in thr:
         L.append(f"- failed: `{thr['error']}`")
+    return L + [""]
+
+
+def _fields(run):
+    fc = run.get("fields") or {}
+    if not fc:
+        return []
+    cfg = run["meta"]["config"]
+    target = cfg.get("fields_target", 1.5)
+    L = [
+        "## Fields cost (issue #12)\n",
+        f"`run_scene(scene, fields_at=T)` with {cfg.get('fields_times', 50)} times (t = 0 and log-spaced over "
+        "[t_final 1e-6, t_final] of the plain run) against `run_scene(scene)`: whole calls in one process, "
+        "alternated pair by pair after a warm-up, medians (ratio: the median of the pairwise ratios, its range "
+        f"in brackets). The fields call returns the Dataset (fields of the two finest grids of the ladder, the "
+        f"error estimate, isolines, the t_step series); the issue's target: at most {target}x.\n",
+    ]
+    rows = []
+    for name, r in fc.items():
+        lo, hi = r["ratio_range"]
+        rows.append(
+            [
+                name,
+                f"{r['plain_s'] * 1e3:.1f}",
+                f"{r['fields_s'] * 1e3:.1f}",
+                f"{r['fields_solve_s'] * 1e3:.1f}",
+                f"**{r['ratio']:.2f}x** [{lo:.2f}, {hi:.2f}]",
+                "yes" if r["ratio"] <= target else "no",
+                f"{r['plain_grid']} {r['plain_levels']}",
+                f"{r['fields_levels']}",
+                f"{r['nbytes'] / 1e6:.2f}",
+            ]
+        )
+    L += table(
+        [
+            "scene",
+            "plain (ms)",
+            "with fields (ms)",
+            "of which the ladder's solves (ms)",
+            "ratio",
+            f"<= {target}x",
+            "plain ladder",
+            "fields ladder",
+            "Dataset (MB)",
+        ],
+        rows,
+    )
     return L + [""]
 
 
@@ -574,7 +621,7 @@ def _work_precision(run, png_name):
 def render_report(run: dict, png_name: str) -> str:
     """docs/benchmarks.md of ``run``; ``png_name`` is the work-precision plot beside it."""
     L = _header(run) + _how(run) + _reference(run) + _compile(run) + ["## Headline\n"]
-    L += _default(run) + _tuned(run) + _throughput(run) + _skin(run) + _work_precision(run, png_name)
+    L += _default(run) + _tuned(run) + _throughput(run) + _fields(run) + _skin(run) + _work_precision(run, png_name)
     return "\n".join(L) + "\n"
 
 
@@ -626,6 +673,13 @@ def headline(run: dict) -> dict:
         }
     if st:
         out["study"] = {k: st.get(k) for k in ("command", "rc", "scenes", "wall_s", "status")}
+    fc = run.get("fields") or {}
+    if fc:
+        out["fields"] = {
+            "times": next(iter(fc.values()))["times"],
+            "ratio": {n: r["ratio"] for n, r in fc.items()},
+            "target": run["meta"]["config"].get("fields_target", 1.5),
+        }
     comp = run.get("compile") or {}
     if "import_s" in comp.get("cold", {}) and "process_s" in comp.get("warm", {}):
         out["compile"] = {
@@ -736,6 +790,16 @@ def render_headline(run: dict) -> str:
                     if st["rc"] == 0
                     else f"did not finish normally (rc {st['rc']}) after {st['wall_s']:.0f} s."
                 )
+            )
+        )
+    fh = h.get("fields")
+    if fh:
+        L.append(
+            _fill(
+                f"- **Fields on request** (`run_scene(scene, fields_at=T)`, {fh['times']} times, the whole call "
+                f"against the scene without; issue target {fh['target']}x): "
+                + ", ".join(f"{n} {r:.2f}x" for n, r in fh["ratio"].items())
+                + "."
             )
         )
     c = h.get("compile")

@@ -72,6 +72,7 @@ def parse(argv):
     ap.add_argument("--scenes", nargs="+", metavar="NAME", help="restrict to these scenes (of bench.config.SCENES)")
     ap.add_argument("--no-compile", action="store_true", help="skip the cold/warm compile measurement")
     ap.add_argument("--no-throughput", action="store_true", help="skip the fracture-map throughput runs")
+    ap.add_argument("--no-fields", action="store_true", help="skip the fields-cost pairs (issue #12)")
     ap.add_argument(
         "--no-study",
         dest="study",
@@ -89,7 +90,7 @@ def suffix(args) -> str:
     """'' for the complete full run (the one the README quotes), else '_quick' or '_partial'."""
     if args.quick:
         return "_quick"
-    if args.scenes or args.no_compile or args.no_throughput or not args.study:
+    if args.scenes or args.no_compile or args.no_throughput or args.no_fields or not args.study:
         return "_partial"
     return ""
 
@@ -140,6 +141,7 @@ def main(argv=None):
     runs.warm_up(methods)
     rows = runs.work_precision(scenes, methods, refs, args.quick, log)
     thr = {} if args.no_throughput else runs.throughput(log, args.quick, args.study)
+    fields = {} if args.no_fields else runs.fields_cost(log, args.quick)
     meta = dict(
         quick=args.quick,
         date=_dt.datetime.now(_dt.UTC).strftime("%Y-%m-%d %H:%M UTC"),
@@ -150,7 +152,16 @@ def main(argv=None):
         config=config.run_config(),
         total_s=time.perf_counter() - T0,
     )
-    run = dict(meta=meta, scenes=scenes, methods=methods, rows=rows, throughput=thr, compile=comp, references=refs)
+    run = dict(
+        meta=meta,
+        scenes=scenes,
+        methods=methods,
+        rows=rows,
+        throughput=thr,
+        fields=fields,
+        compile=comp,
+        references=refs,
+    )
     run["headline"] = report.headline(run)
     save(run, sfx, log)
 

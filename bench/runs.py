@@ -20,6 +20,11 @@ import time
 from pathlib import Path
 
 from .config import (
+    FIELDS_PAIRS,
+    FIELDS_QUICK_PAIRS,
+    FIELDS_QUICK_SCENES,
+    FIELDS_SCENES,
+    FIELDS_TIMES,
     FM_BATCH,
     FM_BETA,
     FM_FD,
@@ -417,3 +422,53 @@ def throughput(log, quick: bool, study: bool) -> dict:
         log(f"throughput: {type(exc).__name__}: {exc}")
         thr["error"] = f"{type(exc).__name__}: {exc}"
     return thr
+
+
+# ----------------------------------------------------------------------------- fields cost
+def fields_cost(log, quick: bool = False) -> dict:
+    """A scene with fields at FIELDS_TIMES times against the same scene without: whole
+    ``run_scene`` calls (the ladder, the fields of its two finest grids, the Dataset), alternated
+    pair by pair after a warm-up of each, medians and the median of the pairwise ratios; the
+    fields' own solve (the ladder's wall_s) apart from the rest of the call."""
+    from sweep.fields import log_times
+    from sweep.scene import run_scene
+
+    out = {}
+    pairs = FIELDS_QUICK_PAIRS if quick else FIELDS_PAIRS
+    for name in FIELDS_QUICK_SCENES if quick else FIELDS_SCENES:
+        sc = make_scene(name)
+        first = run_scene(sc)
+        tf = first["t_final"]
+        times = log_times(tf * 1e-6, tf, FIELDS_TIMES - 1)
+        ds = run_scene(sc, fields_at=times)
+        plain, fields, ratios, solve = [], [], [], []
+        for _ in range(pairs):
+            t0 = time.perf_counter()
+            run_scene(sc)
+            t1 = time.perf_counter()
+            ds = run_scene(sc, fields_at=times)
+            t2 = time.perf_counter()
+            plain.append(t1 - t0)
+            fields.append(t2 - t1)
+            ratios.append((t2 - t1) / (t1 - t0))
+            solve.append(float(ds.attrs["wall_s"]))
+        out[name] = {
+            "times": int(times.size),
+            "plain_s": statistics.median(plain),
+            "fields_s": statistics.median(fields),
+            "fields_solve_s": statistics.median(solve),
+            "ratio": statistics.median(ratios),
+            "ratio_range": [min(ratios), max(ratios)],
+            "pairs": pairs,
+            "plain_levels": first.get("levels"),
+            "plain_grid": first.get("grid"),
+            "fields_levels": json.loads(ds.attrs["levels"]),
+            "cells_fields": int(ds.attrs["cells_fields"]),
+            "nbytes": int(ds.nbytes),
+        }
+        r = out[name]
+        log(
+            f"fields {name}: plain {r['plain_s'] * 1e3:.1f} ms, with {r['times']} field times "
+            f"{r['fields_s'] * 1e3:.1f} ms (solve {r['fields_solve_s'] * 1e3:.1f} ms): {r['ratio']:.2f}x"
+        )
+    return out

@@ -5,8 +5,8 @@ import math
 import numpy as np
 from numba import njit
 
-from .fv import capped_surface_state
-from .state import Work
+from .fv import AUTO, capped_surface_state, rhs_mode
+from .state import Surf, Work
 
 
 @njit(cache=True, error_model="numpy")
@@ -103,6 +103,41 @@ def surface_state(a, capped, Js_free, mu_star, fd_star, work, w, alpha, chi, bet
         tmp,
     )
     return tmp[0], mu_d
+
+
+@njit(cache=True, error_model="numpy")
+def snapshot_rows(
+    v_all, which, initial, dvref, Rc, w, alpha, chi, beta, mu0, mu_star, fd_star, cells, surface, work, surf, dvdt, tmp
+):
+    """Raw field rows of the snapshot states v_all[which] (eq:phi_law surface in mode AUTO, eq:mustar).
+
+    cells[:, row]: J, r_c, ln r_c, m = s_r - Pi, g = s_r - s_t, s_t of the cells; surface[:, row]:
+    a, capped, J_s, mu_s, F_d.  initial[k]: state k is before the ambient change (its surface
+    sees mu0, free).  Returns -1, or the first row whose state is outside the model's domain.
+    """
+    n = v_all.shape[1]
+    for row in range(which.shape[0]):
+        k = which[row]
+        ms, fs = (mu0, math.inf) if initial[k] else (mu_star, fd_star)
+        surf[:] = 0.0
+        surf[Surf.JS] = 2.0  # the surface solve's first guess, as for a first rhs call
+        if rhs_mode(v_all[k], dvref, Rc, w, alpha, chi, beta, ms, fs, AUTO, work, surf, dvdt) != 0:
+            return row
+        cells[0, row] = work[Work.J]
+        cells[1, row] = work[Work.RC]
+        cells[2, row] = work[Work.LNR]
+        cells[3, row] = work[Work.M]
+        cells[4, row] = work[Work.G]
+        cells[5, row] = work[Work.ST]
+        a = surf[Surf.A]
+        capped = surf[Surf.CAPPED]
+        Js, mu_s = surface_state(a, capped, surf[Surf.JS], ms, fs, work, w, alpha, chi, beta, tmp)
+        surface[0, row] = a
+        surface[1, row] = capped
+        surface[2, row] = Js
+        surface[3, row] = mu_s
+        surface[4, row] = -dvdt[n - 1] / (a * a)
+    return -1
 
 
 @njit(cache=True, error_model="numpy")

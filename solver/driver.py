@@ -69,7 +69,7 @@ def solve_on_grid(
     order = np.argsort(times, kind="stable")
     times = times[order]
     a_at = np.full(times.shape, np.nan)
-    trace = np.zeros((trace_rows, state.NTRACE_COLS))
+    trace = np.empty((trace_rows, state.NTRACE_COLS))  # rows past the filled ones are never read
     obs = state.OBS.new()
     work, vec, surf, tmp = state.scratch(cells)
     h0 = 1e-14

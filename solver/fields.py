@@ -15,9 +15,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from kernels.fv import AUTO, rhs_mode, work_rows
 from kernels.grid import geometry
-from kernels.observe import surface_state
+from kernels.observe import snapshot_rows
+from kernels.state import scratch
 
 # Rows of the accepted-step trace of a fields run (every accepted step; 11 MB): the longest scenes
 # of the paper's figures take ~1e4 steps on their finest grid; sweep.fields warns when it fills.
@@ -41,46 +41,70 @@ FIELD_NAMES = (
 )
 
 
-def state_fields(v, R_f, scene, initial: bool = False) -> dict:
-    """Fields of one state v (faces' cumulative volumes) on the grid with faces R_f: a dict of
-    arrays of length N + 1 (the N cell centres, then the surface), plus ``r_face`` (N + 1 faces,
-    with the centre 0) and ``F_d``, ``capped`` (the surface mode by the pointwise rule of rhs_mode
-    AUTO: capped where the free outflow would exceed F_d*).  ``initial``: the state before the
-    ambient changes (t <= 0), whose surface sees mu0 (free drying's surface state jumps at t = 0+:
-    with mu* it would be the dried surface on the wet gel)."""
-    n = v.shape[0]
+def _cell_rows(v_all, which, initial, R_f, scene) -> tuple:
+    """The raw rows of the states v_all[which] from the kernels (kernels.observe.snapshot_rows:
+    rhs_mode and surface_state): (J, r_c, ln r_c, m, g, s_t) of the cells, each (len(which), N),
+    and (a, capped, J_s, mu_s, F_d) of the surface, each (len(which),), and the cell centres Rc.
+    ``initial[k]``: state k is before the ambient change (its surface sees mu0)."""
+    v_all = np.ascontiguousarray(v_all, dtype=float)
+    n = v_all.shape[1]
     dvref, Rc = geometry(R_f)
-    w, al, ch, be = scene.omega_ratio, scene.alpha, scene.chi, scene.beta
-    work = np.zeros((8, n))
-    surf = np.zeros(8)
-    surf[2] = 2.0
-    dvdt = np.zeros(n)
-    tmp = np.zeros(2)
-    mu_star, fd_star = (scene.mu0, np.inf) if initial else (scene.mu, scene.fd_star)
-    if rhs_mode(v, dvref, Rc, w, al, ch, be, mu_star, fd_star, AUTO, work, surf, dvdt) != 0:
+    which = np.asarray(which, dtype=np.int64)
+    cells = np.empty((6, which.shape[0], n))
+    surface = np.empty((5, which.shape[0]))
+    work, _, surf, tmp = scratch(n)
+    bad = snapshot_rows(
+        v_all,
+        which,
+        np.asarray(initial, dtype=np.bool_),
+        dvref,
+        Rc,
+        scene.omega_ratio,
+        scene.alpha,
+        scene.chi,
+        scene.beta,
+        scene.mu0,
+        scene.mu,
+        scene.fd_star,
+        cells,
+        surface,
+        work,
+        surf,
+        np.zeros(n),
+        tmp,
+    )
+    if bad >= 0:
         raise ValueError("a snapshot state is outside the model's domain (some J <= 1)")
-    J, rc, lnr, m, g, _, st, _ = (row.copy() for row in work_rows(work))
-    a = surf[3]
-    capped = surf[1]
-    Js, mu_s = surface_state(a, capped, surf[2], mu_star, fd_star, work, w, al, ch, be, tmp)
+    return tuple(cells), tuple(surface), Rc
+
+
+def _fields_from_rows(cells, surface, R_f, Rc, v) -> dict:
+    """The fields of nt states at once from their raw rows (cells: six (nt, N) arrays; surface:
+    five (nt,) arrays; v (nt, N) the states): the dict documented at state_fields, each field
+    (nt, N + 1)."""
+    J, rc, lnr, m, g, st = cells
+    a, capped, Js, mu_s, F_d = surface
+    nt, n = J.shape
     lam_r_s = Js / (a * a)
     sr_s = (lam_r_s * lam_r_s - 1.0) / Js
     st_s = (a * a - 1.0) / Js
     g_s = sr_s - st_s
-    # sigma_r by the scheme's trapezoid in ln r, from the free surface inward
-    sig = np.empty(n + 1)
-    sig[n] = 0.0
-    sig[n - 1] = (g[n - 1] + g_s) * (np.log(a) - lnr[n - 1])
-    for i in range(n - 2, -1, -1):
-        sig[i] = sig[i + 1] + (g[i] + g[i + 1]) * (lnr[i + 1] - lnr[i])
-    Jx = np.append(J, Js)
-    sr = np.append(g + st, sr_s)
-    stx = np.append(st, st_s)
-    mx = np.append(m, mu_s)  # s_r - Pi; at the surface s_r - Pi = mu_s (eq:mustar)
+    # sigma_r by the scheme's trapezoid in ln r, from the free surface inward (a running sum from
+    # the surface, in the scheme's order: the first term is the surface cell's)
+    steps = np.empty((nt, n))
+    steps[:, 0] = (g[:, n - 1] + g_s) * (np.log(a) - lnr[:, n - 1])
+    steps[:, 1:] = ((g[:, :-1] + g[:, 1:]) * (lnr[:, 1:] - lnr[:, :-1]))[:, ::-1]
+    sig = np.empty((nt, n + 1))
+    sig[:, n] = 0.0
+    sig[:, :n] = np.cumsum(steps, axis=1)[:, ::-1]
+    Jx = np.column_stack((J, Js))
+    sr = np.column_stack((g + st, sr_s))
+    stx = np.column_stack((st, st_s))
+    mx = np.column_stack((m, mu_s))  # s_r - Pi; at the surface s_r - Pi = mu_s (eq:mustar)
     Pi = sr - mx
     p = sr - sig  # sigma_r = s_r - p (eq:sigdef)
     mu = p - Pi  # eq:pdef
-    r = np.append(rc, a)
+    r = np.column_stack((rc, a))
     Rx = np.append(Rc, 1.0)
     sigma_t = stx - p
     return {
@@ -97,30 +121,48 @@ def state_fields(v, R_f, scene, initial: bool = False) -> dict:
         "sigma_theta": sigma_t,
         "sigma_mean": 0.5 * (sig + sigma_t),
         "sigma_shear": 0.5 * np.abs(sig - sigma_t),
-        "r_face": np.concatenate(([0.0], (3.0 * v) ** (1.0 / 3.0))),
-        "F_d": -dvdt[n - 1] / (a * a),
-        "capped": capped,
+        "r_face": np.column_stack((np.zeros(nt), np.cbrt(3.0 * v))),
+        "F_d": np.asarray(F_d, dtype=float),
+        "capped": np.asarray(capped, dtype=float),
     }
+
+
+def state_fields(v, R_f, scene, initial: bool = False) -> dict:
+    """Fields of one state v (faces' cumulative volumes) on the grid with faces R_f: a dict of
+    arrays of length N + 1 (the N cell centres, then the surface), plus ``r_face`` (N + 1 faces,
+    with the centre 0) and ``F_d``, ``capped`` (the surface mode by the pointwise rule of rhs_mode
+    AUTO: capped where the free outflow would exceed F_d*).  ``initial``: the state before the
+    ambient changes (t <= 0), whose surface sees mu0 (free drying's surface state jumps at t = 0+:
+    with mu* it would be the dried surface on the wet gel)."""
+    v = np.asarray(v, dtype=float)[None, :]
+    cells, surface, Rc = _cell_rows(v, (0,), (initial,), R_f, scene)
+    f = _fields_from_rows(cells, surface, R_f, Rc, v)
+    out = {k: x[0] for k, x in f.items()}
+    out["capped"] = float(out["capped"])
+    out["F_d"] = float(out["F_d"])
+    return out
 
 
 def level_fields(level: dict, scene) -> dict:
     """Fields of one grid's run (a solve_on_grid dict with snapshots): arrays (times, N + 1) per
     FIELD_NAMES, ``r_face`` (times, N + 1), ``R`` (N + 1: centres, then 1), ``R_face``; rows of
-    NaN where the run has no state (after a peak stop, or a failed run)."""
+    NaN where the run has no state (after a peak stop, or a failed run).  The kernels give each
+    state's raw rows; the fields follow for all times at once (state_fields for one)."""
     v_all, R_f = level["snap_v"], level["R_f"]
     nt, n = v_all.shape
     _, Rc = geometry(R_f)
     out = {k: np.full((nt, n + 1), np.nan) for k in FIELD_NAMES + ("r_face",)}
     out["F_d"] = np.full(nt, np.nan)
     out["capped"] = np.zeros(nt)
-    for k in range(nt):
-        if not np.all(np.isfinite(v_all[k])):
-            continue
-        f = state_fields(v_all[k], R_f, scene, initial=level["snap_t"][k] <= 0.0)
-        for name in FIELD_NAMES + ("r_face",):
-            out[name][k] = f[name]
-        out["F_d"][k] = f["F_d"]
-        out["capped"][k] = f["capped"]
+    ok = np.nonzero(np.all(np.isfinite(v_all), axis=1))[0]
+    if ok.size == nt:  # the common case: a state at every time, nothing to scatter
+        cells, surface, _ = _cell_rows(v_all, ok, level["snap_t"] <= 0.0, R_f, scene)
+        out = _fields_from_rows(cells, surface, R_f, Rc, v_all)
+    elif ok.size:
+        cells, surface, _ = _cell_rows(v_all, ok, level["snap_t"] <= 0.0, R_f, scene)
+        f = _fields_from_rows(cells, surface, R_f, Rc, v_all[ok])
+        for name in FIELD_NAMES + ("r_face", "F_d", "capped"):
+            out[name][ok] = f[name]
     out["R"] = np.append(Rc, 1.0)
     out["R_face"] = np.asarray(R_f, dtype=float)
     return out
@@ -143,11 +185,16 @@ def ladder_fields(fine: dict, coarse: dict | None, scene) -> dict:
     c = level_fields(coarse, scene)
     r = fine["cells"] / coarse["cells"]
     factor = r / (r * r - 1.0)
-    for name in FIELD_NAMES:
-        if name in ("r",):
-            continue
-        e = np.full_like(f[name], np.nan)
-        for k in range(e.shape[0]):
-            e[k] = factor * np.abs(f[name][k] - np.interp(f["R"], c["R"], c[name][k]))
-        f[name + "_err"] = e
+    # linear interpolation in R from the coarse points onto the fine ones, as np.interp does
+    # (constant beyond the ends), the same weights for every time and field
+    Rf, Rc = f["R"], c["R"]
+    j = np.clip(np.searchsorted(Rc, Rf, side="right") - 1, 0, Rc.size - 2)
+    wgt = np.clip((Rf - Rc[j]) / (Rc[j + 1] - Rc[j]), 0.0, 1.0)
+    names = [name for name in FIELD_NAMES if name != "r"]
+    fine_all = np.stack([f[name] for name in names])  # (field, time, R): one gather for all fields
+    coarse_all = np.stack([c[name] for name in names])
+    lo, hi = coarse_all[:, :, j], coarse_all[:, :, j + 1]
+    err = factor * np.abs(fine_all - (lo + (hi - lo) * wgt))
+    for k, name in enumerate(names):
+        f[name + "_err"] = err[k]
     return f

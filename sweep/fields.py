@@ -69,8 +69,8 @@ def log_times(a: float, b: float, n: int) -> np.ndarray:
     return np.concatenate(([0.0], np.logspace(math.log10(a), math.log10(b), n)))
 
 
-def _var(data, dims, name):
-    return xr.DataArray(data, dims=dims, attrs=meta.attrs_of(name))
+def _v(data, dims, name):
+    return xr.Variable(dims, data, attrs=meta.attrs_of(name))
 
 
 def _field_runs(out: dict):
@@ -90,18 +90,19 @@ def isolines(R, r, phi, levels=ISOLINE_LEVELS) -> np.ndarray:
     """r_phi(time, level): the current radius where phi_f crosses each level, the outermost
     crossing (between neighbouring points along R, linear in R, r interpolated alike); NaN where
     the level is not crossed."""
-    out = np.full((phi.shape[0], len(levels)), np.nan)
-    for k in range(phi.shape[0]):
-        for j, lev in enumerate(levels):
-            d = phi[k] - lev
-            idx = np.nonzero(np.sign(d[:-1]) * np.sign(d[1:]) <= 0)[0]
-            idx = [i for i in idx if d[i] != d[i + 1]]
-            if not idx:
-                continue
-            i = idx[-1]
-            s = d[i] / (d[i] - d[i + 1])
-            out[k, j] = r[k, i] + s * (r[k, i + 1] - r[k, i])
-    return out
+    phi, r = np.asarray(phi, dtype=float), np.asarray(r, dtype=float)
+    d = phi[:, None, :] - np.asarray(levels, dtype=float)[None, :, None]  # (time, level, R)
+    lo, hi = d[:, :, :-1], d[:, :, 1:]
+    cross = (np.sign(lo) * np.sign(hi) <= 0) & (lo != hi)  # NaN rows never cross
+    has = cross.any(axis=2)
+    i = cross.shape[2] - 1 - np.argmax(cross[:, :, ::-1], axis=2)  # the last crossing, (time, level)
+    dl = np.take_along_axis(lo, i[:, :, None], axis=2)[:, :, 0]
+    dh = np.take_along_axis(hi, i[:, :, None], axis=2)[:, :, 0]
+    r0 = np.take_along_axis(r, i, axis=1)
+    r1 = np.take_along_axis(r, i + 1, axis=1)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        out = r0 + dl / (dl - dh) * (r1 - r0)
+    return np.where(has, out, np.nan)
 
 
 def core_interface(R, r, phi, phi0: float, phi_eq: float) -> np.ndarray:
@@ -174,37 +175,38 @@ def scene_fields(scene, times, policy=None, scales=None) -> xr.Dataset:
     if fine is None:
         raise RuntimeError("the solver returned no snapshots")
     f = ladder_fields(fine, coarse, sc)
-    ds = xr.Dataset(
-        coords={
-            "time": _var(t, ("time",), "time"),
-            "R": _var(f["R"], ("R",), "R"),
-            "R_face": _var(f["R_face"], ("R_face",), "R_face"),
-        }
-    )
-    ds = ds.assign_coords(r=_var(f["r"], ("time", "R"), "r"))
-    ds["r_face"] = _var(f["r_face"], ("time", "R_face"), "r_face")
+    # one Dataset constructor call over plain Variables: assigning ~40 variables one by one aligns
+    # and copies the whole Dataset each time (measured 55 ms of a 13 ms free-swelling scene)
+    tr2 = ("time", "R")
+    coords = {
+        "time": _v(t, ("time",), "time"),
+        "R": _v(f["R"], ("R",), "R"),
+        "R_face": _v(f["R_face"], ("R_face",), "R_face"),
+        "r": _v(f["r"], tr2, "r"),
+    }
+    data = {"r_face": _v(f["r_face"], ("time", "R_face"), "r_face")}
     for name in FIELD_NAMES:
         if name == "r":
             continue
-        ds[name] = _var(f[name], ("time", "R"), name)
+        data[name] = _v(f[name], tr2, name)
         if name + "_err" in f:
-            ds[name + "_err"] = _var(f[name + "_err"], ("time", "R"), name + "_err")
+            data[name + "_err"] = _v(f[name + "_err"], tr2, name + "_err")
     a_at = np.array([np.nan if x is None else x for x in out["a_at"]], dtype=float)
     a_err = np.array([np.nan if x is None else x for x in out["a_at_err"]], dtype=float)
-    ds["a_at"] = _var(a_at, ("time",), "a_at")
-    ds["a_at_err"] = _var(a_err, ("time",), "a_at_err")
-    ds["F_d_at"] = _var(f["F_d"], ("time",), "F_d_at")
-    ds["capped_at"] = _var(f["capped"].astype("i8"), ("time",), "capped_at")
+    data["a_at"] = _v(a_at, ("time",), "a_at")
+    data["a_at_err"] = _v(a_err, ("time",), "a_at_err")
+    data["F_d_at"] = _v(f["F_d"], ("time",), "F_d_at")
+    data["capped_at"] = _v(f["capped"].astype("i8"), ("time",), "capped_at")
     trace = fine.get("trace")
     trace = np.zeros((0, len(TRACE_VARS))) if trace is None else trace
-    ds = ds.assign_coords(t_step=_var(trace[:, 0], ("t_step",), "t_step"))
+    coords["t_step"] = _v(trace[:, 0], ("t_step",), "t_step")
     for j, name in enumerate(TRACE_VARS[1:], start=1):
         col = trace[:, j].astype("i8") if name == "capped" else trace[:, j]
-        ds[name] = _var(col, ("t_step",), name)
-    ds = ds.assign_coords(level=_var(np.array(ISOLINE_LEVELS), ("level",), "level"))
-    ds["r_phi"] = _var(isolines(f["R"], f["r"], f["phi_f"]), ("time", "level"), "r_phi")
+        data[name] = _v(col, ("t_step",), name)
+    coords["level"] = _v(np.array(ISOLINE_LEVELS), ("level",), "level")
+    data["r_phi"] = _v(isolines(f["R"], f["r"], f["phi_f"]), ("time", "level"), "r_phi")
     phi0, phi_eq = 1.0 - 1.0 / out["a0"] ** 3, 1.0 - 1.0 / out["a_eq"] ** 3
-    ds["a_core"] = _var(core_interface(f["R"], f["r"], f["phi_f"], phi0, phi_eq), ("time",), "a_core")
+    data["a_core"] = _v(core_interface(f["R"], f["r"], f["phi_f"], phi0, phi_eq), ("time",), "a_core")
 
     warnings = list(out.get("warnings", []))
     if trace.shape[0] >= FIELD_TRACE_ROWS:
@@ -251,7 +253,7 @@ def scene_fields(scene, times, policy=None, scales=None) -> xr.Dataset:
         v = _attr_value(out.get(k))
         if v is not None:
             attrs[k] = v
-    ds.attrs = attrs
+    ds = xr.Dataset(data, coords=coords, attrs=attrs)
     if scales is not None:
         ds = with_twins(ds, scales, scene.omega_ratio)
     return ds
@@ -263,18 +265,16 @@ def with_twins(ds: xr.Dataset, scales, omega_ratio: float) -> xr.Dataset:
     factor = {"stress": scales.stress_scale(omega_ratio)}
     if scales.a_d is not None:
         factor.update(time=scales.tau(omega_ratio), length=scales.a_d, flux=scales.rate_scale(omega_ratio))
-    ds = ds.copy()
-    for name in list(ds.variables):
+    coords, data = {}, {}
+    for name, var in ds.variables.items():
         v = meta.FIELDS.get(name) or meta.COORDS.get(name) or meta.OBSERVABLES.get(name)
         kind = "time" if name == "time" else (v.twin if v is not None else None)
         if kind is None or kind not in factor:
             continue
         suffix, _ = meta.TWIN[kind]
-        twin = xr.DataArray(ds[name].values * factor[kind], dims=ds[name].dims, attrs=_twin_attrs(name, kind))
-        if name in ds.coords:
-            ds = ds.assign_coords({name + suffix: twin})
-        else:
-            ds[name + suffix] = twin
+        twin = xr.Variable(var.dims, var.values * factor[kind], attrs=_twin_attrs(name, kind))
+        (coords if name in ds.coords else data)[name + suffix] = twin
+    ds = ds.assign_coords(coords).assign(data)  # two calls, not one per twin (each copies ds)
     ds.attrs["stress_scale_pa"] = factor["stress"]
     for k, val in scales.as_dict().items():
         if val is not None:

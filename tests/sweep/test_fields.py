@@ -166,3 +166,60 @@ def test_dimensional_twins_with_scales():
 def test_bad_times_are_refused_before_any_work(times, words):
     with pytest.raises(FieldsError, match=words):
         run_scene(SWELL, fields_at=times)
+
+
+def test_fields_of_all_times_at_once_are_the_fields_of_each_state():
+    """solver.fields.level_fields (every snapshot through kernels.observe.snapshot_rows, then the
+    fields of all times in array operations) equals state_fields state by state, bit for bit, for
+    the t = 0 state (its surface sees mu0) and the later ones (mu*, evaporation-limited here);
+    and the coarse/fine error is |fine - coarse interpolated| r/(r^2 - 1) with np.interp's
+    interpolation, point for point."""
+    from solver.fields import FIELD_NAMES, ladder_fields, level_fields, state_fields
+    from solver.policy import DEFAULT_POLICY
+    from solver.resolution import run
+    from sweep.fields import _field_runs
+
+    times = np.array([0.0, 1e-5, 1e-4, 1e-3])
+    sc = LIMITED.replace(times=tuple(times))
+    out = run(sc, 0, DEFAULT_POLICY, fields_at=times)
+    fine, coarse = _field_runs(out)
+    f = level_fields(fine, sc)
+    assert f["capped"].tolist()[:2] == [0.0, 1.0]  # t = 0 free (mu0), then limited by F_d*
+    for k, t in enumerate(times):
+        one = state_fields(fine["snap_v"][k], fine["R_f"], sc, initial=t <= 0.0)
+        for name in FIELD_NAMES + ("r_face",):
+            assert np.array_equal(f[name][k], one[name]), (name, t)
+        assert f["F_d"][k] == one["F_d"] and f["capped"][k] == one["capped"]
+    lf = ladder_fields(fine, coarse, sc)
+    c = level_fields(coarse, sc)
+    q = fine["cells"] / coarse["cells"]
+    for name in ("phi_f", "s_theta", "mu_f"):
+        for k in range(times.size):
+            want = q / (q * q - 1.0) * np.abs(f[name][k] - np.interp(f["R"], c["R"], c[name][k]))
+            np.testing.assert_allclose(lf[name + "_err"][k], want, rtol=1e-12, atol=1e-14 * np.abs(f[name][k]).max())
+
+
+def test_isolines_are_the_outermost_crossing_of_each_level():
+    """sweep.fields.isolines against the definition, row by row: the last sign change of
+    phi - level between neighbouring points (a flat run at the level is no crossing), r linear
+    between them; NaN where no crossing (or the row is NaN)."""
+    from sweep.fields import isolines
+
+    rng = np.random.default_rng(7)
+    phi = rng.uniform(0.0, 1.0, (40, 15))
+    phi[3] = np.nan
+    phi[5, 4:9] = 0.5
+    phi[6] = np.linspace(0.6, 0.9, 15)  # crosses none of 0.2..0.5
+    r = np.cumsum(rng.uniform(0.1, 1.0, (40, 15)), axis=1)
+    levels = (0.2, 0.5, 0.55)
+    got = isolines(None, r, phi, levels)
+    for k in range(phi.shape[0]):
+        for j, lev in enumerate(levels):
+            d = phi[k] - lev
+            idx = [i for i in range(14) if np.sign(d[i]) * np.sign(d[i + 1]) <= 0 and d[i] != d[i + 1]]
+            if not idx:
+                assert math.isnan(got[k, j]), (k, lev)
+                continue
+            i = idx[-1]
+            want = r[k, i] + d[i] / (d[i] - d[i + 1]) * (r[k, i + 1] - r[k, i])
+            assert got[k, j] == pytest.approx(want, rel=1e-14), (k, lev)
