@@ -35,13 +35,18 @@ def opt(name: str) -> str:
 
 
 def join_negative_values(argv, value_options=None):
-    """["--mu", "-5e3"] -> ["--mu=-5e3"] for value-taking options (argparse rejects the first form)."""
+    """["--mu", "-5e3"] -> ["--mu=-5e3"] for value-taking options (argparse rejects the first form),
+    and for an unambiguous abbreviation of one, as argparse accepts it (["--fd", "-1e4"] ->
+    ["--fd=-1e4"], which argparse then reads as --fd-star, or rejects by name)."""
     value_options = VALUE_OPTIONS if value_options is None else value_options
     out, i = [], 0
     while i < len(argv):
         tok = argv[i]
         nxt = argv[i + 1] if i + 1 < len(argv) else None
-        if tok in value_options and nxt is not None and len(nxt) > 1 and nxt[0] == "-" and nxt[1] != "-":
+        takes = tok in value_options or (
+            tok.startswith("--") and "=" not in tok and sum(o.startswith(tok) for o in value_options) == 1
+        )
+        if takes and nxt is not None and len(nxt) > 1 and nxt[0] == "-" and nxt[1] != "-":
             out.append(f"{tok}={nxt}")
             i += 2
             continue

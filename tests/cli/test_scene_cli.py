@@ -296,3 +296,28 @@ def test_an_unwritable_trace_directory_is_refused_before_any_work(capsys, monkey
         f"'{tmp_path}' is not writable; allowed: a file path in an existing, writable directory"
     ]
     assert list(tmp_path.iterdir()) == []
+
+
+def test_abbreviated_option_takes_a_negative_value_as_the_full_name_does():
+    """argparse accepts unambiguous abbreviations (--fd for --fd-star); a negative value after
+    one is joined as after the full name, so it reaches the same range check, not "expected
+    one argument"."""
+    assert cli.join_negative_values(["scene", "--fd", "-1e4", "--mu", "-1"]) == ["scene", "--fd=-1e4", "--mu=-1"]
+    p = subprocess.run(sweep_cmd("scene", "--fd", "-1e4"), capture_output=True, text=True, cwd=REPO, timeout=120)
+    assert p.returncode == 2
+    assert p.stderr.count("\n") == 1 and "fd_star = -10000 is at or below 0" in p.stderr, p.stderr
+
+
+def test_a_reader_that_closes_the_pipe_gets_no_traceback():
+    """`python -m sweep scene --json | true`: the reader is gone before the result is written;
+    the command ends without a traceback, with the status of a process ended by SIGPIPE (141)."""
+    p = subprocess.Popen(
+        sweep_cmd("scene", "--json", "--rtol", "1e-2", "--cells", "16"),
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        cwd=REPO,
+    )
+    p.stdout.close()  # the reader leaves before anything is written
+    err = p.stderr.read().decode()
+    assert p.wait(timeout=120) == 141
+    assert "Traceback" not in err and "BrokenPipe" not in err, err
