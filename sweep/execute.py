@@ -136,7 +136,11 @@ def compiled_kinds(disp) -> set:
     from kernels.solve import STEPPERS_ARG
 
     def kind(sig):
-        return str(sig[STEPPERS_ARG]) if len(sig) > STEPPERS_ARG else ""
+        if len(sig) <= STEPPERS_ARG:
+            return ""
+        # a fields run passes the snapshot arrays after the steppers argument (its own build)
+        fields = len(sig) > STEPPERS_ARG + 1 and "array" in str(sig[STEPPERS_ARG + 1])
+        return str(sig[STEPPERS_ARG]) + ("+fields" if fields else "")
 
     kinds = {kind(sig) for sig in disp.overloads}
     cache = disp._cache
@@ -188,6 +192,19 @@ def warm(scenes) -> None:
         run_one(_scene.Scene(fd_star=math.inf, cells=16, rtol=1e-2, method=method, grid=grid))
     if any(m == "auto" and g != "paper" for m, g in kinds):
         run_one(_scene.Scene(fd_star=0.5, rtol=1e-2))  # the closed-form quasi-static model (its own kernel)
+
+
+def fields_kind(method: str) -> str:
+    """The build kind (compiled_kinds) of a fields run of ``method``: the solver with snapshots."""
+    return _stepper_kind(method) + "+fields"
+
+
+def warm_fields(method: str = "auto") -> None:
+    """Compile (or load) the fields build of the solver and the snapshot kernel (sweep.fields):
+    one 16-cell free-drying scene with two field times."""
+    from .fields import scene_fields
+
+    scene_fields(_scene.Scene(fd_star=math.inf, cells=16, rtol=1e-2, method=method), [0.0, 1e-6])
 
 
 def representatives(kinds) -> list:

@@ -6,7 +6,8 @@ every HPC job (sweep.cluster), so that the first ``scene``, ``run`` or test of a
 solving at once instead of after ~25 s of silent compilation.  It compiles what a study can
 need: the default ROS34PW2 build, the all-steppers build (ros2, rkc, explicit share one
 specialisation), the paper's Eulerian grid and the closed-form quasi-static model, by solving
-one tiny scene of each (sweep.execute.warm).
+one tiny scene of each (sweep.execute.warm), and the solver's fields build (a 16-cell scene
+with two field times: sweep.execute.warm_fields; ~10 s more cold).
 
 Prints one line: ``kernels compiled into numba's cache in 24.1 s (...)`` or ``kernels already in
 numba's cache (1.3 s to load ...)``; ``--quiet``: nothing unless it compiled.
@@ -20,6 +21,18 @@ import time
 KINDS = (("auto", "clustered"), ("ros2", "clustered"), ("auto", "paper"))
 
 
+def fields_compiled(kind: str) -> bool:
+    """The fields build of the solver is loaded or in numba's cache (False when that cannot be told)."""
+    try:
+        from kernels import solve
+
+        from .execute import compiled_kinds
+
+        return kind in compiled_kinds(solve.solve_scene)
+    except Exception:  # noqa: BLE001 -- numba's cache layout is internal: when unsure, compile notice
+        return False
+
+
 def main(argv=None) -> int:
     argv = sys.argv[1:] if argv is None else argv
     quiet = "--quiet" in argv
@@ -30,16 +43,17 @@ def main(argv=None) -> int:
     t0 = time.perf_counter()
     import numba
 
-    from .execute import kernels_need_compiling, representatives, warm
+    from .execute import fields_kind, kernels_need_compiling, representatives, warm, warm_fields
 
     reps = representatives(KINDS)
-    cold = kernels_need_compiling(reps)
+    cold = kernels_need_compiling(reps) or not fields_compiled(fields_kind("auto"))
     if cold:
         print("compiling kernels into numba's cache (once per kernel change, ~25 s)", file=sys.stderr, flush=True)
     warm(reps)
+    warm_fields("auto")
     dt = time.perf_counter() - t0
     where = numba.config.CACHE_DIR
-    what = "ROS34PW2, all steppers, paper grid, quasi-static"
+    what = "ROS34PW2, all steppers, paper grid, quasi-static, ROS34PW2 with fields"
     if cold:
         print(f"kernels compiled into numba's cache in {dt:.1f} s ({what}; {where})", file=sys.stderr)
     elif not quiet:

@@ -73,3 +73,18 @@ def test_bad_out_is_refused(tmp_path, name, words):
     p = sweep("fields", *SWELL, "--times", "1e-3", "--out", str(tmp_path / name))
     assert p.returncode == 2 and words in p.stderr
     assert list(tmp_path.iterdir()) == []
+
+
+def test_the_fields_build_is_warmed_and_then_no_compile_notice(tmp_path):
+    """sweep.warm (run by `make venv`) compiles the solver's fields build (the snapshot arrays
+    make it a specialisation of its own, ~10-30 s cold): afterwards numba's cache index holds it
+    and a first `fields` process starts without the compile notice."""
+    from kernels import solve
+    from sweep.execute import compiled_kinds, fields_kind, warm_fields
+
+    warm_fields("auto")
+    assert fields_kind("auto") in compiled_kinds(solve.solve_scene)
+    assert fields_kind("auto") != "none"  # the plain build is another kind
+    p = sweep("fields", *SWELL, "--times", "0,1e-3", "--out", str(tmp_path / "f.nc"))
+    assert p.returncode == 0, p.stderr
+    assert "compiling" not in p.stderr, p.stderr
