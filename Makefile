@@ -55,6 +55,12 @@ paper-figures: $(STAMP) $(WARM)
 	$(PY) -m sweep.paper_figures family $(FIG)/limited_drying_family.png
 	$(PY) -m sweep.paper_figures powerlaw $(FIG)/swelling_power_law.png
 	$(PY) -m sweep.paper_figures quasistatic $(FIG)/quasi_static_fd1.png
+	$(PY) -m sweep.paper_figures drysize $(FIG)/drysize.png
+	$(PY) -m sweep fields --mu0 -5e3 --mu -4.3e3 --log-times 1e-9,1e-4,6 --out $(FIG)/small_swelling.nc
+	$(PY) -m sweep plot $(FIG)/small_swelling.nc --out $(FIG)/small_swelling.png
+	$(PY) -m sweep fields --mu0 -4.3e3 --mu -5e3 --log-times 1e-9,1e-4,6 --out $(FIG)/small_drying.nc
+	$(PY) -m sweep plot $(FIG)/small_drying.nc --out $(FIG)/small_drying.png
+	$(PY) -m sweep.paper_figures mirror $(FIG)/mirror.png
 	rm -f $(FIG)/*.nc
 
 # Drops the numba caches too: edits in one kernel file can leave a stale cached caller.
