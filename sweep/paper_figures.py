@@ -324,7 +324,8 @@ def drying_experiment(out) -> list:
     print(f"rate scale a_d/tau {runs[0]['rate_scale_m_s'] * MS_TO_MM_H:.5g} mm/h; a0 {runs[0]['a0_mm']:.3f} mm")
     for r, fd, paper in zip(runs, EXP_FD, EXP_RATE_MM_H):
         print(
-            f"F_d* {fd:g}: {r['fd_star_mm_h']:.4f} mm/h (paper {paper}, {r['fd_star_mm_h'] / paper - 1:+.1%}); "
+            f"F_d* {fd:g}: {r['fd_star_mm_h']:.4f} mm/h (paper {paper}, {r['fd_star_mm_h'] / paper - 1:+.1%}; "
+            f"the paper's a_d/tau for this bead {paper / fd:.4g} mm/h); "
             f"t_c {r['t_crossover_h']:.3f} h, t90 {r['t90_h']:.3f} h, "
             f"t99 {r['t99_h']:.3f} h (experiments ~{EXP_DRY_H:g} h), "
             f"a_final {r['a_final_mm']:.3f} mm"
