@@ -61,6 +61,9 @@ paper-figures: $(STAMP) $(WARM)
 	$(PY) -m sweep fields --mu0 -4.3e3 --mu -5e3 --log-times 1e-9,1e-4,6 --out $(FIG)/small_drying.nc
 	$(PY) -m sweep plot $(FIG)/small_drying.nc --out $(FIG)/small_drying.png
 	$(PY) -m sweep.paper_figures mirror $(FIG)/mirror.png
+	$(PY) -m sweep.paper_figures swelling_experiment $(FIG)/swelling_experiment.png
+	$(PY) -m sweep.paper_figures drying_experiment $(FIG)/drying_experiment.png
+	$(PY) -m sweep.paper_figures free_drying_experiment $(FIG)/free_drying_experiment.png
 	rm -f $(FIG)/*.nc
 
 # Drops the numba caches too: edits in one kernel file can leave a stale cached caller.
