@@ -23,6 +23,7 @@ Python layer (``solver``) reads both back.
 
 import math
 
+import numpy as np
 from numba import njit
 
 from .fv import CAPPED, FREE, rhs_mode
@@ -445,7 +446,7 @@ def _locate_release(
     h_hi = h
     c_lo = c_old
     c_hi = c_new
-    side = 0
+    side = np.int64(0)  # int64, not a literal (one specialisation of illinois_update)
     for _ in range(RELEASE_ITERS):
         if abs(c_new) <= RELEASE_C_TOL * fd_star or (h_hi - h_lo) <= RELEASE_H_TOL * h or c_lo <= 0.0:
             break
@@ -916,7 +917,7 @@ def solve_scene(
     up = vec[Vec.UP]
     fp = vec[Vec.FP]
     o = reset(obs, OBS_INIT)
-    nfr = 0  # fractions found so far
+    nfr = np.int64(0)  # fractions found so far (int64: see mode)
     it_times = 0
     while it_times < times.shape[0] and times[it_times] <= 0.0:
         a_at[it_times] = a0
@@ -962,11 +963,13 @@ def solve_scene(
     surf[Surf.DJ] = abs(a0 * a0 * a0 - a_eq * a_eq * a_eq)  # scales of the scene's change for error_norm
     surf[Surf.DA] = abs(a0 - a_eq)
     nrhs = 1
-    if rhs_mode(v, dvref, Rc, w, alpha, chi, beta, mu_star, fd_star, FREE, work, surf, f0) != 0:
+    # modes as int64, not the literal constants: a literal argument is a specialisation of its own
+    # (rhs_mode was compiled three times, for Literal 0, Literal 1 and int64: ~2 s of a cold start)
+    mode = np.int64(FREE)
+    if rhs_mode(v, dvref, Rc, w, alpha, chi, beta, mu_star, fd_star, mode, work, surf, f0) != 0:
         return S_DOMAIN
-    mode = FREE
     if surf[Surf.F_FREE] > fd_star:
-        mode = CAPPED
+        mode = np.int64(CAPPED)
         o.ever_capped = 1.0
         nrhs += 1
         rhs_mode(v, dvref, Rc, w, alpha, chi, beta, mu_star, fd_star, mode, work, surf, f0)
@@ -1071,9 +1074,9 @@ def solve_scene(
         # ---- event: the surface mode switches inside this step
         new_mode = mode
         if mode == CAPPED and c_new < 0.0:
-            new_mode = FREE
+            new_mode = np.int64(FREE)
         elif mode == FREE and c_new > hyst:
-            new_mode = CAPPED
+            new_mode = np.int64(CAPPED)
         if new_mode == FREE and mode == CAPPED:
             # the release defines t_crossover: land a step on it
             h_used, c_new, nc = _locate_release(
