@@ -55,6 +55,7 @@ paper-figures: $(STAMP) $(WARM)
 	$(PY) -m sweep.paper_figures family $(FIG)/limited_drying_family.png
 	$(PY) -m sweep.paper_figures powerlaw $(FIG)/swelling_power_law.png
 	$(PY) -m sweep.paper_figures quasistatic $(FIG)/quasi_static_fd1.png
+	$(PY) -m sweep.paper_figures swelling_maps $(FIG)
 	rm -f $(FIG)/*.nc
 
 # Drops the numba caches too: edits in one kernel file can leave a stale cached caller.
