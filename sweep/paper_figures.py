@@ -22,7 +22,7 @@ import sys
 
 import numpy as np
 
-from sweep.fields import log_times
+from sweep.fields import isolines, log_times
 from sweep.plot import pyplot, save_figure
 from sweep.scene import Scene, run_scene
 
@@ -175,7 +175,8 @@ def quasistatic(out) -> dict:
 SWELL = Scene(mu0=-5e3, mu=0.0)
 # t = 0 and 240 log-spaced times 1e-7..1: swelling runs from a_0 = 1.067 to a_eq = 6 (t99 = 0.03),
 # the core-shell structure lives from t = 0+ to ~1e-4.  Measured: the fields run costs 0.5 s at
-# 200-300 times (0.36 s without fields), so the times are chosen for the picture, not the cost.
+# 200-300 times in a warm process (0.36 s without fields; 1.2-1.6 s as a process's first run, the
+# compiled kernels loading), so the times are chosen for the picture, not the cost.
 MAP_TIMES = log_times(1e-7, 1.0, 240)
 # Colours: sign(s) log|s| turns |s| < 1 negative (|s| = 0.01 and 100 would share a colour), so the
 # maps use a symmetric-log norm (matplotlib SymLogNorm): log in |s| above STRESS_LINTHRESH, linear
@@ -211,8 +212,6 @@ def stress_structure(ds) -> dict:
     (n_sign), sigma_mean at the centre, at the surface and its extremes over the core r < a_core,
     and the anisotropy of the core and the shell, int tau dV / int |sigma_mean| dV over the cells
     with r < a_core and r > a_core (sigma_shear = tau).  NaN where there is no core."""
-    from sweep.fields import isolines
-
     r, m, tau = ds.r.values, ds.sigma_mean.values, ds.sigma_shear.values
     err = ds.sigma_mean_err.values if "sigma_mean_err" in ds else np.zeros_like(m)
     a_core = ds.a_core.values
@@ -248,8 +247,6 @@ def isoline_tracks(ds, levels) -> tuple[np.ndarray, np.ndarray]:
     ladder's error bound), i.e. phi_f_err / |d phi_f/d r| at the crossing.  Where phi_f -+ err no
     longer crosses the level (a level within its error of the surface or centre value), the
     tolerance is the distance to that end.  Zero without _err (one grid)."""
-    from sweep.fields import isolines
-
     R, r, phi = ds.R.values, ds.r.values, ds.phi_f.values
     rp = isolines(R, r, phi, levels)
     if "phi_f_err" not in ds:
@@ -297,9 +294,8 @@ def isoline_motion(t, x, tol, a0: float) -> dict:
 
 def isoline_threshold(ds, levels=SCAN_LEVELS) -> tuple[dict, tuple]:
     """Each level's motion (isoline_motion) and the threshold (highest RETREAT level, lowest
-    ADVANCE level) when the levels split cleanly: every level below the first ADVANCE is RETREAT
-    or WITHIN, every level above the last RETREAT is ADVANCE or WITHIN, WITHIN only between them;
-    None otherwise."""
+    ADVANCE level) when the levels split cleanly: every level up to that RETREAT one retreats,
+    every level from that ADVANCE one advances, only WITHIN levels between; None otherwise."""
     rp, tol = isoline_tracks(ds, levels)
     t, a0 = ds.time.values, ds.attrs["a0"]
     motion = {lev: isoline_motion(t, rp[:, j], tol[:, j], a0) for j, lev in enumerate(levels)}
@@ -316,8 +312,6 @@ def isoline_threshold(ds, levels=SCAN_LEVELS) -> tuple[dict, tuple]:
 def converged_threshold(cells: int, times=THRESHOLD_TIMES, levels=THRESHOLD_LEVELS) -> tuple:
     """On one grid of ``cells`` (no tolerance): the levels between which max_t r_phi - a_0 changes
     sign (the isoline's net advance from its birth at the surface), or None if it does not once."""
-    from sweep.fields import isolines
-
     ds = swelling_fields(SWELL.replace(cells=cells), times)
     if not np.all(np.diff(ds.r_face.values, axis=1) > 0.0):
         raise RuntimeError(f"{cells} cells: a snapshot with a cell of negative volume")

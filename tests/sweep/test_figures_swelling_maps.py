@@ -12,7 +12,7 @@ Specified, on free swelling mu*_0 = -5e3 -> mu* = 0 with the paper's material:
   smaller porosities, the isolines strictly retreat": on r_phi(t) in the current configuration,
   with a tolerance from phi_f_err (sweep.paper_figures.isoline_tracks), the levels split at one
   threshold between 0.45 and 0.6.
-One fields run at rtol 1e-2 and 120 times (~1 s; measured: the same 96/48-cell ladder, the same
+One fields run at rtol 1e-2 and 120 times (~2 s; measured: the same 96/48-cell ladder, the same
 classification of every level and the same threshold bracket as the figure's rtol 1e-3, 240 times).
 """
 
