@@ -64,6 +64,7 @@ paper-figures: $(STAMP) $(WARM)
 	$(PY) -m sweep.paper_figures swelling_experiment $(FIG)/swelling_experiment.png
 	$(PY) -m sweep.paper_figures drying_experiment $(FIG)/drying_experiment.png
 	$(PY) -m sweep.paper_figures free_drying_experiment $(FIG)/free_drying_experiment.png
+	$(PY) -m sweep.paper_figures swelling_maps $(FIG)
 	rm -f $(FIG)/*.nc
 
 # Drops the numba caches too: edits in one kernel file can leave a stale cached caller.
