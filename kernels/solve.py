@@ -816,14 +816,29 @@ def _zoom(
 
 @njit(cache=True, error_model="numpy")
 def _snapshot(t, t_new, v, vnew, f, fnew, snap_t, snap_v, k):
-    """Dense output for the requested field times in (t, t_new]: per face, the cubic Hermite of v
-    from the values and right-hand sides at both ends of the accepted step (as a(t) is
-    interpolated), slopes limited to a monotone interpolant (observe.monotone_slopes: why).
+    """Dense output for the requested field times in (t, t_new]: per cell, the cubic Hermite of its
+    volume v_i - v_{i-1} from the values and right-hand sides at both ends of the accepted step,
+    slopes limited to a monotone interpolant (observe.monotone_slopes), and the faces' cumulative
+    volumes v_i as the running sums.  A monotone interpolant stays between its end values, so
+    every cell keeps J > 1; the faces interpolated one by one did not (neighbouring faces crossed
+    over the long late steps of free swelling on 384 cells: a cell of volume -0.14 at t = 3e-3).
     The step sequence is the one a run without snapshots takes, bit for bit.  Returns the next k."""
     while k < snap_t.shape[0] and snap_t[k] <= t_new:
+        acc = 0.0
+        p0 = 0.0
+        p1 = 0.0
+        q0 = 0.0
+        q1 = 0.0
         for i in range(v.shape[0]):
-            d0, d1 = monotone_slopes(t, t_new, v[i], vnew[i], f[i], fnew[i])
-            snap_v[k, i] = hermite(t, t_new, v[i], vnew[i], d0, d1, snap_t[k])
+            y0 = v[i] - p0
+            y1 = vnew[i] - p1
+            d0, d1 = monotone_slopes(t, t_new, y0, y1, f[i] - q0, fnew[i] - q1)
+            acc += hermite(t, t_new, y0, y1, d0, d1, snap_t[k])
+            snap_v[k, i] = acc
+            p0 = v[i]
+            p1 = vnew[i]
+            q0 = f[i]
+            q1 = fnew[i]
         k += 1
     return k
 

@@ -60,10 +60,23 @@ def test_surface_radius_is_a_at_within_its_error(swell):
 
 
 def test_solid_volume_of_the_field_is_the_dry_volume(swell, dry):
-    """sum over cells of (1 - phi_f) d(r**3)/3 = 1/3 (the dry sphere) to round-off, every time."""
+    """sum over cells of (1 - phi_f) d(r**3)/3 = 1/3 (the dry sphere) to round-off, every time.
+
+    The round-off of this sum as computed here: r_face = cbrt(3 v) (v the faces' cumulative
+    volumes), so each r**3/3 carries up to ~3 ulp of v_i, and a cell's share divides it by J_i;
+    1 - phi_f = 1/J to eps relative.  Bound per time: eps * sum_i [d_i + 3 (v_i + v_{i-1})/J_i]
+    (d_i = d(r**3)/3 of cell i), measured 1e-13..3.4e-12 of 1/3 here, the error 2e-16..1.4e-13:
+    the thin dried cells near the surface of free drying (J ~ 1.07 under v ~ 72) dominate both.
+    A wrong J or r_face (e.g. a snapshot of the wrong state) is off by far more."""
+    eps = np.finfo(float).eps
     for ds in (swell, dry):
-        solid = ((1.0 - ds.phi_f.isel(R=slice(0, -1)).values) * np.diff(ds.r_face.values**3, axis=1) / 3.0).sum(1)
-        np.testing.assert_allclose(solid, 1.0 / 3.0, rtol=1e-13)
+        v = ds.r_face.values**3 / 3.0
+        d = np.diff(v, axis=1)
+        J = ds.J.isel(R=slice(0, -1)).values
+        solid = ((1.0 - ds.phi_f.isel(R=slice(0, -1)).values) * d).sum(1)
+        bound = eps * (d + 3.0 * (v[:, 1:] + v[:, :-1]) / J).sum(1)
+        assert np.all(bound < 1e-11), bound  # the bound itself is round-off sized
+        assert np.all(np.abs(solid - 1.0 / 3.0) <= bound), (solid - 1.0 / 3.0, bound)
 
 
 def test_late_fields_are_the_uniform_equilibrium(swell):
@@ -223,3 +236,17 @@ def test_isolines_are_the_outermost_crossing_of_each_level():
             i = idx[-1]
             want = r[k, i] + d[i] / (d[i] - d[i + 1]) * (r[k, i + 1] - r[k, i])
             assert got[k, j] == pytest.approx(want, rel=1e-14), (k, lev)
+
+
+def test_dense_output_keeps_every_cell_inside_the_model_over_long_steps():
+    """Free swelling on one grid of 384 cells, fields at 60 times to 1e-2: the late steps are long
+    (90 accepted steps in all) and the faces' volumes, interpolated one by one, crossed (a cell
+    of volume -0.14 at t = 3e-3: 'a snapshot state is outside the model's domain').  Interpolating
+    each cell's volume with a monotone cubic keeps it between its values at the step's ends, so
+    J > 1 everywhere: J no lower than the run's own min_J over its accepted steps (the core dips
+    6e-7 below J_0 = a_0**3 while the shell swells) and no higher than J_eq = a_eq**3."""
+    ds = run_scene(Scene(mu0=-5e3, mu=0.0, cells=384), fields_at=log_times(1e-7, 1e-2, 60))
+    J = ds.J.values
+    assert np.all(np.isfinite(J)) and J.min() > 1.0
+    assert J.min() >= ds.attrs["min_J"] * (1.0 - 1e-12)
+    assert J.max() <= ds.attrs["a_eq"] ** 3
