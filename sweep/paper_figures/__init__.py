@@ -5,6 +5,8 @@ KIND:
                panels a(t), F_d(t), phi_s(t), max_r s_theta(t), crossover times dashed, inset F_d(0)
   powerlaw     early-time free swelling, a/a_0 - 1 against t on log-log axes with the fitted exponent
   quasistatic  the closed-form quasi-static model against the full model at F_d* = 1
+  max_stress   OUT the converged max-stress result (its _paper twin beside it): prints the
+               numbers of the max-stress figure (the Makefile runs both studies and draws it)
   drysize      dry-size appendix: equilibrium contributions against mu*, a_air against Omega_f/Omega_p
                for several RH with its Omega_f/Omega_p -> 0 limit, and their relative error
   mirror       normalised progress (a - a_0)/(a_eq - a_0) of swelling and drying, small pair
@@ -36,7 +38,7 @@ import sys
 # every module's names, as sweep.paper_figures had them before the split (tests and docs use them)
 from .common import *  # noqa: F403
 from .drying import *  # noqa: F403
-from .drying import family, quasistatic
+from .drying import family, max_stress_summary, quasistatic
 from .equilibrium import *  # noqa: F403
 from .equilibrium import drysize, mirror
 from .experiments import *  # noqa: F403
@@ -50,6 +52,7 @@ KINDS = {
     "family": family,
     "powerlaw": powerlaw,
     "quasistatic": quasistatic,
+    "max_stress": max_stress_summary,
     "drysize": drysize,
     "mirror": mirror,
     "swelling_experiment": swelling_experiment,

@@ -90,3 +90,64 @@ def quasistatic(out) -> dict:
     print(f"max s_theta, t of max, t_c: full {nums['full']}  quasi-static {nums['qs']}")
     print(f"max |a - a_qs| {da:.3g}, max |max_r s_theta - s_qs| {ds:.3g}")
     return nums
+
+
+# The max-stress curve (paper Fig. drying_model_fracture): the studies studies/max_stress_curve.toml
+# (converged, grid ladder) and studies/max_stress_curve_paper.toml (the paper's Eulerian grid at 100
+# and 300 cells) are run and drawn by the Makefile (`sweep run`, `sweep plot --compare`); this
+# prints the numbers docs/figures.md records from the two results.
+MAX_STRESS_AT = (1.0, 1e2, 1e3, 1e4, 5e4, 1e5, 1.2e5, 1.5e5, 1e6, 1e7)
+
+
+def _nearest(ds, fd: float):
+    fds = ds["fd_star"].values
+    finite = np.isfinite(fds) & ~ds["free_drying"].values.astype(bool) if "free_drying" in ds else np.isfinite(fds)
+    k = int(np.argmin(np.where(finite, np.abs(np.log(np.where(finite, fds, 1.0)) - math.log(fd)), np.inf)))
+    return k, float(fds[k])
+
+
+def max_stress_summary(converged_path) -> dict:
+    """Numbers of the max-stress figure from the converged result and, beside it, its ``_paper``
+    twin (same name + ``_paper``): max s_theta at MAX_STRESS_AT with the ladder's error, the free
+    drying value, the smallest F_d* whose maximum is at t = 0, and on the paper's grid the values
+    at 100 and 300 cells and the largest jump between neighbouring F_d*."""
+    from pathlib import Path
+
+    import xarray as xr
+
+    path = Path(converged_path)
+    paper = path.with_name(path.stem + "_paper" + path.suffix)
+    out = {}
+    with xr.open_dataset(path) as ds:
+        free = ds["free_drying"].values.astype(bool) if "free_drying" in ds else ~np.isfinite(ds["fd_star"].values)
+        s, e = ds["max_s_theta"].values, ds["max_s_theta_err"].values
+        t0 = ds["t_max_s_theta"].values
+        for fd in MAX_STRESS_AT:
+            k, at = _nearest(ds, fd)
+            out[f"converged {at:.3g}"] = (float(s[k]), float(e[k]), float(t0[k]))
+        out["converged free"] = (float(s[free][0]), float(e[free][0]), float(t0[free][0]))
+        at_zero = [float(f) for f, t, fr in zip(ds["fd_star"].values, t0, free) if not fr and t == 0.0]
+        out["smallest F_d* with the maximum at t = 0"] = min(at_zero) if at_zero else None
+        out["resolved"] = int((ds["resolved"].values == 1).sum()), int(ds.sizes["fd_star"])
+    if paper.exists():
+        with xr.open_dataset(paper) as pp:
+            fds = pp["fd_star"].values
+            pfree = pp["free_drying"].values.astype(bool) if "free_drying" in pp else ~np.isfinite(fds)
+            for j, n in enumerate(pp["cells"].values):
+                sp = pp["max_s_theta"].isel(cells=j).values
+                fin = np.nonzero(~pfree)[0]
+                jumps = np.abs(np.diff(sp[fin]))
+                i = int(np.argmax(jumps))
+                out[f"paper grid {int(n)} cells"] = {
+                    "free": float(sp[pfree][0]),
+                    **{f"{fd:.3g}": float(sp[_nearest(pp, fd)[0]]) for fd in (1e3, 1e4, 1e5, 1e6)},
+                    "largest jump": (
+                        float(fds[fin][i]),
+                        float(fds[fin][i + 1]),
+                        float(sp[fin][i]),
+                        float(sp[fin][i + 1]),
+                    ),
+                }
+    for k, v in out.items():
+        print(f"{k}: {v}")
+    return out
