@@ -43,7 +43,8 @@ max-stress-curve: $(STAMP) $(WARM)
 	$(PY) -m sweep plot results/max_stress_curve.nc --compare results/max_stress_curve_paper.nc \
 		--out results/max_stress_curve.png
 
-# The paper's model figures that are done so far (docs/figures.md lists each, and those not done).
+# Every model figure of the paper (docs/figures.md: each, its parameters, what the paper says, and
+# whether we reproduce it); each scene computed once; ~2 min here.
 FIG := docs/figures
 paper-figures: $(STAMP) $(WARM)
 	$(PY) -m sweep fields --mu0 -5e3 --mu 0 --log-times 1e-6,1e-1,6 --out $(FIG)/free_swelling.nc
@@ -55,6 +56,10 @@ paper-figures: $(STAMP) $(WARM)
 	$(PY) -m sweep.paper_figures family $(FIG)/limited_drying_family.png
 	$(PY) -m sweep.paper_figures powerlaw $(FIG)/swelling_power_law.png
 	$(PY) -m sweep.paper_figures quasistatic $(FIG)/quasi_static_fd1.png
+	$(PY) -m sweep run studies/max_stress_curve.toml --out $(FIG)/max_stress_curve.nc --resume
+	$(PY) -m sweep run studies/max_stress_curve_paper.toml --out $(FIG)/max_stress_curve_paper.nc --resume
+	$(PY) -m sweep plot $(FIG)/max_stress_curve.nc --compare $(FIG)/max_stress_curve_paper.nc --out $(FIG)/max_stress_curve.png
+	$(PY) -m sweep.paper_figures max_stress $(FIG)/max_stress_curve.nc
 	$(PY) -m sweep.paper_figures drysize $(FIG)/drysize.png
 	$(PY) -m sweep fields --mu0 -5e3 --mu -4.3e3 --log-times 1e-9,1e-4,6 --out $(FIG)/small_swelling.nc
 	$(PY) -m sweep plot $(FIG)/small_swelling.nc --out $(FIG)/small_swelling.png

@@ -129,6 +129,7 @@ def max_stress_summary(converged_path) -> dict:
         at_zero = [float(f) for f, t, fr in zip(ds["fd_star"].values, t0, free) if not fr and t == 0.0]
         out["smallest F_d* with the maximum at t = 0"] = min(at_zero) if at_zero else None
         out["resolved"] = int((ds["resolved"].values == 1).sum()), int(ds.sizes["fd_star"])
+        out["largest relative error estimate"] = float(np.nanmax(e / s))
     if paper.exists():
         with xr.open_dataset(paper) as pp:
             fds = pp["fd_star"].values
