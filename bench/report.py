@@ -516,6 +516,37 @@ def _fields(run):
     return L + [""]
 
 
+def _critical(run):
+    cq = run.get("critical") or {}
+    if not cq:
+        return []
+    L = [
+        "## Critical drying rate queries (issue #11)\n",
+        "`sweep.critical.critical_rate(Scene(mu0=0, mu=-5e3), s_f)` (`python -m sweep critical`): the paper's "
+        "drying scene at the default settings, each fracture stress s_f (units of kB T/Omega_p) from an empty "
+        "memo, median of the repeats; then the same query again with the memo warm.\n",
+    ]
+    rows = []
+    for r in cq.values():
+        fc, fe = r.get("critical_fd_star"), r.get("critical_fd_star_err")
+        rows.append(
+            [
+                f"{r['fracture_stress']:g}",
+                r["verdict"],
+                "-" if fc is None else f"{fc:.5g}" + ("" if fe is None else f" +- {fe:.2g}"),
+                f"{r['solves']}",
+                f"**{r['wall_s']:.2f}**",
+                ", ".join(f"{w:.2f}" for w in r["walls_s"]),
+                f"{r['warm_wall_s'] * 1e3:.2f} ({r['warm_solves']} solves)",
+            ]
+        )
+    L += table(
+        ["s_f", "verdict", "critical F_d*", "solves", "wall (s)", "repeats (s)", "memo warm (ms)"],
+        rows,
+    )
+    return L + [""]
+
+
 def _skin(run):
     """The skin-grid peak references beside the clustered-grid ones they replace."""
     refs = run["references"]
@@ -621,7 +652,15 @@ def _work_precision(run, png_name):
 def render_report(run: dict, png_name: str) -> str:
     """docs/benchmarks.md of ``run``; ``png_name`` is the work-precision plot beside it."""
     L = _header(run) + _how(run) + _reference(run) + _compile(run) + ["## Headline\n"]
-    L += _default(run) + _tuned(run) + _throughput(run) + _fields(run) + _skin(run) + _work_precision(run, png_name)
+    L += (
+        _default(run)
+        + _tuned(run)
+        + _throughput(run)
+        + _fields(run)
+        + _critical(run)
+        + _skin(run)
+        + _work_precision(run, png_name)
+    )
     return "\n".join(L) + "\n"
 
 
@@ -679,6 +718,12 @@ def headline(run: dict) -> dict:
             "times": next(iter(fc.values()))["times"],
             "ratio": {n: r["ratio"] for n, r in fc.items()},
             "target": run["meta"]["config"].get("fields_target", 1.5),
+        }
+    cq = run.get("critical") or {}
+    if cq:
+        out["critical"] = {
+            "walls": {k: r["wall_s"] for k, r in cq.items()},
+            "solves": {k: r["solves"] for k, r in cq.items()},
         }
     comp = run.get("compile") or {}
     if "import_s" in comp.get("cold", {}) and "process_s" in comp.get("warm", {}):
@@ -799,6 +844,16 @@ def render_headline(run: dict) -> str:
                 f"- **Fields on request** (`run_scene(scene, fields_at=T)`, {fh['times']} times, the whole call "
                 f"against the scene without; issue target {fh['target']}x): "
                 + ", ".join(f"{n} {r:.2f}x" for n, r in fh["ratio"].items())
+                + "."
+            )
+        )
+    ch = h.get("critical")
+    if ch:
+        L.append(
+            _fill(
+                "- **Critical drying rate** (`python -m sweep critical`, the paper's drying scene, default settings, "
+                "from an empty memo): "
+                + ", ".join(f"s_f = {k}: {w:.2f} s ({ch['solves'][k]} solves)" for k, w in ch["walls"].items())
                 + "."
             )
         )

@@ -20,6 +20,10 @@ import time
 from pathlib import Path
 
 from .config import (
+    CRITICAL_QUICK_REPEATS,
+    CRITICAL_QUICK_STRESSES,
+    CRITICAL_REPEATS,
+    CRITICAL_STRESSES,
     FIELDS_PAIRS,
     FIELDS_QUICK_PAIRS,
     FIELDS_QUICK_SCENES,
@@ -471,4 +475,45 @@ def fields_cost(log, quick: bool = False) -> dict:
             f"fields {name}: plain {r['plain_s'] * 1e3:.1f} ms, with {r['times']} field times "
             f"{r['fields_s'] * 1e3:.1f} ms (solve {r['fields_solve_s'] * 1e3:.1f} ms): {r['ratio']:.2f}x"
         )
+    return out
+
+
+# ----------------------------------------------------------------------------- critical queries
+def critical_cost(log, quick: bool = False) -> dict:
+    """``sweep.critical.critical_rate`` on the paper's drying scene for each fracture stress:
+    wall from an empty memo (median of repeats), solves, verdict, the critical F_d* and its error;
+    then the same query with the memo warm (no solve)."""
+    from sweep.critical import clear_memo, critical_rate
+    from sweep.scene import Scene
+
+    scene = Scene(mu0=0.0, mu=-5e3)
+    critical_rate(scene, 3.0)  # compile / load the kernels outside the timing
+    out = {}
+    for s_f in CRITICAL_QUICK_STRESSES if quick else CRITICAL_STRESSES:
+        walls = []
+        for _ in range(CRITICAL_QUICK_REPEATS if quick else CRITICAL_REPEATS):
+            clear_memo()
+            t0 = time.perf_counter()
+            r = critical_rate(scene, s_f)
+            walls.append(time.perf_counter() - t0)
+        t0 = time.perf_counter()
+        again = critical_rate(scene, s_f)
+        warm = time.perf_counter() - t0
+        out[f"{s_f:g}"] = {
+            "fracture_stress": s_f,
+            "wall_s": statistics.median(walls),
+            "walls_s": walls,
+            "solves": r["solves"],
+            "verdict": r["verdict"],
+            "critical_fd_star": r.get("critical_fd_star"),
+            "critical_fd_star_err": r.get("critical_fd_star_err"),
+            "warm_wall_s": warm,
+            "warm_solves": again["solves"],
+        }
+        e = out[f"{s_f:g}"]
+        log(
+            f"critical s_f {s_f:g}: {e['verdict']} F_d* {e['critical_fd_star']} in {e['wall_s']:.2f} s "
+            f"({e['solves']} solves); memo warm {e['warm_wall_s'] * 1e3:.1f} ms ({e['warm_solves']} solves)"
+        )
+    clear_memo()
     return out
