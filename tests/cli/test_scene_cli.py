@@ -245,16 +245,19 @@ def test_very_large_work_is_warned_about_before_the_solve():
 
 def test_the_work_estimate_is_the_measured_wall_within_3x():
     """The estimate behind the warning, against a measured solve (free drying, 400 cells, rtol
-    1e-6: ~0.8 s here); and a default scene is far below the warning threshold."""
+    1e-6: ~0.8 s here); and a default scene is far below the warning threshold.  The solve is
+    measured in this process's CPU time: the estimate is of one core's work, and wall time on a
+    shared machine also counts the other processes (measured 3.4 s wall against 0.9 s estimated
+    with four test runs on the two cores)."""
     import time
 
     s = scene_mod.Scene(cells=400, rtol=1e-6)
     scene_mod.run_scene(s.replace(cells=24))
-    t0 = time.perf_counter()
+    t0 = time.process_time()
     scene_mod.run_scene(s)
-    wall = time.perf_counter() - t0
+    work = time.process_time() - t0
     est, what = cli.estimated_seconds(s)
-    assert 1 / 3 <= est / wall <= 3, (est, wall)
+    assert 1 / 3 <= est / work <= 3, (est, work)
     assert what == "400 cells, rtol 1e-6, method rosenbrock"
     assert cli.estimated_seconds(scene_mod.Scene(fd_star=1e4))[0] < cli.WARN_SECONDS / 100
     assert cli.estimated_seconds(scene_mod.Scene(cells=20000, rtol=1e-10))[0] > 1800  # ran > 250 s here
