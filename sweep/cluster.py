@@ -23,6 +23,8 @@ Keys (one line per bad key, exit status 2, before anything starts)::
     prologue   extra shell lines run before the workers start (module load ..., source ...)
     directives extra scheduler directives (job_extra_directives), e.g. ["--constraint=cpu"]
     interface  network interface of the workers (e.g. "ib0"), when the default is not reachable
+    wait_notice  seconds without any worker after which `run` says so, once (default 120): the
+               queue may hold the jobs, or have rejected them (their logs: the queue's job output)
 
 Every job first runs ``python -m sweep.warm --quiet`` (numba's cache is keyed by the CPU model:
 a new node type compiles once per job, then its workers load the cache instead of racing to
@@ -60,7 +62,9 @@ KEYS = (
     "prologue",
     "directives",
     "interface",
+    "wait_notice",
 )
+WAIT_NOTICE = 120.0  # s: a queue that starts a job within two minutes is the common case
 _MEMORY = re.compile(r"\s*\d+(\.\d+)?\s*(k|m|g|t|ki|mi|gi|ti)?b\s*", re.I)
 _WALLTIME = re.compile(r"(\d+:)?[0-5]?\d:[0-5]\d")
 
@@ -140,6 +144,12 @@ def parse_cluster(doc, where: str = "cluster.") -> dict:
         else str(REPO / ".numba-cache")
     )
     c["python"] = _text(where, "python", doc["python"]) if "python" in doc else sys.executable
+    wn = doc.get("wait_notice", WAIT_NOTICE)
+    if isinstance(wn, bool) or not isinstance(wn, (int, float)) or not (0 < wn < float("inf")):
+        raise ClusterError(
+            f"{where}wait_notice = {wn!r} is not a number of seconds > 0; allowed: seconds > 0, e.g. 120"
+        )
+    c["wait_notice"] = float(wn)
     for k in ("prologue", "directives"):
         v = doc.get(k, [])
         if not isinstance(v, list) or not all(isinstance(x, str) for x in v):

@@ -245,7 +245,13 @@ class Progress:
     loading in the workers, a slow scene) no longer looks like a hang.
     """
 
-    def __init__(self, total: int, done: int = 0, stream=None, enabled: bool = True):
+    def __init__(self, total: int, done: int = 0, stream=None, enabled: bool = True, workers=None):
+        """``workers``: for a job-queue run, an object with ``workers_joined()``, ``workers_expected``
+        and ``wait_notice`` (Dask with a jobqueue): the line then shows the workers that have
+        joined, and a line says so once when none has after wait_notice seconds."""
+        self.workers = workers
+        self._noticed = False
+        self._reported_error = False
         self.total, self.done0, self.done = total, done, done
         self.stream = stream or sys.stderr
         self.enabled = enabled
@@ -268,6 +274,32 @@ class Progress:
         while not self._stop.wait(self.period / 5):
             if time.monotonic() - self.last >= self.period:
                 self.draw()
+
+    def _workers_text(self, elapsed: float) -> str:
+        """'  workers k/K' for a job-queue run, and once the notice that none has joined."""
+        if self.workers is None:
+            return ""
+        try:
+            k = self.workers.workers_joined()
+        except Exception:  # noqa: BLE001 -- the scheduler is closing: nothing to show
+            return ""
+        errors = getattr(self.workers, "job_errors", None)
+        if errors is not None and errors.first is not None and not self._reported_error:
+            self._reported_error = True
+            self.stream.write(
+                ("\n" if self.tty else "")
+                + f"a job could not be started (dask-jobqueue): {errors.first}; fix [cluster] (or the queue) and "
+                "rerun with --resume; still waiting, Ctrl-C stops\n"
+            )
+        if k == 0 and not self._noticed and elapsed >= self.workers.wait_notice:
+            self._noticed = True
+            notice = (
+                f"no worker has joined after {_hms(elapsed)}: the queue holds the jobs or has rejected "
+                "them (check the queue, e.g. squeue -u $USER, and the jobs' output files); still waiting, "
+                "Ctrl-C stops"
+            )
+            self.stream.write(("\n" if self.tty else "") + notice + "\n")
+        return f"  workers {k}/{self.workers.workers_expected}"
 
     def update(self, n: int) -> None:
         self.done += n
@@ -292,6 +324,7 @@ class Progress:
             bar = "#" * fill + "." * (width - fill)
             eta = "?" if math.isinf(left) else _hms(left)
             line = f"[{bar}] {self.done}/{self.total} scenes  {rate:.2f} scenes/s  elapsed {_hms(el)}  left {eta}"
+            line += self._workers_text(el)
             if self.tty:
                 self.stream.write("\r" + line + end)
             else:
@@ -366,6 +399,43 @@ def _sigint_blocked():
     return cm()
 
 
+class JobErrors:
+    """What dask-jobqueue logs when a job cannot be started (a rejected submission: sbatch's error,
+    a worker command that exits), as one line instead of its tracebacks: the first error, and how
+    many were logged.  Installed on the loggers that carry them (tornado's callback errors,
+    asyncio's unretrieved task exceptions, distributed) for a job-queue run, removed at close."""
+
+    LOGGERS = ("tornado.application", "asyncio", "distributed.deploy.spec", "dask_jobqueue")
+
+    def __init__(self):
+        import logging
+
+        outer = self
+
+        class _Handler(logging.Handler):
+            def emit(self, record):
+                exc = record.exc_info[1] if record.exc_info else None
+                text = f"{type(exc).__name__}: {exc}" if exc is not None else record.getMessage()
+                outer.count += 1
+                if outer.first is None:
+                    outer.first = " ".join(text.split())[:400]
+
+        self.first, self.count = None, 0
+        self.handler = _Handler(level=logging.ERROR)
+        self.saved = []
+        for name in self.LOGGERS:
+            log = logging.getLogger(name)
+            self.saved.append((log, log.propagate, list(log.handlers)))
+            log.handlers = [self.handler]
+            log.propagate = False
+
+    def remove(self):
+        for log, propagate, handlers in self.saved:
+            log.handlers = handlers
+            log.propagate = propagate
+        self.saved = []
+
+
 class Dask:
     """dask.distributed: a LocalCluster of worker processes, or an existing scheduler."""
 
@@ -377,6 +447,8 @@ class Dask:
         self.cluster = None
         self.client = None
         self.local = False
+        self.jobqueue = False  # a job-queue run (Progress shows its workers)
+        self.job_errors = None
         expected = None
         with _sigint_blocked():
             if jobqueue is not None:
@@ -384,6 +456,7 @@ class Dask:
                 # and their workers arrive when the queue starts them; tasks wait for them meanwhile
                 from . import cluster as _cluster
 
+                self.job_errors = JobErrors()
                 self.cluster = _cluster.start(jobqueue)
                 try:
                     self.client = Client(self.cluster)
@@ -392,6 +465,9 @@ class Dask:
                     raise
                 expected = _cluster.workers_expected(jobqueue)
                 self.name = f"dask-jobqueue {_cluster.describe(jobqueue)}"
+                self.workers_expected = expected
+                self.wait_notice = jobqueue["wait_notice"]
+                self.jobqueue = True
             elif address is None:
                 self.local = True
                 # Everything on 127.0.0.1: scheduler, workers, and the scheduler's HTTP endpoint
@@ -441,6 +517,10 @@ class Dask:
                 self.name = f"dask scheduler {address}"
         self.nthreads = expected or sum(self.client.nthreads().values()) or 1
         self.window = window or max(4, 3 * self.nthreads)
+
+    def workers_joined(self) -> int:
+        """Workers connected to the scheduler now."""
+        return len(self.client.nthreads())
 
     def map(self, chunks, on_result, on_lost, fn=None):
         from distributed import as_completed
@@ -520,6 +600,8 @@ class Dask:
                         self.cluster.close(timeout=CLOSE_TIMEOUT)
         finally:
             log.setLevel(level)
+            if self.job_errors is not None:
+                self.job_errors.remove()
 
 
 def fan_out(scenes, todo, batch, executor, on_results, progress=None):

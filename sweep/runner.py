@@ -404,7 +404,13 @@ def _steps(
             if progress and kernels_need_compiling(reps):
                 _note(log, "compiling kernels (first run only, ~20 s)")
             warm(reps)
-            bar = Progress(m, m - len(todo), stream=log, enabled=progress)
+            bar = Progress(
+                m,
+                m - len(todo),
+                stream=log,
+                enabled=progress,
+                workers=executor if getattr(executor, "jobqueue", False) else None,
+            )
             bar.start()
             schema = record_schema(study)
 

@@ -9,7 +9,9 @@ No real queue is available here.  Specified, with real dask-jobqueue objects:
 - a bad [cluster] (study or file) is one stderr line and exit status 2 before anything starts,
   for ``run`` and ``cluster-script``; a queue whose submit command is missing is refused too;
 - the run path through a dask-jobqueue cluster works end to end with its "local" system (jobs
-  started as local processes): the result equals the in-process one.
+  started as local processes): the result equals the in-process one;
+- a job that cannot start is one line (dask-jobqueue's error, no traceback), the progress line
+  shows the workers that have joined, and a long wait without any is said once.
 """
 
 import subprocess
@@ -132,6 +134,11 @@ def test_cluster_script_cli_prints_the_study_s_script_and_file_overrides(tmp_pat
         ({"system": "slurm", "memory": "4GB", "jobs": 2, "maximum": 4}, "exclude each other"),
         ({"system": "slurm", "memory": "4GB", "minimum": 5, "maximum": 4}, "minimum = 5 is above"),
         ({"system": "slurm", "memory": "4GB", "cpus": 4}, "unknown key cluster.'cpus'"),
+        (
+            {"system": "slurm", "memory": "4GB", "wait_notice": 0},
+            "cluster.wait_notice = 0 is not a number of seconds > 0",
+        ),
+        ({"system": "slurm", "memory": "4GB", "wait_notice": "2 min"}, "is not a number of seconds > 0"),
     ],
 )
 def test_bad_cluster_sections_are_one_line_exit_2(tmp_path, section, expected):
@@ -184,3 +191,42 @@ def test_run_through_a_jobqueue_cluster_equals_in_process(tmp_path):
     ds = open_result(out)
     assert "dask-jobqueue" in ds.attrs["executor"]
     xr.testing.assert_identical(comparable(ds), comparable(open_result(ref)))
+
+
+def test_a_job_that_cannot_start_is_one_line_and_the_wait_is_said(tmp_path):
+    """A job whose workers never start (here: the "local" system with python = /bin/false; on a
+    queue, a rejected sbatch/qsub): `run` says so in one line with dask-jobqueue's error instead
+    of its tracebacks, shows the workers that have joined (0/1) on the progress line, and after
+    wait_notice seconds without any worker says that too, once; it keeps waiting (a queue may
+    start the job later) and SIGTERM ends it as an interrupt (130), the checkpoint kept."""
+    import signal
+    import time
+
+    study = write_study(tmp_path / "s.toml")
+    (tmp_path / "dead.toml").write_text(
+        _toml({"system": "local", "memory": "1GB", "jobs": 1, "python": "/bin/false", "wait_notice": 2})
+    )
+    p = subprocess.Popen(
+        sweep_cmd("run", study, "--out", tmp_path / "q.nc", "--cluster", tmp_path / "dead.toml"),
+        cwd=REPO,
+        stderr=subprocess.PIPE,
+        stdout=subprocess.DEVNULL,
+        text=True,
+    )
+    lines, deadline = [], time.monotonic() + 120
+    try:
+        for line in p.stderr:
+            lines.append(line)
+            if line.startswith("no worker has joined after") or time.monotonic() > deadline:
+                break
+    finally:
+        p.send_signal(signal.SIGTERM)
+        _, rest = p.communicate(timeout=60)
+    err = "".join(lines) + rest
+    assert p.returncode == 130, err
+    assert "Traceback" not in err, err
+    assert sum(ln.startswith("a job could not be started (dask-jobqueue): ") for ln in err.splitlines()) == 1, err
+    assert sum(ln.startswith("no worker has joined after") for ln in err.splitlines()) == 1, err
+    assert "workers 0/1" in err, err
+    assert "interrupted: 0 of" in err, err
+    assert not (tmp_path / "q.nc").exists()
