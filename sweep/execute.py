@@ -457,11 +457,15 @@ class Dask:
                 from . import cluster as _cluster
 
                 self.job_errors = JobErrors()
-                self.cluster = _cluster.start(jobqueue)
                 try:
-                    self.client = Client(self.cluster)
+                    self.cluster = _cluster.start(jobqueue)
+                    try:
+                        self.client = Client(self.cluster)
+                    except BaseException:
+                        self.cluster.close()
+                        raise
                 except BaseException:
-                    self.cluster.close()
+                    self.job_errors.remove()  # the loggers as they were: no close() will follow
                     raise
                 expected = _cluster.workers_expected(jobqueue)
                 self.name = f"dask-jobqueue {_cluster.describe(jobqueue)}"
