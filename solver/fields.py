@@ -41,14 +41,13 @@ FIELD_NAMES = (
 )
 
 
-def _cell_rows(v_all, which, initial, R_f, scene) -> tuple:
+def _cell_rows(v_all, which, initial, dvref, Rc, scene) -> tuple:
     """The raw rows of the states v_all[which] from the kernels (kernels.observe.snapshot_rows:
-    rhs_mode and surface_state): (J, r_c, ln r_c, m, g, s_t) of the cells, each (len(which), N),
-    and (a, capped, J_s, mu_s, F_d) of the surface, each (len(which),), and the cell centres Rc.
-    ``initial[k]``: state k is before the ambient change (its surface sees mu0)."""
+    rhs_mode and surface_state) on the grid of geometry(R_f) = (dvref, Rc): (J, r_c, ln r_c, m, g,
+    s_t) of the cells, each (len(which), N), and (a, capped, J_s, mu_s, F_d) of the surface, each
+    (len(which),).  ``initial[k]``: state k is before the ambient change (its surface sees mu0)."""
     v_all = np.ascontiguousarray(v_all, dtype=float)
     n = v_all.shape[1]
-    dvref, Rc = geometry(R_f)
     which = np.asarray(which, dtype=np.int64)
     cells = np.empty((6, which.shape[0], n))
     surface = np.empty((5, which.shape[0]))
@@ -75,10 +74,10 @@ def _cell_rows(v_all, which, initial, R_f, scene) -> tuple:
     )
     if bad >= 0:
         raise ValueError("a snapshot state is outside the model's domain (some J <= 1)")
-    return tuple(cells), tuple(surface), Rc
+    return tuple(cells), tuple(surface)
 
 
-def _fields_from_rows(cells, surface, R_f, Rc, v) -> dict:
+def _fields_from_rows(cells, surface, Rc, v) -> dict:
     """The fields of nt states at once from their raw rows (cells: six (nt, N) arrays; surface:
     five (nt,) arrays; v (nt, N) the states): the dict documented at state_fields, each field
     (nt, N + 1)."""
@@ -135,8 +134,9 @@ def state_fields(v, R_f, scene, initial: bool = False) -> dict:
     ambient changes (t <= 0), whose surface sees mu0 (free drying's surface state jumps at t = 0+:
     with mu* it would be the dried surface on the wet gel)."""
     v = np.asarray(v, dtype=float)[None, :]
-    cells, surface, Rc = _cell_rows(v, (0,), (initial,), R_f, scene)
-    f = _fields_from_rows(cells, surface, R_f, Rc, v)
+    dvref, Rc = geometry(R_f)
+    cells, surface = _cell_rows(v, (0,), (initial,), dvref, Rc, scene)
+    f = _fields_from_rows(cells, surface, Rc, v)
     out = {k: x[0] for k, x in f.items()}
     out["capped"] = float(out["capped"])
     out["F_d"] = float(out["F_d"])
@@ -150,19 +150,19 @@ def level_fields(level: dict, scene) -> dict:
     state's raw rows; the fields follow for all times at once (state_fields for one)."""
     v_all, R_f = level["snap_v"], level["R_f"]
     nt, n = v_all.shape
-    _, Rc = geometry(R_f)
-    out = {k: np.full((nt, n + 1), np.nan) for k in FIELD_NAMES + ("r_face",)}
-    out["F_d"] = np.full(nt, np.nan)
-    out["capped"] = np.zeros(nt)
+    dvref, Rc = geometry(R_f)
+    initial = level["snap_t"] <= 0.0
     ok = np.nonzero(np.all(np.isfinite(v_all), axis=1))[0]
     if ok.size == nt:  # the common case: a state at every time, nothing to scatter
-        cells, surface, _ = _cell_rows(v_all, ok, level["snap_t"] <= 0.0, R_f, scene)
-        out = _fields_from_rows(cells, surface, R_f, Rc, v_all)
-    elif ok.size:
-        cells, surface, _ = _cell_rows(v_all, ok, level["snap_t"] <= 0.0, R_f, scene)
-        f = _fields_from_rows(cells, surface, R_f, Rc, v_all[ok])
-        for name in FIELD_NAMES + ("r_face", "F_d", "capped"):
-            out[name][ok] = f[name]
+        out = _fields_from_rows(*_cell_rows(v_all, ok, initial, dvref, Rc, scene), Rc, v_all)
+    else:
+        out = {k: np.full((nt, n + 1), np.nan) for k in FIELD_NAMES + ("r_face",)}
+        out["F_d"] = np.full(nt, np.nan)
+        out["capped"] = np.zeros(nt)
+        if ok.size:
+            f = _fields_from_rows(*_cell_rows(v_all, ok, initial, dvref, Rc, scene), Rc, v_all[ok])
+            for name in FIELD_NAMES + ("r_face", "F_d", "capped"):
+                out[name][ok] = f[name]
     out["R"] = np.append(Rc, 1.0)
     out["R_face"] = np.asarray(R_f, dtype=float)
     return out

@@ -348,20 +348,15 @@ def cmd_fields(args) -> int:
         check_out(args.out)
     except FieldsError as e:
         raise InputError(str(e)) from None
-    try:
-        from kernels import solve
+    from .execute import fields_compiled
 
-        from .execute import compiled_kinds, fields_kind
-
-        if fields_kind(scene.method) not in compiled_kinds(solve.solve_scene):
-            print(
-                "python -m sweep fields: compiling kernels (first run only: the solver with snapshots, ~10-30 s; "
-                "numba caches them in .numba-cache/)",
-                file=sys.stderr,
-                flush=True,
-            )
-    except Exception:  # noqa: BLE001 -- numba's cache layout is internal: when unsure, say nothing
-        pass
+    if fields_compiled(scene.method) is False:  # None (cannot tell): say nothing
+        print(
+            "python -m sweep fields: compiling kernels (first run only: the solver with snapshots, ~10-30 s; "
+            "numba caches them in .numba-cache/)",
+            file=sys.stderr,
+            flush=True,
+        )
     ds = scene_fields(scene, times, scales=scales)
     ds.attrs["history"] = "python -m sweep fields " + " ".join(args.argv)
     for w in filter(None, ds.attrs.get("warnings", "").split("; ")):

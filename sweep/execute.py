@@ -199,6 +199,17 @@ def fields_kind(method: str) -> str:
     return _stepper_kind(method) + "+fields"
 
 
+def fields_compiled(method: str = "auto"):
+    """The solver's fields build for ``method`` is loaded or in numba's cache: True or False, None
+    when that cannot be told (compiled_kinds reads numba internals)."""
+    try:
+        from kernels import solve
+
+        return fields_kind(method) in compiled_kinds(solve.solve_scene)
+    except Exception:  # noqa: BLE001 -- numba's cache layout is internal
+        return None
+
+
 def warm_fields(method: str = "auto") -> None:
     """Compile (or load) the fields build of the solver and the snapshot kernel (sweep.fields):
     one 16-cell free-drying scene with two field times."""

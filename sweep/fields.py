@@ -111,7 +111,12 @@ def core_interface(R, r, phi, phi0: float, phi_eq: float) -> np.ndarray:
     the boundary between the low-porosity core and the high-porosity shell of swelling, and the
     drying front of drying.  The paper thresholds a shadowgraph (app:coreshell); this is the
     model's counterpart.  NaN where that porosity is not crossed (before t = 0+, after the front)."""
-    return isolines(R, r, phi, (0.5 * (phi0 + phi_eq),))[:, 0]
+    return isolines(R, r, phi, (core_level(phi0, phi_eq),))[:, 0]
+
+
+def core_level(phi0: float, phi_eq: float) -> float:
+    """The porosity of the core-shell interface: midway between the initial and the equilibrium one."""
+    return 0.5 * (phi0 + phi_eq)
 
 
 def _attr_value(v):
@@ -204,9 +209,11 @@ def scene_fields(scene, times, policy=None, scales=None) -> xr.Dataset:
         col = trace[:, j].astype("i8") if name == "capped" else trace[:, j]
         data[name] = _v(col, ("t_step",), name)
     coords["level"] = _v(np.array(ISOLINE_LEVELS), ("level",), "level")
-    data["r_phi"] = _v(isolines(f["R"], f["r"], f["phi_f"]), ("time", "level"), "r_phi")
+    # the isolines and the core-shell interface (core_interface) in one pass
     phi0, phi_eq = 1.0 - 1.0 / out["a0"] ** 3, 1.0 - 1.0 / out["a_eq"] ** 3
-    data["a_core"] = _v(core_interface(f["R"], f["r"], f["phi_f"], phi0, phi_eq), ("time",), "a_core")
+    lines = isolines(f["R"], f["r"], f["phi_f"], ISOLINE_LEVELS + (core_level(phi0, phi_eq),))
+    data["r_phi"] = _v(lines[:, :-1], ("time", "level"), "r_phi")
+    data["a_core"] = _v(lines[:, -1], ("time",), "a_core")
 
     warnings = list(out.get("warnings", []))
     if trace.shape[0] >= FIELD_TRACE_ROWS:

@@ -19,6 +19,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from kernels import status as _status
+from solver.fields import FIELD_NAMES
 
 
 @dataclass(frozen=True)
@@ -409,20 +410,7 @@ FIELDS: dict[str, Var] = {
         "not crossed; the paper thresholds a shadowgraph (app:coreshell)",
     ),
 }
-for _name in (
-    "J",
-    "phi_f",
-    "u_s",
-    "s_r",
-    "s_theta",
-    "p",
-    "mu_f",
-    "Pi",
-    "sigma_r",
-    "sigma_theta",
-    "sigma_mean",
-    "sigma_shear",
-):
+for _name in (n for n in FIELD_NAMES if n != "r"):  # r is the coordinate: no _err
     _v = FIELDS[_name]
     FIELDS[_name + "_err"] = Var(_v.units, "error estimate of " + _name, twin=_v.twin, comment=FIELD_ERR_COMMENT)
 

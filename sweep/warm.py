@@ -21,18 +21,6 @@ import time
 KINDS = (("auto", "clustered"), ("ros2", "clustered"), ("auto", "paper"))
 
 
-def fields_compiled(kind: str) -> bool:
-    """The fields build of the solver is loaded or in numba's cache (False when that cannot be told)."""
-    try:
-        from kernels import solve
-
-        from .execute import compiled_kinds
-
-        return kind in compiled_kinds(solve.solve_scene)
-    except Exception:  # noqa: BLE001 -- numba's cache layout is internal: when unsure, compile notice
-        return False
-
-
 def main(argv=None) -> int:
     argv = sys.argv[1:] if argv is None else argv
     quiet = "--quiet" in argv
@@ -43,10 +31,10 @@ def main(argv=None) -> int:
     t0 = time.perf_counter()
     import numba
 
-    from .execute import fields_kind, kernels_need_compiling, representatives, warm, warm_fields
+    from .execute import fields_compiled, kernels_need_compiling, representatives, warm, warm_fields
 
     reps = representatives(KINDS)
-    cold = kernels_need_compiling(reps) or not fields_compiled(fields_kind("auto"))
+    cold = kernels_need_compiling(reps) or fields_compiled("auto") is not True  # unsure: say it compiles
     if cold:
         print("compiling kernels into numba's cache (once per kernel change, ~25 s)", file=sys.stderr, flush=True)
     warm(reps)

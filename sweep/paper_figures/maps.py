@@ -11,7 +11,7 @@ import sys
 
 import numpy as np
 
-from sweep.fields import isolines, log_times
+from sweep.fields import core_level, isolines, log_times
 from sweep.plot import pyplot, save_figure
 from sweep.scene import Scene, run_scene
 
@@ -293,7 +293,7 @@ def core_summary(ds, motion) -> str:
     mo = isoline_motion(t, ac, np.zeros_like(ac), ds.attrs["a0"])
     m = np.isfinite(ac)
     return (
-        f"a_core: the phi_f = (phi0 + phi_eq)/2 = {0.5 * (phi0 + phi_eq):.4f} isoline; {mo['kind']} (no tolerance); "
+        f"a_core: the phi_f = (phi0 + phi_eq)/2 = {core_level(phi0, phi_eq):.4f} isoline; {mo['kind']} (no tolerance); "
         f"max {mo['r_max']:.4f} at t {mo['t_max']:.3g} (a there {np.interp(mo['t_max'], t, ds.r.values[:, -1]):.4f}), "
         f"last seen at t {t[m][-1]:.3g}"
     )
