@@ -257,8 +257,8 @@ class Progress:
     """
 
     def __init__(self, total: int, done: int = 0, stream=None, enabled: bool = True, workers=None):
-        """``workers``: for a job-queue run, an object with ``workers_joined()``, ``workers_expected``
-        and ``wait_notice`` (Dask with a jobqueue): the line then shows the workers that have
+        """``workers``: for a job-queue run, its Dask executor (``workers_joined()``,
+        ``workers_expected``, ``wait_notice``, ``job_errors``): the line then shows the workers that have
         joined, and a line says so once when none has after wait_notice seconds."""
         self.workers = workers
         self._noticed = False
@@ -294,8 +294,8 @@ class Progress:
             k = self.workers.workers_joined()
         except Exception:  # noqa: BLE001 -- the scheduler is closing: nothing to show
             return ""
-        errors = getattr(self.workers, "job_errors", None)
-        if errors is not None and errors.first is not None and not self._reported_error:
+        errors = self.workers.job_errors
+        if errors.first is not None and not self._reported_error:
             self._reported_error = True
             self.stream.write(
                 ("\n" if self.tty else "")
@@ -412,9 +412,9 @@ def _sigint_blocked():
 
 class JobErrors:
     """What dask-jobqueue logs when a job cannot be started (a rejected submission: sbatch's error,
-    a worker command that exits), as one line instead of its tracebacks: the first error, and how
-    many were logged.  Installed on the loggers that carry them (tornado's callback errors,
-    asyncio's unretrieved task exceptions, distributed) for a job-queue run, removed at close."""
+    a worker command that exits), as one line instead of its tracebacks: the first error.
+    Installed on the loggers that carry them (tornado's callback errors, asyncio's unretrieved task
+    exceptions, distributed) for a job-queue run, removed at close."""
 
     LOGGERS = ("tornado.application", "asyncio", "distributed.deploy.spec", "dask_jobqueue")
 
@@ -427,11 +427,10 @@ class JobErrors:
             def emit(self, record):
                 exc = record.exc_info[1] if record.exc_info else None
                 text = f"{type(exc).__name__}: {exc}" if exc is not None else record.getMessage()
-                outer.count += 1
                 if outer.first is None:
                     outer.first = " ".join(text.split())[:400]
 
-        self.first, self.count = None, 0
+        self.first = None
         self.handler = _Handler(level=logging.ERROR)
         self.saved = []
         for name in self.LOGGERS:
@@ -458,8 +457,7 @@ class Dask:
         self.cluster = None
         self.client = None
         self.local = False
-        self.jobqueue = False  # a job-queue run (Progress shows its workers)
-        self.job_errors = None
+        self.job_errors = None  # a job-queue run's (JobErrors): Progress shows its workers
         expected = None
         with _sigint_blocked():
             if jobqueue is not None:
@@ -482,7 +480,6 @@ class Dask:
                 self.name = f"dask-jobqueue {_cluster.describe(jobqueue)}"
                 self.workers_expected = expected
                 self.wait_notice = jobqueue["wait_notice"]
-                self.jobqueue = True
             elif address is None:
                 self.local = True
                 # Everything on 127.0.0.1: scheduler, workers, and the scheduler's HTTP endpoint

@@ -409,7 +409,7 @@ def _steps(
                 m - len(todo),
                 stream=log,
                 enabled=progress,
-                workers=executor if getattr(executor, "jobqueue", False) else None,
+                workers=executor if getattr(executor, "job_errors", None) is not None else None,
             )
             bar.start()
             schema = record_schema(study)
