@@ -3,7 +3,7 @@
 PY      := .venv/bin/python
 STAMP   := .venv/.installed
 
-.PHONY: test lint bench fracture-map max-stress-curve paper-figures clean venv
+.PHONY: test test-hpc lint bench fracture-map max-stress-curve paper-figures clean venv
 
 # WARM: the kernels compiled into numba's cache (python -m sweep.warm, ~25-75 s once, ~2 s when
 # warm), so that a user's first `scene`, `run` or test starts solving at once.  Numba's cache
@@ -24,6 +24,12 @@ $(WARM): $(STAMP) $(wildcard kernels/*.py kernels/*/*.py)
 
 test: $(STAMP) $(WARM)
 	$(PY) -m pytest -q
+
+# The real-queue tests (tests/hpc/, marker hpc): tests/hpc/slurm starts a one-node SLURM on
+# 127.0.0.1 in a temporary directory (installing slurm-wlm and munge with apt-get if missing;
+# root), runs them with SLURM_CONF set, and stops every daemon it started, also on failure.
+test-hpc: $(STAMP) $(WARM)
+	tests/hpc/slurm run $(PY) -m pytest -q -m hpc tests/hpc
 
 # ruff (configured in pyproject.toml): lint, and the formatting checked (`ruff format .` applies it)
 lint: $(STAMP)

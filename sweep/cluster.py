@@ -17,9 +17,11 @@ Keys (one line per bad key, exit status 2, before anything starts)::
     account    account (SLURM, PBS) or project (SGE, LSF) to charge
     jobs       a fixed number of jobs, or
     minimum, maximum   adaptive: between minimum and maximum jobs as the queue of tasks asks
-    cache_dir  numba's cache for the workers (GELSWEEP_CACHE_DIR in the job; default the
-               project's .numba-cache): on a file system the compute nodes can write
-    python     the workers' Python (default: this one, sys.executable)
+    cache_dir  numba's cache for the workers (GELSWEEP_CACHE_DIR in the job; default this
+               process's GELSWEEP_CACHE_DIR, else the installation's .numba-cache): on a file
+               system the compute nodes can write
+    python     the workers' Python, an environment where gelsweep is installed (default: this
+               one, sys.executable)
     prologue   extra shell lines run before the workers start (module load ..., source ...)
     directives extra scheduler directives (job_extra_directives), e.g. ["--constraint=cpu"]
     interface  network interface of the workers (e.g. "ib0"), when the default is not reachable
@@ -28,18 +30,19 @@ Keys (one line per bad key, exit status 2, before anything starts)::
 
 Every job first runs ``python -m sweep.warm --quiet`` (numba's cache is keyed by the CPU model:
 a new node type compiles once per job, then its workers load the cache instead of racing to
-compile it, numba #4807) with the project on PYTHONPATH.
+compile it, numba #4807), then ``python -m distributed.cli.dask_worker`` of that environment:
+the package is imported from where it is installed (no checkout on PYTHONPATH, no ``cd``).
 """
 
 from __future__ import annotations
 
+import os
 import re
 import shlex
 import sys
 import tomllib
 from pathlib import Path
 
-REPO = Path(__file__).resolve().parent.parent
 SYSTEMS = {
     "slurm": "SLURMCluster",
     "pbs": "PBSCluster",
@@ -83,6 +86,17 @@ def _text(where, key, v):
     if not isinstance(v, str) or not v.strip():
         raise ClusterError(f"{where}{key} = {v!r} is not a non-empty string; allowed: a non-empty string")
     return v.strip()
+
+
+def default_cache_dir() -> str:
+    """Where this process's kernels keep numba's cache (kernels/__init__.py): GELSWEEP_CACHE_DIR,
+    else ``.numba-cache`` beside the installed ``kernels`` package (found without importing it)."""
+    import importlib.util
+
+    env = os.environ.get("GELSWEEP_CACHE_DIR")
+    if env:
+        return env
+    return str(Path(importlib.util.find_spec("kernels").origin).resolve().parent.parent / ".numba-cache")
 
 
 def parse_cluster(doc, where: str = "cluster.") -> dict:
@@ -141,7 +155,7 @@ def parse_cluster(doc, where: str = "cluster.") -> dict:
     c["cache_dir"] = (
         str(Path(_text(where, "cache_dir", doc["cache_dir"])).expanduser())
         if "cache_dir" in doc
-        else str(REPO / ".numba-cache")
+        else default_cache_dir()
     )
     c["python"] = _text(where, "python", doc["python"]) if "python" in doc else sys.executable
     wn = doc.get("wait_notice", WAIT_NOTICE)
@@ -182,11 +196,12 @@ def load_cluster_file(path) -> dict:
 
 def job_kwargs(c: dict) -> dict:
     """Keyword arguments of the dask_jobqueue cluster class for a checked [cluster] dict."""
+    # The workers import the package installed in the environment of c["python"] (no checkout
+    # on PYTHONPATH, no cd: the job runs where the queue starts it); numba's cache goes to the
+    # writable cache_dir.
     env = [
         f"export GELSWEEP_CACHE_DIR={shlex.quote(c['cache_dir'])}",
         "unset NUMBA_CACHE_DIR",  # kernels/__init__.py keys the cache dir by the kernel sources
-        f"export PYTHONPATH={shlex.quote(str(REPO))}${{PYTHONPATH:+:$PYTHONPATH}}",
-        f"cd {shlex.quote(str(REPO))}",
     ]
     kw = {
         "cores": c["cores"],
@@ -260,6 +275,23 @@ def check_submit(c: dict) -> None:
             "run on the cluster's login node (python -m sweep cluster-script STUDY prints the job "
             "script without submitting anything)"
         )
+
+
+def job_states(system: str, job_ids) -> str:
+    """``job 12 PENDING (BeginTime), ...`` from squeue for SLURM job ids; "" for other systems,
+    no ids, or a queue that does not answer within 10 s."""
+    import subprocess
+
+    if system != "slurm" or not job_ids:
+        return ""
+    r = subprocess.run(
+        ["squeue", "-h", "-j", ",".join(map(str, job_ids)), "-o", "%i %T %r"],
+        capture_output=True,
+        text=True,
+        timeout=10,
+    )
+    rows = [(ln.split(None, 2) + ["", ""])[:3] for ln in r.stdout.splitlines() if ln.strip()]
+    return ", ".join(f"job {i} {state} ({why})" for i, state, why in rows)
 
 
 def start(c: dict):

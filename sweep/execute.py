@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import itertools
 import math
+import re
 import signal
 import sys
 import threading
@@ -295,19 +296,21 @@ class Progress:
         except Exception:  # noqa: BLE001 -- the scheduler is closing: nothing to show
             return ""
         errors = self.workers.job_errors
-        if errors.first is not None and not self._reported_error:
+        # with no worker yet the run ends on the error (Dask._await_first_worker, one line)
+        if errors.first is not None and k > 0 and not self._reported_error:
             self._reported_error = True
             self.stream.write(
                 ("\n" if self.tty else "")
-                + f"a job could not be started (dask-jobqueue): {errors.first}; fix [cluster] (or the queue) and "
-                "rerun with --resume; still waiting, Ctrl-C stops\n"
+                + f"warning: a job could not be started (dask-jobqueue): {errors.first}; the run goes on with "
+                "the workers that joined\n"
             )
         if k == 0 and not self._noticed and elapsed >= self.workers.wait_notice:
             self._noticed = True
+            states = self.workers.queue_states()
             notice = (
-                f"no worker has joined after {_hms(elapsed)}: the queue holds the jobs or has rejected "
-                "them (check the queue, e.g. squeue -u $USER, and the jobs' output files); still waiting, "
-                "Ctrl-C stops"
+                f"no worker has joined after {_hms(elapsed)}: "
+                + (f"the queue holds the jobs ({states})" if states else "the queue holds the jobs or they failed")
+                + " (check the queue, e.g. squeue -u $USER, and the jobs' output files); still waiting, Ctrl-C stops"
             )
             self.stream.write(("\n" if self.tty else "") + notice + "\n")
         return f"  workers {k}/{self.workers.workers_expected}"
@@ -410,6 +413,24 @@ def _sigint_blocked():
     return cm()
 
 
+class JobsRejected(RuntimeError):
+    """The job queue refused the jobs (a submission failed) before any worker joined."""
+
+
+def job_error_text(err) -> str:
+    """One line for a job that could not be started: the queue's own words when dask-jobqueue
+    ran its submit command (``sbatch: error: Batch job submission failed: Invalid partition
+    name specified``, from the command's stderr), else the exception's type and text."""
+    text = str(err)
+    m = re.search(r"Exit code: (\d+)\nCommand:\n(\S+).*?\nstderr:\n(.*)", text, re.S)
+    if m is not None and m[3].strip():
+        cmd = m[2].rsplit("/", 1)[-1]
+        text = f"{cmd} exited with status {m[1]}: " + "; ".join(ln.strip() for ln in m[3].splitlines() if ln.strip())
+    elif isinstance(err, BaseException):
+        text = f"{type(err).__name__}: {err}"
+    return " ".join(text.split())[:400]
+
+
 class JobErrors:
     """What dask-jobqueue logs when a job cannot be started (a rejected submission: sbatch's error,
     a worker command that exits), as one line instead of its tracebacks: the first error.
@@ -426,9 +447,8 @@ class JobErrors:
         class _Handler(logging.Handler):
             def emit(self, record):
                 exc = record.exc_info[1] if record.exc_info else None
-                text = f"{type(exc).__name__}: {exc}" if exc is not None else record.getMessage()
                 if outer.first is None:
-                    outer.first = " ".join(text.split())[:400]
+                    outer.first = job_error_text(exc if exc is not None else record.getMessage())
 
         self.first = None
         self.handler = _Handler(level=logging.ERROR)
@@ -480,6 +500,7 @@ class Dask:
                 self.name = f"dask-jobqueue {_cluster.describe(jobqueue)}"
                 self.workers_expected = expected
                 self.wait_notice = jobqueue["wait_notice"]
+                self.system = jobqueue["system"]
             elif address is None:
                 self.local = True
                 # Everything on 127.0.0.1: scheduler, workers, and the scheduler's HTTP endpoint
@@ -534,6 +555,27 @@ class Dask:
         """Workers connected to the scheduler now."""
         return len(self.client.nthreads())
 
+    def queue_states(self) -> str:
+        """The queue's word on this run's jobs (SLURM: ``job 12 PENDING (BeginTime)``), "" if it cannot say."""
+        from . import cluster as _cluster
+
+        try:
+            ids = [j.job_id for j in self.cluster.workers.values() if getattr(j, "job_id", None)]
+            return _cluster.job_states(self.system, ids)
+        except Exception:  # noqa: BLE001 -- a notice, not a result: nothing to add
+            return ""
+
+    def _await_first_worker(self, poll: float = 0.2) -> None:
+        """A job-queue run, its first tasks submitted (an adaptive cluster asks for jobs only then):
+        return once a worker has joined; JobsRejected if a job could not be started before that
+        (the queue refused the submission: no worker will ever come, so the run ends instead of
+        waiting for ever).  Later failures (an adaptive cluster's next job) are reported by
+        Progress and the run goes on with the workers it has."""
+        while not self.workers_joined():
+            if self.job_errors.first is not None:
+                raise JobsRejected(self.job_errors.first)
+            time.sleep(poll)
+
     def map(self, chunks, on_result, on_lost, fn=None):
         from distributed import as_completed
 
@@ -548,6 +590,8 @@ class Dask:
 
         ac = as_completed([submit(c) for c in itertools.islice(it, self.window)])
         try:
+            if self.job_errors is not None:
+                self._await_first_worker()
             for fut in ac:
                 _, chunk = pending.pop(fut.key)
                 try:

@@ -8,7 +8,11 @@ Exit status of ``python -m sweep run`` (the CLI-wide policy):
   That covers the study file, ``--out`` (suffix, a directory, a place that cannot be created or
   written), the flags, the ``--scheduler`` address and a scheduler that cannot be reached, a
   ``[cluster]`` (the study's or ``--cluster FILE.toml``) that is malformed or whose queue's submit
-  command is not on PATH, and an existing result or checkpoint this run would overwrite (below).
+  command is not on PATH, a job queue that refuses the jobs before any worker has joined
+  (``a job could not be started (SLURM): sbatch exited with status 1: sbatch: error: Batch job
+  submission failed: Invalid partition name specified; ...``: the submit command's own words; the
+  jobs are cancelled, the checkpoint stays as it was), and an existing result or checkpoint this
+  run would overwrite (below).
 - 3: the work ran but some scene failed (the result is written; ``status`` and ``message`` per
   scene) or was lost (its task failed after the retries: the others are kept in the checkpoint,
   no result is written; rerun with ``--resume``).
@@ -333,6 +337,7 @@ def _steps(
     from .execute import (
         Dask,
         InProcess,
+        JobsRejected,
         Progress,
         SchedulerError,
         choose_batch,
@@ -420,6 +425,11 @@ def _steps(
 
             try:
                 lost = fan_out_study(study.scenes, todo, nb, executor, schema, save, bar)
+            except JobsRejected as e:
+                raise RunError(
+                    f"a job could not be started ({jobqueue['system'].upper()}): {e}; fix [cluster] (queue, memory, "
+                    "cores, walltime, account: what the queue allows) and rerun; no worker joined, nothing was computed"
+                ) from None
             finally:
                 bar.close()
             stopping = False

@@ -226,15 +226,16 @@ def snapshot(root) -> dict:
     return out
 
 
-def assert_bad_input(argv, expected, cwd, timeout=120.0) -> str:
+def assert_bad_input(argv, expected, cwd, timeout=120.0, env=None) -> str:
     """Run ``python -m sweep *argv`` in ``cwd`` (a real process) and assert the bad-input
     contract: exit status 2, nothing on stdout, exactly one stderr line of the form
     ``python -m sweep[ <command>]: error: <what is wrong>; <what is allowed>`` that contains
     ``expected``, no traceback, and no file under ``cwd`` created, changed or removed.
+    ``env``: variables set (over this process's environment) for the run, e.g. PATH.
     Returns the stderr line."""
     cwd = Path(cwd)
     before = snapshot(cwd)
-    env = dict(os.environ, PYTHONPATH=str(REPO) + os.pathsep + os.environ.get("PYTHONPATH", ""))
+    env = dict(os.environ, PYTHONPATH=str(REPO) + os.pathsep + os.environ.get("PYTHONPATH", ""), **(env or {}))
     p = subprocess.run(sweep_cmd(*argv), capture_output=True, text=True, cwd=cwd, env=env, timeout=timeout)
     lines = p.stderr.splitlines()
     where = f"argv={list(argv)} rc={p.returncode} stderr={p.stderr!r}"

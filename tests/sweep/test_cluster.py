@@ -1,8 +1,8 @@
 """HPC job queues through dask-jobqueue (issue #14): [cluster] / --cluster and cluster-script.
 
-No real queue is available here.  Specified, with real dask-jobqueue objects:
+Specified, with real dask-jobqueue objects and no queue (tests/hpc/ runs against a real SLURM):
 - the SLURM and PBS job scripts (dask-jobqueue's own, from its cluster objects) carry the
-  requested cores, memory, walltime, queue and account, the environment (numba cache dir,
+  requested cores, memory, walltime, queue and account, the numba cache dir (and no checkout on
   PYTHONPATH), the warm-up, and the worker command with ``--nthreads 1`` and one worker process
   per core; ``python -m sweep cluster-script`` (a real process) prints it, ``--cluster FILE``
   overrides the study's section, and the study's hash does not depend on where it runs;
@@ -10,8 +10,9 @@ No real queue is available here.  Specified, with real dask-jobqueue objects:
   for ``run`` and ``cluster-script``; a queue whose submit command is missing is refused too;
 - the run path through a dask-jobqueue cluster works end to end with its "local" system (jobs
   started as local processes): the result equals the in-process one;
-- a job that cannot start is one line (dask-jobqueue's error, no traceback), the progress line
-  shows the workers that have joined, and a long wait without any is said once.
+- a job that cannot start before any worker joined ends the run: one line (dask-jobqueue's
+  error, no traceback), exit status 2, nothing written.
+The same against a real SLURM, and the wait for a job the queue holds: tests/hpc/test_slurm.py.
 """
 
 import subprocess
@@ -72,10 +73,12 @@ def test_slurm_job_script_carries_the_request():
         "#SBATCH --mem=8G",
         "#SBATCH -t 02:00:00",
         "export GELSWEEP_CACHE_DIR=/scratch/me/numba",
-        f"export PYTHONPATH={REPO}",
+        "unset NUMBA_CACHE_DIR",
         "-m sweep.warm --quiet",
     ):
         assert want in script, (want, script)
+    # the installed package, not a checkout: no PYTHONPATH to it, no cd into it
+    assert "PYTHONPATH" not in script and "\ncd " not in script, script
     worker = _worker_line(script)
     assert "--nthreads 1" in worker and "--nworkers 4" in worker, worker
     assert script.index("-m sweep.warm") < script.index("dask_worker")  # compiled once, before the workers
@@ -153,11 +156,17 @@ def test_bad_cluster_sections_are_one_line_exit_2(tmp_path, section, expected):
     assert_bad_input(["run", "in_study.toml", "--out", "r.nc"], expected, tmp_path)
 
 
-def test_missing_submit_command_and_missing_section_are_refused(tmp_path):
+def test_missing_submit_command_and_missing_section_are_refused(tmp_path, tmp_path_factory):
+    """Where the queue's submit command is not on PATH (here: a PATH of one empty directory, so
+    that an installed SLURM is never reached), `run` refuses before anything starts."""
     write_study(tmp_path / "s.toml")
     (tmp_path / "slurm.toml").write_text(_toml(SLURM))
+    no_bin = tmp_path_factory.mktemp("empty-path")
     assert_bad_input(
-        ["run", "s.toml", "--out", "r.nc", "--cluster", "slurm.toml"], "sbatch, which is not on PATH", tmp_path
+        ["run", "s.toml", "--out", "r.nc", "--cluster", "slurm.toml"],
+        "sbatch, which is not on PATH",
+        tmp_path,
+        env={"PATH": str(no_bin)},
     )
     assert_bad_input(["cluster-script", "s.toml"], "has no [cluster] section", tmp_path)
     assert_bad_input(
@@ -193,40 +202,19 @@ def test_run_through_a_jobqueue_cluster_equals_in_process(tmp_path):
     xr.testing.assert_identical(comparable(ds), comparable(open_result(ref)))
 
 
-def test_a_job_that_cannot_start_is_one_line_and_the_wait_is_said(tmp_path):
+def test_a_job_that_cannot_start_is_one_line_exit_2_and_nothing_is_left(tmp_path):
     """A job whose workers never start (here: the "local" system with python = /bin/false; on a
-    queue, a rejected sbatch/qsub): `run` says so in one line with dask-jobqueue's error instead
-    of its tracebacks, shows the workers that have joined (0/1) on the progress line, and after
-    wait_notice seconds without any worker says that too, once; it keeps waiting (a queue may
-    start the job later) and SIGTERM ends it as an interrupt (130), the checkpoint kept."""
-    import signal
-    import time
-
-    study = write_study(tmp_path / "s.toml")
+    queue, a rejected sbatch: tests/hpc/test_slurm.py) before any worker has joined: `run` ends
+    with the bad-input contract (exit status 2, one line with dask-jobqueue's error, no
+    traceback, nothing written: the empty checkpoint it made is gone) instead of waiting for a
+    worker that will never come."""
+    write_study(tmp_path / "s.toml")
     (tmp_path / "dead.toml").write_text(
         _toml({"system": "local", "memory": "1GB", "jobs": 1, "python": "/bin/false", "wait_notice": 2})
     )
-    p = subprocess.Popen(
-        sweep_cmd("run", study, "--out", tmp_path / "q.nc", "--cluster", tmp_path / "dead.toml"),
-        cwd=REPO,
-        stderr=subprocess.PIPE,
-        stdout=subprocess.DEVNULL,
-        text=True,
+    line = assert_bad_input(
+        ["run", "s.toml", "--out", "q.nc", "--cluster", "dead.toml", "--quiet"],
+        "a job could not be started (LOCAL): ",
+        tmp_path,
     )
-    lines, deadline = [], time.monotonic() + 120
-    try:
-        for line in p.stderr:
-            lines.append(line)
-            if line.startswith("no worker has joined after") or time.monotonic() > deadline:
-                break
-    finally:
-        p.send_signal(signal.SIGTERM)
-        _, rest = p.communicate(timeout=60)
-    err = "".join(lines) + rest
-    assert p.returncode == 130, err
-    assert "Traceback" not in err, err
-    assert sum(ln.startswith("a job could not be started (dask-jobqueue): ") for ln in err.splitlines()) == 1, err
-    assert sum(ln.startswith("no worker has joined after") for ln in err.splitlines()) == 1, err
-    assert "workers 0/1" in err, err
-    assert "interrupted: 0 of" in err, err
-    assert not (tmp_path / "q.nc").exists()
+    assert "nothing was computed" in line, line
