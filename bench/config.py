@@ -140,7 +140,7 @@ FIELDS_TARGET = 1.5  # issue #12: "at most 1.5x the same scene without"
 # ----------------------------------------------------------------------------- critical queries
 # `python -m sweep critical` answers: the paper's drying scene (mu* 0 -> -5e3, default material,
 # rtol 1e-3), fracture stresses in units of kB T/Omega_p across the curve's range (0.3849 .. 28.74),
-# each query timed from an empty memo (sweep.critical.clear_memo), median of repeats; and a repeat
+# each query timed from an empty memo (sweep.analysis.critical.clear_memo), median of repeats; and a repeat
 # with the memo warm.
 CRITICAL_STRESSES = (0.5, 2.0, 5.0, 10.0, 20.0)
 CRITICAL_QUICK_STRESSES = (2.0, 10.0)

@@ -176,7 +176,7 @@ def settings_for(names, quick: bool) -> dict:
 def load_references(names, settings: dict, log, recompute: bool = False) -> dict:
     """name -> reference dict, from the cache where its key matches, else computed (and cached);
     ``recompute``: computed for every scene in ``names`` (the other scenes' entries are kept)."""
-    from sweep.checkpoint import atomic_write_bytes
+    from sweep.pipeline.checkpoint import atomic_write_bytes
 
     entries = read_cache()
     code = source_hash()

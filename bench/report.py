@@ -445,7 +445,7 @@ def _throughput(run):
     if tw:
         L.append(
             f"- **Two cores** (the issue's measure): the same {tw['scenes']} scenes on a LocalCluster of "
-            f"{tw['workers']} worker processes (`sweep.execute.Dask` + `fan_out`, 4 scenes per task, longest "
+            f"{tw['workers']} worker processes (`sweep.pipeline.execute.Dask` + `fan_out`, 4 scenes per task, longest "
             f"first; workers started and warm, timed from the first submit to the last result, median of "
             f"{len(tw['walls_s'])}: " + ", ".join(f"{w:.2f}" for w in tw["walls_s"]) + f" s): "
             f"**{tw['scenes_per_s']:.1f} scenes/s** (issue target >= 20); status {tw['status']}."
@@ -522,7 +522,7 @@ def _critical(run):
         return []
     L = [
         "## Critical drying rate queries (issue #11)\n",
-        "`sweep.critical.critical_rate(Scene(mu0=0, mu=-5e3), s_f)` (`python -m sweep critical`): the paper's "
+        "`sweep.analysis.critical.critical_rate(Scene(mu0=0, mu=-5e3), s_f)` (`python -m sweep critical`): the paper's "
         "drying scene at the default settings, each fracture stress s_f (units of kB T/Omega_p) from an empty "
         "memo, median of the repeats; then the same query again with the memo warm.\n",
     ]

@@ -31,9 +31,9 @@ from .config import DOCS, README, ROOT, RUNS_PATH, SCENES
 
 
 def commit() -> str:
-    """Short HEAD (sweep.result.git_commit), plus the solver and benchmark files that differ from it:
+    """Short HEAD (sweep.pipeline.result.git_commit), plus the solver and benchmark files that differ from it:
     the benchmark runs the working tree."""
-    from sweep.result import git_commit
+    from sweep.pipeline.result import git_commit
 
     head = git_commit()
     if head == "unknown":
@@ -98,7 +98,7 @@ def suffix(args) -> str:
 
 def save(run: dict, sfx: str, log) -> None:
     """The run's data (keeping the earlier runs' headlines), its report and png; the README for a full run."""
-    from sweep.checkpoint import atomic_write_bytes
+    from sweep.pipeline.checkpoint import atomic_write_bytes
 
     data = DOCS / f"bench_runs{sfx}.json"
     md, png = DOCS / f"benchmarks{sfx}.md", DOCS / f"work_precision{sfx}.png"

@@ -262,8 +262,8 @@ def compile_times(methods) -> dict:
 # ----------------------------------------------------------------------------- fracture-map throughput
 def fracture_map_scenes(quick: bool = False) -> list:
     """The issue's throughput workload at the DEFAULT settings: fd_star 1e2..1e6, 6 per decade, x beta."""
+    from sweep.pipeline.study import expand_axis
     from sweep.scene import Scene
-    from sweep.study import expand_axis
 
     fds = expand_axis("fd_star", FM_FD)
     if quick:
@@ -316,10 +316,10 @@ def fracture_map_in_process(log, quick: bool = False) -> dict:
 
 
 def fracture_map_two_workers(log, workers: int = FM_WORKERS, repeats: int = FM_REPEATS) -> dict:
-    """The same workload on a LocalCluster of worker processes (sweep.execute.Dask, fan_out,
+    """The same workload on a LocalCluster of worker processes (sweep.pipeline.execute.Dask, fan_out,
     batches of FM_BATCH, longest first), timed from the first submit to the last result with the
     workers started and warm; median of ``repeats`` passes."""
-    from sweep.execute import Dask, fan_out, warm
+    from sweep.pipeline.execute import Dask, fan_out, warm
 
     scenes = fracture_map_scenes()
     ex = Dask(workers=workers)
@@ -367,7 +367,7 @@ def _study_status(path: Path) -> dict:
 
 def fracture_map_study(log, workers: int = FM_WORKERS, study: Path = STUDY) -> dict:
     """`python -m sweep run studies/fracture_map.toml` on a LocalCluster of 2 workers, timed from outside."""
-    from sweep.study import load_study
+    from sweep.pipeline.study import load_study
 
     with tempfile.TemporaryDirectory(prefix="bench_study_") as d:
         out = Path(d) / "fracture_map.nc"
@@ -434,7 +434,7 @@ def fields_cost(log, quick: bool = False) -> dict:
     ``run_scene`` calls (the ladder, the fields of its two finest grids, the Dataset), alternated
     pair by pair after a warm-up of each, medians and the median of the pairwise ratios; the
     fields' own solve (the ladder's wall_s) apart from the rest of the call."""
-    from sweep.fields import log_times
+    from sweep.analysis.fields import log_times
     from sweep.scene import run_scene
 
     out = {}
@@ -480,10 +480,10 @@ def fields_cost(log, quick: bool = False) -> dict:
 
 # ----------------------------------------------------------------------------- critical queries
 def critical_cost(log, quick: bool = False) -> dict:
-    """``sweep.critical.critical_rate`` on the paper's drying scene for each fracture stress:
+    """``sweep.analysis.critical.critical_rate`` on the paper's drying scene for each fracture stress:
     wall from an empty memo (median of repeats), solves, verdict, the critical F_d* and its error;
     then the same query with the memo warm (no solve)."""
-    from sweep.critical import clear_memo, critical_rate
+    from sweep.analysis.critical import clear_memo, critical_rate
     from sweep.scene import Scene
 
     scene = Scene(mu0=0.0, mu=-5e3)

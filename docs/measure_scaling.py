@@ -27,7 +27,7 @@ NUMS = {1000: (10, 10, 10), 10_000: (100, 10, 10), 100_000: (100, 100, 10), 1_00
 CLIENT = """
 import resource, sys, time
 t0 = time.perf_counter()
-from sweep.cli import main
+from sweep.cli.commands import main
 rc = main(sys.argv[1:])
 ru = resource.getrusage(resource.RUSAGE_SELF)
 print("CLIENT", rc, time.perf_counter() - t0, ru.ru_maxrss / 1024, ru.ru_utime + ru.ru_stime, file=sys.stderr)
@@ -57,7 +57,7 @@ def kill_resume(out: Path, n: int):
     import xarray as xr
 
     sys.path.insert(0, str(REPO))
-    from sweep.checkpoint import peek
+    from sweep.pipeline.checkpoint import peek
 
     study = cut(n, out)
     res = out / f"killed{n}.nc"
@@ -165,10 +165,10 @@ def parts(out: Path, n: int = 100_000):
 
     import numpy as np
 
-    from sweep.checkpoint import Checkpoint, record_schema
-    from sweep.execute import make_tasks, run_task
-    from sweep.result import dataset_from_reader, write_atomic
-    from sweep.study import load_study
+    from sweep.pipeline.checkpoint import Checkpoint, record_schema
+    from sweep.pipeline.execute import make_tasks, run_task
+    from sweep.pipeline.result import dataset_from_reader, write_atomic
+    from sweep.pipeline.study import load_study
 
     out.mkdir(parents=True, exist_ok=True)
     path = cut(n, out)

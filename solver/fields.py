@@ -20,7 +20,7 @@ from kernels.observe import snapshot_rows
 from kernels.state import scratch
 
 # Rows of the accepted-step trace of a fields run (every accepted step; 11 MB): the longest scenes
-# of the paper's figures take ~1e4 steps on their finest grid; sweep.fields warns when it fills.
+# of the paper's figures take ~1e4 steps on their finest grid; sweep.analysis.fields warns when it fills.
 FIELD_TRACE_ROWS = 200_000
 
 # The cell/surface fields on (time, R), in the order of field_arrays' output.

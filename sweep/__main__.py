@@ -1,7 +1,7 @@
 import os
 import sys
 
-from .cli import main
+from sweep.cli.commands import main
 
 try:
     rc = main()

@@ -7,7 +7,7 @@ et al. 2016, labels as in its LaTeX source; physical quantities only, not bookke
 numerics), an optional ``comment`` (fill values, caveats), ``flags`` for flag variables (CF
 ``flag_values``/``flag_meanings``) and the kind of dimensional twin (``stress`` -> ``<name>_pa``
 in Pa, ``time`` -> ``<name>_s`` in s, ``length`` -> ``<name>_m`` in m, ``flux`` -> ``<name>_m_s``
-in m s-1) written when a study gives dimensional scales.  ``sweep.result`` and ``sweep.plot``
+in m s-1) written when a study gives dimensional scales.  ``sweep.pipeline.result`` and ``sweep.plot``
 read nothing about a variable from anywhere else.
 """
 
@@ -227,11 +227,11 @@ TWIN_SCALE = {
 }
 TWIN_EQUATION = {"time": "eq:tau", "stress": "eq:sigprime", "length": "", "flux": "eq:tau"}
 
-# The critical drying rate of a fracture map (sweep.fracture, by sweep.critical.critical_rate) over
+# The critical drying rate of a fracture map (sweep.analysis.fracture, by sweep.analysis.critical.critical_rate) over
 # the study's axes other than fd_star and the coordinate fracture_stress.
 CRITICAL_COMMENT = (
     "the largest solved F_d* whose max_s_theta is below the fracture stress, by bracketed root "
-    "finding on log F_d* (sweep.critical.critical_rate at the study's rtol), not interpolated "
+    "finding on log F_d* (sweep.analysis.critical.critical_rate at the study's rtol), not interpolated "
     "between grid points; NaN unless critical_verdict is critical"
 )
 CRITICAL_ERR_COMMENT = (
@@ -328,7 +328,7 @@ CRITICAL: dict[str, Var] = {
     ),
 }
 
-# Space-time fields of one scene (sweep.fields: python -m sweep fields), on (time, R) unless said.
+# Space-time fields of one scene (sweep.analysis.fields: python -m sweep fields), on (time, R) unless said.
 # R: the dry (Lagrangian) radius, cell centres then the surface R = 1.
 FIELD_ERR_COMMENT = (
     "|fine - coarse| r/(r**2 - 1) of the ladder's two finest grids (r their cell ratio; the coarse "

@@ -3,7 +3,7 @@
 - ``fracture_map``: the overall max azimuthal stress as a smooth field over (F_d*, beta) (kPa when
   the study has scales, log colours), free drying as a strip of its own beside it (same colours),
   with the critical-rate curve of each fracture stress from ``critical_fd_star`` (root finding,
-  sweep.fracture) and its error bars; fracture levels without a curve listed in words
+  sweep.analysis.fracture) and its error bars; fracture levels without a curve listed in words
   ("1 MPa: never cracks by drying"); below it, on shared axes, the crossover time in hours; twin
   axes in mm/h (the exact conversion a_d/tau).  Beside them, against beta: the critical drying
   rate in mm/h (twin axis F_d*) and the drying time t99 at it.  A file without critical curves
@@ -26,7 +26,7 @@ from pathlib import Path
 import numpy as np
 import xarray as xr
 
-from . import meta
+from sweep import meta
 
 KINDS = ("fracture_map", "max_stress_curve", "profiles")
 NEEDS = {  # per plot kind: dimensions, and variables (alternatives: the first present is used)
@@ -109,7 +109,7 @@ def load_result(path, option: str = "", kinds=KINDS) -> xr.Dataset:
         raise PlotError(f"{name}: not a netCDF file ({type(e).__name__}); {allowed}") from None
     with ds:
         a = ds.attrs
-        # a study result carries its study_hash; a scene's fields file (sweep.fields) has no study
+        # a study result carries its study_hash; a scene's fields file (sweep.analysis.fields) has no study
         ours = "study_hash" in a or a.get("plot_kind") == "profiles"
         if not (str(a.get("source", "")).startswith("gelsweep") and ours and "plot_kind" in a):
             raise PlotError(
@@ -145,7 +145,7 @@ def free_mask(ds) -> np.ndarray:
 
 def _free_x(fd, free):
     """Where the free-drying point is drawn on the fd_star axis: its stand-in coordinate value."""
-    from .result import free_drying_standin
+    from sweep.pipeline.result import free_drying_standin
 
     x = fd[free]
     return float(x[0]) if x.size and np.isfinite(x[0]) else free_drying_standin(fd[~free])
@@ -200,7 +200,7 @@ def _fmt_stress(pa: float, digits: int = 3) -> str:
 
 
 def rate_factor(ds):
-    """mm/h per unit F_d* (a_d/tau x 3.6e6, the conversion of sweep.critical and sweep.units), from
+    """mm/h per unit F_d* (a_d/tau x 3.6e6, the conversion of sweep.analysis.critical and sweep.units), from
     the file's scale_a_d and tau; None without scales or when tau is not one number (an
     omega_ratio axis: no single rate axis)."""
     if "tau" not in ds or "scale_a_d" not in ds.attrs or ds["tau"].ndim != 0:

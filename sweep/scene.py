@@ -426,12 +426,12 @@ def run_scene(scene: Scene, trace_rows: int = 0, policy: Policy = DEFAULT_POLICY
     ``dataclasses.replace(DEFAULT_POLICY, max_cells=800)`` for a smaller cell budget.
 
     ``fields_at`` (times >= 0): returns an ``xarray.Dataset`` instead, the space-time fields at
-    exactly those times and the time series of every accepted step (sweep.fields.scene_fields:
+    exactly those times and the time series of every accepted step (sweep.analysis.fields.scene_fields:
     the layout), with the scalars as attributes.  Asking for fields runs the full model (never
     the quasi-static shortcut) and records every accepted step.
     """
     if fields_at is not None:
-        from sweep.fields import scene_fields
+        from sweep.analysis.fields import scene_fields
 
         return scene_fields(scene, fields_at, policy=policy)
     # imported here, not at the top: the solver's modules load numba and the kernels (~0.7 s),

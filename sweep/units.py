@@ -14,7 +14,7 @@ Rules for values (one for every entry point: CLI, study TOML, Python):
   dimensional quantity, because "0.76" could be m or mm; only a fraction (RH) may be bare ("0.4").
 - A Python/TOML number for a dimensional quantity is in SI (what [scales] has always held).
 - Values must be finite and > 0 (a temperature in degC is converted to K first).
-- (The dimensionless API, sweep.critical, reads a plain number as dimensionless, like the Scene.)
+- (The dimensionless API, sweep.analysis.critical, reads a plain number as dimensionless, like the Scene.)
 Errors are ``UnitsError`` (a ValueError): one line naming the option, what was given and what
 is allowed.
 """
@@ -209,7 +209,7 @@ class Scales:
             )
         return self.a_d
 
-    # -- scales (the formulas of sweep/result.py, so study twins and these agree bit for bit) --
+    # -- scales (the formulas of sweep/pipeline/result.py, so study twins and these agree bit for bit) --
     def omega_p(self, omega_ratio: float) -> float:
         """Omega_p = Omega_f / omega_ratio [m^3]."""
         return self.Omega_f / omega_ratio
@@ -290,7 +290,7 @@ EXTRA_TWINS = {"a_stop": "length", "t_stop": "time", "t50_err": "time", "t90_err
 
 
 def _twin_kind(key: str):
-    from . import meta
+    from sweep import meta
 
     if key in EXTRA_TWINS:
         return EXTRA_TWINS[key]

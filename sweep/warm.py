@@ -2,12 +2,12 @@
 
 Run by ``make venv`` after installing (and again whenever kernels/*.py change: numba's cache
 directory is keyed by a hash of the kernel sources, kernels/__init__.py), and at the start of
-every HPC job (sweep.cluster), so that the first ``scene``, ``run`` or test of a user starts
+every HPC job (sweep.pipeline.cluster), so that the first ``scene``, ``run`` or test of a user starts
 solving at once instead of after ~25 s of silent compilation.  It compiles what a study can
 need: the default ROS34PW2 build, the all-steppers build (ros2, rkc, explicit share one
 specialisation), the paper's Eulerian grid and the closed-form quasi-static model, by solving
-one tiny scene of each (sweep.execute.warm), and the solver's fields build (a 16-cell scene
-with two field times: sweep.execute.warm_fields; ~10 s more cold).
+one tiny scene of each (sweep.pipeline.execute.warm), and the solver's fields build (a 16-cell scene
+with two field times: sweep.pipeline.execute.warm_fields; ~10 s more cold).
 
 Prints one line: ``kernels compiled into numba's cache in 24.1 s (...)`` or ``kernels already in
 numba's cache (1.3 s to load ...)``; ``--quiet``: nothing unless it compiled.
@@ -31,7 +31,7 @@ def main(argv=None) -> int:
     t0 = time.perf_counter()
     import numba
 
-    from .execute import fields_compiled, kernels_need_compiling, representatives, warm, warm_fields
+    from sweep.pipeline.execute import fields_compiled, kernels_need_compiling, representatives, warm, warm_fields
 
     reps = representatives(KINDS)
     cold = kernels_need_compiling(reps) or fields_compiled("auto") is not True  # unsure: say it compiles

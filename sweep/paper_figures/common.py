@@ -7,7 +7,7 @@ import numpy as np
 from kernels.state import Trace
 from sweep.scene import Scene, run_scene
 
-# columns of a trace, as the kernels write them (kernels.state.Trace; sweep.cli.TRACE_HEADER)
+# columns of a trace, as the kernels write them (kernels.state.Trace; sweep.cli.commands.TRACE_HEADER)
 T, A, FD, PHI_S, S_MAX, MU_S, CAPPED = (
     int(c) for c in (Trace.T, Trace.A, Trace.FD, Trace.PHI_S, Trace.MAX_ST, Trace.MU_S, Trace.CAPPED)
 )

@@ -11,7 +11,7 @@ import math
 
 import numpy as np
 
-from sweep.fields import log_times
+from sweep.analysis.fields import log_times
 from sweep.plot import pyplot, save_figure
 from sweep.scene import Scene, run_scene
 from sweep.units import mu_from_rh

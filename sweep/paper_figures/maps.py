@@ -11,7 +11,7 @@ import sys
 
 import numpy as np
 
-from sweep.fields import core_level, isolines, log_times
+from sweep.analysis.fields import core_level, isolines, log_times
 from sweep.plot import pyplot, save_figure
 from sweep.scene import Scene, run_scene
 
@@ -50,7 +50,7 @@ def _cell_volumes(ds) -> np.ndarray:
 
 def stress_structure(ds) -> dict:
     """Per time (arrays along ds.time): the core-shell interface a_core, the zero of the mean
-    total stress r0 (its outermost crossing, sweep.fields.isolines), the outer radius a, the sign
+    total stress r0 (its outermost crossing, sweep.analysis.fields.isolines), the outer radius a, the sign
     changes of sigma_mean along r counted over the points where |sigma_mean| > sigma_mean_err
     (n_sign), sigma_mean at the centre, at the surface and its extremes over the core r < a_core,
     and the anisotropy of the core and the shell, int tau dV / int |sigma_mean| dV over the cells
@@ -85,7 +85,7 @@ def stress_structure(ds) -> dict:
 
 
 def isoline_tracks(ds, levels) -> tuple[np.ndarray, np.ndarray]:
-    """r_phi(time, level) (sweep.fields.isolines: the outermost crossing) and its tolerance: the
+    """r_phi(time, level) (sweep.analysis.fields.isolines: the outermost crossing) and its tolerance: the
     isoline's shift when phi_f is moved by -+ phi_f_err (the larger of the two; phi_f_err is the
     ladder's error bound), i.e. phi_f_err / |d phi_f/d r| at the crossing.  Where phi_f -+ err no
     longer crosses the level (a level within its error of the surface or centre value), the

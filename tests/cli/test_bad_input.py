@@ -7,13 +7,12 @@ expected text (which names the parameter or option), no traceback, and nothing w
 and mtime the same) unless the row tests ``--trace`` itself, and the snapshot of the working
 directory before and after must be equal (a new trace file would show).
 
-Rows are plain (argv, expected substring); the helper is ``sweep.testing.assert_bad_input``
+Rows are plain (argv, expected substring); the helper is ``support.assert_bad_input``
 so that the ``run`` and ``plot`` tables (in their own files) share it.
 """
 
 import pytest
-
-from sweep.testing import assert_bad_input
+from support import assert_bad_input
 
 SCENE_ROWS = [
     # each parameter out of range on both sides (what is wrong names the violated end)

@@ -11,9 +11,9 @@ import subprocess
 
 import pytest
 import xarray as xr
+from support import sweep_cmd, write_study
 
-from sweep import cli
-from sweep.testing import sweep_cmd, write_study
+from sweep.cli import commands as cli
 
 PREFIX = "python -m sweep plot: error: "
 

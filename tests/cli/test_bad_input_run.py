@@ -14,9 +14,9 @@ import subprocess
 from pathlib import Path
 
 import pytest
+from support import sweep_cmd, write_study
 
-from sweep import cli
-from sweep.testing import sweep_cmd, write_study
+from sweep.cli import commands as cli
 
 OTHER_AXES = "fd_star = [1e4, inf]\nbeta = [1.6]"
 
@@ -98,7 +98,7 @@ def test_refused_before_any_work(place, argv, expected):
 
 def test_different_study_message_names_both(place):
     line = refused(["run", "study.toml", "--out", "other.nc", "--workers", "0"], "different study", place, place)
-    from sweep.study import load_study
+    from sweep.pipeline.study import load_study
 
     old, new = load_study(place / "other.toml"), load_study(place / "study.toml")
     assert old.hash in line and new.hash in line and "other.toml" in line and "--restart" in line

@@ -7,12 +7,14 @@ import subprocess
 import sys
 
 import pytest
+from support import REPO
 
-from sweep import cli, critical, meta
+from sweep import meta
 from sweep import scene as scene_mod
-from sweep.critical import critical_rate
+from sweep.analysis import critical
+from sweep.analysis.critical import critical_rate
+from sweep.cli import commands as cli
 from sweep.scene import Scene
-from sweep.testing import REPO
 from sweep.units import LAB_UNITS, Scales
 
 CONTRACT = (

@@ -7,11 +7,11 @@ import re
 import subprocess
 
 import pytest
+from support import README, REPO, readme_params, sweep_cmd
 
-from sweep import cli
+from sweep.cli import commands as cli
+from sweep.pipeline.study import load_study
 from sweep.scene import JOINT_RULES, PARAMS, Scene, SceneError, chi_critical, params_markdown
-from sweep.study import load_study
-from sweep.testing import README, REPO, readme_params, sweep_cmd
 
 NUMERIC = [p for p in PARAMS.values() if p.kind in ("real", "whole") and p.name != "chi"]
 # A valid partner for the edges: mu0 = 0 can only be tested with a mu below it, and the lower
@@ -24,9 +24,9 @@ PARTNER = {
 
 
 def test_readme_parameter_block_is_generated_from_the_table():
-    """The README's parameter table is params_markdown() (regenerate: python -m sweep.testing)."""
+    """The README's parameter table is params_markdown() (regenerate: python -m support)."""
     current = readme_params(README.read_text())
-    assert current == params_markdown(), "README.md parameter table is stale: run python -m sweep.testing"
+    assert current == params_markdown(), "README.md parameter table is stale: run python -m support"
 
 
 def test_readme_table_has_every_parameter_with_units_default_and_range():

@@ -80,7 +80,7 @@ def test_the_fields_build_is_warmed_and_then_no_compile_notice(tmp_path):
     make it a specialisation of its own, ~10-30 s cold): afterwards numba's cache index holds it
     and a first `fields` process starts without the compile notice."""
     from kernels import solve
-    from sweep.execute import compiled_kinds, fields_kind, warm_fields
+    from sweep.pipeline.execute import compiled_kinds, fields_kind, warm_fields
 
     warm_fields("auto")
     assert fields_kind("auto") in compiled_kinds(solve.solve_scene)

@@ -9,11 +9,11 @@ import sys
 
 import numpy as np
 import pytest
+from support import REPO
 
-from sweep import cli
-from sweep.fit import fit
+from sweep.analysis.fit import fit
+from sweep.cli import commands as cli
 from sweep.scene import Scene, run_scene
-from sweep.testing import REPO
 from sweep.units import Scales, mu_from_rh
 
 A_D, W, K0, RATE = 0.80e-3, 1.10e-4, 8.0e-20, 0.28e-3 / 3600
@@ -235,7 +235,7 @@ def test_text_output_in_lab_units(data, capsys):
 def test_a_failed_scene_is_exit_3_with_its_message(data, capsys, monkeypatch):
     """A scene that fails (here: made to report max_steps) where no other step is possible: the fit
     ran but failed, exit 3, status failed with the scene's message, no plot."""
-    from sweep import fit as fit_mod
+    from sweep.analysis import fit as fit_mod
 
     def failing(scene):
         return {

@@ -6,10 +6,10 @@ import subprocess
 from pathlib import Path
 
 import pytest
+from support import REPO, sweep_cmd
 
-from sweep import cli
 from sweep import scene as scene_mod
-from sweep.testing import REPO, sweep_cmd
+from sweep.cli import commands as cli
 
 FAST = ["--fd-star", "1e4", "--cells", "24", "--rtol", "1e-2"]
 

@@ -18,10 +18,10 @@ import subprocess
 
 import pytest
 import xarray as xr
+from support import REPO, assert_bad_input, comparable, open_result, sweep_cmd, write_study
 
-from sweep.cluster import ClusterError, cluster_class, job_kwargs, job_script, parse_cluster
-from sweep.study import load_study
-from sweep.testing import REPO, assert_bad_input, comparable, open_result, sweep_cmd, write_study
+from sweep.pipeline.cluster import ClusterError, cluster_class, job_kwargs, job_script, parse_cluster
+from sweep.pipeline.study import load_study
 
 SLURM = {
     "system": "slurm",

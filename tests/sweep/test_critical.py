@@ -1,12 +1,12 @@
-"""The critical drying rate (sweep.critical): consistent with forward scenes, edge cases in words,
+"""The critical drying rate (sweep.analysis.critical): consistent with forward scenes, edge cases in words,
 a checked bracket, reuse of solved scenes, and the inverse question (stress at a given rate)."""
 
 import math
 
 import pytest
 
-from sweep import critical
-from sweep.critical import CriticalError, at_rate, clear_memo, critical_rate
+from sweep.analysis import critical
+from sweep.analysis.critical import CriticalError, at_rate, clear_memo, critical_rate
 from sweep.scene import Scene, run_scene
 from sweep.units import Scales
 

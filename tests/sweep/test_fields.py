@@ -16,7 +16,7 @@ import pytest
 
 from kernels.laws import a_eq
 from sweep import meta
-from sweep.fields import FieldsError, log_times
+from sweep.analysis.fields import FieldsError, log_times
 from sweep.scene import Scene, run_scene
 
 SWELL = Scene(mu0=-5e3, mu=0.0, rtol=1e-2)
@@ -160,7 +160,7 @@ def test_every_field_variable_has_declared_units_and_names(swell):
 
 def test_dimensional_twins_with_scales():
     """With Scales (a_d given): stress fields in Pa = value * kB T/Omega_p, lengths in m, times in s."""
-    from sweep.fields import scene_fields
+    from sweep.analysis.fields import scene_fields
     from sweep.units import Scales
 
     sc = Scales(a_d=0.76e-3)
@@ -190,7 +190,7 @@ def test_fields_of_all_times_at_once_are_the_fields_of_each_state():
     from solver.fields import FIELD_NAMES, ladder_fields, level_fields, state_fields
     from solver.policy import DEFAULT_POLICY
     from solver.resolution import run
-    from sweep.fields import _field_runs
+    from sweep.analysis.fields import _field_runs
 
     times = np.array([0.0, 1e-5, 1e-4, 1e-3])
     sc = LIMITED.replace(times=tuple(times))
@@ -213,10 +213,10 @@ def test_fields_of_all_times_at_once_are_the_fields_of_each_state():
 
 
 def test_isolines_are_the_outermost_crossing_of_each_level():
-    """sweep.fields.isolines against the definition, row by row: the last sign change of
+    """sweep.analysis.fields.isolines against the definition, row by row: the last sign change of
     phi - level between neighbouring points (a flat run at the level is no crossing), r linear
     between them; NaN where no crossing (or the row is NaN)."""
-    from sweep.fields import isolines
+    from sweep.analysis.fields import isolines
 
     rng = np.random.default_rng(7)
     phi = rng.uniform(0.0, 1.0, (40, 15))

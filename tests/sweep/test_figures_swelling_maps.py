@@ -25,7 +25,7 @@ import numpy as np
 import pytest
 
 from sweep import paper_figures as pf
-from sweep.fields import isolines, log_times
+from sweep.analysis.fields import isolines, log_times
 
 DATASET_LEVELS = (0.2, 0.3, 0.4, 0.5, 0.6, 0.7, 0.8, 0.9, 0.95)
 # The compression reaches inside the midway porosity a_core until the shell is ~0.1 a thick:

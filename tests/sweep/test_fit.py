@@ -1,4 +1,4 @@
-"""Fitting the model to measured a(t) (sweep.fit, issue #13): recovery of known parameters from
+"""Fitting the model to measured a(t) (sweep.analysis.fit, issue #13): recovery of known parameters from
 synthetic data made by the engine (on a finer grid and tolerance than the fit's, with its own
 mapping to lab units written out here, not fit.py's), standard errors that match the scatter,
 identifiability warnings, and one-line errors naming file, line and column for bad data."""
@@ -9,8 +9,8 @@ import numpy as np
 import pytest
 
 from kernels.laws import a_eq
-from sweep import fit as fit_mod
-from sweep.fit import (
+from sweep.analysis import fit as fit_mod
+from sweep.analysis.fit import (
     CurveError,
     Experiment,
     FitInputError,
@@ -32,7 +32,7 @@ DRY = {"rh0": 1.0, "rh": 0.4}
 
 
 def engine_curve(kind, n=40, *, w=W, k0=K0, a_d=A_D, rate=RATE, t_shift=0.0, t_end=None):
-    """(t [s], a [m]) from the engine at known parameters, written out independently of sweep.fit:
+    """(t [s], a [m]) from the engine at known parameters, written out independently of sweep.analysis.fit:
     tau = Scales.tau, F_d* = rate/(a_d/tau), mu* = ln(RH)/w; 768 cells (swelling) at rtol 1e-7, finer
     than any grid the fit picks.  t_shift: the ambient changed t_shift before the data clock's zero."""
     sc = Scales(a_d=a_d, k0=k0)

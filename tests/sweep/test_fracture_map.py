@@ -6,7 +6,7 @@ process, with three fracture stresses: 3 kPa (below the quasi-static maximum, 6.
 material), 30 kPa (in range) and 1 MPa (above the free-drying maximum, 501 kPa):
 
 - "The new map's critical curves agree with `critical` run point by point": every
-  (beta, fracture stress) of the dataset is bit for bit what sweep.critical.critical_rate returns
+  (beta, fracture stress) of the dataset is bit for bit what sweep.analysis.critical.critical_rate returns
   for that scene and stress in a fresh memo (same inputs, same numbers), and within the error bars
   of a more accurate critical_rate;
 - the critical F_d* lies between the grid's F_d* whose max stresses straddle the fracture stress;
@@ -23,13 +23,14 @@ import tomllib
 
 import numpy as np
 import pytest
+from support import REPO, open_result, sweep_cmd, write_study
 
-from sweep import fracture, meta
-from sweep.critical import clear_memo, critical_rate
-from sweep.result import write_atomic
+from sweep import meta
+from sweep.analysis import fracture
+from sweep.analysis.critical import clear_memo, critical_rate
+from sweep.pipeline.result import write_atomic
+from sweep.pipeline.study import load_study
 from sweep.scene import run_scene
-from sweep.study import load_study
-from sweep.testing import REPO, open_result, sweep_cmd, write_study
 from sweep.units import Scales
 
 STRESSES = (3e3, 3e4, 1e6)

@@ -17,9 +17,9 @@ import time
 
 import numpy as np
 import pytest
+from support import REPO, open_result, sweep_cmd, wait_for_saved, write_study
 
-from sweep.checkpoint import partial_dir, saved_records
-from sweep.testing import REPO, open_result, sweep_cmd, wait_for_saved, write_study
+from sweep.pipeline.checkpoint import partial_dir, saved_records
 
 # 6 free-drying scenes of ~2.3 s each at 3200 cells (one per task, 3 rounds on 2 workers): two
 # busy workers when the signal comes, after the first scene, with >= 2 rounds of margin (with 4

@@ -12,7 +12,7 @@ import math
 
 import pytest
 
-from sweep import cli
+from sweep.cli import commands as cli
 from sweep.paper_figures import max_stress_summary
 
 COMMON = """

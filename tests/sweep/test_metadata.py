@@ -20,10 +20,11 @@ import subprocess
 import matplotlib
 import numpy as np
 import pytest
+from support import open_result, write_study
 
-from sweep import cli, meta
-from sweep.result import free_drying_standin
-from sweep.testing import open_result, write_study
+from sweep import meta
+from sweep.cli import commands as cli
+from sweep.pipeline.result import free_drying_standin
 
 matplotlib.use("Agg")
 

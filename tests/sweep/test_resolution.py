@@ -22,7 +22,7 @@ import pytest
 from solver import resolution as R
 from solver.physics import drying_peclet
 from solver.policy import DEFAULT_POLICY as P
-from sweep.execute import InProcess, fan_out
+from sweep.pipeline.execute import InProcess, fan_out
 from sweep.scene import Scene, run_scene
 
 first_grid = R.first_grid

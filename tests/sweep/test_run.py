@@ -11,15 +11,7 @@ import time
 import numpy as np
 import pytest
 import xarray as xr
-
-from sweep import cli, meta
-from sweep import scene as scene_mod
-from sweep.checkpoint import HEAD, LOG, Checkpoint, pack, partial_dir, peek, record_schema
-from sweep.execute import run_chunk
-from sweep.plot import free_drying_limit
-from sweep.result import build_dataset, write_atomic
-from sweep.study import load_study
-from sweep.testing import (
+from support import (
     REPO,
     comparable,
     dask_processes,
@@ -29,6 +21,15 @@ from sweep.testing import (
     wait_for_saved,
     write_study,
 )
+
+from sweep import meta
+from sweep import scene as scene_mod
+from sweep.cli import commands as cli
+from sweep.pipeline.checkpoint import HEAD, LOG, Checkpoint, pack, partial_dir, peek, record_schema
+from sweep.pipeline.execute import run_chunk
+from sweep.pipeline.result import build_dataset, write_atomic
+from sweep.pipeline.study import load_study
+from sweep.plot import free_drying_limit
 
 SLOW_AXES = "fd_star = [1e5, inf]\nbeta = [1.5, 1.6, 1.7, 1.85]"  # 8 scenes of ~0.05-0.5 s at 800 cells
 SLOW_CELLS = 800  # the study outlasts the signal by seconds (at 96 cells all 8 scenes now take ~0.2 s)
@@ -179,7 +180,7 @@ def test_sigint_stops_cleanly_and_keeps_work(slow, work):
 
 
 def _one_scene_batch(i, record, keys=("max_s_theta",)):
-    from sweep.checkpoint import Schema
+    from sweep.pipeline.checkpoint import Schema
 
     return pack([i], [record], Schema([(k, "f8") for k in keys]))
 
@@ -205,7 +206,7 @@ def test_checkpoint_of_another_study_is_refused(work, capsys):
 def test_torn_last_record_is_dropped(work):
     """A record cut short by a SIGKILL in the middle of its write is dropped (and truncated away)
     on resume; the records before it come back bit for bit (0.1 + 0.2, inf)."""
-    from sweep.checkpoint import encode, saved_records
+    from sweep.pipeline.checkpoint import encode, saved_records
 
     study = load_study(write_study(work / "torn.toml"))
     out = work / "torn.nc"
@@ -387,7 +388,7 @@ def test_plots(small, work, capsys):
 
 def test_local_cluster_listens_on_localhost_only():
     psutil = pytest.importorskip("psutil")
-    from sweep.execute import Dask
+    from sweep.pipeline.execute import Dask
 
     me = psutil.Process()
     before = {c.pid for c in me.children(recursive=True)}  # e.g. the module's external cluster
@@ -430,7 +431,7 @@ def test_requested_times_become_a_time_dimension(work):
 def test_progress_line():
     import io
 
-    from sweep.execute import Progress
+    from sweep.pipeline.execute import Progress
 
     buf = io.StringIO()
     p = Progress(10, done=2, stream=buf)
@@ -498,7 +499,7 @@ def test_run_study_api_same_numbers_as_the_cli(small, work):
 
 def test_run_study_api_refuses_bad_input(small, work):
     from sweep import run_study
-    from sweep.runner import RunError
+    from sweep.pipeline.runner import RunError
 
     study, _ = small
     for kw, text in (
@@ -631,7 +632,7 @@ def test_batch_is_chosen_so_every_worker_gets_work(work):
     (seen in the scheduler's task stream).  An explicit --batch is kept; big studies keep theirs."""
     from distributed import get_task_stream
 
-    from sweep.execute import Dask, choose_batch, fan_out
+    from sweep.pipeline.execute import Dask, choose_batch, fan_out
 
     assert choose_batch(2, 2, 16) == 1
     assert choose_batch(100, 2, 16) == 13 and choose_batch(10500, 2, 16) == 16
@@ -679,12 +680,15 @@ def test_progress_shows_from_the_start(work):
 def test_compile_notice(monkeypatch, work, capsys):
     """The notice comes before the progress line when the kernels must compile; whether they must
     is read from numba's cache index (true for an empty cache directory, false once warm)."""
-    from sweep import execute
+    from sweep.pipeline import execute
     from sweep.scene import Scene
 
     execute.warm([Scene()])
     assert not execute.kernels_need_compiling([Scene(fd_star=1e4)])
-    code = "from sweep.execute import kernels_need_compiling as k; from sweep.scene import Scene; print(k([Scene()]))"
+    code = (
+        "from sweep.pipeline.execute import kernels_need_compiling as k; "
+        "from sweep.scene import Scene; print(k([Scene()]))"
+    )
     r = subprocess.run(
         [sys.executable, "-c", code],
         cwd=REPO,
@@ -705,7 +709,7 @@ def test_compile_notice(monkeypatch, work, capsys):
 def test_interrupt_in_a_critical_section_waits_for_its_end():
     """SIGINT inside a critical section (checkpoint append, result write) is raised when the section
     ends; a second one inside the same section is raised at once."""
-    from sweep.runner import _Signals
+    from sweep.pipeline.runner import _Signals
 
     done = []
     with _Signals() as sig:
@@ -727,9 +731,9 @@ def test_interrupt_in_a_critical_section_waits_for_its_end():
 def test_interrupt_during_the_final_write_keeps_a_complete_result(small, work, monkeypatch):
     """Ctrl-C while the result is being written: the write and the removal of the checkpoint
     finish (result complete, no checkpoint beside it) and the count says M of M."""
-    from sweep import result as result_mod
     from sweep import run_study
-    from sweep.runner import Interrupted
+    from sweep.pipeline import result as result_mod
+    from sweep.pipeline.runner import Interrupted
 
     study, ref = small
     out = work / "late_interrupt.nc"

@@ -25,15 +25,26 @@ import time
 import numpy as np
 import pytest
 import xarray as xr
+from support import REPO, comparable, open_result, sweep_cmd, wait_for_saved, write_study
 
 from solver.resolution import cost_hint
-from sweep import critical, run_study
-from sweep.checkpoint import LOG, Batch, Checkpoint, CheckpointError, Memory, encode, pack, partial_dir, record_schema
-from sweep.execute import InProcess, fan_out_study, make_tasks, run_chunk
-from sweep.result import build_dataset, contiguous_chunks, dataset_from_reader, write_atomic
+from sweep import run_study
+from sweep.analysis import critical
+from sweep.pipeline.checkpoint import (
+    LOG,
+    Batch,
+    Checkpoint,
+    CheckpointError,
+    Memory,
+    encode,
+    pack,
+    partial_dir,
+    record_schema,
+)
+from sweep.pipeline.execute import InProcess, fan_out_study, make_tasks, run_chunk
+from sweep.pipeline.result import build_dataset, contiguous_chunks, dataset_from_reader, write_atomic
+from sweep.pipeline.study import StudyError, load_study, parse_study
 from sweep.scene import Scene
-from sweep.study import StudyError, load_study, parse_study
-from sweep.testing import REPO, comparable, open_result, sweep_cmd, wait_for_saved, write_study
 
 CHEAP = (
     'fd_star = {start = 1e-3, stop = 0.3, num = 20, spacing = "log"}\n'
@@ -108,7 +119,7 @@ def test_streamed_result_equals_the_in_memory_build(tmp_path, case, monkeypatch)
     mem = Memory(len(study.scenes))
     for idx in make_tasks(study.scenes, np.arange(len(study.scenes)), 3):
         mem.append(pack(idx, [pairs[int(i)] for i in idx], record_schema(study)))
-    from sweep.runner import _in_memory
+    from sweep.pipeline.runner import _in_memory
 
     critical.clear_memo()
     _same_file_content(_in_memory(dataset_from_reader(study, mem.reader(), info)), b)
@@ -149,7 +160,7 @@ def test_sigkill_mid_run_then_resume_reuses_the_checkpoint(tmp_path):
             os.killpg(p.pid, signal.SIGKILL)
             p.wait()
     assert not out.exists()
-    from sweep.checkpoint import peek
+    from sweep.pipeline.checkpoint import peek
 
     saved = peek(out)[1]
     assert 3 <= saved < 8
@@ -177,7 +188,7 @@ def test_damage_before_good_records_is_refused(tmp_path):
     (use --restart) instead of dropping saved scenes silently."""
     header = {"study_hash": "abc", "scenes": 4}
     out = tmp_path / "d.nc"
-    from sweep.checkpoint import Schema
+    from sweep.pipeline.checkpoint import Schema
 
     ck = Checkpoint(out, header, resume=False, restart=False)
     for i in range(3):

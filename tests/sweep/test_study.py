@@ -5,11 +5,11 @@ import tomllib
 
 import numpy as np
 import pytest
+from support import REPO, write_study
 
-from sweep import cli
 from sweep import scene as scene_mod
-from sweep.study import StudyError, expand_axis, load_study, parse_study
-from sweep.testing import REPO, write_study
+from sweep.cli import commands as cli
+from sweep.pipeline.study import StudyError, expand_axis, load_study, parse_study
 
 STUDIES = REPO / "studies"
 

@@ -13,12 +13,12 @@ import subprocess
 from dataclasses import replace
 
 import pytest
+from support import REPO, open_result, sweep_cmd, write_study
 
 from solver.physics import drying_peclet
 from solver.policy import DEFAULT_POLICY
-from sweep import cli
+from sweep.cli import commands as cli
 from sweep.scene import Scene, run_scene
-from sweep.testing import REPO, open_result, sweep_cmd, write_study
 
 CONVERGED_1E4 = 2.93005  # max_s_theta at F_d* = 1e4, default material (tests/kernels/test_reference.py)
 

@@ -6,10 +6,10 @@ import tomllib
 
 import numpy as np
 import pytest
+from support import REPO
 
 from kernels.laws import a_eq
 from sweep.scene import Scene, run_scene
-from sweep.testing import REPO
 from sweep.units import (
     Q_,
     Scales,

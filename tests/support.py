@@ -13,7 +13,7 @@ from pathlib import Path
 
 import xarray as xr
 
-from . import meta
+from sweep import meta
 
 REPO = Path(__file__).resolve().parent.parent
 
@@ -194,8 +194,8 @@ def wait_for_lines(path, n, proc, timeout=60.0) -> int:
 
 def wait_for_saved(out, n, proc, timeout=60.0) -> int:
     """Wait until the checkpoint of the result ``out`` holds at least ``n`` finished scenes (or
-    ``proc`` exits); returns the count (sweep.checkpoint.peek)."""
-    from .checkpoint import peek
+    ``proc`` exits); returns the count (sweep.pipeline.checkpoint.peek)."""
+    from sweep.pipeline.checkpoint import peek
 
     t0 = time.monotonic()
     k = 0
@@ -263,8 +263,8 @@ def readme_params(text: str) -> str:
 
 def update_readme_params(path=README) -> bool:
     """Rewrite the README's parameter block from sweep.scene.params_markdown(); True if it changed.
-    ``python -m sweep.testing`` runs it."""
-    from .scene import params_markdown
+    ``python -m support`` runs it."""
+    from sweep.scene import params_markdown
 
     path = Path(path)
     text = path.read_text()

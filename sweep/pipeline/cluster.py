@@ -39,7 +39,7 @@ import sys
 import tomllib
 from pathlib import Path
 
-REPO = Path(__file__).resolve().parent.parent
+REPO = Path(__file__).resolve().parents[2]
 SYSTEMS = {
     "slurm": "SLURMCluster",
     "pbs": "PBSCluster",

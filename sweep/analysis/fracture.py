@@ -1,7 +1,7 @@
 """Critical drying-rate curves of a fracture-map study: ``critical_fd_star(beta, fracture_stress)``.
 
 For every point of the study's axes other than fd_star (beta, and any further axis) and every
-fracture stress of its ``[fracture]`` section, ``sweep.critical.critical_rate`` finds the
+fracture stress of its ``[fracture]`` section, ``sweep.analysis.critical.critical_rate`` finds the
 largest evaporation limit F_d* at which the overall maximum azimuthal effective stress stays
 below the fracture stress, by bracketed root finding on log F_d* with an error bar (not by
 interpolating contours between grid rows).  The curves are therefore exactly what
@@ -32,9 +32,9 @@ import time
 import numpy as np
 import xarray as xr
 
-from . import critical as _critical
-from . import meta
-from .units import Scales, scales_from_mapping
+from sweep import meta
+from sweep.analysis import critical as _critical
+from sweep.units import Scales, scales_from_mapping
 
 # critical_rate keys copied into the dataset (None -> NaN); the verdict becomes a flag
 FLOAT_KEYS = (
@@ -204,7 +204,8 @@ def with_critical_curves(ds: xr.Dataset, study, records, map_fn=map) -> xr.Datas
     out.attrs = dict(ds.attrs)
     v = curves["critical_verdict"].values
     out.attrs["critical_method"] = (
-        "sweep.critical.critical_rate per (row, fracture stress): bracketed root finding (brentq) on log10 F_d* "
+        "sweep.analysis.critical.critical_rate per (row, fracture stress): "
+        "bracketed root finding (brentq) on log10 F_d* "
         "at the study's rtol, error bar from the scene error estimate through the local slope plus the bracket "
         "width; the grid's solved scenes seed its memo"
     )

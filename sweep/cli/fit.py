@@ -1,7 +1,7 @@
 """``python -m sweep fit DATA.csv [DATA2.csv ...] --free NAMES [--fix NAME=VALUE ...] [--json] [--plot FIT.png]``.
 
-Fits the model to measured a(t) curves (sweep.fit): see ``python -m sweep fit --help`` and the
-README section "Fitting a measured bead".  ``sweep.cli`` adds it as ``python -m sweep fit``.
+Fits the model to measured a(t) curves (sweep.analysis.fit): see ``python -m sweep fit --help`` and the
+README section "Fitting a measured bead".  ``sweep.cli.commands`` adds it as ``python -m sweep fit``.
 
 Exit status (the CLI's policy): 0 the fit converged (warnings, e.g. about identifiability, are
 part of a good result); 2 bad input (parameters, conditions, units, files, data): one line on
@@ -17,9 +17,18 @@ import json
 import sys
 from pathlib import Path
 
-from . import cliargs as _cli
-from .fit import ALLOWED_WORDS, EXAMPLES, MAX_SOLVES, PARAMS, FitInputError, fit, load_experiment, parse_value
-from .units import Scales, UnitsError, quantity
+from sweep.analysis.fit import (
+    ALLOWED_WORDS,
+    EXAMPLES,
+    MAX_SOLVES,
+    PARAMS,
+    FitInputError,
+    fit,
+    load_experiment,
+    parse_value,
+)
+from sweep.cli import args as _cli
+from sweep.units import Scales, UnitsError, quantity
 
 # the value options of the rest of the CLI that set a fit parameter: the same as --fix NAME=VALUE
 PARAM_OPTIONS = {
@@ -276,7 +285,7 @@ def format_result(result) -> str:
 def plot_fit(result, out: Path) -> None:
     """One column per file: data (with sigma bars) and the fitted curve above, data - model below,
     both in the data's own units (time unit and radius or diameter as measured)."""
-    from .plot import pyplot
+    from sweep.plot import pyplot
 
     plt = pyplot()
     n = len(result.curves)

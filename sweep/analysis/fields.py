@@ -31,7 +31,7 @@ import math
 import numpy as np
 import xarray as xr
 
-from . import meta
+from sweep import meta
 
 PLOT_KIND = "profiles"
 ISOLINE_LEVELS = (0.2, 0.3, 0.4, 0.5, 0.6, 0.7, 0.8, 0.9, 0.95)
@@ -223,7 +223,9 @@ def scene_fields(scene, times, policy=None, scales=None) -> xr.Dataset:
     attrs = {
         "title": "space-time fields of one scene",
         "Conventions": "CF-1.8",
-        "source": "gelsweep: Bertrand et al. (2016) poromechanical gel-sphere model, sweep.fields.scene_fields",
+        "source": (
+            "gelsweep: Bertrand et al. (2016) poromechanical gel-sphere model, sweep.analysis.fields.scene_fields"
+        ),
         "references": meta.PAPER,
         "plot_kind": PLOT_KIND,
         "comment": (

@@ -1,15 +1,15 @@
 """What every subcommand of ``python -m sweep`` shares: option names, number parsing, the Scene
 built from options, JSON with non-finite floats as strings, and the bad-input error.
 
-``sweep.cli`` (the parser and the commands) and the command modules ``sweep.lab_cli`` and
-``sweep.fit_cli`` import from here, so no command module imports ``sweep.cli`` back.
+``sweep.cli.commands`` (the parser and the commands) and the command modules ``sweep.cli.lab`` and
+``sweep.cli.fit`` import from here, so no command module imports ``sweep.cli.commands`` back.
 """
 
 from __future__ import annotations
 
 import math
 
-from .scene import PARAMS, Scene, SceneError
+from sweep.scene import PARAMS, Scene, SceneError
 
 SCENE_OPTIONS = tuple(PARAMS)
 # Options that take a value; a following token such as "-5e3" is joined to them ("--mu=-5e3")

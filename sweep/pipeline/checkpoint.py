@@ -23,7 +23,7 @@ error (``--restart``).
 Before (issue #14) the checkpoint was one JSON line per scene, the whole run_scene dict, and
 the client kept every record as a dict (~5.5 KB per scene: 797 MB at 100,000 scenes).  Now the
 client keeps a bit per scene (``done``) and the batch in hand; the result is assembled from the
-log (``Reader``, sweep.result) in chunks of contiguous scenes.
+log (``Reader``, sweep.pipeline.result) in chunks of contiguous scenes.
 """
 
 from __future__ import annotations
@@ -58,7 +58,7 @@ BOOKKEEPING_KEYS = (
     "method",
     "grid",
 )
-# what critical_rate reads from a seeded grid scene of a fracture map (sweep.fracture.seed_memo)
+# what critical_rate reads from a seeded grid scene of a fracture map (sweep.analysis.fracture.seed_memo)
 SEED_KEYS = ("max_s_theta", "max_s_theta_err", "t99", "t99_err")
 
 
@@ -123,7 +123,8 @@ class Schema:
 def record_schema(study) -> Schema:
     """What the checkpoint keeps of each scene of ``study``: its observables (and ``resolved``), the
     bookkeeping keys, and for a fracture map the keys its critical curves seed from the grid."""
-    from . import fracture, meta
+    from sweep import meta
+    from sweep.analysis import fracture
 
     cols = {}
     for name in list(study.observables) + ["resolved"]:
@@ -172,7 +173,7 @@ class Batch:
 def pack(idx, records, schema: Schema) -> Batch:
     """run_scene dicts (one per flat index in ``idx``) -> a Batch of ``schema``'s columns.
 
-    The same conversions as the dataset's (sweep.result.build_dataset): None -> NaN (floats) or -1
+    The same conversions as the dataset's (sweep.pipeline.result.build_dataset): None -> NaN (floats) or -1
     (integers), lists of strings joined with "; ", a(t) lists of the wrong length left NaN."""
     n = len(records)
     cols = {}
@@ -362,8 +363,8 @@ def _read_record(fd, e: _Entry):
 
 class Reader:
     """Reads columns of the finished scenes for contiguous ranges of flat indices (the assembly of
-    the result, sweep.result).  ``entries``: the records; a range reads only the records whose
-    indices lie around it (tasks hold sorted runs of the flat order, sweep.execute.make_tasks), so
+    the result, sweep.pipeline.result).  ``entries``: the records; a range reads only the records whose
+    indices lie around it (tasks hold sorted runs of the flat order, sweep.pipeline.execute.make_tasks), so
     assembling M scenes reads the log about once per column."""
 
     def __init__(self, total: int, entries, words: dict, longest: dict, path=None, batches=None):

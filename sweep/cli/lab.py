@@ -9,7 +9,7 @@ Scale options (``add_scale_options``), each a quantity with its unit ("0.76mm" o
 Without any of them the scene is dimensionless exactly as before.
 
 ``python -m sweep critical --fracture-stress 100kPa [--json] [scene options] [scale options]``
-prints the critical drying rate (sweep.critical.critical_rate) as one JSON object or a table.
+prints the critical drying rate (sweep.analysis.critical.critical_rate) as one JSON object or a table.
 
 Exit status (the CLI's policy): 0 everything ok (a verdict critical / cracks-at-any-rate /
 never-cracks; for ``scene``, the scene's status is ok); 2 bad input, one line on stderr, nothing
@@ -24,8 +24,8 @@ import copy
 import json
 from dataclasses import fields
 
-from . import cliargs as _cli
-from .units import Scales, UnitsError, a_d_from_swollen, mu_from_rh, quantity, relative_humidity
+from sweep.cli import args as _cli
+from sweep.units import Scales, UnitsError, a_d_from_swollen, mu_from_rh, quantity, relative_humidity
 
 # option -> (dest, kind, metavar, help)
 SCALE_OPTIONS = {
@@ -59,7 +59,7 @@ def add_scale_options(parser: argparse.ArgumentParser) -> None:
 
 
 def _default(name):
-    from .scene import Scene
+    from sweep.scene import Scene
 
     return {f.name: f.default for f in fields(Scene)}[name]
 
@@ -70,7 +70,7 @@ def scene_and_scales_from_args(args, base_kwargs: dict):
 
     Computes mu0 from --rh0, mu from --rh, a_d from --a-swollen, fd_star from --drying-rate.
     Scales is None when no scale option (--a-d, --a-swollen, --drying-rate, --k0, --temperature,
-    --eta, --omega-f) was given.  Raises sweep.cli.InputError (one line naming the option).
+    --eta, --omega-f) was given.  Raises sweep.cli.commands.InputError (one line naming the option).
     """
     kw = dict(base_kwargs)
     given = {dest: getattr(args, dest, None) for dest, *_ in SCALE_OPTIONS.values()}
@@ -118,7 +118,7 @@ def _opt(dest):
 
 
 def base_kwargs_from_args(args) -> dict:
-    """The Scene keywords typed as dimensionless options, parsed as sweep.cli parses them."""
+    """The Scene keywords typed as dimensionless options, parsed as sweep.cli.commands parses them."""
     kw = {}
     for name in _cli.SCENE_OPTIONS:
         text = getattr(args, name, None)
@@ -135,7 +135,7 @@ def base_kwargs_from_args(args) -> dict:
 
 def scene_from_lab_args(args):
     """(Scene, Scales or None) from the dimensionless and the lab options; the Scene is built by
-    sweep.cli.scene_from_args (its range messages), with the lab-derived values as exact reprs."""
+    sweep.cli.commands.scene_from_args (its range messages), with the lab-derived values as exact reprs."""
     kw, scales = scene_and_scales_from_args(args, base_kwargs_from_args(args))
     ns = copy.copy(args)
     derived = {"mu0": "rh0", "mu": "rh", "fd_star": "drying_rate"}
@@ -157,7 +157,7 @@ def scene_from_lab_args(args):
 
 
 def add_scene_options(parser: argparse.ArgumentParser, skip=()) -> None:
-    """sweep.cli's scene options (as its build_parser adds them)."""
+    """sweep.cli.commands's scene options (as its build_parser adds them)."""
     for name in _cli.SCENE_OPTIONS:
         if name in skip:
             continue
@@ -200,7 +200,7 @@ CRITICAL_TABLE = (
 
 
 def cmd_critical(args) -> int:
-    from .critical import CriticalError, critical_rate
+    from sweep.analysis.critical import CriticalError, critical_rate
 
     if getattr(args, "fd_star", None) is not None or getattr(args, "drying_rate", None) is not None:
         raise _cli.InputError("critical searches the evaporation limit: do not give --fd-star or --drying-rate")

@@ -23,8 +23,9 @@ from pathlib import Path
 import numpy as np
 import xarray as xr
 
-from . import fracture, meta
-from .checkpoint import BOOKKEEPING_KEYS, fsync_dir
+from sweep import meta
+from sweep.analysis import fracture
+from sweep.pipeline.checkpoint import BOOKKEEPING_KEYS, fsync_dir
 
 FLOAT_FILL = np.nan
 INT_FILL = -1
@@ -50,7 +51,7 @@ def package_version() -> str:
 
 
 def git_commit() -> str:
-    root = Path(__file__).resolve().parent.parent
+    root = Path(__file__).resolve().parents[2]
     try:
         out = subprocess.run(
             ["git", "-C", str(root), "describe", "--always", "--dirty", "--abbrev=40"],
@@ -128,7 +129,7 @@ def _observables(study):
 
 def build_dataset(study, records: dict, info: dict) -> xr.Dataset:
     """``records``: flat index -> run_scene dict, complete.  ``info``: command, executor, and optionally
-    ``map`` (a map function for the critical-curve tasks of a fracture map, sweep.fracture; default ``map``).
+    ``map`` (a map function for the critical-curve tasks of a fracture map, sweep.analysis.fracture; default ``map``).
 
     The in-memory build from one dict per scene (small studies, tests); ``run_study`` assembles its
     result from the checkpoint's columns instead (``dataset_from_reader``), to the same dataset."""
@@ -290,11 +291,11 @@ class _Column:
 
 
 class _Seeds:
-    """flat index -> the keys critical_rate reads from a seeded grid scene (sweep.fracture.seed_memo),
+    """flat index -> the keys critical_rate reads from a seeded grid scene (sweep.analysis.fracture.seed_memo),
     from the checkpoint's columns: what build_dataset's records give for those keys (None for NaN)."""
 
     def __init__(self, reader, n):
-        from .checkpoint import SEED_KEYS
+        from sweep.pipeline.checkpoint import SEED_KEYS
 
         self.n = n
         self.status = reader.read("status_code", "i8", 0, n)
@@ -317,7 +318,7 @@ class _Seeds:
     def forget(self):
         """Drop these partial records from critical_rate's process-wide memo again (a later
         critical_rate call in this process may want a whole run_scene dict)."""
-        from . import critical
+        from sweep.analysis import critical
 
         made = {id(r) for r in self.made}
         for s in [s for s, r in critical._MEMO.items() if id(r) in made]:
@@ -332,7 +333,7 @@ def dataset_from_reader(study, reader, info: dict) -> xr.Dataset:
 
     import dask.array as da
 
-    from .checkpoint import record_schema
+    from sweep.pipeline.checkpoint import record_schema
 
     n = int(np.prod(study.shape))
     schema = record_schema(study)

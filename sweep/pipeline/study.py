@@ -10,11 +10,11 @@ Layout of a study file (every key is checked; unknown keys are errors)::
                   NAME = {start, stop, num, spacing}        spacing "linear" (default) or "log"
                   NAME = {start, stop, per_decade}          log-spaced on the lattice 10**(k/per_decade)
                   any table form may add  extra = [values]  (e.g. extra = [inf] for free drying;
-                  the result flags it with a coordinate free_drying, see sweep.result)
+                  the result flags it with a coordinate free_drying, see sweep.pipeline.result)
     [scales]      a_d [m], k0 [m^2], eta [Pa s], T [K], Omega_f [m^3], kB [J/K, optional], source;
                   each an SI number or a quantity with its unit ("0.76 mm", "8e-20 m^2", "295 K")
     [fracture]    stresses_pa = [...], source
-    [cluster]     where to run on an HPC job queue (sweep.cluster): system, cores, memory, walltime,
+    [cluster]     where to run on an HPC job queue (sweep.pipeline.cluster): system, cores, memory, walltime,
                   queue, account, jobs or minimum/maximum, ...; not part of the study's hash
 
 Every grid point is checked before anything runs, so an invalid point is refused up front with a
@@ -40,9 +40,9 @@ from pathlib import Path
 
 import numpy as np
 
-from . import meta
-from .scene import Scene, SceneError
-from .units import Scales, UnitsError, quantity
+from sweep import meta
+from sweep.scene import Scene, SceneError
+from sweep.units import Scales, UnitsError, quantity
 
 SCENE_FIELDS = tuple(f.name for f in fields(Scene))
 PHYSICAL = ("mu0", "mu", "fd_star", "beta", "omega_ratio", "alpha", "chi", "times")
@@ -56,7 +56,7 @@ SECTIONS = {
     "axes": AXIS_PARAMS,
     "scales": ("a_d", "k0", "eta", "T", "Omega_f", "kB", "source"),
     "fracture": ("stresses_pa", "source"),
-    "cluster": (),  # checked by sweep.cluster.parse_cluster
+    "cluster": (),  # checked by sweep.pipeline.cluster.parse_cluster
 }
 AXIS_KEYS = ("start", "stop", "num", "per_decade", "spacing", "extra", "values")
 SCALE_UNITS = {"a_d": "m", "k0": "m^2", "eta": "Pa s", "T": "K", "Omega_f": "m^3", "kB": "J/K"}
@@ -85,7 +85,7 @@ class Study:
     fracture: dict | None
     refine: bool
     scenes: Scenes = field(repr=False)  # flat, C order over the axes (a lazy sequence)
-    cluster: dict | None = field(default=None, repr=False)  # [cluster], sweep.cluster.parse_cluster
+    cluster: dict | None = field(default=None, repr=False)  # [cluster], sweep.pipeline.cluster.parse_cluster
 
     @property
     def shape(self):
@@ -164,7 +164,7 @@ class Scenes:
         )
 
     def kinds(self) -> list:
-        """The (method, grid) pairs of the grid: what the compiled kernels depend on (sweep.execute.warm)."""
+        """The (method, grid) pairs of the grid: what the compiled kernels depend on (sweep.pipeline.execute.warm)."""
 
         def vals(name):
             return self.values[self.names.index(name)] if name in self.names else (self.fixed[name],)
@@ -392,7 +392,7 @@ def parse_study(doc: dict, text: str = "", path: str = "<string>") -> Study:
     scenes = Scenes(axes, fixed)
     cluster = None
     if "cluster" in doc:
-        from .cluster import ClusterError, parse_cluster
+        from sweep.pipeline.cluster import ClusterError, parse_cluster
 
         try:
             cluster = parse_cluster(doc["cluster"], where="cluster.")

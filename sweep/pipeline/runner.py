@@ -46,7 +46,7 @@ from pathlib import Path
 
 SCHEDULER_SCHEMES = ("tcp", "tls", "ws", "wss", "ucx")
 _ADDRESS = re.compile(r"(?:(?P<scheme>[a-z]+)://)?(?P<host>\[[0-9A-Fa-f:.]+\]|[A-Za-z0-9_.\-]+):(?P<port>\d+)")
-MAX_BATCH = 1024  # as study.batch (sweep.study)
+MAX_BATCH = 1024  # as study.batch (sweep.pipeline.study)
 
 
 class RunError(ValueError):
@@ -149,7 +149,7 @@ def check_out(out) -> Path:
         raise RunError(f"--out {out}: the result is netCDF; give a path ending in .nc")
     if out.is_dir():
         raise RunError(f"--out {out} is a directory; give a file path ending in .nc")
-    from .checkpoint import partial_dir
+    from sweep.pipeline.checkpoint import partial_dir
 
     ck = partial_dir(out)
     if ck.exists() and not ck.is_dir():
@@ -187,7 +187,7 @@ def _existing_result(out: Path):
             f"--out {out} exists and is not a netCDF file ({e.strerror or e}); it will not be "
             "overwritten: choose another --out or remove it"
         ) from None
-    if "study_hash" not in attrs:  # every result has it (sweep.result.build_dataset)
+    if "study_hash" not in attrs:  # every result has it (sweep.pipeline.result.build_dataset)
         raise RunError(
             f"--out {out} exists and is not a gelsweep result (no study_hash attribute); it will not "
             "be overwritten: choose another --out or remove it"
@@ -197,7 +197,7 @@ def _existing_result(out: Path):
 
 def _plan_existing(out: Path, study, resume: bool, restart: bool):
     """What to do with an existing result at ``out``: "new" (none, or ours to replace) or "reuse"."""
-    from .checkpoint import describe, peek
+    from sweep.pipeline.checkpoint import describe, peek
 
     attrs = _existing_result(out)
     if attrs is None or restart:
@@ -276,7 +276,7 @@ def _run(study_or_path, out, *, workers, scheduler, resume, restart, batch, prog
 
 def _cluster_config(cluster, study):
     """The [cluster] to run on: ``cluster`` (--cluster FILE.toml, or a dict) over the study's own; None."""
-    from .cluster import ClusterError, load_cluster_file, parse_cluster
+    from sweep.pipeline.cluster import ClusterError, load_cluster_file, parse_cluster
 
     if cluster is None:
         return study.cluster
@@ -289,7 +289,7 @@ def _cluster_config(cluster, study):
 def _steps(
     st, sig, study_or_path, out, *, workers, scheduler, resume, restart, batch, progress, command, log, cluster=None
 ):
-    from .study import Study, StudyError, load_study
+    from sweep.pipeline.study import Study, StudyError, load_study
 
     # -- everything that can be refused is refused here, before any work (and before the heavy
     # imports: a refusal takes ~0.3 s, not the ~1.5 s of xarray, netCDF4, numba and git)
@@ -318,7 +318,7 @@ def _steps(
                 "--scheduler and a [cluster] (the study's, or --cluster) exclude each other: the job "
                 "queue's scheduler runs here"
             )
-        from .cluster import ClusterError, check_submit
+        from sweep.pipeline.cluster import ClusterError, check_submit
 
         try:
             check_submit(jobqueue)
@@ -329,8 +329,8 @@ def _steps(
 
     import numpy as np
 
-    from .checkpoint import Checkpoint, CheckpointError, Memory, record_schema
-    from .execute import (
+    from sweep.pipeline.checkpoint import Checkpoint, CheckpointError, Memory, record_schema
+    from sweep.pipeline.execute import (
         Dask,
         InProcess,
         Progress,
@@ -341,7 +341,7 @@ def _steps(
         representatives,
         warm,
     )
-    from .result import dataset_from_reader, provenance, write_atomic
+    from sweep.pipeline.result import dataset_from_reader, provenance, write_atomic
 
     header = {
         "study_hash": study.hash,
@@ -474,7 +474,7 @@ def run_study(
 
     Parameters
     ----------
-    study_or_path : str, os.PathLike or sweep.study.Study
+    study_or_path : str, os.PathLike or sweep.pipeline.study.Study
         A study TOML file (see ``studies/`` and the README, "Studies") or a loaded ``Study``.
     out : str or os.PathLike, optional
         The netCDF4 result file (must end in ``.nc``).  Finished scenes are checkpointed as they
@@ -499,7 +499,7 @@ def run_study(
         Print what is happening on stderr: the plan, a compile notice when numba must compile,
         and the progress line from ``0/M`` on.
     cluster : str, os.PathLike or dict, optional
-        An HPC job queue (sweep.cluster, docs/cluster.md): a TOML file with a ``[cluster]`` table,
+        An HPC job queue (sweep.pipeline.cluster, docs/cluster.md): a TOML file with a ``[cluster]`` table,
         or its keys as a dict; overrides the study's own ``[cluster]``.  The scheduler runs in this
         process and the jobs' workers connect to it; excludes ``scheduler``.
 
@@ -545,7 +545,7 @@ def run_study(
 
 def cli_run(args) -> int:
     """``python -m sweep run``: run_study with the command line's options; the exit status above."""
-    from .cliargs import InputError
+    from sweep.cli.args import InputError
 
     if args.workers is not None and args.scheduler:
         raise InputError("--workers and --scheduler exclude each other (the scheduler's cluster has its workers)")
@@ -592,9 +592,9 @@ def cli_run(args) -> int:
 def cli_cluster_script(args) -> int:
     """``python -m sweep cluster-script STUDY [--cluster FILE.toml]``: print the job script that
     ``run`` would submit (dask-jobqueue's, for the study's [cluster] or FILE's), start nothing."""
-    from .cliargs import InputError
-    from .cluster import describe, job_script
-    from .study import StudyError, load_study
+    from sweep.cli.args import InputError
+    from sweep.pipeline.cluster import describe, job_script
+    from sweep.pipeline.study import StudyError, load_study
 
     try:
         study = load_study(args.study)

@@ -75,9 +75,9 @@ from pathlib import Path
 
 import numpy as np
 
-from .scene import Scene, SceneError, chi_critical
-from .scene import run_scene as _run_scene
-from .units import Scales, UnitsError, mu_from_rh, parse_quantity, quantity, relative_humidity
+from sweep.scene import Scene, SceneError, chi_critical
+from sweep.scene import run_scene as _run_scene
+from sweep.units import Scales, UnitsError, mu_from_rh, parse_quantity, quantity, relative_humidity
 
 MIN_POINTS = 5  # per file: fewer cannot show a time course
 A_RTOL_RANGE = (1e-5, 1e-3)  # scene tolerance on a(t): 1e-5 needs ~400 cells in swelling (measured)
@@ -273,7 +273,7 @@ class Curve:
 
 
 def _unit_factor(unit: str, si: str) -> float:
-    from .units import Q_
+    from sweep.units import Q_
 
     return float(Q_(1.0, unit).m_as(si))
 
@@ -374,7 +374,7 @@ def read_curve(path) -> Curve:
 
 def _read_header(where, ln, header):
     """[(role, shown name, unit)] of the header cells; one-line errors naming the column."""
-    from .units import DIM_OF, UREG, kind_words
+    from sweep.units import DIM_OF, UREG, kind_words
 
     if len(header) < 2:
         cell = header[0].strip()[:40] if header else ""

@@ -37,10 +37,10 @@ import time
 from pathlib import Path
 
 from solver.policy import DEFAULT_POLICY
-
-from . import fit_cli, lab_cli
-from . import scene as _scene
-from .cliargs import (  # noqa: F401  (re-exported: sweep.cli is where users and tests look)
+from sweep import scene as _scene
+from sweep.cli import fit as fit_cli
+from sweep.cli import lab as lab_cli
+from sweep.cli.args import (  # noqa: F401  (re-exported: sweep.cli.commands is where users and tests look)
     SCENE_OPTIONS,
     VALUE_OPTIONS,
     InputError,
@@ -53,8 +53,8 @@ from .cliargs import (  # noqa: F401  (re-exported: sweep.cli is where users and
     parse_number,
     scene_from_args,
 )
-from .scene import PARAMS
-from .units import dimensional_twins
+from sweep.scene import PARAMS
+from sweep.units import dimensional_twins
 
 _fmt = fmt
 _parse_number = parse_number
@@ -182,7 +182,7 @@ def _duration(sec: float) -> str:
 def _compiled(disp, last_arg=None) -> bool:
     """The numba dispatcher has an overload (whose steppers argument has type ``last_arg``; any
     overload when None) loaded in this process or in its on-disk cache (execute.compiled_kinds)."""
-    from .execute import compiled_kinds
+    from sweep.pipeline.execute import compiled_kinds
 
     kinds = compiled_kinds(disp)
     return bool(kinds) if last_arg is None else last_arg in kinds
@@ -219,7 +219,7 @@ def _warm_up(scene, trace_rows: int) -> None:
 
         run_quasi_static(scene, DEFAULT_POLICY)  # closed form: microseconds once loaded
         return
-    from .execute import warm
+    from sweep.pipeline.execute import warm
 
     warm([scene])  # a 16-cell free-drying scene with the same method and grid
 
@@ -268,14 +268,14 @@ def cmd_scene(args) -> int:
 
 
 def cmd_run(args) -> int:
-    # the body, its exit statuses and the Python API (sweep.run_study) are in sweep/runner.py
-    from .runner import cli_run
+    # the body, its exit statuses and the Python API (sweep.run_study) are in sweep/pipeline/runner.py
+    from sweep.pipeline.runner import cli_run
 
     return cli_run(args)
 
 
 def cmd_cluster_script(args) -> int:
-    from .runner import cli_cluster_script
+    from sweep.pipeline.runner import cli_cluster_script
 
     return cli_cluster_script(args)
 
@@ -284,7 +284,7 @@ def cmd_plot(args) -> int:
     """Exit status: 0 the figure is written; 2 bad input (a file that is not a plottable gelsweep
     result, an --out that cannot be written): one line naming the file, nothing written; 3 the
     figure is written but a result holds failed scenes (left out of the figure)."""
-    from .plot import PlotError, plot_result
+    from sweep.plot import PlotError, plot_result
 
     src = Path(args.result)
     out = Path(args.out) if args.out else src.with_suffix(".png")
@@ -303,8 +303,8 @@ def cmd_plot(args) -> int:
 
 def _field_times(args, scene):
     """The --times (scene.times, parsed and checked with the scene) or --log-times of ``fields``
-    (exactly one), checked (sweep.fields.check_times)."""
-    from .fields import FieldsError, check_times, log_times
+    (exactly one), checked (sweep.analysis.fields.check_times)."""
+    from sweep.analysis.fields import FieldsError, check_times, log_times
 
     if (args.times is None) == (args.log_times is None):
         raise InputError(
@@ -334,8 +334,8 @@ def cmd_fields(args) -> int:
     """Exit status: 0 the fields file is written and the scene's status is ok; 2 bad input (scene
     options, times, --out): one line, nothing run or written; 3 the file is written but the
     scene's status is not ok (its fields hold the states the run reached, NaN after)."""
-    from .fields import FieldsError, check_out, scene_fields
-    from .result import write_atomic
+    from sweep.analysis.fields import FieldsError, check_out, scene_fields
+    from sweep.pipeline.result import write_atomic
 
     scene, scales = lab_cli.scene_from_lab_args(args)
     times = _field_times(args, scene)
@@ -348,7 +348,7 @@ def cmd_fields(args) -> int:
         check_out(args.out)
     except FieldsError as e:
         raise InputError(str(e)) from None
-    from .execute import fields_compiled
+    from sweep.pipeline.execute import fields_compiled
 
     if fields_compiled(scene.method) is False:  # None (cannot tell): say nothing
         print(
@@ -466,7 +466,7 @@ def build_parser() -> argparse.ArgumentParser:
         help="space-time fields of one scene into a netCDF file",
         description="Solve one scene and write its fields (phi_f, J, u_s, s_r, s_theta, p, mu_f, "
         "total stresses) at exactly the given times, and its time series per accepted "
-        "step, as netCDF (sweep.fields: the layout).  Plot with python -m sweep plot.",
+        "step, as netCDF (sweep.analysis.fields: the layout).  Plot with python -m sweep plot.",
         epilog="exit status: 0 written, the scene's status is ok; 2 bad input (nothing run or "
         "written); 3 written, the scene's status is not ok; 130 interrupted",
     )

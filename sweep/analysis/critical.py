@@ -31,8 +31,8 @@ import math
 import time
 from collections import OrderedDict
 
-from .scene import Scene, run_scene
-from .units import Scales, UnitsError
+from sweep.scene import Scene, run_scene
+from sweep.units import Scales, UnitsError
 
 VERDICTS = ("critical", "cracks-at-any-rate", "never-cracks", "failed")
 
@@ -350,7 +350,7 @@ def at_rate(scene: Scene, rate_or_fd_star, scales: Scales | None = None) -> dict
     t_crossover (+ _err) and its _s/_h twins (None when never evaporation-limited), tau_s,
     status, message, solves, wall_s.  Uses the same memo as critical_rate.
     """
-    from .units import dimensional_twins
+    from sweep.units import dimensional_twins
 
     t0 = time.perf_counter()
     scales = Scales() if scales is None else scales

@@ -4,8 +4,8 @@
 arrays out) and ``run_chunk`` (the older (index, Scene) pairs in, dicts out; bench/ and a few
 tests) are the only code that runs on workers; both executors call them, so the serial and the
 parallel path compute the same numbers.  The client is the single writer: results come back to
-it and go to the checkpoint (``sweep.checkpoint``) as they arrive; it keeps none of them.
-An HPC job queue (``Dask(jobqueue=...)``, sweep.cluster) is one more way to get workers.
+it and go to the checkpoint (``sweep.pipeline.checkpoint``) as they arrive; it keeps none of them.
+An HPC job queue (``Dask(jobqueue=...)``, sweep.pipeline.cluster) is one more way to get workers.
 
 Worker processes never see Ctrl-C: a terminal sends SIGINT to its whole foreground process
 group, and LocalCluster's workers are in the client's group, so each used to die printing a
@@ -28,10 +28,9 @@ import time
 import numpy as np
 
 from solver.resolution import cost_hint
-
-from . import meta
-from . import scene as _scene
-from .checkpoint import pack
+from sweep import meta
+from sweep import scene as _scene
+from sweep.pipeline.checkpoint import pack
 
 TASK_RETRIES = 3  # a task whose worker dies is retried by the scheduler
 
@@ -70,7 +69,7 @@ def run_one(scene) -> dict:
 
 
 def _run_raw(scene) -> dict:
-    """run_one without the conversion to plain Python (sweep.checkpoint.pack converts)."""
+    """run_one without the conversion to plain Python (sweep.pipeline.checkpoint.pack converts)."""
     t0 = time.perf_counter()
     try:
         return _scene.run_scene(scene)
@@ -83,7 +82,7 @@ def _run_raw(scene) -> dict:
 def run_task(task):
     """Task body of a study run: (study.scenes, flat indices, checkpoint.Schema) -> checkpoint.Batch.
 
-    The scenes are built here from the study's axes (``sweep.study.Scenes``: nothing per scene
+    The scenes are built here from the study's axes (``sweep.pipeline.study.Scenes``: nothing per scene
     travels to the worker but its index) and the results go back as one array per recorded key
     (not a dict per scene).  Like run_chunk: ``run_batch`` when the solver offers it, else (or if
     it raises) scene by scene, so that only a failing scene is marked."""
@@ -211,9 +210,9 @@ def fields_compiled(method: str = "auto"):
 
 
 def warm_fields(method: str = "auto") -> None:
-    """Compile (or load) the fields build of the solver and the snapshot kernel (sweep.fields):
+    """Compile (or load) the fields build of the solver and the snapshot kernel (sweep.analysis.fields):
     one 16-cell free-drying scene with two field times."""
-    from .fields import scene_fields
+    from sweep.analysis.fields import scene_fields
 
     scene_fields(_scene.Scene(fd_star=math.inf, cells=16, rtol=1e-2, method=method), [0.0, 1e-6])
 
@@ -461,9 +460,9 @@ class Dask:
         expected = None
         with _sigint_blocked():
             if jobqueue is not None:
-                # an HPC job queue (sweep.cluster): the scheduler runs here, the jobs are submitted now
+                # an HPC job queue (sweep.pipeline.cluster): the scheduler runs here, the jobs are submitted now
                 # and their workers arrive when the queue starts them; tasks wait for them meanwhile
-                from . import cluster as _cluster
+                from sweep.pipeline import cluster as _cluster
 
                 self.job_errors = JobErrors()
                 try:
