@@ -23,8 +23,7 @@ import time
 
 import pytest
 import xarray as xr
-
-from sweep.testing import assert_bad_input, comparable, open_result, sweep_cmd, wait_for_saved, write_study
+from support import assert_bad_input, comparable, open_result, sweep_cmd, wait_for_saved, write_study
 
 pytestmark = pytest.mark.hpc
 
