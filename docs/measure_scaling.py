@@ -166,7 +166,7 @@ def parts(out: Path, n: int = 100_000):
     import numpy as np
 
     from sweep.pipeline.checkpoint import Checkpoint, record_schema
-    from sweep.pipeline.execute import make_tasks, run_task
+    from sweep.pipeline.execute import make_tasks, run_task, size_tasks
     from sweep.pipeline.result import dataset_from_reader, write_atomic
     from sweep.pipeline.study import load_study
 
@@ -177,8 +177,11 @@ def parts(out: Path, n: int = 100_000):
     study = load_study(path)
     res = {"validation (load_study)": time.perf_counter() - t}
     t = time.perf_counter()
-    tasks = make_tasks(study.scenes, np.arange(n), study.batch)
-    res["task packing (make_tasks)"] = time.perf_counter() - t
+    if study.batch is None:
+        tasks = size_tasks(study.scenes, np.arange(n), 2)[0]
+    else:
+        tasks = make_tasks(study.scenes, np.arange(n), study.batch)
+    res["task packing (make_tasks or size_tasks)"] = time.perf_counter() - t
     schema = record_schema(study)
     t = time.perf_counter()
     blobs = [pickle.dumps((study.scenes, idx, schema)) for idx in tasks]

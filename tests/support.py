@@ -21,7 +21,7 @@ SMALL_STUDY = """\
 [study]
 title = "test study"
 kind = "{kind}"
-batch = {batch}
+{batch_line}
 
 [scene]
 mu0 = 0.0
@@ -60,12 +60,18 @@ def write_study(
     cells=24,
     tolerance_extra="",
 ) -> Path:
-    """A small study file; cells=None leaves the grid to the solver (or to an axis)."""
+    """A small study file; cells=None leaves the grid to the solver (or to an axis), batch=None
+    the tasks to the run (sized from the scenes' estimated cost)."""
     path = Path(path)
     cells_line = "" if cells is None else f"cells = {cells}"
     path.write_text(
         SMALL_STUDY.format(
-            axes=axes, kind=kind, batch=batch, rtol=rtol, cells_line=cells_line, tolerance_extra=tolerance_extra
+            axes=axes,
+            kind=kind,
+            batch_line="" if batch is None else f"batch = {batch}",
+            rtol=rtol,
+            cells_line=cells_line,
+            tolerance_extra=tolerance_extra,
         )
     )
     return path

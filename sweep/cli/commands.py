@@ -440,7 +440,12 @@ def build_parser() -> argparse.ArgumentParser:
     )
     r.add_argument("--resume", action="store_true", help="reuse finished scenes from RESULT.nc.partial/")
     r.add_argument("--restart", action="store_true", help="discard an existing checkpoint and start over")
-    r.add_argument("--batch", type=int, metavar="K", help="scenes per task (default: the study's, else 16)")
+    r.add_argument(
+        "--batch",
+        type=int,
+        metavar="K",
+        help="scenes per task (default: the study's, else sized from the scenes' estimated cost)",
+    )
     r.add_argument("--quiet", action="store_true", help="no progress bar")
     r.add_argument(
         "--cluster",

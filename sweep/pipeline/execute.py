@@ -28,7 +28,7 @@ import time
 
 import numpy as np
 
-from solver.resolution import cost_hint
+from solver.resolution import cost_hint, uses_quasi_static
 from sweep import meta
 from sweep import scene as _scene
 from sweep.pipeline.checkpoint import pack
@@ -227,13 +227,15 @@ def representatives(kinds) -> list:
 LOAD_BALANCE = 4  # tasks per worker at least, when the study is small enough to need it
 
 
-def choose_batch(todo: int, workers: int, study_batch: int, explicit: int | None = None) -> int:
+def choose_batch(todo: int, workers: int, study_batch: int | None, explicit: int | None = None) -> int | None:
     """Scenes per task: ``explicit`` (``--batch``) as given, else the study's batch, made smaller
     when that would leave workers idle: at most ceil(todo / (LOAD_BALANCE * workers)), so every
     worker gets ~LOAD_BALANCE tasks and a slow task cannot form a long tail.  (A 2-scene study
     with the default batch of 16 went to one worker while the other idled.)"""
     if explicit is not None:
         return explicit
+    if study_batch is None:
+        return None  # no batch anywhere: size_tasks sizes the tasks from the scenes' estimated cost
     if todo <= 0 or workers <= 1:
         return study_batch
     return max(1, min(study_batch, math.ceil(todo / (LOAD_BALANCE * workers))))
@@ -708,9 +710,75 @@ def make_tasks(scenes, todo, batch: int) -> list:
     return [tasks[k] for k in np.argsort(-cost, kind="stable")]
 
 
-def fan_out_study(scenes, todo, batch, executor, schema, on_batch, progress=None):
-    """Run the study's scenes ``scenes[i]`` for i in ``todo`` in tasks of ``batch`` (``make_tasks``);
-    ``on_batch(checkpoint.Batch)`` in the client for every finished task.  Returns lost indices.
+# Task sizing when neither the study nor --batch gives a batch (size_tasks).  The estimate of a
+# scene's work: solver.resolution.cost_hint (its finest grids, squared) times SECONDS_PER_COST, or
+# QUASI_STATIC_SECONDS where the closed-form quasi-static model answers (cost_hint does not see
+# that shortcut, which is ~2000 times cheaper).  Both measured on one core of the development
+# machine (docs/scaling.md, "Task sizing"); a factor of a few off only moves the task length
+# within the range aimed at.
+SECONDS_PER_COST = 3e-6  # s per cost_hint unit: 1.9e-6 .. 4.7e-6 over F_d* 1e1 .. 1e7 at rtol 1e-2, 1e-3
+QUASI_STATIC_SECONDS = 1e-4  # s per closed-form scene (0.09-0.13 ms measured)
+TASK_SECONDS = 1.0  # the longest task aimed at: a lost or late task costs at most about this much
+TASKS_PER_WORKER = 16  # at least, while the tasks are shorter than TASK_SECONDS: a short tail
+MAX_TASK = 1024  # scenes per task at most (as study.batch): the checkpoint's records stay small
+EXACT_UP_TO = 2048  # scenes whose cost is estimated one by one (~0.1-0.25 ms each); beyond, sampled
+SAMPLE_BLOCKS = 1024  # blocks of consecutive scenes, SAMPLES estimated per block, beyond EXACT_UP_TO
+
+
+def scene_seconds(scene) -> float:
+    """Estimated seconds of one core for a scene (see SECONDS_PER_COST)."""
+    if uses_quasi_static(scene):
+        return QUASI_STATIC_SECONDS
+    return SECONDS_PER_COST * cost_hint(scene)
+
+
+def estimated_seconds(scenes, todo) -> np.ndarray:
+    """scene_seconds of ``scenes[i]`` for i in ``todo`` (sorted): each scene up to EXACT_UP_TO
+    scenes, else the mean of SAMPLES scenes spread over each of SAMPLE_BLOCKS blocks of consecutive
+    ones (~4,000 estimates, ~0.5-1 s, for any size: a scene's estimate takes ~0.1-0.25 ms)."""
+    n = len(todo)
+    if n <= EXACT_UP_TO:
+        return np.array([scene_seconds(scenes[int(i)]) for i in todo], dtype=float)
+    est = np.empty(n)
+    edges = np.linspace(0, n, SAMPLE_BLOCKS + 1).round().astype(np.int64)
+    for a, b in zip(edges[:-1], edges[1:]):
+        if b > a:
+            pos = np.unique(np.linspace(a, b - 1, SAMPLES).round().astype(np.int64))
+            est[a:b] = np.mean([scene_seconds(scenes[int(todo[p])]) for p in pos])
+    return est
+
+
+def size_tasks(scenes, todo, workers: int):
+    """Tasks sized from the scenes' estimated cost, longest first: (tasks, seconds aimed at per task).
+
+    Each task is a run of consecutive indices of ``todo`` (sorted, as make_tasks) holding about
+    ``target`` seconds of estimated work, where target = min(TASK_SECONDS, total work /
+    (TASKS_PER_WORKER x workers)): a cheap study gets long tasks (1024 closed-form scenes, ~0.1 s),
+    an expensive one a scene per task, and every worker has many tasks, so that none idles while
+    another finishes a long tail.  A scene longer than target is a task of its own; no task
+    holds more than MAX_TASK scenes.  Ordered by estimated cost, longest first (LPT)."""
+    todo = np.sort(np.asarray(todo, dtype=np.int64))
+    if not len(todo):
+        return [], 0.0
+    est = estimated_seconds(scenes, todo)
+    target = min(TASK_SECONDS, float(est.sum()) / (TASKS_PER_WORKER * max(1, workers)))
+    # a scene fills est/target of a task, and at least 1/MAX_TASK of one; a task is the scenes that
+    # start within one unit of the running sum (so it holds <= MAX_TASK scenes and <= target
+    # seconds but for its last scene)
+    fill = np.maximum(est / target, 1.0 / MAX_TASK) if target > 0 else np.ones(len(todo))
+    tid = np.floor(np.cumsum(fill) - fill + 1e-9).astype(np.int64)
+    bounds = np.concatenate(([0], np.flatnonzero(np.diff(tid)) + 1, [len(todo)]))
+    tasks = [todo[a:b] for a, b in zip(bounds[:-1], bounds[1:])]
+    cost = np.add.reduceat(est, bounds[:-1])
+    order = np.argsort(-cost, kind="stable")
+    return [tasks[k] for k in order], target
+
+
+def fan_out_study(scenes, todo, batch, executor, schema, on_batch, progress=None, tasks=None):
+    """Run the study's scenes ``scenes[i]`` for i in ``todo`` in tasks of ``batch`` (``make_tasks``),
+    or, batch None, in tasks sized by their estimated cost (``size_tasks``), or in ``tasks`` (a list
+    of index arrays, as those make); ``on_batch(checkpoint.Batch)`` in the client for every
+    finished task.  Returns lost indices.
 
     The study's path (sweep.run_study): a task is (scenes, indices, schema), its result a Batch of
     arrays; the client handles one Batch at a time and keeps nothing once on_batch returns."""
@@ -729,6 +797,8 @@ def fan_out_study(scenes, todo, batch, executor, schema, on_batch, progress=None
             file=sys.stderr,
         )
 
-    work = ((scenes, idx, schema) for idx in make_tasks(scenes, todo, batch))
+    if tasks is None:
+        tasks = make_tasks(scenes, todo, batch) if batch is not None else size_tasks(scenes, todo, executor.nthreads)[0]
+    work = ((scenes, idx, schema) for idx in tasks)
     executor.map(work, got, gone, fn=run_task)
     return lost

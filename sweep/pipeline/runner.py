@@ -38,7 +38,6 @@ interrupt during the final cluster shutdown left both the result and the checkpo
 from __future__ import annotations
 
 import contextlib
-import math
 import os
 import re
 import shlex
@@ -343,7 +342,9 @@ def _steps(
         choose_batch,
         fan_out_study,
         kernels_need_compiling,
+        make_tasks,
         representatives,
+        size_tasks,
         warm,
     )
     from sweep.pipeline.result import dataset_from_reader, provenance, write_atomic
@@ -396,14 +397,22 @@ def _steps(
                 except SchedulerError as e:
                     raise RunError(f"--scheduler: {e}") from None
             nb = choose_batch(len(todo), executor.nthreads, study.batch, batch)
+            n = executor.nthreads
+            if nb is None:
+                tasks, target = size_tasks(study.scenes, todo, n)
+                sizes = [len(t) for t in tasks]
+                per_task = (
+                    f"{min(sizes)}-{max(sizes)} per task by estimated cost, ~{target:.2g} s each "
+                    f"({len(tasks)} tasks for {n} worker{'s' if n != 1 else ''})"
+                )
+            else:
+                tasks = make_tasks(study.scenes, todo, nb)
+                per_task = f"{nb} per task ({len(tasks)} tasks for {n} worker{'s' if n != 1 else ''})"
             if progress:
                 # printed once the executor is up, so that a scheduler that cannot be reached is one
                 # line on stderr like any other refusal (the LocalCluster starts in ~1-3 s)
-                n = executor.nthreads
                 _note(
-                    log,
-                    f"{study.title}: {len(todo)} scenes to run ({m} in the study) on {executor.name}, "
-                    f"{nb} per task ({math.ceil(len(todo) / nb)} tasks for {n} worker{'s' if n != 1 else ''})",
+                    log, f"{study.title}: {len(todo)} scenes to run ({m} in the study) on {executor.name}, {per_task}"
                 )
             reps = representatives(study.scenes.kinds())
             if progress and kernels_need_compiling(reps):
@@ -424,7 +433,7 @@ def _steps(
                     store.append(b)
 
             try:
-                lost = fan_out_study(study.scenes, todo, nb, executor, schema, save, bar)
+                lost = fan_out_study(study.scenes, todo, nb, executor, schema, save, bar, tasks=tasks)
             except JobsRejected as e:
                 raise RunError(
                     f"a job could not be started ({jobqueue['system'].upper()}): {e}; fix [cluster] (queue, memory, "
@@ -503,8 +512,10 @@ def run_study(
     restart : bool, default False
         Discard a checkpoint and overwrite an existing result (of any study) at ``out``.
     batch : int, optional
-        Scenes per task, in [1, 1024].  Default: the study's ``batch`` (16 unless the study sets
-        it), made smaller when the study is too small for every worker to get about 4 tasks.
+        Scenes per task, in [1, 1024], as given.  Default: the study's ``batch`` if it sets one
+        (made smaller when the study is too small for every worker to get about 4 tasks), else
+        tasks sized from the scenes' estimated cost (``sweep.pipeline.execute.size_tasks``: up to
+        ~2 s of work each, many per worker, longest first; 1 to 1024 scenes).
     progress : bool, default True
         Print what is happening on stderr: the plan, a compile notice when numba must compile,
         and the progress line from ``0/M`` on.

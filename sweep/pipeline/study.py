@@ -3,7 +3,8 @@
 Layout of a study file (every key is checked; unknown keys are errors)::
 
     [study]       title, kind ("fracture_map" | "max_stress_curve" | "grid"), description,
-                  observables (list, default all), batch (scenes per task)
+                  observables (list, default all), batch (scenes per task; default: sized
+                  by the run from the scenes' estimated cost)
     [scene]       fixed physical parameters: mu0, mu, fd_star, beta, omega_ratio, alpha, chi, times
     [tolerance]   rtol, cells, method, grid, refine (true: also run cells*2, adds a `cells` axis)
     [axes]        NAME = [v1, v2, ...]                      explicit values
@@ -60,7 +61,6 @@ SECTIONS = {
 }
 AXIS_KEYS = ("start", "stop", "num", "per_decade", "spacing", "extra", "values")
 SCALE_UNITS = {"a_d": "m", "k0": "m^2", "eta": "Pa s", "T": "K", "Omega_f": "m^3", "kB": "J/K"}
-DEFAULT_BATCH = 16
 # Parameters Scene.__post_init__ checks together (mu vs mu0, chi vs alpha's critical chi, the equilibrium
 # of (mu0 or mu, omega_ratio, alpha, chi), sweep.equilibrium); every other one is checked alone.
 JOINT = ("mu0", "mu", "omega_ratio", "alpha", "chi")
@@ -80,7 +80,7 @@ class Study:
     fixed: dict  # every Scene field not swept -> value
     axes: dict  # name -> tuple of values, in file order (dims of the result)
     observables: tuple
-    batch: int
+    batch: int | None  # scenes per task; None: sized by the run from the scenes' estimated cost
     scales: dict | None
     fracture: dict | None
     refine: bool
@@ -307,9 +307,11 @@ def parse_study(doc: dict, text: str = "", path: str = "<string>") -> Study:
     kind = st.get("kind", "grid")
     if kind not in KINDS:
         raise StudyError(f"study.kind = {kind!r} is not one of {', '.join(KINDS)}")
-    batch = _number("study.batch", st.get("batch", DEFAULT_BATCH), integer=True)
-    if not 1 <= batch <= 1024:
-        raise StudyError(f"study.batch = {batch} is outside the allowed range [1, 1024]")
+    batch = None  # not given: the run sizes its tasks from the scenes' cost (sweep.pipeline.execute.size_tasks)
+    if "batch" in st:
+        batch = _number("study.batch", st["batch"], integer=True)
+        if not 1 <= batch <= 1024:
+            raise StudyError(f"study.batch = {batch} is outside the allowed range [1, 1024]")
     all_obs = tuple(meta.OBSERVABLES)
     obs = st.get("observables", [o for o in all_obs if o not in ("a_at", "a_at_err")])
     if not isinstance(obs, list) or not obs:
