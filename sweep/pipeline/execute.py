@@ -718,8 +718,10 @@ def make_tasks(scenes, todo, batch: int) -> list:
 # within the range aimed at.
 SECONDS_PER_COST = 3e-6  # s per cost_hint unit: 1.9e-6 .. 4.7e-6 over F_d* 1e1 .. 1e7 at rtol 1e-2, 1e-3
 QUASI_STATIC_SECONDS = 1e-4  # s per closed-form scene (0.09-0.13 ms measured)
-TASK_SECONDS = 1.0  # the longest task aimed at: a lost or late task costs at most about this much
-TASKS_PER_WORKER = 16  # at least, while the tasks are shorter than TASK_SECONDS: a short tail
+# TASK_SECONDS and TASKS_PER_WORKER: the fracture map's makespan on 2, 4 and 16 workers, simulated
+# from its measured scene times, is within 0.5 % / 5 % of batch = 4's (docs/scaling.md)
+TASK_SECONDS = 0.5  # the longest task aimed at: a lost or late task costs at most about this much
+TASKS_PER_WORKER = 32  # at least, while the tasks are shorter than TASK_SECONDS: a short tail
 MAX_TASK = 1024  # scenes per task at most (as study.batch): the checkpoint's records stay small
 EXACT_UP_TO = 2048  # scenes whose cost is estimated one by one (~0.1-0.25 ms each); beyond, sampled
 SAMPLE_BLOCKS = 1024  # blocks of consecutive scenes, SAMPLES estimated per block, beyond EXACT_UP_TO

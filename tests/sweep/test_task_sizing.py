@@ -74,9 +74,9 @@ def test_cheap_scenes_go_in_long_tasks(tmp_path):
     assert all(scene_seconds(study.scenes[int(i)]) == execute.QUASI_STATIC_SECONDS for i in todo[::97])
     tasks, target = size_tasks(study.scenes, todo, 2)
     _check_cover(tasks, todo)
-    # 4,000 x 0.1 ms = 0.4 s estimated: spread over 2 x TASKS_PER_WORKER tasks, not 16 per task
+    # 4,000 x 0.1 ms = 0.4 s estimated: spread over 2 x TASKS_PER_WORKER tasks, more than 16 per task
     assert len(tasks) >= 2 * TASKS_PER_WORKER and target <= TASK_SECONDS
-    assert max(len(t) for t in tasks) >= 100
+    assert min(len(t) for t in tasks) > 16
     # on 1 worker, with the same work, the tasks are longer; never above MAX_TASK scenes
     one, _ = size_tasks(study.scenes, todo, 1)
     assert len(one) < len(tasks)
@@ -122,7 +122,9 @@ def test_large_study_is_estimated_from_samples(tmp_path, monkeypatch):
     assert len(est) == 50_000 and len(calls) <= execute.SAMPLE_BLOCKS * execute.SAMPLES
     tasks, _ = size_tasks(study.scenes, np.arange(len(study.scenes)), 2)
     _check_cover(tasks, np.arange(len(study.scenes)))
-    assert len(tasks) == pytest.approx(50_000 / MAX_TASK, rel=0.2)  # ~5 s of closed-form work: full tasks
+    # ~5 s of closed-form work: long tasks, and still >= TASKS_PER_WORKER per worker
+    assert len(tasks) == pytest.approx(max(50_000 / MAX_TASK, 2 * TASKS_PER_WORKER), rel=0.2)
+    assert max(len(t) for t in tasks) > 500
 
 
 def test_run_without_batch_equals_batch_1_and_resumes_a_fixed_batch_checkpoint(tmp_path, capsys):
