@@ -476,7 +476,7 @@ def _fields(run):
     cfg = run["meta"]["config"]
     target = cfg.get("fields_target", 1.5)
     L = [
-        "## Fields cost (issue #12)\n",
+        "## Fields cost\n",
         f"`run_scene(scene, fields_at=T)` with {cfg.get('fields_times', 50)} times (t = 0 and log-spaced over "
         "[t_final 1e-6, t_final] of the plain run) against `run_scene(scene)`: whole calls in one process, "
         "alternated pair by pair after a warm-up, medians (ratio: the median of the pairwise ratios, its range "
@@ -521,7 +521,7 @@ def _critical(run):
     if not cq:
         return []
     L = [
-        "## Critical drying rate queries (issue #11)\n",
+        "## Critical drying rate queries\n",
         "`sweep.analysis.critical.critical_rate(Scene(mu0=0, mu=-5e3), s_f)` (`python -m sweep critical`): the paper's "
         "drying scene at the default settings, each fracture stress s_f (units of kB T/Omega_p) from an empty "
         "memo, median of the repeats; then the same query again with the memo warm.\n",

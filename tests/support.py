@@ -249,26 +249,26 @@ def assert_bad_input(argv, expected, cwd, timeout=120.0) -> str:
     return line
 
 
-README = REPO / "README.md"
+PARAMS_DOC = REPO / "docs" / "cli.md"  # the user documentation that carries the generated parameter table
 PARAMS_BEGIN = "<!-- scene-params:begin"
 PARAMS_END = "<!-- scene-params:end -->"
 
 
-def readme_params(text: str) -> str:
-    """The README's generated parameter block (between the scene-params markers)."""
+def doc_params(text: str) -> str:
+    """The generated parameter block of docs/cli.md (between the scene-params markers)."""
     i = text.index(PARAMS_BEGIN)
     i = text.index("\n", i) + 1
     return text[i : text.index(PARAMS_END, i)]
 
 
-def update_readme_params(path=README) -> bool:
-    """Rewrite the README's parameter block from sweep.scene.params_markdown(); True if it changed.
-    ``python -m support`` runs it."""
+def update_doc_params(path=PARAMS_DOC) -> bool:
+    """Rewrite the parameter block of docs/cli.md from sweep.scene.params_markdown(); True if it changed.
+    ``python tests/support.py`` runs it."""
     from sweep.scene import params_markdown
 
     path = Path(path)
     text = path.read_text()
-    old = readme_params(text)
+    old = doc_params(text)
     new = params_markdown()
     if old == new:
         return False
@@ -278,4 +278,4 @@ def update_readme_params(path=README) -> bool:
 
 
 if __name__ == "__main__":
-    print("README.md parameter table " + ("updated" if update_readme_params() else "already current"))
+    print("docs/cli.md parameter table " + ("updated" if update_doc_params() else "already current"))

@@ -1,4 +1,4 @@
-"""The import graph of the project's packages keeps the layers (README "Layout", issue #10).
+"""The import graph of the project's packages keeps the layers (docs/design.md, "Layout").
 
 Every module of kernels/, solver/, sweep/ and bench/ is parsed with ``ast``; its imports are
 collected wherever they stand (module level or inside a function, absolute or relative) and

@@ -1,5 +1,5 @@
 """One source of truth: the Scene parameter table (sweep.scene.PARAMS) is what validation
-enforces, what ``scene --help`` and the CLI's messages quote and what the README shows; the
+enforces, what ``scene --help`` and the CLI's messages quote and what docs/cli.md shows; the
 study headers state the scene counts their files produce."""
 
 import math
@@ -7,7 +7,7 @@ import re
 import subprocess
 
 import pytest
-from support import README, REPO, readme_params, sweep_cmd
+from support import PARAMS_DOC, REPO, doc_params, sweep_cmd
 
 from sweep.cli import commands as cli
 from sweep.pipeline.study import load_study
@@ -23,14 +23,14 @@ PARTNER = {
 }
 
 
-def test_readme_parameter_block_is_generated_from_the_table():
-    """The README's parameter table is params_markdown() (regenerate: python -m support)."""
-    current = readme_params(README.read_text())
-    assert current == params_markdown(), "README.md parameter table is stale: run python -m support"
+def test_doc_parameter_block_is_generated_from_the_table():
+    """The parameter table of docs/cli.md is params_markdown() (regenerate: python tests/support.py)."""
+    current = doc_params(PARAMS_DOC.read_text())
+    assert current == params_markdown(), "docs/cli.md parameter table is stale: run python tests/support.py"
 
 
-def test_readme_table_has_every_parameter_with_units_default_and_range():
-    block = readme_params(README.read_text())
+def test_doc_table_has_every_parameter_with_units_default_and_range():
+    block = doc_params(PARAMS_DOC.read_text())
     for p in PARAMS.values():
         row = next(line for line in block.splitlines() if line.startswith(f"| `{p.name}` |"))
         cells = [c.strip() for c in row.split(" | ")]
