@@ -3,7 +3,7 @@
 PY      := .venv/bin/python
 STAMP   := .venv/.installed
 
-.PHONY: test lint bench fracture-map max-stress-curve paper-figures clean venv
+.PHONY: test lint bench fracture-map max-stress-curve paper-figures clean venv docs
 
 # WARM: the kernels compiled into numba's cache (python -m sweep.warm, ~25-75 s once, ~2 s when
 # warm), so that a user's first `scene`, `run` or test starts solving at once.  Numba's cache
@@ -24,6 +24,18 @@ $(WARM): $(STAMP) $(wildcard kernels/*.py kernels/*/*.py)
 
 test: $(STAMP) $(WARM)
 	$(PY) -m pytest -q
+
+# DOCS: the tools of the `docs` extra (pdoc, nbclient) on top of the test install.
+DOCS_STAMP := .venv/.installed-docs
+$(DOCS_STAMP): $(STAMP)
+	$(PY) -m pip install --quiet -e '.[test,docs]'
+	touch $(DOCS_STAMP)
+
+# The API reference from the docstrings (pdoc) into build/api/ (git-ignored): open build/api/index.html.
+# A docstring pdoc cannot parse or a module it cannot import is an error, not a warning.
+docs: $(DOCS_STAMP)
+	rm -rf build/api
+	$(PY) -W error::UserWarning -W error::RuntimeWarning -m pdoc --docformat numpy -o build/api kernels solver sweep
 
 # ruff (configured in pyproject.toml): lint, and the formatting checked (`ruff format .` applies it)
 lint: $(STAMP)
