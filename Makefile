@@ -3,7 +3,7 @@
 PY      := .venv/bin/python
 STAMP   := .venv/.installed
 
-.PHONY: test lint bench fracture-map max-stress-curve paper-figures clean venv docs
+.PHONY: test lint bench fracture-map max-stress-curve paper-figures clean venv docs tutorial
 
 # WARM: the kernels compiled into numba's cache (python -m sweep.warm, ~25-75 s once, ~2 s when
 # warm), so that a user's first `scene`, `run` or test starts solving at once.  Numba's cache
@@ -36,6 +36,11 @@ $(DOCS_STAMP): $(STAMP)
 docs: $(DOCS_STAMP)
 	rm -rf build/api
 	$(PY) -W error::UserWarning -W error::RuntimeWarning -m pdoc --docformat numpy -o build/api kernels solver sweep
+
+# The tutorial notebook executed top to bottom (nbclient); any error fails.  The executed copy goes
+# to build/tutorial.ipynb: the notebook in docs/ keeps no outputs.
+tutorial: $(DOCS_STAMP) $(WARM)
+	$(PY) docs/run_notebook.py docs/tutorial.ipynb build/tutorial.ipynb
 
 # ruff (configured in pyproject.toml): lint, and the formatting checked (`ruff format .` applies it)
 lint: $(STAMP)

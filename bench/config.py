@@ -134,7 +134,7 @@ FIELDS_SCENES = ("swell", "small_swell", "dry_1e3", "dry_1e4", "dry_inf")
 FIELDS_QUICK_SCENES = ("swell", "dry_1e4")
 FIELDS_TIMES = 50
 FIELDS_PAIRS, FIELDS_QUICK_PAIRS = 15, 5
-FIELDS_TARGET = 1.5  # issue #12: "at most 1.5x the same scene without"
+FIELDS_TARGET = 1.5  # the target: "at most 1.5x the same scene without"
 
 
 # ----------------------------------------------------------------------------- critical queries

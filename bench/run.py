@@ -72,8 +72,8 @@ def parse(argv):
     ap.add_argument("--scenes", nargs="+", metavar="NAME", help="restrict to these scenes (of bench.config.SCENES)")
     ap.add_argument("--no-compile", action="store_true", help="skip the cold/warm compile measurement")
     ap.add_argument("--no-throughput", action="store_true", help="skip the fracture-map throughput runs")
-    ap.add_argument("--no-fields", action="store_true", help="skip the fields-cost pairs (issue #12)")
-    ap.add_argument("--no-critical", action="store_true", help="skip the critical-rate queries (issue #11)")
+    ap.add_argument("--no-fields", action="store_true", help="skip the fields-cost pairs")
+    ap.add_argument("--no-critical", action="store_true", help="skip the critical-rate queries")
     ap.add_argument(
         "--no-study",
         dest="study",
