@@ -88,3 +88,43 @@ def skin_front_radius(a0: float, a_stop: float, a_eq: float) -> float:
     a0c, aeqc = a0**3, a_eq**3
     rs3 = 1.0 - (a0c - a_stop**3) / (a0c - aeqc)
     return max(rs3, 0.0) ** (1.0 / 3.0)
+
+
+def quasi_static_max(scene) -> float:
+    """The F_d* -> 0 limit of max_s_theta: closed form (kernels.quasistatic), no solve."""
+    import numpy as np
+
+    from kernels.laws import a_eq
+    from kernels.quasistatic import quasistatic_scene
+
+    w, al, ch = scene.omega_ratio, scene.alpha, scene.chi
+    out = np.zeros(7)
+    quasistatic_scene(a_eq(scene.mu0, w, al, ch), a_eq(scene.mu, w, al, ch), 1.0, out)
+    return float(out[0])
+
+
+def fh_limit_a(rh: float, alpha: float, chi: float) -> float:
+    """Equilibrium radius in air for Omega_f/Omega_p -> 0 at relative humidity rh in (0, 1).
+
+    Eq. 29, s_r(a) = Pi(a^3) + mu*, times w = Omega_f/Omega_p with mu* = ln(RH)/w and
+    Pi = -(1/w) B(1/J): w (a^2 - 1)/a^3 = -B(1/J) + ln RH.  As w -> 0 the elastic term vanishes
+    and the Flory-Huggins condition B(1/J) = 1/J + ln(1 - 1/J) - 1/(alpha J) + chi/J^2 = ln RH
+    remains.  B rises from -inf (J -> 1+) to 0- (J -> inf) for chi below the critical value, so
+    for 0 < RH < 1 the root is unique; brentq on z = ln(J - 1) in [-60, 60] (J - 1 from 9e-27 to
+    1e26), with ln(1 - 1/J) = -ln(1 + e^-z) (no cancellation at either end; z - ln(1 + e^z)
+    loses 1e-15 absolute near swollen, measured).
+    """
+    from scipy.optimize import brentq
+
+    from kernels.laws import mixing_bracket
+
+    if not (0.0 < rh < 1.0):
+        raise ValueError(f"RH must lie in (0, 1) for a finite size in air, got {rh!r}")
+    ln_rh = math.log(rh)
+
+    def g(z):
+        x = 1.0 / (1.0 + math.exp(z))
+        return mixing_bracket(x, -math.log1p(math.exp(-z)), x / alpha, chi) - ln_rh
+
+    z = brentq(g, -60.0, 60.0, xtol=1e-14, rtol=1e-15, maxiter=500)
+    return (1.0 + math.exp(z)) ** (1.0 / 3.0)

@@ -6,7 +6,12 @@ resolved to project modules.  Specified:
 - no cycle among modules;
 - kernels imports neither solver, sweep nor bench; solver imports neither sweep nor bench; sweep
   does not import bench (the layers, bottom up: kernels, solver, sweep, bench);
-- no ``from X import _private`` across modules (a name another module needs is public).
+- no ``from X import _private`` across modules (a name another module needs is public);
+- inside sweep, the subpackages keep their order: the analyses (``sweep.analysis``: critical,
+  fracture, fields, fit) build on scenes, units and metadata and import neither the study pipeline,
+  the CLI nor the figures; the pipeline's storage (``sweep.pipeline.checkpoint``, ``.result``)
+  knows nothing of the analyses (a study's analysis stages are ``sweep.pipeline.stages``);
+- the package never imports the tests' helpers (``support``, tests/support.py).
 Tests are not checked: they may test private helpers.
 """
 
@@ -121,6 +126,45 @@ def test_layers_import_only_downwards():
     assert layer_breaches(import_graph()) == []
 
 
+# (importer prefix, forbidden import prefixes): the order inside sweep
+SWEEP_RULES = (
+    ("sweep.analysis", ("sweep.pipeline", "sweep.cli", "sweep.plot", "sweep.paper_figures", "sweep.warm")),
+    ("sweep.pipeline.checkpoint", ("sweep.analysis",)),
+    ("sweep.pipeline.result", ("sweep.analysis",)),
+    ("sweep.meta", ("sweep.analysis", "sweep.pipeline", "sweep.cli", "sweep.plot")),
+    ("sweep.units", ("sweep.analysis", "sweep.pipeline", "sweep.cli", "sweep.plot")),
+)
+
+
+def _under(name: str, prefix: str) -> bool:
+    return name == prefix or name.startswith(prefix + ".")
+
+
+def sweep_breaches(graph, rules=SWEEP_RULES) -> list:
+    return [
+        f"{m} -> {t} (line {ln})"
+        for m, edges in graph.items()
+        for t, _, ln in edges
+        for who, banned in rules
+        if _under(m, who) and any(_under(t, b) for b in banned)
+    ]
+
+
+def test_sweep_subpackages_keep_their_order():
+    assert sweep_breaches(import_graph()) == []
+
+
+def test_the_package_does_not_import_test_helpers():
+    bad = []
+    for m, path in module_files(ROOT).items():
+        for node in ast.walk(ast.parse(path.read_text())):
+            names = [a.name for a in node.names] if isinstance(node, ast.Import) else []
+            if isinstance(node, ast.ImportFrom) and not node.level:
+                names = [node.module or ""]
+            bad += [f"{m}: {n}" for n in names if n.split(".")[0] in ("support", "tests", "conftest")]
+    assert bad == []
+
+
 def test_no_private_imports_across_modules():
     assert private_imports(import_graph()) == set()
 
@@ -140,3 +184,4 @@ def test_the_checker_sees_local_relative_and_private_imports(tmp_path):
     assert sorted(map(sorted, cycles(g))) == [["kernels.a", "sweep.b", "sweep.c"]]
     assert layer_breaches(g) == ["kernels.a -> sweep.b (line 2)"]
     assert private_imports(g) == {("sweep.b", "sweep.c", "_h")}
+    assert sweep_breaches(g, (("sweep.b", ("sweep.c",)),)) == ["sweep.b -> sweep.c (line 4)"]

@@ -31,6 +31,7 @@ import math
 import time
 from collections import OrderedDict
 
+from solver.physics import quasi_static_max
 from sweep.scene import Scene, run_scene
 from sweep.units import Scales, UnitsError
 
@@ -69,19 +70,6 @@ def _solve(scene: Scene, counter: list) -> dict:
     if len(_MEMO) > MEMO_SIZE:
         _MEMO.popitem(last=False)
     return r
-
-
-def quasi_static_max(scene: Scene) -> float:
-    """The F_d* -> 0 limit of max_s_theta: closed form (kernels.quasistatic), no solve."""
-    import numpy as np
-
-    from kernels.laws import a_eq
-    from kernels.quasistatic import quasistatic_scene
-
-    w, al, ch = scene.omega_ratio, scene.alpha, scene.chi
-    out = np.zeros(7)
-    quasistatic_scene(a_eq(scene.mu0, w, al, ch), a_eq(scene.mu, w, al, ch), 1.0, out)
-    return float(out[0])
 
 
 def _first_guess(scene: Scene, s_f: float, s_qs: float) -> float:

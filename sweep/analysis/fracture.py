@@ -47,6 +47,9 @@ FLOAT_KEYS = (
 )
 TIME_KEYS = ("critical_t99", "critical_t99_err")  # run_scene's t99 (+ _err) of the scene at the critical F_d*
 VERDICT_CODES = {word: code for code, word in meta.CRITICAL["critical_verdict"].flags}
+# what critical_rate reads from a seeded grid scene (seed_memo): the per-scene keys this analysis
+# needs from the grid's records (kept by the checkpoint for it, sweep.pipeline.stages)
+SEED_KEYS = ("max_s_theta", "max_s_theta_err", "t99", "t99_err")
 
 
 def applies(study) -> bool:
@@ -79,20 +82,29 @@ def rows(study):
     return out
 
 
-def seed_memo(pairs) -> int:
+def seed_memo(pairs) -> list:
     """Put solved (Scene, run_scene result) pairs into critical_rate's memo (process-wide, keyed
     by the Scene, at most critical.MEMO_SIZE entries); failed scenes are left out, so the search
-    solves them again and reports its own failure.  Returns the number seeded."""
+    solves them again and reports its own failure.  Returns the seeded pairs (for forget_seeds)."""
     memo = _critical._MEMO
-    n = 0
+    seeded = []
     for scene, record in pairs:
         if record is None or record.get("status_code") != 0 or scene in memo:
             continue
         memo[scene] = record
-        n += 1
+        seeded.append((scene, record))
     while len(memo) > _critical.MEMO_SIZE:
         memo.popitem(last=False)
-    return n
+    return seeded
+
+
+def forget_seeds(seeded) -> None:
+    """Drop seeded records from critical_rate's memo again where they are still there: a seed may
+    hold only SEED_KEYS, and a later critical_rate call in this process may want a whole result."""
+    memo = _critical._MEMO
+    for scene, record in seeded:
+        if memo.get(scene) is record:
+            del memo[scene]
 
 
 def curve_task(task) -> list:
@@ -101,7 +113,14 @@ def curve_task(task) -> list:
     max_s_theta_qs).  Runs anywhere: it seeds the memo of the process it runs in."""
     scene, stresses_pa, scales_kw, seeds = task
     scales = Scales(**scales_kw)
-    seed_memo(seeds)
+    seeded = seed_memo(seeds)
+    try:
+        return _curve_points(scene, stresses_pa, scales)
+    finally:
+        forget_seeds(seeded)
+
+
+def _curve_points(scene, stresses_pa, scales) -> list:
     out = []
     for pa in stresses_pa:
         t0 = time.perf_counter()

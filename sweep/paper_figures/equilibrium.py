@@ -2,7 +2,7 @@
 
 Figures `drysize` and `mirror` (issue #12); tests: tests/sweep/test_figures_equilibrium.py.
 The equilibrium is kernels.laws.a_eq (eq. 29, no time integration); its omega -> 0 limit is
-fh_limit_a below, the only new solver.
+solver.physics.fh_limit_a.
 """
 
 from __future__ import annotations
@@ -11,6 +11,7 @@ import math
 
 import numpy as np
 
+from solver.physics import fh_limit_a
 from sweep.analysis.fields import log_times
 from sweep.plot import pyplot, save_figure
 from sweep.scene import Scene, run_scene
@@ -30,33 +31,6 @@ S_ELASTIC_MAX = 2.0 / (3.0 * math.sqrt(3.0))
 def equilibrium_material() -> Scene:
     """The paper's material (the Scene defaults: omega_ratio 1.28e-4, alpha 250, chi 0.4, beta 1.5)."""
     return Scene(mu0=-5e3, mu=-4.3e3)
-
-
-def fh_limit_a(rh: float, alpha: float, chi: float) -> float:
-    """Equilibrium radius in air for Omega_f/Omega_p -> 0 at relative humidity rh in (0, 1).
-
-    Eq. 29, s_r(a) = Pi(a^3) + mu*, times w = Omega_f/Omega_p with mu* = ln(RH)/w and
-    Pi = -(1/w) B(1/J): w (a^2 - 1)/a^3 = -B(1/J) + ln RH.  As w -> 0 the elastic term vanishes
-    and the Flory-Huggins condition B(1/J) = 1/J + ln(1 - 1/J) - 1/(alpha J) + chi/J^2 = ln RH
-    remains.  B rises from -inf (J -> 1+) to 0- (J -> inf) for chi below the critical value, so
-    for 0 < RH < 1 the root is unique; brentq on z = ln(J - 1) in [-60, 60] (J - 1 from 9e-27 to
-    1e26), with ln(1 - 1/J) = -ln(1 + e^-z) (no cancellation at either end; z - ln(1 + e^z)
-    loses 1e-15 absolute near swollen, measured).
-    """
-    from scipy.optimize import brentq
-
-    from kernels.laws import mixing_bracket
-
-    if not (0.0 < rh < 1.0):
-        raise ValueError(f"RH must lie in (0, 1) for a finite size in air, got {rh!r}")
-    ln_rh = math.log(rh)
-
-    def g(z):
-        x = 1.0 / (1.0 + math.exp(z))
-        return mixing_bracket(x, -math.log1p(math.exp(-z)), x / alpha, chi) - ln_rh
-
-    z = brentq(g, -60.0, 60.0, xtol=1e-14, rtol=1e-15, maxiter=500)
-    return (1.0 + math.exp(z)) ** (1.0 / 3.0)
 
 
 def drysize_leading(rh: float, w: float, alpha: float, chi: float) -> float:

@@ -58,8 +58,6 @@ BOOKKEEPING_KEYS = (
     "method",
     "grid",
 )
-# what critical_rate reads from a seeded grid scene of a fracture map (sweep.analysis.fracture.seed_memo)
-SEED_KEYS = ("max_s_theta", "max_s_theta_err", "t99", "t99_err")
 
 
 class CheckpointError(RuntimeError):
@@ -120,20 +118,19 @@ class Schema:
         return f"Schema({self.columns!r}, ntimes={self.ntimes})"
 
 
-def record_schema(study) -> Schema:
+def record_schema(study, extra_keys=()) -> Schema:
     """What the checkpoint keeps of each scene of ``study``: its observables (and ``resolved``), the
-    bookkeeping keys, and for a fracture map the keys its critical curves seed from the grid."""
+    bookkeeping keys, and ``extra_keys`` (floats: what the study's analysis stages read from the
+    grid, sweep.pipeline.stages.record_keys)."""
     from sweep import meta
-    from sweep.analysis import fracture
 
     cols = {}
     for name in list(study.observables) + ["resolved"]:
         cols[name] = "times" if name in ("a_at", "a_at_err") else meta.OBSERVABLES[name].dtype
     for key in BOOKKEEPING_KEYS:
         cols[key] = meta.BOOKKEEPING[meta.RENAMED.get(key, key)].dtype
-    if fracture.applies(study):
-        for key in SEED_KEYS:
-            cols.setdefault(key, "f8")
+    for key in extra_keys:
+        cols.setdefault(key, "f8")
     return Schema(cols.items(), len(study.fixed.get("times") or ()))
 
 

@@ -24,7 +24,6 @@ import numpy as np
 import xarray as xr
 
 from sweep import meta
-from sweep.analysis import fracture
 from sweep.pipeline.checkpoint import BOOKKEEPING_KEYS, fsync_dir
 
 FLOAT_FILL = np.nan
@@ -128,8 +127,7 @@ def _observables(study):
 
 
 def build_dataset(study, records: dict, info: dict) -> xr.Dataset:
-    """``records``: flat index -> run_scene dict, complete.  ``info``: command, executor, and optionally
-    ``map`` (a map function for the critical-curve tasks of a fracture map, sweep.analysis.fracture; default ``map``).
+    """``records``: flat index -> run_scene dict, complete.  ``info``: command, executor.
 
     The in-memory build from one dict per scene (small studies, tests); ``run_study`` assembles its
     result from the checkpoint's columns instead (``dataset_from_reader``), to the same dataset."""
@@ -168,11 +166,11 @@ def build_dataset(study, records: dict, info: dict) -> xr.Dataset:
         if c is not None and w:
             words.setdefault(int(c), str(w).replace(" ", "_"))
     ds = xr.Dataset(data, coords=coords)
-    return _finish(study, ds, words, standin, info, records)
+    return _finish(study, ds, words, standin, info)
 
 
-def _finish(study, ds: xr.Dataset, words: dict, standin, info: dict, records) -> xr.Dataset:
-    """Flag meanings, dimensional twins, global attributes and a fracture map's critical curves."""
+def _finish(study, ds: xr.Dataset, words: dict, standin, info: dict) -> xr.Dataset:
+    """Flag meanings, dimensional twins and global attributes."""
     st = ds["status"].attrs
     st["flag_values"] = np.array(sorted(words), dtype="i8")
     st["flag_meanings"] = " ".join(words[k] for k in sorted(words))
@@ -233,8 +231,6 @@ def _finish(study, ds: xr.Dataset, words: dict, standin, info: dict, records) ->
         attrs["fracture_stresses_pa"] = np.array(study.fracture["stresses_pa"], dtype="f8")
         attrs["fracture_source"] = study.fracture["source"]
     ds.attrs = attrs
-    # fracture maps: critical_fd_star(beta, fracture_stress) by root finding, the grid seeding its memo
-    ds = fracture.with_critical_curves(ds, study, records, info.get("map", map))
     return ds
 
 
@@ -290,17 +286,15 @@ class _Column:
         return vals.reshape(out_shape).astype(self.dtype, copy=False)
 
 
-class _Seeds:
-    """flat index -> the keys critical_rate reads from a seeded grid scene (sweep.analysis.fracture.seed_memo),
-    from the checkpoint's columns: what build_dataset's records give for those keys (None for NaN)."""
+class RecordView:
+    """flat index -> {"status_code", *keys} of one scene, read from the checkpoint's columns (floats;
+    None for NaN): the records an analysis stage reads from the grid (sweep.pipeline.stages), as
+    build_dataset's run_scene dicts give them for those keys."""
 
-    def __init__(self, reader, n):
-        from sweep.pipeline.checkpoint import SEED_KEYS
-
+    def __init__(self, reader, n, keys):
         self.n = n
         self.status = reader.read("status_code", "i8", 0, n)
-        self.cols = {k: reader.read(k, "f8", 0, n) for k in SEED_KEYS}
-        self.made = []
+        self.cols = {k: reader.read(k, "f8", 0, n) for k in keys}
 
     def __len__(self):
         return self.n
@@ -312,17 +306,7 @@ class _Seeds:
         for k, col in self.cols.items():
             v = float(col[i])
             r[k] = None if math.isnan(v) else v
-        self.made.append(r)
         return r
-
-    def forget(self):
-        """Drop these partial records from critical_rate's process-wide memo again (a later
-        critical_rate call in this process may want a whole run_scene dict)."""
-        from sweep.analysis import critical
-
-        made = {id(r) for r in self.made}
-        for s in [s for s, r in critical._MEMO.items() if id(r) in made]:
-            del critical._MEMO[s]
 
 
 def dataset_from_reader(study, reader, info: dict) -> xr.Dataset:
@@ -335,7 +319,6 @@ def dataset_from_reader(study, reader, info: dict) -> xr.Dataset:
 
     from sweep.pipeline.checkpoint import record_schema
 
-    n = int(np.prod(study.shape))
     schema = record_schema(study)
     kinds = dict(schema.columns)
     dims, coords, standin = _coords(study)
@@ -367,12 +350,7 @@ def dataset_from_reader(study, reader, info: dict) -> xr.Dataset:
     for c, w in reader.words.items():
         words.setdefault(int(c), w)
     ds = xr.Dataset(data, coords=coords)
-    seeds = _Seeds(reader, n) if fracture.applies(study) else None
-    try:
-        return _finish(study, ds, words, standin, info, seeds)
-    finally:
-        if seeds is not None:
-            seeds.forget()
+    return _finish(study, ds, words, standin, info)
 
 
 def _chars_by_chunk(ds: xr.Dataset) -> xr.Dataset:

@@ -329,7 +329,8 @@ def _steps(
 
     import numpy as np
 
-    from sweep.pipeline.checkpoint import Checkpoint, CheckpointError, Memory, record_schema
+    from sweep.pipeline import stages
+    from sweep.pipeline.checkpoint import Checkpoint, CheckpointError, Memory
     from sweep.pipeline.execute import (
         Dask,
         InProcess,
@@ -341,7 +342,7 @@ def _steps(
         representatives,
         warm,
     )
-    from sweep.pipeline.result import dataset_from_reader, provenance, write_atomic
+    from sweep.pipeline.result import provenance, write_atomic
 
     header = {
         "study_hash": study.hash,
@@ -412,7 +413,7 @@ def _steps(
                 workers=executor if getattr(executor, "job_errors", None) is not None else None,
             )
             bar.start()
-            schema = record_schema(study)
+            schema = stages.schema(study)
 
             def save(b):
                 with sig.critical():
@@ -432,7 +433,7 @@ def _steps(
     info = {"command": command, "executor": executor.name if executor else "reused"}
     reader = store.reader()
     try:
-        ds = dataset_from_reader(study, reader, info)
+        ds = stages.from_reader(study, reader, info)
         if out is None:
             ds = _in_memory(ds)
         else:

@@ -30,6 +30,7 @@ from support import REPO, comparable, open_result, sweep_cmd, wait_for_saved, wr
 from solver.resolution import cost_hint
 from sweep import run_study
 from sweep.analysis import critical
+from sweep.pipeline import stages
 from sweep.pipeline.checkpoint import (
     LOG,
     Batch,
@@ -42,7 +43,7 @@ from sweep.pipeline.checkpoint import (
     record_schema,
 )
 from sweep.pipeline.execute import InProcess, fan_out_study, make_tasks, run_chunk
-from sweep.pipeline.result import build_dataset, contiguous_chunks, dataset_from_reader, write_atomic
+from sweep.pipeline.result import build_dataset, contiguous_chunks, write_atomic
 from sweep.pipeline.study import StudyError, load_study, parse_study
 from sweep.scene import Scene
 
@@ -68,12 +69,12 @@ def _streamed(study, records, path, info, batch=2):
     """The records through the run's path: packed per task, logged, assembled from the log."""
     header = {"study_hash": study.hash, "study_file": study.path, "scenes": len(study.scenes)}
     ck = Checkpoint(path, header, resume=False, restart=True)
-    schema = record_schema(study)
+    schema = stages.schema(study)
     for idx in make_tasks(study.scenes, np.arange(len(study.scenes)), batch):
         ck.append(pack(idx, [records[int(i)] for i in idx], schema))
     reader = ck.reader()
     try:
-        ds = dataset_from_reader(study, reader, info)
+        ds = stages.from_reader(study, reader, info)
         write_atomic(ds, path)
     finally:
         reader.close()
@@ -104,7 +105,7 @@ def test_streamed_result_equals_the_in_memory_build(tmp_path, case, monkeypatch)
     info = {"command": "test", "executor": "test"}
     old = tmp_path / "old.nc"
     critical.clear_memo()  # critical_solves counts solves beyond the (process-wide) memo: start each empty
-    write_atomic(build_dataset(study, pairs, info), old)
+    write_atomic(stages.assemble(study, pairs, info), old)
     new = tmp_path / "new.nc"
     critical.clear_memo()
     _streamed(study, pairs, new, info)
@@ -118,11 +119,11 @@ def test_streamed_result_equals_the_in_memory_build(tmp_path, case, monkeypatch)
     # in memory (run_study without out): the same dataset as the file
     mem = Memory(len(study.scenes))
     for idx in make_tasks(study.scenes, np.arange(len(study.scenes)), 3):
-        mem.append(pack(idx, [pairs[int(i)] for i in idx], record_schema(study)))
+        mem.append(pack(idx, [pairs[int(i)] for i in idx], stages.schema(study)))
     from sweep.pipeline.runner import _in_memory
 
     critical.clear_memo()
-    _same_file_content(_in_memory(dataset_from_reader(study, mem.reader(), info)), b)
+    _same_file_content(_in_memory(stages.from_reader(study, mem.reader(), info)), b)
 
 
 def test_run_study_writes_what_the_in_memory_build_gives(tmp_path):
