@@ -61,7 +61,7 @@ max-stress-curve: $(STAMP) $(WARM)
 		--out results/max_stress_curve.png
 
 # Every model figure of the paper (docs/figures.md: each, its parameters, what the paper says, and
-# whether we reproduce it); each scene computed once; ~2 min here.
+# whether we reproduce it); each scene computed once; ~2 min on 2 cores.
 FIG := docs/figures
 paper-figures: $(STAMP) $(WARM)
 	$(PY) -m sweep fields --mu0 -5e3 --mu 0 --log-times 1e-6,1e-1,6 --out $(FIG)/free_swelling.nc

@@ -13,7 +13,7 @@ def mixing_bracket(x, ln_1mx, x_alpha, chi):
     """The bracket of eq:PiMix_nondim at x = 1/J, x + ln(1 - x) - x/alpha + chi x^2, so that
     Pi = -bracket/w.  Callers pass ln(1 - x) and x/alpha in the form they have at hand (log1p;
     ln x - ln(1 + x) near dry; the vectorised log and 1/alpha of kernels.fv.cell_states): the law
-    is stated once, and each caller keeps its own rounding.  Measured (issue #10): cell_states
+    is stated once, and each caller keeps its own rounding.  Measured: cell_states
     calling this compiles to the same 3072 instructions as with the formula inline (two
     independent ones in another order); calling osmotic_pressure(J) there instead takes 1.3-1.6x
     the time of cell_states (a scalar log1p per cell, 200 cells) and moves s_r - Pi by an ulp."""

@@ -32,8 +32,8 @@ def monotone_slopes(t0, t1, y0, y1, d0, d1):
     the gel is nearly settled (the L-stable steppers allow it), and there the slopes are no longer
     those of a cubic through the step: free drying, 48 cells, a step 3.5e-4 -> 4.3e-4 with
     h d0 = 3.9 (y1 - y0) overshot a_eq; at rest (y1 = y0 to round-off) the slopes are round-off of
-    the rhs (|da/dt| ~ 1e-8..1e-6), and h d0 across a step of 1e5 moved a by up to 0.23 (issue #9;
-    kernels.solve now stops there, and this keeps the last steps before it monotone).
+    the rhs (|da/dt| ~ 1e-8..1e-6), and h d0 across a step of 1e5 moved a by up to 0.23 (guarded by
+    tests/kernels/test_a_at.py; kernels.solve stops there, and this keeps the last steps before it monotone).
     """
     delta = (y1 - y0) / (t1 - t0)
     if delta == 0.0:

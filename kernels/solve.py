@@ -946,7 +946,7 @@ def solve_scene(
             it_snap += 1
         if snap_t.shape[0] > 0:
             t_need = max(t_need, snap_t[snap_t.shape[0] - 1])
-    # Requested times after the gel has settled are not integrated to.  Until issue #9 the run went
+    # Requested times after the gel has settled are not integrated to.  A run that went
     # on to t_need: the state stayed at a_eq to round-off (|a - a_eq| ~ 2e-16: the uniform state
     # is an exact fixed point and the steps are L-stable), but the error estimate there is ~0, so
     # the steps grew 4x each up to ~t_need, and a(t) was the Hermite cubic across such a step,

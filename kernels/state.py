@@ -12,7 +12,7 @@ an observable is one ``Field`` here (and its update in the loop) plus one ``swee
 Why a record and not integer slots: numba compiles record fields to loads and stores at a fixed
 offset, exactly as ``obs[<constant>]``, and caches such functions (``cache=True``: a second
 process loads solve_scene and the paper's loop from the cache) like any other.  Measured on the
-fracture-map workload (114 scenes in one process, 6 alternating runs each, issue #10): CPU time
+fracture-map workload (114 scenes in one process, 6 alternating runs each): CPU time
 median 5.75 s with the hand-counted slots, 5.77 s with this record (and solve_scene split into
 its parts); the same 104559 steps.  The record is a 1-element array of float64 fields, so the loop resets
 every field from ``Layout.init`` through its float64 view (kernels.observe.reset).

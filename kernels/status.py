@@ -4,7 +4,7 @@ The compiled solver (kernels/solve.py), the paper's scheme (kernels/eulerian/), 
 reference path (kernels/reference.py) and the sweep layer (an exception in a scene) all return
 these codes, and each code means one thing everywhere: a study that mixes schemes writes one
 unambiguous CF ``flag_values``/``flag_meanings`` for its ``status`` variable (sweep/meta.py
-takes them from ``ROWS``).  Until issue #10 the schemes numbered their own: 6 was "method" in
+takes them from ``ROWS``).  Numbered by each scheme, the codes clashed: 6 was "method" in
 solve.py and "budget" in reference.py, and the paper's scheme used 3/4/5 for what solve.py
 calls 4 and for two codes of its own.
 

@@ -1,7 +1,7 @@
 """Array log and exp that the compiler can vectorise (the cell loops' transcendental functions).
 
 The cell loops of the right-hand side and the Jacobian spend most of their time in libm's scalar
-log and exp (~12 ns a call here: 5 of the ~7 calls a cell needs per right-hand side).  These
+log and exp (~12 ns a call on a 2-core AMD EPYC: 5 of the ~7 calls a cell needs per right-hand side).  These
 array versions split each number into exponent and mantissa with integer operations on an int64
 view of the bits and evaluate fdlibm's polynomials (e_log.c, e_exp.c, Sun Microsystems 1993) in
 loops without calls, which LLVM turns into SIMD code.  Accuracy: within 1 ulp of libm's results

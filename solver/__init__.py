@@ -1,4 +1,4 @@
-"""The solver layer between the compiled kernels and the scenes (issue #10).
+"""The solver layer between the compiled kernels and the scenes.
 
 ``physics`` closed-form and law-based estimates (Peclet number, quasi-static error, skin mass
 balance, equilibrium checks); ``policy`` the frozen numerics ``Policy`` (every calibrated

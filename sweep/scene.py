@@ -2,8 +2,8 @@
 
 ``Scene`` is frozen and validated on construction against ``PARAMS``, the one table of every
 parameter's meaning, units, default and allowed range (with the reason for each end).  The
-CLI's ``--help`` and error messages and the README's parameter table are produced from it
-(tests/cli/test_docs_agree.py checks the README is current); every message names the
+CLI's ``--help`` and error messages and the parameter table of docs/cli.md are produced from it
+(tests/cli/test_docs_agree.py checks docs/cli.md is current); every message names the
 parameter, what is wrong and what is allowed.  ``run_scene`` is pure, picklable and never
 writes files; it hands the scene to the solver package (solver.resolution: the grid ladder and
 its rules, solver.policy: their calibrated constants, solver.driver: the compiled solver), and
@@ -112,7 +112,7 @@ class Param:
         return "; ".join(out)
 
     def allowed(self) -> str:
-        """The allowed set with its reasons, in words (for --help and the README)."""
+        """The allowed set with its reasons, in words (for --help and docs/cli.md)."""
         r = self.reasons()
         return self.range_text() + (f" ({r})" if r else "")
 
@@ -150,7 +150,7 @@ _MU_HI = "RH = exp(omega_ratio*mu) <= 1: no wetter than pure water"
 _SANITY = "a sanity bound"
 
 # The one table of Scene parameters, in the order of the dataclass fields below (and of the CLI
-# options and the README table).  Units: the paper's scales (Sec. III): stress and chemical
+# options and the table in docs/cli.md).  Units: the paper's scales (Sec. III): stress and chemical
 # potential kB T/Omega_p, time tau = eta a_d**2 Omega_p/(k0 kB T), length a_d (dry radius).
 PARAMS = {
     p.name: p
@@ -303,7 +303,7 @@ PARAMS = {
     )
 }
 
-# Rules that join parameters (checked in Scene.__post_init__ and solver.physics.equilibrium_problem); the README and
+# Rules that join parameters (checked in Scene.__post_init__ and solver.physics.equilibrium_problem); docs/cli.md and
 # --help quote them.  The -2.05e5 is measured (bisection on count_equilibria; tests/cli/test_docs_agree.py).
 JOINT_RULES = (
     "mu differs from mu0",
@@ -324,7 +324,7 @@ RTOL_RANGE = (PARAMS["rtol"].lo, PARAMS["rtol"].hi)
 
 
 def params_markdown() -> str:
-    """The README's parameter table (between its ``scene-params`` markers), from PARAMS."""
+    """The parameter table of docs/cli.md (between its ``scene-params`` markers), from PARAMS."""
 
     def md(s):
         return s.replace("|", "\\|").replace("*", "\\*")
@@ -352,7 +352,7 @@ def _d(name):
 class Scene:
     """Parameters of one scene (dimensionless, as in the paper).  Defaults: the paper's drying
     scene.  Meaning, units, defaults and allowed ranges: ``PARAMS`` (``python -m sweep scene
-    --help``, the README's parameter table)."""
+    --help``, the parameter table of docs/cli.md)."""
 
     mu0: float = _d("mu0")
     mu: float = _d("mu")

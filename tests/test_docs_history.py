@@ -77,7 +77,6 @@ def test_benchmark_and_docs_scripts_carry_no_history():
     assert not found, "history in bench/ or docs/*.py (it belongs in CHANGELOG.md):\n" + "\n".join(found)
 
 
-@pytest.mark.xfail(strict=True, reason="the package code is scrubbed last, after the other branches land")
 def test_package_code_carries_no_history():
     found = offences(PACKAGE)
     assert not found, "history in the package code (it belongs in CHANGELOG.md):\n" + "\n".join(found)

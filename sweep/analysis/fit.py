@@ -1,4 +1,4 @@
-"""Fit the model to measured beads: material parameters with standard errors from a(t) data (issue #13).
+"""Fit the model to measured beads: material parameters with standard errors from a(t) data.
 
 Data (``read_curve``): one experiment per CSV file, a header naming each column and its unit,
 ``time [min], radius [mm]`` (any pint unit of the right dimension: s, min, h; m, mm, um), or
@@ -47,7 +47,7 @@ truncation h; measured on swelling at 192 cells: the forward difference in ln om
 change only the time scale or the size (k0, t_offset, a_d in swelling) need no new solve: their
 times are asked from the same scene (the step sequence does not depend on the requested times).
 Columns are solved one after another: a process pool costs more than it saves here (measured on
-this 2-core machine: 3.3 s to start two workers that load numba's cache; then 8 solves of a 192-cell
+a 2-core machine: 3.3 s to start two workers that load numba's cache; then 8 solves of a 192-cell
 swelling scene took 0.19 s on two workers and 0.10 s in one process).
 
 Result (``FitResult``, ``as_dict`` = the CLI's ``--json``): values and standard errors in SI, from

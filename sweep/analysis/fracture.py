@@ -18,7 +18,7 @@ and the bracket points are reused across stresses); ``map_fn`` runs the tasks (`
 order; ``client_map(client)`` to distribute them over dask workers).  Each task seeds the memo of
 the process it runs in, so it needs nothing but its arguments.
 
-Cost (measured on this machine's 2 shared cores, load ~4-5): the shipped fracture map's 75 points
+Cost (measured on 2 shared cores, load ~4-5): the shipped fracture map's 75 points
 (15 beta x 5 stresses, rtol 3e-3) solve ~430 scenes in 9-12 s in the client, against ~30 s for
 its 570-scene grid on 2 workers; at rtol 1e-3 they took 28 s.  So build_dataset runs them in the
 client (``map``); the hook takes ``info["map"]`` for an execution layer that keeps its workers.

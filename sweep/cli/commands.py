@@ -152,7 +152,7 @@ def _compiled(disp, last_arg=None) -> bool:
     return bool(kinds) if last_arg is None else last_arg in kinds
 
 
-# Cold compile of the solver, measured on this machine: the ROS34PW2-only build (method auto /
+# Cold compile of the solver, measured on a 2-core AMD EPYC: the ROS34PW2-only build (method auto /
 # rosenbrock) ~25 s; the build with every stepper (another method) ~17 s more.
 def cold_solver(scene, trace_rows: int = 0):
     """What a first run must compile for this scene, in words, or None when the compiled

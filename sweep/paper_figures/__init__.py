@@ -1,4 +1,4 @@
-"""Paper figures drawn from per-step traces (issue #12): ``python -m sweep.paper_figures KIND OUT``.
+"""Paper figures drawn from per-step traces: ``python -m sweep.paper_figures KIND OUT``.
 
 KIND:
   family       evaporation-limited drying (paper Fig. 6): free drying and nine F_d* 1e5..1e3,

@@ -1,6 +1,6 @@
 """The dry-size appendix (app:drysize) and the small swelling/drying pair (app:smallswelling).
 
-Figures `drysize` and `mirror` (issue #12); tests: tests/sweep/test_figures_equilibrium.py.
+Figures `drysize` and `mirror`; tests: tests/sweep/test_figures_equilibrium.py.
 The equilibrium is kernels.laws.a_eq (eq. 29, no time integration); its omega -> 0 limit is
 solver.physics.fh_limit_a.
 """

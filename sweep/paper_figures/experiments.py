@@ -1,4 +1,4 @@
-"""The experiment figures' model curves in lab units (issue #12).
+"""The experiment figures' model curves in lab units.
 
 Paper Figs. swelling_experiment (a and its inset), drying_experiment (a, b) and
 drying_experiment_free (app:freedrying).

@@ -1,4 +1,4 @@
-"""The swelling maps (issue #12), drawn from ONE fields run of free swelling.
+"""The swelling maps, drawn from ONE fields run of free swelling.
 
 The space-time stress map of swelling (paper app:stressmap) and the porosity isolines during
 swelling (app:coreshell, Fig. porosity_isolines); kind "swelling_maps" writes both PNGs into one

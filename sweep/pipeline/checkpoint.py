@@ -20,8 +20,8 @@ here): a torn or garbled last
 record (SIGKILL in the middle of a write) is dropped and truncated away, damage before it is an
 error (``--restart``).
 
-Before (issue #14) the checkpoint was one JSON line per scene, the whole run_scene dict, and
-the client kept every record as a dict (~5.5 KB per scene: 797 MB at 100,000 scenes).  Now the
+One JSON line per scene (the whole run_scene dict), with every record kept as a dict in the
+client, would cost ~5.5 KB per scene: 797 MB at 100,000 scenes (docs/scaling.md).  So the
 client keeps a bit per scene (``done``) and the batch in hand; the result is assembled from the
 log (``Reader``, sweep.pipeline.result) in chunks of contiguous scenes.
 """
@@ -42,7 +42,7 @@ import numpy as np
 LOG = "scenes.bin"
 MAGIC = b"GSB1"
 HEAD = struct.Struct("<4sIQI")
-FSYNC_EVERY = 1.0  # s; a fsync per task cost ~2-8 ms here, i.e. more than the 1024 cheap scenes it holds
+FSYNC_EVERY = 1.0  # s; a fsync per task cost ~2-8 ms on 2 shared cores, i.e. more than the 1024 cheap scenes it holds
 
 # run_scene keys recorded for every scene besides the study's observables (the dataset's bookkeeping
 # variables, sweep.meta.BOOKKEEPING, under their run_scene names)
@@ -544,7 +544,7 @@ class Checkpoint:
             else:
                 self.old_header = None
                 self.created = True
-                for name in (LOG, "results.jsonl", "study.json"):  # results.jsonl: the format before issue #14
+                for name in (LOG, "results.jsonl", "study.json"):  # results.jsonl: the older one-line-per-scene format
                     (self.dir / name).unlink(missing_ok=True)
                 atomic_write_bytes(self.dir / "study.json", json.dumps(header, indent=1).encode())
                 self.entries, self.words, self.longest = [], {}, {}

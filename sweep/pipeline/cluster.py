@@ -28,7 +28,7 @@ Keys (one line per bad key, exit status 2, before anything starts)::
 
 Every job first runs ``python -m sweep.warm --quiet`` (numba's cache is keyed by the CPU model:
 a new node type compiles once per job, then its workers load the cache instead of racing to
-compile it, numba #4807) with the project on PYTHONPATH.
+compile it, https://github.com/numba/numba/issues/4807) with the project on PYTHONPATH.
 """
 
 from __future__ import annotations

@@ -156,7 +156,7 @@ def kernels_need_compiling(scenes) -> bool:
     Reads the cache index of the solver entry points (``kernels.solve.solve_scene``, whose cache
     entry holds every kernel it calls, and ``kernels.eulerian.loop.solve_loop`` for grid = "paper")
     through the dispatcher's own cache object, which checks the source stamp and the CPU; an
-    entry counts only if its key equals the one this process would look up.  Measured here: 13 s
+    entry counts only if its key equals the one this process would look up.  Measured on 2 shared cores: 13 s
     of compilation on a cold cache, 15-64 s for the first explicit-method study (a second
     specialisation), against ~1.4 s to load a warm cache.  Any failure to read the index (a numba
     version with another layout) answers True: the notice is then printed without need, never
@@ -182,9 +182,10 @@ def warm(scenes) -> None:
     """Compile (or load from cache) the kernels once, in this process, before any fan-out.
 
     Workers that start together would otherwise race to compile and write the numba cache
-    (numba #4807, #10128).  Compilation depends on argument types, not values, so one cheap
-    scene per distinct (method, grid) -- default material, free drying, 16 cells -- is enough;
-    the study's own first scene could be slow (small fd_star runs long).
+    (https://github.com/numba/numba/issues/4807 and /10128).  Compilation depends on argument
+    types, not values, so one cheap scene per distinct (method, grid) -- default material, free
+    drying, 16 cells -- is enough; the study's own first scene could be slow (small fd_star runs
+    long).
     """
     kinds = sorted({(s.method, s.grid) for s in scenes})
     for method, grid in kinds:
@@ -574,7 +575,7 @@ class Dask:
         see a cancel, and a nanny waits 4 s (0.8 x its 5 s timeout) for a busy worker before it
         kills it: measured 4.4 s per interrupt.  So all worker processes are killed at once, in
         parallel (``Nanny.kill``, which also keeps the nanny from restarting them: 0.2 s), then
-        the cluster closes (~1 s here, more under load).  Workers of an external scheduler are
+        the cluster closes (~1 s on an idle machine, more under load).  Workers of an external scheduler are
         not ours: their tasks were cancelled and they finish the scene in hand.
         """
         import asyncio
@@ -643,7 +644,7 @@ def fan_out(scenes, todo, batch, executor, on_results, progress=None):
     return lost
 
 
-SAMPLES = 4  # scenes per task whose cost_hint orders the tasks (cost_hint takes ~16 us a scene here)
+SAMPLES = 4  # scenes per task whose cost_hint orders the tasks (cost_hint takes ~16 us a scene)
 
 
 def make_tasks(scenes, todo, batch: int) -> list:

@@ -19,7 +19,7 @@ Layout of a study file (every key is checked; unknown keys are errors)::
 
 Every grid point is checked before anything runs, so an invalid point is refused up front with a
 message naming the study key, but the grid is not built as a list of ``Scene`` objects: a Scene
-takes ~31 us to build and validate here (31 s and ~0.5 GB for a million scenes).  Scene checks
+takes ~31 us to build and validate (31 s and ~0.5 GB for a million scenes).  Scene checks
 each parameter alone except the few it checks together (``JOINT``: mu0, mu, omega_ratio, alpha,
 chi: mu differs from mu0, chi is below the critical value of alpha, one equilibrium), so the
 study validates each axis value alone and every combination of the JOINT axes only (usually a
