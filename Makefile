@@ -3,7 +3,7 @@
 PY      := .venv/bin/python
 STAMP   := .venv/.installed
 
-.PHONY: test lint bench fracture-map max-stress-curve paper-figures clean venv
+.PHONY: test test-wheel lint bench fracture-map max-stress-curve paper-figures clean venv
 
 # WARM: the kernels compiled into numba's cache (python -m sweep.warm, ~25-75 s once, ~2 s when
 # warm), so that a user's first `scene`, `run` or test starts solving at once.  Numba's cache
@@ -24,6 +24,12 @@ $(WARM): $(STAMP) $(wildcard kernels/*.py kernels/*/*.py)
 
 test: $(STAMP) $(WARM)
 	$(PY) -m pytest -q
+
+# The wheel built from this tree, installed into a fresh virtual environment and run from an empty
+# directory (tests/test_wheel.py: its file list, gelsweep --version/warm/scene/studies/run, numba's
+# cache outside site-packages); slow (a venv, a cold compile), so not part of `make test`.
+test-wheel: $(STAMP) $(WARM)
+	$(PY) -m pytest -q -s -m wheel tests/test_wheel.py
 
 # ruff (configured in pyproject.toml): lint, and the formatting checked (`ruff format .` applies it)
 lint: $(STAMP)

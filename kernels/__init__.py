@@ -11,14 +11,34 @@ dict, ``sweep`` validates input.
 Numba's on-disk cache is keyed here by a hash of every kernel source file (subpackages too):
 numba links a callee's code into its caller's cache entry, so an edit in ``laws.py`` would
 otherwise leave a stale compiled ``fv.py`` behind (numba keys each file's cache on that file
-alone).
+alone).  Where the cache lives: ``NUMBA_CACHE_DIR`` when set (as numba reads it, not keyed);
+else ``GELSWEEP_CACHE_DIR``; else a source checkout's ``.numba-cache/`` (next to its
+pyproject.toml); else, for an installed package, the per-user ``$XDG_CACHE_HOME/gelsweep``
+(``~/.cache/gelsweep``), never the package's own directory, which may be shared or read-only
+(tests/test_wheel.py checks that an installed wheel writes nothing under site-packages).
 """
 
 import hashlib
 import os
+import tempfile
 from pathlib import Path
 
 import numba
+
+
+def _user_cache() -> Path:
+    """$XDG_CACHE_HOME/gelsweep (~/.cache/gelsweep), or a per-user temporary directory when that
+    cannot be written (no home, a read-only home on a compute node)."""
+    xdg = os.environ.get("XDG_CACHE_HOME", "")
+    try:
+        base = Path(xdg) if os.path.isabs(xdg) else Path.home() / ".cache"
+        d = base / "gelsweep"
+        d.mkdir(parents=True, exist_ok=True)
+        if os.access(d, os.W_OK | os.X_OK):
+            return d
+    except (OSError, RuntimeError):  # RuntimeError: Path.home() without HOME or a passwd entry
+        pass
+    return Path(tempfile.gettempdir()) / f"gelsweep-{os.getuid() if hasattr(os, 'getuid') else 'user'}"
 
 
 def _cache_dir() -> str:
@@ -28,7 +48,13 @@ def _cache_dir() -> str:
         h.update(p.relative_to(here).as_posix().encode())
         h.update(p.read_bytes())
     h.update(numba.__version__.encode())
-    base = os.environ.get("GELSWEEP_CACHE_DIR") or str(here.parent / ".numba-cache")
+    base = os.environ.get("GELSWEEP_CACHE_DIR")
+    if not base:
+        checkout = here.parent
+        if (checkout / "pyproject.toml").is_file() and os.access(checkout, os.W_OK | os.X_OK):
+            base = str(checkout / ".numba-cache")
+        else:
+            base = str(_user_cache())
     return os.path.join(base, h.hexdigest()[:16])
 
 

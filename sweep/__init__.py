@@ -2,5 +2,4 @@
 
 from sweep.pipeline.runner import run_study  # noqa: F401
 from sweep.scene import Scene, SceneError, run_scene  # noqa: F401
-
-__version__ = "0.1.0"
+from sweep.version import __version__  # noqa: F401

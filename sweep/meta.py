@@ -328,7 +328,7 @@ CRITICAL: dict[str, Var] = {
     ),
 }
 
-# Space-time fields of one scene (sweep.analysis.fields: python -m sweep fields), on (time, R) unless said.
+# Space-time fields of one scene (sweep.analysis.fields: gelsweep fields), on (time, R) unless said.
 # R: the dry (Lagrangian) radius, cell centres then the surface R = 1.
 FIELD_ERR_COMMENT = (
     "|fine - coarse| r/(r**2 - 1) of the ladder's two finest grids (r their cell ratio; the coarse "

@@ -96,7 +96,7 @@ def load_result(path, option: str = "", kinds=KINDS) -> xr.Dataset:
     naming the file (``option``: "--compare" for an overlay, "" for the plotted result)."""
     path = Path(path)
     name = f"{option} {path}" if option else str(path)
-    allowed = "give a RESULT.nc written by `python -m sweep run`"
+    allowed = "give a RESULT.nc written by `gelsweep run`"
     if not path.exists():
         raise PlotError(f"{name}: no such file; {allowed}")
     if path.is_dir():

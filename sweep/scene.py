@@ -351,7 +351,7 @@ def _d(name):
 @dataclass(frozen=True)
 class Scene:
     """Parameters of one scene (dimensionless, as in the paper).  Defaults: the paper's drying
-    scene.  Meaning, units, defaults and allowed ranges: ``PARAMS`` (``python -m sweep scene
+    scene.  Meaning, units, defaults and allowed ranges: ``PARAMS`` (``gelsweep scene
     --help``, the README's parameter table)."""
 
     mu0: float = _d("mu0")

@@ -1,4 +1,5 @@
-"""``python -m sweep.warm``: compile the kernels into numba's cache (or check they are there).
+"""``gelsweep warm`` (also ``python -m sweep.warm``): compile the kernels into numba's cache (or
+check they are there).
 
 Run by ``make venv`` after installing (and again whenever kernels/*.py change: numba's cache
 directory is keyed by a hash of the kernel sources, kernels/__init__.py), and at the start of
@@ -26,7 +27,7 @@ def main(argv=None) -> int:
     quiet = "--quiet" in argv
     unknown = [a for a in argv if a != "--quiet"]
     if unknown:
-        print(f"python -m sweep.warm: error: unknown argument {unknown[0]!r}; allowed: --quiet", file=sys.stderr)
+        print(f"gelsweep warm: error: unknown argument {unknown[0]!r}; allowed: --quiet", file=sys.stderr)
         return 2
     t0 = time.perf_counter()
     import numba

@@ -227,9 +227,9 @@ def snapshot(root) -> dict:
 
 
 def assert_bad_input(argv, expected, cwd, timeout=120.0) -> str:
-    """Run ``python -m sweep *argv`` in ``cwd`` (a real process) and assert the bad-input
+    """Run ``python -m sweep *argv`` (the gelsweep command) in ``cwd`` (a real process) and assert the bad-input
     contract: exit status 2, nothing on stdout, exactly one stderr line of the form
-    ``python -m sweep[ <command>]: error: <what is wrong>; <what is allowed>`` that contains
+    ``gelsweep[ <command>]: error: <what is wrong>; <what is allowed>`` that contains
     ``expected``, no traceback, and no file under ``cwd`` created, changed or removed.
     Returns the stderr line."""
     cwd = Path(cwd)
@@ -242,7 +242,7 @@ def assert_bad_input(argv, expected, cwd, timeout=120.0) -> str:
     assert "Traceback" not in p.stderr, where
     assert len(lines) == 1, where
     line = lines[0]
-    assert line.startswith("python -m sweep") and ": error: " in line and "; " in line, where
+    assert line.startswith("gelsweep") and ": error: " in line and "; " in line, where
     assert expected in line, f"{expected!r} not in the message; {where}"
     assert p.stdout == "", where
     assert snapshot(cwd) == before, f"files under {cwd} changed; {where}"

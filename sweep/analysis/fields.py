@@ -1,5 +1,5 @@
 """Space-time fields of one scene as an ``xarray.Dataset`` (``run_scene(scene, fields_at=TIMES)``,
-``python -m sweep fields``).
+``gelsweep fields``).
 
 Layout:
 - dims ``(time, R)``: R the dry (Lagrangian) radius, the cell centres of the finest grid the

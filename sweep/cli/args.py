@@ -1,4 +1,4 @@
-"""What every subcommand of ``python -m sweep`` shares: option names, number parsing, the Scene
+"""What every subcommand of ``gelsweep`` shares: option names, number parsing, the Scene
 built from options, JSON with non-finite floats as strings, and the bad-input error.
 
 ``sweep.cli.commands`` (the parser and the commands) and the command modules ``sweep.cli.lab`` and
@@ -11,6 +11,9 @@ import math
 
 from sweep.scene import PARAMS, Scene, SceneError
 
+# The command's one name, in its help, its error lines and the history attribute of the files it
+# writes (``python -m sweep`` runs the same command and says the same).
+PROG = "gelsweep"
 SCENE_OPTIONS = tuple(PARAMS)
 # Options that take a value; a following token such as "-5e3" is joined to them ("--mu=-5e3")
 # because argparse would read it as an unknown option.

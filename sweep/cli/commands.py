@@ -1,8 +1,8 @@
-"""Command line: ``python -m sweep scene|run|plot|critical|fit|fields``.
+"""Command line: ``gelsweep scene|run|plot|critical|fit|fields|cluster-script|studies|warm``.
 
 Exit status, one policy for every command:
   0    everything ok;
-  2    bad input: one line on stderr, ``python -m sweep <command>: error: <what is wrong>;
+  2    bad input: one line on stderr, ``gelsweep <command>: error: <what is wrong>;
        <what is allowed>``, before any work: nothing was run, written or overwritten;
   3    the work ran but some scene(s) failed or were lost: the results of the others are kept
        and written; for ``scene``: the scene's status is not ok (its result is still printed);
@@ -31,6 +31,7 @@ import difflib
 import json
 import math
 import os
+import shlex
 import signal
 import sys
 import time
@@ -38,9 +39,11 @@ from pathlib import Path
 
 from solver.policy import DEFAULT_POLICY
 from sweep import scene as _scene
+from sweep import warm
 from sweep.cli import fit as fit_cli
 from sweep.cli import lab as lab_cli
 from sweep.cli.args import (  # noqa: F401  (re-exported: sweep.cli.commands is where users and tests look)
+    PROG,
     SCENE_OPTIONS,
     VALUE_OPTIONS,
     InputError,
@@ -55,6 +58,7 @@ from sweep.cli.args import (  # noqa: F401  (re-exported: sweep.cli.commands is 
 )
 from sweep.scene import PARAMS
 from sweep.units import dimensional_twins
+from sweep.version import __version__
 
 _fmt = fmt
 _parse_number = parse_number
@@ -224,8 +228,17 @@ def _warm_up(scene, trace_rows: int) -> None:
     warm([scene])  # a 16-cell free-drying scene with the same method and grid
 
 
+def _cache_where() -> str:
+    """Numba's cache directory (kernels/__init__.py chooses it)."""
+    import numba
+
+    import kernels  # noqa: F401  (sets numba.config.CACHE_DIR)
+
+    return numba.config.CACHE_DIR
+
+
 def _note(text: str) -> None:
-    print(f"python -m sweep scene: {text}", file=sys.stderr, flush=True)
+    print(f"{PROG} scene: {text}", file=sys.stderr, flush=True)
 
 
 def cmd_scene(args) -> int:
@@ -240,7 +253,7 @@ def cmd_scene(args) -> int:
         )
     cold = cold_solver(scene, rows)
     if cold is not None:
-        _note(f"compiling kernels (first run only: {cold}; numba caches them in .numba-cache/)")
+        _note(f"compiling kernels (first run only: {cold}; numba caches them in {_cache_where()})")
     _warm_up(scene, rows)
     t_solve = time.perf_counter()
     result = _scene.run_scene(scene, trace_rows=rows)
@@ -278,6 +291,34 @@ def cmd_cluster_script(args) -> int:
     from sweep.pipeline.runner import cli_cluster_script
 
     return cli_cluster_script(args)
+
+
+STUDY_HELP = "a study TOML file, or the name of a shipped study (see the studies command); a file that exists wins"
+
+
+def cmd_studies(args) -> int:
+    """One line per shipped study: name, scenes, title (sweep.pipeline.study.shipped_studies)."""
+    from sweep.pipeline.study import StudyError, load_study, shipped_studies
+
+    rows = []
+    for name, path in shipped_studies().items():
+        try:
+            study = load_study(path)
+        except StudyError as e:  # a broken shipped file is a packaging error, said in its line
+            rows.append((name, "?", f"cannot be loaded: {e}"))
+            continue
+        rows.append((name, f"{len(study.scenes):,} scenes", study.title))
+    if not rows:
+        print(f"{PROG} studies: no shipped studies found (the package data sweep/studies is missing)", file=sys.stderr)
+        return 1
+    wn, ws = (max(len(r[i]) for r in rows) for i in (0, 1))
+    for name, n, title in rows:
+        print(f"{name:<{wn}}  {n:>{ws}}  {title}")
+    return 0
+
+
+def cmd_warm(args) -> int:
+    return warm.main(["--quiet"] if args.quiet else [])
 
 
 def cmd_plot(args) -> int:
@@ -352,13 +393,13 @@ def cmd_fields(args) -> int:
 
     if fields_compiled(scene.method) is False:  # None (cannot tell): say nothing
         print(
-            "python -m sweep fields: compiling kernels (first run only: the solver with snapshots, ~10-30 s; "
-            "numba caches them in .numba-cache/)",
+            f"{PROG} fields: compiling kernels (first run only: the solver with snapshots, ~10-30 s; "
+            f"numba caches them in {_cache_where()})",
             file=sys.stderr,
             flush=True,
         )
     ds = scene_fields(scene, times, scales=scales)
-    ds.attrs["history"] = "python -m sweep fields " + " ".join(args.argv)
+    ds.attrs["history"] = shlex.join([PROG, *args.argv])
     for w in filter(None, ds.attrs.get("warnings", "").split("; ")):
         print(f"warning: {w}", file=sys.stderr)
     write_atomic(ds, args.out)
@@ -400,12 +441,15 @@ def add_scene_options(parser, skip=()) -> None:
 
 def build_parser() -> argparse.ArgumentParser:
     p = _Parser(
-        prog="python -m sweep",
+        prog=PROG,
         description=__doc__.split("\n")[0],
         epilog="exit status: 0 ok; 2 bad input (nothing run or written); 3 some scene(s) failed "
         "or were lost (the others kept); 130 interrupted; 1 internal error",
     )
-    sub = p.add_subparsers(dest="command", required=True, metavar="{scene,run,plot,critical,fit,fields,cluster-script}")
+    p.add_argument("--version", action="version", version=f"{PROG} {__version__}")
+    sub = p.add_subparsers(
+        dest="command", required=True, metavar="{scene,run,plot,critical,fit,fields,cluster-script,studies,warm}"
+    )
 
     s = sub.add_parser(
         "scene",
@@ -431,8 +475,8 @@ def build_parser() -> argparse.ArgumentParser:
     )
     s.set_defaults(func=cmd_scene)
 
-    r = sub.add_parser("run", help="run a study file into a netCDF result")
-    r.add_argument("study", metavar="STUDY.toml")
+    r = sub.add_parser("run", help="run a study (a file, or a shipped study by name) into a netCDF result")
+    r.add_argument("study", metavar="STUDY", help=STUDY_HELP)
     r.add_argument("--out", required=True, metavar="RESULT.nc")
     r.add_argument("--scheduler", metavar="ADDRESS", help="use an existing dask scheduler, e.g. tcp://host:8786")
     r.add_argument(
@@ -466,7 +510,7 @@ def build_parser() -> argparse.ArgumentParser:
         help="space-time fields of one scene into a netCDF file",
         description="Solve one scene and write its fields (phi_f, J, u_s, s_r, s_theta, p, mu_f, "
         "total stresses) at exactly the given times, and its time series per accepted "
-        "step, as netCDF (sweep.analysis.fields: the layout).  Plot with python -m sweep plot.",
+        "step, as netCDF (sweep.analysis.fields: the layout).  Plot with gelsweep plot.",
         epilog="exit status: 0 written, the scene's status is ok; 2 bad input (nothing run or "
         "written); 3 written, the scene's status is not ok; 130 interrupted",
     )
@@ -476,10 +520,37 @@ def build_parser() -> argparse.ArgumentParser:
     d.add_argument("--out", required=True, metavar="SCENE.nc")
     d.set_defaults(func=cmd_fields)
     k = sub.add_parser("cluster-script", help="print the HPC job script `run` would submit (docs/cluster.md)")
-    k.add_argument("study", metavar="STUDY.toml")
+    k.add_argument("study", metavar="STUDY", help=STUDY_HELP)
     k.add_argument("--cluster", metavar="FILE.toml", help="a [cluster] table; overrides the study's")
     k.set_defaults(func=cmd_cluster_script)
-    p.subcommands = {"scene": s, "run": r, "plot": q, "critical": c, "fit": f, "fields": d, "cluster-script": k}
+    t = sub.add_parser(
+        "studies",
+        help="list the shipped studies (run one by name: run NAME --out RESULT.nc)",
+        description="List the example studies shipped with the package, one line each: name, number of "
+        "scenes, title.  Run one by name with run NAME --out RESULT.nc.",
+    )
+    t.set_defaults(func=cmd_studies)
+    w = sub.add_parser(
+        "warm",
+        help="compile the kernels into numba's cache ahead of the first run",
+        description="Compile every kernel a study can need (the default solver, every stepper, the "
+        "paper's grid, the quasi-static model, the fields build) into numba's cache, so that the first "
+        "scene or run starts solving at once; prints one line (where the cache is, how long it took).  "
+        "Once per install and kernel change; ~1 min cold, ~2 s when already compiled.",
+    )
+    w.add_argument("--quiet", action="store_true", help="print nothing unless it compiled")
+    w.set_defaults(func=cmd_warm)
+    p.subcommands = {
+        "scene": s,
+        "run": r,
+        "plot": q,
+        "critical": c,
+        "fit": f,
+        "fields": d,
+        "cluster-script": k,
+        "studies": t,
+        "warm": w,
+    }
     return p
 
 
@@ -535,7 +606,7 @@ def main(argv=None) -> int:
     try:
         return args.func(args)
     except InputError as e:
-        print(f"python -m sweep {args.command}: error: {e}", file=sys.stderr)
+        print(f"{PROG} {args.command}: error: {e}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
         print("\ninterrupted", file=sys.stderr)

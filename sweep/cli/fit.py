@@ -1,7 +1,7 @@
-"""``python -m sweep fit DATA.csv [DATA2.csv ...] --free NAMES [--fix NAME=VALUE ...] [--json] [--plot FIT.png]``.
+"""``gelsweep fit DATA.csv [DATA2.csv ...] --free NAMES [--fix NAME=VALUE ...] [--json] [--plot FIT.png]``.
 
-Fits the model to measured a(t) curves (sweep.analysis.fit): see ``python -m sweep fit --help`` and the
-README section "Fitting a measured bead".  ``sweep.cli.commands`` adds it as ``python -m sweep fit``.
+Fits the model to measured a(t) curves (sweep.analysis.fit): see ``gelsweep fit --help`` and the
+README section "Fitting a measured bead".  ``sweep.cli.commands`` adds it as ``gelsweep fit``.
 
 Exit status (the CLI's policy): 0 the fit converged (warnings, e.g. about identifiability, are
 part of a good result); 2 bad input (parameters, conditions, units, files, data): one line on
@@ -234,7 +234,7 @@ def cmd_fit(args) -> int:
     else:
         print(format_result(result))
     if result.status == "failed":
-        print(f"python -m sweep fit: the fit failed: {result.message}", file=sys.stderr)
+        print(f"{_cli.PROG} fit: the fit failed: {result.message}", file=sys.stderr)
         return 3
     if args.plot:
         plot_fit(result, Path(args.plot))

@@ -8,7 +8,7 @@ Scale options (``add_scale_options``), each a quantity with its unit ("0.76mm" o
   --k0 AREA, --temperature TEMP, --eta VISCOSITY, --omega-f VOLUME   override the paper's Sec. III values
 Without any of them the scene is dimensionless exactly as before.
 
-``python -m sweep critical --fracture-stress 100kPa [--json] [scene options] [scale options]``
+``gelsweep critical --fracture-stress 100kPa [--json] [scene options] [scale options]``
 prints the critical drying rate (sweep.analysis.critical.critical_rate) as one JSON object or a table.
 
 Exit status (the CLI's policy): 0 everything ok (a verdict critical / cracks-at-any-rate /

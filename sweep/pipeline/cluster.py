@@ -1,9 +1,9 @@
 """HPC job queues through dask-jobqueue: a study's ``[cluster]`` section or ``--cluster FILE.toml``.
 
-The client (``python -m sweep run``, on a login node) starts a dask scheduler and submits batch
+The client (``gelsweep run``, on a login node) starts a dask scheduler and submits batch
 jobs; each job starts ``cores`` worker processes of one thread each (``--nthreads 1``: the
 kernels are single-threaded, compiled numba code that holds the GIL), which connect back to
-the scheduler and take tasks.  ``python -m sweep cluster-script STUDY`` prints the job script
+the scheduler and take tasks.  ``gelsweep cluster-script STUDY`` prints the job script
 that would be submitted, without starting anything.  Step by step: docs/cluster.md.
 
 Keys (one line per bad key, exit status 2, before anything starts)::
@@ -257,7 +257,7 @@ def check_submit(c: dict) -> None:
     if cmd is not None and shutil.which(cmd) is None:
         raise ClusterError(
             f"cluster.system = {c['system']!r} submits jobs with {cmd}, which is not on PATH here; "
-            "run on the cluster's login node (python -m sweep cluster-script STUDY prints the job "
+            "run on the cluster's login node (gelsweep cluster-script STUDY prints the job "
             "script without submitting anything)"
         )
 

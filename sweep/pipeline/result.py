@@ -17,7 +17,6 @@ import json
 import math
 import os
 import subprocess
-from importlib import metadata as _md
 from pathlib import Path
 
 import numpy as np
@@ -44,14 +43,17 @@ def free_drying_standin(values) -> float:
 
 
 def package_version() -> str:
-    try:
-        return _md.version("gelsweep")
-    except _md.PackageNotFoundError:
-        return "unknown"
+    from sweep.version import __version__
+
+    return __version__
 
 
 def git_commit() -> str:
+    """The commit of the source checkout this package runs from; "unknown" for an installed wheel
+    (its directory may sit inside some other repository, e.g. a virtual environment in a clone)."""
     root = Path(__file__).resolve().parents[2]
+    if not (root / "pyproject.toml").is_file() or not (root / ".git").exists():
+        return "unknown"
     try:
         out = subprocess.run(
             ["git", "-C", str(root), "describe", "--always", "--dirty", "--abbrev=40"],

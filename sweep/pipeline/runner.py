@@ -1,6 +1,6 @@
-"""A study file -> a labelled result: ``sweep.run_study`` and ``python -m sweep run`` (one code path).
+"""A study file -> a labelled result: ``sweep.run_study`` and ``gelsweep run`` (one code path).
 
-Exit status of ``python -m sweep run`` (the CLI-wide policy):
+Exit status of ``gelsweep run`` (the CLI-wide policy):
 
 - 0: every scene ok; the result is written (or, with ``--resume``, an existing complete result of
   the same study is reused).
@@ -470,7 +470,7 @@ def run_study(
     progress=True,
     cluster=None,
 ):
-    """Run every scene of a study and return the labelled result; the code path of ``python -m sweep run``.
+    """Run every scene of a study and return the labelled result; the code path of ``gelsweep run``.
 
     Parameters
     ----------
@@ -544,8 +544,8 @@ def run_study(
 
 
 def cli_run(args) -> int:
-    """``python -m sweep run``: run_study with the command line's options; the exit status above."""
-    from sweep.cli.args import InputError
+    """``gelsweep run``: run_study with the command line's options; the exit status above."""
+    from sweep.cli.args import PROG, InputError
 
     if args.workers is not None and args.scheduler:
         raise InputError("--workers and --scheduler exclude each other (the scheduler's cluster has its workers)")
@@ -554,7 +554,7 @@ def cli_run(args) -> int:
         raise InputError(
             "--cluster excludes --workers and --scheduler; give one of them (the job queue's jobs are the workers)"
         )
-    command = "python -m sweep " + " ".join(shlex.quote(a) for a in args.argv)
+    command = shlex.join([PROG, *args.argv])
     try:
         ds, reused = _run(
             args.study,
@@ -590,7 +590,7 @@ def cli_run(args) -> int:
 
 
 def cli_cluster_script(args) -> int:
-    """``python -m sweep cluster-script STUDY [--cluster FILE.toml]``: print the job script that
+    """``gelsweep cluster-script STUDY [--cluster FILE.toml]``: print the job script that
     ``run`` would submit (dask-jobqueue's, for the study's [cluster] or FILE's), start nothing."""
     from sweep.cli.args import InputError
     from sweep.pipeline.cluster import describe, job_script

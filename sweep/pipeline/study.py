@@ -36,6 +36,7 @@ import json
 import math
 import tomllib
 from dataclasses import dataclass, field, fields
+from importlib import resources
 from pathlib import Path
 
 import numpy as np
@@ -280,8 +281,37 @@ def expand_axis(name: str, spec) -> tuple:
     return tuple(out)
 
 
+def shipped_studies() -> dict:
+    """{name: path} of the example studies shipped with the package, by file stem (``smoke``,
+    ``fracture_map``, ...): the checkout's ``studies/*.toml``, which a wheel installs as the package
+    data ``sweep/studies/`` (pyproject.toml's package-dir); a checkout (editable or not installed)
+    reads its ``studies/``."""
+    root = resources.files("sweep").joinpath("studies")  # a data directory, not imported
+    if not root.is_dir():
+        root = Path(__file__).resolve().parents[2] / "studies"
+    files = [Path(str(f)) for f in root.iterdir() if f.name.endswith(".toml")] if root.is_dir() else []
+    return {f.stem: f for f in sorted(files, key=lambda f: f.stem)}
+
+
+def study_file(path_or_name) -> Path:
+    """The study file meant by ``path_or_name``: a file that exists wins; else the shipped study of
+    that name (``shipped_studies``); else StudyError saying what is allowed."""
+    path = Path(path_or_name)
+    if path.exists():
+        return path
+    shipped = shipped_studies()
+    name = str(path_or_name)
+    if name in shipped:
+        return shipped[name]
+    allowed = f"allowed: a study file, or a shipped study: {', '.join(shipped) or '(none found)'}"
+    if path.suffix or len(path.parts) > 1:  # meant as a file
+        raise StudyError(f"cannot read study file {name!r}: No such file or directory; {allowed}")
+    raise StudyError(f"no such study file, nor a shipped study of that name; {allowed}")
+
+
 def load_study(path) -> Study:
-    path = Path(path)
+    """The validated study of a TOML file, or of a shipped study by name (``study_file``)."""
+    path = study_file(path)
     try:
         text = path.read_text()
     except OSError as e:

@@ -1,7 +1,7 @@
-"""Bad input to `python -m sweep scene` and to the top-level parser, in real processes.
+"""Bad input to `gelsweep scene` and to the top-level parser, in real processes.
 
 Specified for every row: exit status 2, nothing on stdout, exactly one stderr line
-``python -m sweep[ scene]: error: <what is wrong>; <what is allowed>`` containing the row's
+``gelsweep[ scene]: error: <what is wrong>; <what is allowed>`` containing the row's
 expected text (which names the parameter or option), no traceback, and nothing written: every
 ``scene`` row also names an existing trace file (``old.csv``, which must stay byte for byte
 and mtime the same) unless the row tests ``--trace`` itself, and the snapshot of the working
@@ -61,10 +61,10 @@ SCENE_ROWS = [
 ]
 
 TOP_ROWS = [
-    ([], "python -m sweep: error: the following arguments are required"),
+    ([], "gelsweep: error: the following arguments are required"),
     (
         ["simulate"],
-        "python -m sweep: error: argument {scene,run,plot,critical,fit,fields,cluster-script}: "
+        "gelsweep: error: argument {scene,run,plot,critical,fit,fields,cluster-script,studies,warm}: "
         "invalid choice: 'simulate'",
     ),
 ]

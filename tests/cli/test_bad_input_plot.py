@@ -1,6 +1,6 @@
-"""`python -m sweep plot` refuses bad input (issue #9, item 2), through the real CLI process.
+"""`gelsweep plot` refuses bad input (issue #9, item 2), through the real CLI process.
 
-Each row: exit status 2, exactly one stderr line `python -m sweep plot: error: ...` that names
+Each row: exit status 2, exactly one stderr line `gelsweep plot: error: ...` that names
 the offending file, no traceback, and nothing written or overwritten (every file under the
 work directory keeps its bytes and mtime; an existing figure given as --out is untouched).
 Tests run as root, whom permissions do not stop: an unwritable place is a path under a
@@ -15,7 +15,7 @@ from support import sweep_cmd, write_study
 
 from sweep.cli import commands as cli
 
-PREFIX = "python -m sweep plot: error: "
+PREFIX = "gelsweep plot: error: "
 
 
 @pytest.fixture(scope="module")

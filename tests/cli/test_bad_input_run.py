@@ -1,4 +1,4 @@
-"""Bad input to `python -m sweep run` (real CLI processes).
+"""Bad input to `gelsweep run` (real CLI processes).
 
 Specified for every row: exit status 2, exactly one line on stderr naming what is wrong (the
 expected text), no traceback, nothing on stdout, and the working directory byte for byte as
@@ -40,7 +40,7 @@ def refused(argv, expected, cwd, watch):
     lines = r.stderr.splitlines()
     assert r.returncode == 2, (argv, r.returncode, r.stderr)
     assert len(lines) == 1, (argv, r.stderr)
-    assert lines[0].startswith("python -m sweep run: error: "), lines
+    assert lines[0].startswith("gelsweep run: error: "), lines
     assert expected in lines[0], (expected, lines[0])
     assert "Traceback" not in r.stderr and r.stdout == ""
     assert snapshot(watch) == before, argv

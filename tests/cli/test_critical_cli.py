@@ -1,4 +1,4 @@
-"""`python -m sweep critical|scene` (the lab-unit options and the critical command, run as
+"""`gelsweep critical|scene` (the lab-unit options and the critical command, run as
 real processes where the test says so): the JSON contract, one-line errors with exit 2 before any
 work, exit 3 when the query ran but failed."""
 
@@ -139,7 +139,7 @@ def test_bad_input_exit_2_one_line_before_any_work(capsys, monkeypatch, argv, na
     rc, out, err = run_main(capsys, argv)
     assert rc == 2
     assert out == ""
-    assert err.count("\n") == 1 and err.startswith(f"python -m sweep {argv[0]}: error: ")
+    assert err.count("\n") == 1 and err.startswith(f"gelsweep {argv[0]}: error: ")
     for n in names:
         assert n in err, (n, err)
 
@@ -148,7 +148,7 @@ def test_wrong_dimension_in_a_real_process_has_no_traceback():
     p = lab("critical", "--fracture-stress", "100 mm/h", "--json")
     assert p.returncode == 2 and p.stdout == ""
     assert p.stderr.strip().splitlines() == [
-        "python -m sweep critical: error: --fracture-stress: '100 mm/h' is a drying rate (length per time), "
+        "gelsweep critical: error: --fracture-stress: '100 mm/h' is a drying rate (length per time), "
         "not a stress; give a stress with its unit, e.g. '100 kPa'"
     ]
 

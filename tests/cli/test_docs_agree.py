@@ -41,7 +41,7 @@ def test_readme_table_has_every_parameter_with_units_default_and_range():
 
 
 def test_scene_help_states_meaning_units_default_and_allowed_for_every_parameter():
-    """`python -m sweep scene --help` (a real process) quotes the table for every parameter."""
+    """`gelsweep scene --help` (a real process) quotes the table for every parameter."""
     p = subprocess.run(sweep_cmd("scene", "--help"), capture_output=True, text=True, cwd=REPO, timeout=120)
     assert p.returncode == 0, p.stderr
     flat = "".join(p.stdout.split())  # argparse re-wraps lines (also at hyphens)

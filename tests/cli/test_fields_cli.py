@@ -1,4 +1,4 @@
-"""``python -m sweep fields`` and ``python -m sweep plot SCENE.nc`` as real processes (issue #12).
+"""``gelsweep fields`` and ``gelsweep plot SCENE.nc`` as real processes (issue #12).
 
 Specified: a fields file is written with the requested times and plots as the six-panel profile
 figure (exit 0); bad input is one line on stderr, exit status 2, nothing written, an existing
@@ -55,7 +55,7 @@ def test_bad_input_is_one_line_exit_2_nothing_written(tmp_path, args, words):
     p = sweep("fields", *args, "--out", str(out))
     assert p.returncode == 2
     lines = p.stderr.strip().splitlines()
-    assert len(lines) == 1 and lines[0].startswith("python -m sweep fields: error: ") and words in lines[0], p.stderr
+    assert len(lines) == 1 and lines[0].startswith("gelsweep fields: error: ") and words in lines[0], p.stderr
     assert "Traceback" not in p.stderr
     assert list(tmp_path.iterdir()) == []
 

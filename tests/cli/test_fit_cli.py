@@ -1,4 +1,4 @@
-"""`python -m sweep fit ...`, run as
+"""`gelsweep fit ...`, run as
 real processes where the test says so: the issue's two interface lines with --json (SI values, unit
 fields, the parameters recovered from engine data), --plot, one-line errors with exit 2 before any
 work and nothing written, exit 3 when the fit ran but did not converge."""
@@ -142,7 +142,7 @@ def test_bad_input_in_a_real_process_one_line_exit_2_nothing_written(data, tmp_p
     p = sweep_fit(*files, *argv, "--plot", out)
     assert p.returncode == 2
     lines = p.stderr.strip().splitlines()
-    assert len(lines) == 1 and lines[0].startswith("python -m sweep fit: error: ") and "Traceback" not in p.stderr
+    assert len(lines) == 1 and lines[0].startswith("gelsweep fit: error: ") and "Traceback" not in p.stderr
     for piece in expected:
         assert piece in lines[0], (piece, lines[0])
     assert p.stdout == "" and not out.exists()
@@ -189,7 +189,7 @@ def test_bad_options_one_line_exit_2(data, tmp_path, capsys, monkeypatch, argv, 
     rc, out, err = run_main(capsys, [data["swelling"], *argv])
     assert rc == 2 and out == ""
     lines = err.strip().splitlines()
-    assert len(lines) == 1 and lines[0].startswith("python -m sweep fit: error: ")
+    assert len(lines) == 1 and lines[0].startswith("gelsweep fit: error: ")
     for piece in expected:
         assert piece in lines[0], (piece, lines[0])
 
@@ -206,7 +206,7 @@ def test_missing_file_and_an_existing_plot_not_overwritten(data, tmp_path, capsy
 def test_missing_free_is_one_line_exit_2(data, capsys):
     assert cli.main(["fit", str(data["swelling"]), "--a-d", "0.80mm"]) == 2
     err = capsys.readouterr().err.strip().splitlines()
-    assert len(err) == 1 and err[0].startswith("python -m sweep fit: error: ") and "--free" in err[0]
+    assert len(err) == 1 and err[0].startswith("gelsweep fit: error: ") and "--free" in err[0]
 
 
 def test_not_converged_is_exit_3_with_the_last_point(data, capsys):

@@ -1,4 +1,4 @@
-"""`python -m sweep scene`: argument parsing, errors, JSON output."""
+"""`gelsweep scene`: argument parsing, errors, JSON output."""
 
 import json
 import math
@@ -189,7 +189,7 @@ def test_a_failed_trace_write_leaves_no_partial_file_and_keeps_the_old_one(capsy
     assert rc == 1  # not bad input: the path was fine before the solve
     assert strict_json(out)["status"] == "ok"  # the result is printed before the trace is written
     lines = err.splitlines()  # (a fixed grid also warns that rtol is not checked: the result's own warning)
-    assert lines[-1] == f"python -m sweep scene: error: cannot write the trace {old}: No space left on device"
+    assert lines[-1] == f"gelsweep scene: error: cannot write the trace {old}: No space left on device"
     assert all(ln.startswith("warning: rtol = ") for ln in lines[:-1])
     assert old.read_text() == "old\n" and sorted(p.name for p in tmp_path.iterdir()) == ["t.csv"]
 
@@ -222,7 +222,7 @@ def test_a_cold_cache_is_announced_before_compiling(tmp_path):
     """With an empty numba cache the first stderr line, within seconds of the start and before any
     output, says the kernels are being compiled (first run only, with the expected time)."""
     line, dt, out = _first_stderr_line(["scene", *FAST], env={"GELSWEEP_CACHE_DIR": str(tmp_path / "cache")})
-    assert line.startswith("python -m sweep scene: compiling kernels (first run only: the ROS34PW2 solver, ~25 s")
+    assert line.startswith("gelsweep scene: compiling kernels (first run only: the ROS34PW2 solver, ~25 s")
     assert dt < 15.0, dt  # 1.2-1.4 s measured (validation compiles the small equilibrium kernels)
     assert out == ""
 
@@ -238,7 +238,7 @@ def test_a_warm_cache_says_nothing_and_a_small_scene_gets_no_warning():
 
 def test_very_large_work_is_warned_about_before_the_solve():
     line, dt, out = _first_stderr_line(["scene", "--cells", "20000", "--rtol", "1e-10"])
-    assert line.startswith("python -m sweep scene: warning: this scene may take ")
+    assert line.startswith("gelsweep scene: warning: this scene may take ")
     assert "20000 cells, rtol 1e-10, method rosenbrock" in line and "estimated" in line
     assert dt < 15.0 and out == ""
 
@@ -295,7 +295,7 @@ def test_an_unwritable_trace_directory_is_refused_before_any_work(capsys, monkey
     rc, out, err = run_main(capsys, ["scene", *FAST, "--trace", str(tmp_path / "t.csv")])
     assert rc == 2 and out == ""
     assert err.splitlines() == [
-        f"python -m sweep scene: error: --trace {tmp_path / 't.csv'}: directory "
+        f"gelsweep scene: error: --trace {tmp_path / 't.csv'}: directory "
         f"'{tmp_path}' is not writable; allowed: a file path in an existing, writable directory"
     ]
     assert list(tmp_path.iterdir()) == []
@@ -312,7 +312,7 @@ def test_abbreviated_option_takes_a_negative_value_as_the_full_name_does():
 
 
 def test_a_reader_that_closes_the_pipe_gets_no_traceback():
-    """`python -m sweep scene --json | true`: the reader is gone before the result is written;
+    """`gelsweep scene --json | true`: the reader is gone before the result is written;
     the command ends without a traceback, with the status of a process ended by SIGPIPE (141)."""
     p = subprocess.Popen(
         sweep_cmd("scene", "--json", "--rtol", "1e-2", "--cells", "16"),

@@ -65,7 +65,7 @@ def test_a_time_past_the_solvers_t_max_is_answered():
 
 
 def test_the_issue_command_reports_a_eq_after_settling():
-    """`python -m sweep scene --times 1e-2,1,1e3,3e5 --json` (the issue's reproduction, real CLI)."""
+    """`gelsweep scene --times 1e-2,1,1e3,3e5 --json` (the issue's reproduction, real CLI)."""
     p = subprocess.run(
         [sys.executable, "-m", "sweep", "scene", "--times", "1e-2,1,1e3,3e5", "--json"],
         cwd=ROOT,

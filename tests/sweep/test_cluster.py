@@ -4,7 +4,7 @@ No real queue is available here.  Specified, with real dask-jobqueue objects:
 - the SLURM and PBS job scripts (dask-jobqueue's own, from its cluster objects) carry the
   requested cores, memory, walltime, queue and account, the environment (numba cache dir,
   PYTHONPATH), the warm-up, and the worker command with ``--nthreads 1`` and one worker process
-  per core; ``python -m sweep cluster-script`` (a real process) prints it, ``--cluster FILE``
+  per core; ``gelsweep cluster-script`` (a real process) prints it, ``--cluster FILE``
   overrides the study's section, and the study's hash does not depend on where it runs;
 - a bad [cluster] (study or file) is one stderr line and exit status 2 before anything starts,
   for ``run`` and ``cluster-script``; a queue whose submit command is missing is refused too;

@@ -20,7 +20,7 @@ from sweep import paper_figures as pf
 def test_tau_of_the_paper_bead_is_the_papers():
     """tau = eta a_d**2 Omega_p / (k0 kB T) for a_d = 0.76 mm and omega 1.09e-4 lies within the
     paper's 20 % of its 4.5e5 s (measured 4.865e5 s, +8 %); and the figures' scales are the CLI's:
-    `python -m sweep scene --a-d 0.76mm --rh 60% --omega-ratio 1.09e-4 --fd-star 50.8 --json`
+    `gelsweep scene --a-d 0.76mm --rh 60% --omega-ratio 1.09e-4 --fd-star 50.8 --json`
     reports the same tau_s, RH, a0 and a_eq in mm and F_d* in mm/h as the drying figure."""
     scales = pf.experiment_scales()
     tau = scales.tau(pf.EXP_OMEGA)

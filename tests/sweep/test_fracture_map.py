@@ -46,7 +46,7 @@ def small_study(path, stresses=STRESSES):
 
 @pytest.fixture(scope="module")
 def run(tmp_path_factory):
-    """(study, dataset, path): the small study run by `python -m sweep run` in its own process."""
+    """(study, dataset, path): the small study run by `gelsweep run` in its own process."""
     work = tmp_path_factory.mktemp("fmap")
     path = small_study(work / "fmap.toml")
     out = work / "fmap.nc"

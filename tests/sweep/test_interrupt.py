@@ -1,4 +1,4 @@
-"""Ctrl-C on `python -m sweep run` with real LocalCluster worker processes.
+"""Ctrl-C on `gelsweep run` with real LocalCluster worker processes.
 
 A terminal sends SIGINT to its whole foreground process group: the client and its workers.
 Specified: stderr holds one clean line `interrupted: K of M scenes saved; rerun with --resume`

@@ -1,5 +1,5 @@
 """The numbers of the max-stress figure (sweep.paper_figures.max_stress_summary, issue #12), from
-real study results written by `python -m sweep run` (in process, --workers 0) and read back.
+real study results written by `gelsweep run` (in process, --workers 0) and read back.
 
 Specified: the converged curve's quasi-static end is 2/(3 sqrt 3) within its error estimate, its
 free-drying end is the free-drying scene's maximum, no finite F_d* has its maximum at t = 0, and

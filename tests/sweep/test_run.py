@@ -1,4 +1,4 @@
-"""`python -m sweep run`: executors agree, checkpoint survives SIGKILL, result format, plots."""
+"""`gelsweep run`: executors agree, checkpoint survives SIGKILL, result format, plots."""
 
 import json
 import math
