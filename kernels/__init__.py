@@ -48,14 +48,20 @@ def _cache_dir() -> str:
         h.update(p.relative_to(here).as_posix().encode())
         h.update(p.read_bytes())
     h.update(numba.__version__.encode())
+    return os.path.join(cache_base(), h.hexdigest()[:16])
+
+
+def cache_base() -> str:
+    """The directory under which numba's cache of these kernels goes (the kernel hash below it),
+    unless NUMBA_CACHE_DIR is set: GELSWEEP_CACHE_DIR; else a source checkout's .numba-cache;
+    else, for an installed package, the per-user cache directory."""
     base = os.environ.get("GELSWEEP_CACHE_DIR")
-    if not base:
-        checkout = here.parent
-        if (checkout / "pyproject.toml").is_file() and os.access(checkout, os.W_OK | os.X_OK):
-            base = str(checkout / ".numba-cache")
-        else:
-            base = str(_user_cache())
-    return os.path.join(base, h.hexdigest()[:16])
+    if base:
+        return base
+    checkout = Path(__file__).resolve().parent.parent
+    if (checkout / "pyproject.toml").is_file() and os.access(checkout, os.W_OK | os.X_OK):
+        return str(checkout / ".numba-cache")
+    return str(_user_cache())
 
 
 if not os.environ.get("NUMBA_CACHE_DIR"):

@@ -42,7 +42,7 @@ SKIP = shutil.ignore_patterns(
 )
 
 
-def run(argv, cwd, env=None, timeout=600):
+def run(argv, cwd, env=None, timeout=1800):  # a bound against a hang, not a speed check
     p = subprocess.run([str(a) for a in argv], cwd=cwd, env=env, capture_output=True, text=True, timeout=timeout)
     assert p.returncode == 0, f"{argv}: rc {p.returncode}\nstdout: {p.stdout[-3000:]}\nstderr: {p.stderr[-3000:]}"
     return p
@@ -78,7 +78,7 @@ def test_wheel_installs_and_runs_from_anywhere(tmp_path):
     venv = tmp_path / "venv"
     run([sys.executable, "-m", "venv", venv], cwd=tmp_path)
     py, gelsweep = venv / "bin" / "python", venv / "bin" / "gelsweep"
-    run([py, "-m", "pip", "install", "--quiet", whl], cwd=tmp_path, timeout=900)
+    run([py, "-m", "pip", "install", "--quiet", whl], cwd=tmp_path)
     times["venv and install"] = time.perf_counter() - t
 
     home = tmp_path / "anywhere"

@@ -476,7 +476,9 @@ def run_study(
     Parameters
     ----------
     study_or_path : str, os.PathLike or sweep.pipeline.study.Study
-        A study TOML file (see ``studies/`` and the README, "Studies") or a loaded ``Study``.
+        A study TOML file (see ``studies/`` and the README, "Studies"), the name of a shipped
+        study (``"smoke"``, ``"fracture_map"``, ...: ``gelsweep studies`` lists them; a file that
+        exists wins) or a loaded ``Study``.
     out : str or os.PathLike, optional
         The netCDF4 result file (must end in ``.nc``).  Finished scenes are checkpointed as they
         arrive in ``OUT.partial/`` (removed once the result is written).  Default None: nothing is
