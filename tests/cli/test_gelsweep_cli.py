@@ -101,3 +101,16 @@ def test_warm_finds_the_kernels_compiled():
     assert (p.returncode, p.stdout, p.stderr) == (0, "", "")
     p = subprocess.run([sys.executable, "-m", "sweep.warm", "--bogus"], capture_output=True, text=True, timeout=60)
     assert p.returncode == 2 and p.stderr.startswith("gelsweep warm: error: unknown argument '--bogus'"), p.stderr
+
+
+def test_the_script_and_the_module_end_quietly_on_a_closed_pipe():
+    """`gelsweep scene --json | true` with the installed script as with ``python -m sweep``: no
+    traceback, the status of a process ended by SIGPIPE (141)."""
+    script = Path(sys.executable).parent / "gelsweep"
+    scene = ["scene", "--json", "--rtol", "1e-2", "--cells", "16"]
+    for argv in ([str(script), *scene], sweep_cmd(*scene)):
+        p = subprocess.Popen(argv, stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+        p.stdout.close()  # the reader leaves before anything is written
+        err = p.stderr.read().decode()
+        assert p.wait(timeout=300) == 141, (argv, err)
+        assert "Traceback" not in err and "BrokenPipe" not in err, err
