@@ -445,7 +445,9 @@ def _throughput(run):
     if tw:
         L.append(
             f"- **Two cores** (the issue's measure): the same {tw['scenes']} scenes on a LocalCluster of "
-            f"{tw['workers']} worker processes (`sweep.pipeline.execute.Dask` + `fan_out`, 4 scenes per task, longest "
+            f"{tw['workers']} worker processes (`sweep.pipeline.execute.Dask` + `{tw.get('path', 'fan_out')}`"
+            + (", the task path of `run_study`" if tw.get("path") else "")
+            + ", 4 scenes per task, longest "
             f"first; workers started and warm, timed from the first submit to the last result, median of "
             f"{len(tw['walls_s'])}: " + ", ".join(f"{w:.2f}" for w in tw["walls_s"]) + f" s): "
             f"**{tw['scenes_per_s']:.1f} scenes/s** (issue target >= 20); status {tw['status']}."

@@ -276,8 +276,10 @@ def _status_word(r: dict) -> str:
 
 
 def fracture_map_in_process(log, quick: bool = False) -> dict:
-    """The workload in one process, one core, scenes one after the other (sweep.scene.run_batch)."""
-    from sweep.scene import Scene, run_batch, run_scene
+    """The workload in one process, one core, scenes one after the other (sweep.pipeline.execute.run_scenes,
+    what a task of run_study solves its scenes with), each timed."""
+    from sweep.pipeline.execute import run_scenes
+    from sweep.scene import Scene, run_scene
 
     scenes = fracture_map_scenes(quick)
     run_scene(Scene(mu0=-5e3, mu=-4.3e3, cells=20))  # compile outside the timing
@@ -285,7 +287,7 @@ def fracture_map_in_process(log, quick: bool = False) -> dict:
     t0 = time.perf_counter()
     for sc in scenes:
         t1 = time.perf_counter()
-        r = run_batch([sc])[0]
+        r = run_scenes([sc])[0]
         per.append(
             dict(
                 fd_star=sc.fd_star,
@@ -315,30 +317,63 @@ def fracture_map_in_process(log, quick: bool = False) -> dict:
     return out
 
 
-def fracture_map_two_workers(log, workers: int = FM_WORKERS, repeats: int = FM_REPEATS) -> dict:
-    """The same workload on a LocalCluster of worker processes (sweep.pipeline.execute.Dask, fan_out,
-    batches of FM_BATCH, longest first), timed from the first submit to the last result with the
-    workers started and warm; median of ``repeats`` passes."""
-    from sweep.pipeline.execute import Dask, fan_out, warm
+def fracture_map_study_object():
+    """The workload as a study (kind "grid", the Scene defaults, the FM_FD x FM_BETA axes): its
+    scenes equal fracture_map_scenes(), in the same order."""
+    from sweep.pipeline.study import parse_study
 
-    scenes = fracture_map_scenes()
+    doc = {
+        "study": {"title": "benchmark fracture-map workload", "kind": "grid", "batch": FM_BATCH},
+        "axes": {"fd_star": dict(FM_FD), "beta": list(FM_BETA)},
+    }
+    return parse_study(doc, path="<bench.config FM_FD x FM_BETA>")
+
+
+def _batch_status_words(b) -> list:
+    """The status word of every scene of a checkpoint.Batch, as _status_word gives it from a dict."""
+    codes, resolved = b.cols["status_code"], b.cols["resolved"]
+    from sweep import meta
+
+    words = {**meta.STATUS_WORDS, **b.words}
+    return [words.get(int(c), str(int(c))) + (" unresolved" if int(r) == 0 else "") for c, r in zip(codes, resolved)]
+
+
+def fracture_map_two_workers(log, workers: int = FM_WORKERS, repeats: int = FM_REPEATS) -> dict:
+    """The same workload on a LocalCluster of worker processes through the task path of run_study
+    (sweep.pipeline.execute.Dask + fan_out_study: tasks of FM_BATCH flat indices of the study,
+    longest first, each a checkpoint.Batch back), timed from the first submit to the last result
+    with the workers started and warm; median of ``repeats`` passes.  What run_study adds around
+    it (the checkpoint, the netCDF file) is in the study line (fracture_map_study)."""
+    import numpy as np
+
+    from sweep.pipeline.checkpoint import record_schema
+    from sweep.pipeline.execute import Dask, fan_out_study, representatives, warm
+
+    study = fracture_map_study_object()
+    scenes, schema = study.scenes, record_schema(study)
     ex = Dask(workers=workers)
     try:
-        ex.client.run(warm, scenes[:1])  # load the compile cache in every worker
+        ex.client.run(warm, representatives(scenes.kinds()))  # load the compile cache in every worker
         walls, status = [], {}
         for _ in range(repeats):
             got = []
             t0 = time.perf_counter()
-            lost = fan_out(scenes, list(range(len(scenes))), FM_BATCH, ex, got.extend)
+            lost = fan_out_study(scenes, np.arange(len(scenes)), FM_BATCH, ex, schema, got.append)
             walls.append(time.perf_counter() - t0)
-            status = dict(collections.Counter(_status_word(r) for _, r in got))
+            status = dict(collections.Counter(w for b in got for w in _batch_status_words(b)))
             if lost:
                 status["lost"] = len(lost)
     finally:
         ex.close()
     wall = statistics.median(walls)
     out = dict(
-        scenes=len(scenes), workers=workers, walls_s=walls, wall_s=wall, scenes_per_s=len(scenes) / wall, status=status
+        scenes=len(scenes),
+        workers=workers,
+        walls_s=walls,
+        wall_s=wall,
+        scenes_per_s=len(scenes) / wall,
+        status=status,
+        path="fan_out_study",
     )
     log(
         f"fracture map on {workers} workers: {len(scenes)} scenes, median {wall:.2f} s of {repeats} = "

@@ -1,8 +1,7 @@
 """Fan-out of scenes: one task function, two executors (in-process and dask.distributed).
 
-``run_task`` (a study run: the study's axes and a run of flat indices in, one ``Batch`` of
-arrays out) and ``run_chunk`` (the older (index, Scene) pairs in, dicts out; bench/ and a few
-tests) are the only code that runs on workers; both executors call them, so the serial and the
+``run_task`` (the study's axes and a run of flat indices in, one ``Batch`` of arrays out) is the
+only code that runs on workers; both executors call it (``fan_out_study``), so the serial and the
 parallel path compute the same numbers.  The client is the single writer: results come back to
 it and go to the checkpoint (``sweep.pipeline.checkpoint``) as they arrive; it keeps none of them.
 An HPC job queue (``Dask(jobqueue=...)``, sweep.pipeline.cluster) is one more way to get workers.
@@ -35,17 +34,6 @@ from sweep.pipeline.checkpoint import pack
 TASK_RETRIES = 3  # a task whose worker dies is retried by the scheduler
 
 
-def _plain(x):
-    """run_scene output -> plain Python (JSON-able, picklable, bit-exact floats)."""
-    if isinstance(x, dict):
-        return {k: _plain(v) for k, v in x.items()}
-    if isinstance(x, (list, tuple, np.ndarray)):
-        return [_plain(v) for v in x]
-    if isinstance(x, np.generic):
-        return x.item()
-    return x
-
-
 def _failure(scene, exc: BaseException) -> dict:
     return {
         "status": meta.STATUS_WORDS[meta.STATUS_EXCEPTION],
@@ -57,19 +45,8 @@ def _failure(scene, exc: BaseException) -> dict:
     }
 
 
-def run_one(scene) -> dict:
-    """One scene, its failure caught and recorded (a failing scene never stops the sweep)."""
-    t0 = time.perf_counter()
-    try:
-        return _plain(_scene.run_scene(scene))
-    except Exception as exc:  # noqa: BLE001 -- any solver error becomes a recorded status
-        out = _failure(scene, exc)
-        out["wall_s"] = time.perf_counter() - t0
-        return out
-
-
-def _run_raw(scene) -> dict:
-    """run_one without the conversion to plain Python (sweep.pipeline.checkpoint.pack converts)."""
+def run_guarded(scene) -> dict:
+    """One scene's run_scene dict, its failure caught and recorded (a failing scene never stops the sweep)."""
     t0 = time.perf_counter()
     try:
         return _scene.run_scene(scene)
@@ -79,45 +56,29 @@ def _run_raw(scene) -> dict:
         return out
 
 
+def run_scenes(scenes) -> list:
+    """Scenes -> their run_scene dicts, in order: ``sweep.scene.run_batch`` when the solver offers it,
+    else (or if the batch call raises) scene by scene, so that only a failing scene is marked."""
+    todo = list(scenes)
+    batch = getattr(_scene, "run_batch", None)
+    if batch is not None:
+        try:
+            results = list(batch(todo))
+            if len(results) == len(todo):
+                return results
+        except Exception:  # noqa: BLE001 -- isolate the failing scene below
+            pass
+    return [run_guarded(s) for s in todo]
+
+
 def run_task(task):
     """Task body of a study run: (study.scenes, flat indices, checkpoint.Schema) -> checkpoint.Batch.
 
     The scenes are built here from the study's axes (``sweep.pipeline.study.Scenes``: nothing per scene
     travels to the worker but its index) and the results go back as one array per recorded key
-    (not a dict per scene).  Like run_chunk: ``run_batch`` when the solver offers it, else (or if
-    it raises) scene by scene, so that only a failing scene is marked."""
+    (not a dict per scene), solved by ``run_scenes``."""
     scenes, idx, schema = task
-    todo = [scenes[int(i)] for i in idx]
-    results = None
-    batch = getattr(_scene, "run_batch", None)
-    if batch is not None:
-        try:
-            results = list(batch(todo))
-            if len(results) != len(todo):
-                results = None
-        except Exception:  # noqa: BLE001 -- isolate the failing scene below
-            results = None
-    if results is None:
-        results = [_run_raw(s) for s in todo]
-    return pack(idx, results, schema)
-
-
-def run_chunk(chunk):
-    """Task body: [(flat index, Scene), ...] -> [(flat index, result dict), ...].
-
-    Uses ``sweep.scene.run_batch`` when the solver offers it; if the batch call raises, the
-    chunk is redone scene by scene so that only the failing scene is marked.
-    """
-    scenes = [s for _, s in chunk]
-    batch = getattr(_scene, "run_batch", None)
-    if batch is not None:
-        try:
-            results = [_plain(r) for r in batch(scenes)]
-            if len(results) == len(scenes):
-                return [(i, r) for (i, _), r in zip(chunk, results)]
-        except Exception:  # noqa: BLE001 -- isolate the failing scene below
-            pass
-    return [(i, run_one(s)) for i, s in chunk]
+    return pack(idx, run_scenes(scenes[int(i)] for i in idx), schema)
 
 
 def _stepper_kind(method: str) -> str:
@@ -188,9 +149,9 @@ def warm(scenes) -> None:
     """
     kinds = sorted({(s.method, s.grid) for s in scenes})
     for method, grid in kinds:
-        run_one(_scene.Scene(fd_star=math.inf, cells=16, rtol=1e-2, method=method, grid=grid))
+        run_guarded(_scene.Scene(fd_star=math.inf, cells=16, rtol=1e-2, method=method, grid=grid))
     if any(m == "auto" and g != "paper" for m, g in kinds):
-        run_one(_scene.Scene(fd_star=0.5, rtol=1e-2))  # the closed-form quasi-static model (its own kernel)
+        run_guarded(_scene.Scene(fd_star=0.5, rtol=1e-2))  # the closed-form quasi-static model (its own kernel)
 
 
 def fields_kind(method: str) -> str:
@@ -236,15 +197,6 @@ def choose_batch(todo: int, workers: int, study_batch: int, explicit: int | None
     if todo <= 0 or workers <= 1:
         return study_batch
     return max(1, min(study_batch, math.ceil(todo / (LOAD_BALANCE * workers))))
-
-
-def chunks_of(items, size):
-    it = iter(items)
-    while True:
-        c = list(itertools.islice(it, size))
-        if not c:
-            return
-        yield c
 
 
 class Progress:
@@ -365,10 +317,9 @@ class InProcess:
     name = "in-process"
     nthreads = 1
 
-    def map(self, chunks, on_result, on_lost, fn=None):
-        fn = fn or run_chunk
-        for c in chunks:
-            on_result(fn(c))
+    def map(self, tasks, on_result, on_lost, fn=run_task):
+        for t in tasks:
+            on_result(fn(t))
 
     def close(self, fast: bool = False):
         pass
@@ -445,6 +396,49 @@ class JobErrors:
         self.saved = []
 
 
+class _HiddenMain:
+    """The main module hidden from multiprocessing's spawn while a LocalCluster may start workers.
+
+    A spawned process first runs the parent's main module again (as ``__mp_main__``, found from
+    ``__main__.__spec__`` or ``__main__.__file__``), for what its task pickles may refer to.  A
+    script calling ``run_study`` at its top level, without ``if __name__ == "__main__":``, would
+    so start a cluster inside every worker, which multiprocessing refuses ("Nanny failed to start",
+    tracebacks from every worker).  The workers need nothing from the main module (their one task
+    is ``run_task``), so both attributes are hidden from the first worker's start to the cluster's
+    close (a nanny restarts a dead worker meanwhile), as in an interactive session, which has
+    neither.  Nested clusters share one hiding.  Guarded by tests/sweep/test_run.py::
+    test_run_study_from_a_script_with_and_without_the_main_guard."""
+
+    _lock = threading.Lock()
+    _depth = 0
+    _saved: dict = {}
+
+    @classmethod
+    def enter(cls) -> None:
+        with cls._lock:
+            cls._depth += 1
+            if cls._depth > 1:
+                return
+            main = sys.modules.get("__main__")
+            if main is None:
+                cls._saved = {}
+                return
+            cls._saved = {k: main.__dict__[k] for k in ("__spec__", "__file__") if k in main.__dict__}
+            main.__dict__.pop("__file__", None)
+            main.__spec__ = None
+
+    @classmethod
+    def leave(cls) -> None:
+        with cls._lock:
+            cls._depth -= 1
+            if cls._depth > 0:
+                return
+            main = sys.modules.get("__main__")
+            if main is not None:
+                main.__dict__.update(cls._saved)
+            cls._saved = {}
+
+
 class Dask:
     """dask.distributed: a LocalCluster of worker processes, or an existing scheduler."""
 
@@ -457,6 +451,7 @@ class Dask:
         self.client = None
         self.local = False
         self.job_errors = None  # a job-queue run's (JobErrors): Progress shows its workers
+        self._hides_main = False  # a LocalCluster's, from its start to close() (_HiddenMain)
         expected = None
         with _sigint_blocked():
             if jobqueue is not None:
@@ -486,20 +481,27 @@ class Dask:
                 # Logs at CRITICAL only: what distributed logs at ERROR here are races of a close
                 # (a worker's heartbeat to a scheduler already gone, with a traceback; seen after
                 # 1 of 8 interrupts); a lost task and a failed scene are reported by us.
-                self.cluster = LocalCluster(
-                    n_workers=workers,
-                    threads_per_worker=1,
-                    processes=True,
-                    host="127.0.0.1",
-                    dashboard_address=None,
-                    scheduler_kwargs={"dashboard": False, "dashboard_address": "127.0.0.1:0"},
-                    worker_dashboard_address=None,
-                    silence_logs=50,
-                )
+                _HiddenMain.enter()  # left in close(), or here if the cluster cannot start
+                self._hides_main = True
                 try:
-                    self.client = Client(self.cluster)
+                    self.cluster = LocalCluster(
+                        n_workers=workers,
+                        threads_per_worker=1,
+                        processes=True,
+                        host="127.0.0.1",
+                        dashboard_address=None,
+                        scheduler_kwargs={"dashboard": False, "dashboard_address": "127.0.0.1:0"},
+                        worker_dashboard_address=None,
+                        silence_logs=50,
+                    )
+                    try:
+                        self.client = Client(self.cluster)
+                    except BaseException:
+                        self.cluster.close(timeout=CLOSE_TIMEOUT)
+                        raise
                 except BaseException:
-                    self.cluster.close(timeout=CLOSE_TIMEOUT)
+                    self._hides_main = False
+                    _HiddenMain.leave()
                     raise
                 self.name = f"dask LocalCluster ({workers} worker processes)"
             else:
@@ -533,26 +535,25 @@ class Dask:
         """Workers connected to the scheduler now."""
         return len(self.client.nthreads())
 
-    def map(self, chunks, on_result, on_lost, fn=None):
+    def map(self, tasks, on_result, on_lost, fn=run_task):
         from distributed import as_completed
 
-        fn = fn or run_chunk
-        it = iter(chunks)
-        pending = {}  # key -> (future, chunk)
+        it = iter(tasks)
+        pending = {}  # key -> (future, task)
 
-        def submit(c):
-            f = self.client.submit(fn, c, retries=TASK_RETRIES, pure=False)
-            pending[f.key] = (f, c)
+        def submit(t):
+            f = self.client.submit(fn, t, retries=TASK_RETRIES, pure=False)
+            pending[f.key] = (f, t)
             return f
 
-        ac = as_completed([submit(c) for c in itertools.islice(it, self.window)])
+        ac = as_completed([submit(t) for t in itertools.islice(it, self.window)])
         try:
             for fut in ac:
-                _, chunk = pending.pop(fut.key)
+                _, task = pending.pop(fut.key)
                 try:
                     res = fut.result()
                 except Exception as exc:  # noqa: BLE001 -- task lost after retries (not a scene error)
-                    on_lost(chunk, exc)
+                    on_lost(task, exc)
                 else:
                     on_result(res)
                 fut.release()
@@ -613,34 +614,9 @@ class Dask:
             log.setLevel(level)
             if self.job_errors is not None:
                 self.job_errors.remove()
-
-
-def fan_out(scenes, todo, batch, executor, on_results, progress=None):
-    """Run ``scenes[i]`` for i in ``todo`` in tasks of ``batch`` scenes; returns lost indices.
-
-    ``on_results([(i, result), ...])`` is called in the client for every finished task.
-    (Dicts per scene, for bench/ and tests; ``sweep.run_study`` uses fan_out_study.)
-    """
-    lost = []
-
-    def got(pairs):
-        on_results(pairs)
-        if progress is not None:
-            progress.update(len(pairs))
-
-    def gone(chunk, exc):
-        lost.extend(i for i, _ in chunk)
-        print(
-            f"\nwarning: a task of {len(chunk)} scenes was lost after {TASK_RETRIES} retries "
-            f"({type(exc).__name__}: {exc}); rerun with --resume to compute them",
-            file=sys.stderr,
-        )
-
-    # longest first (LPT): the expensive fast-drying scenes start at once instead of forming the tail
-    order = sorted(todo, key=lambda i: -cost_hint(scenes[i]))
-    work = ((i, scenes[i]) for i in order)
-    executor.map(chunks_of(work, batch), got, gone)
-    return lost
+            if self._hides_main:
+                self._hides_main = False  # once: close() may be called again
+                _HiddenMain.leave()
 
 
 SAMPLES = 4  # scenes per task whose cost_hint orders the tasks (cost_hint takes ~16 us a scene here)
@@ -652,7 +628,7 @@ def make_tasks(scenes, todo, batch: int) -> list:
     A task is a sorted run of the flat order, so the checkpoint's records each cover a narrow
     range of indices (the assembly reads a block of the result from few records).  Tasks are
     ordered by the summed cost_hint of SAMPLES scenes spread over each (LPT on tasks; every scene
-    when batch <= SAMPLES, i.e. exactly the per-scene order of fan_out for batch 1), so that
+    when batch <= SAMPLES, i.e. the per-scene order for batch 1), so that
     the expensive fast-drying scenes still start first: ~0.07 s for 1e6 scenes in 977 tasks,
     against 16 s for a cost_hint per scene (and a Scene object each, ~0.5 KB)."""
     todo = np.sort(np.asarray(todo, dtype=np.int64))

@@ -42,6 +42,7 @@ import signal
 import sys
 import tempfile
 import threading
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 SCHEDULER_SCHEMES = ("tcp", "tls", "ws", "wss", "ucx")
@@ -239,34 +240,92 @@ def _commit_warning(log, old: dict, header: dict, what: str) -> None:
         )
 
 
-def _run(study_or_path, out, *, workers, scheduler, resume, restart, batch, progress, command, log, cluster=None):
+@dataclass(frozen=True)
+class RunOptions:
+    """How one study is run: the choices of ``run_study`` and ``gelsweep run``, in one frozen record.
+
+    ``run_study`` and the CLI build one, ``checked()`` refuses what cannot run (``RunError``) before
+    any work, and the steps of the run read it; nothing changes it on the way.
+
+    Attributes
+    ----------
+    out : pathlib.Path or None
+        The netCDF4 result file (``.nc``), checkpointed in ``OUT.partial/`` meanwhile; None keeps
+        the scenes in memory (no checkpoint).
+    workers : int
+        Worker processes of a local dask cluster (127.0.0.1 only); 0 runs in this process.
+        Not used with ``scheduler`` or a job queue.
+    scheduler : str or None
+        Address ``SCHEME://HOST:PORT`` of a running dask scheduler.
+    resume, restart : bool
+        Reuse this study's finished scenes (checkpoint or complete result) / discard them and
+        overwrite ``out``; exclusive.
+    batch : int or None
+        Scenes per task in [1, MAX_BATCH]; None: the study's, made smaller for small studies
+        (sweep.pipeline.execute.choose_batch).
+    progress : bool
+        The plan, the compile notice and the progress line on ``log``.
+    cluster : str, os.PathLike, dict or None
+        A ``[cluster]`` job queue (a TOML file or its keys) over the study's own; excludes ``scheduler``.
+    command : str
+        The call or command line, recorded in the result's ``history``.
+    log : text stream or None
+        Where the notes and the progress line go; None: ``sys.stderr`` at the time of the run.
+    """
+
+    out: Path | None = None
+    workers: int = 2
+    scheduler: str | None = None
+    resume: bool = False
+    restart: bool = False
+    batch: int | None = None
+    progress: bool = True
+    cluster: object = None
+    command: str = ""
+    log: object = None
+
+    def checked(self) -> RunOptions:
+        """These options with ``scheduler`` and ``out`` normalised; ``RunError`` for what cannot run.
+
+        Only the options themselves (and the place of ``out``): the study is checked by the run."""
+        w, b = self.workers, self.batch
+        if isinstance(w, bool) or not isinstance(w, int) or w < 0:
+            raise RunError(f"--workers must be a whole number >= 0 (0 = in-process, no dask), got {w!r}")
+        if b is not None and (isinstance(b, bool) or not isinstance(b, int) or not 1 <= b <= MAX_BATCH):
+            raise RunError(f"--batch must be a whole number in [1, {MAX_BATCH}] (scenes per task), got {b!r}")
+        if self.resume and self.restart:
+            raise RunError("--resume and --restart exclude each other")
+        scheduler = None if self.scheduler is None else check_scheduler(self.scheduler)
+        if self.out is None and (self.resume or self.restart):
+            raise RunError("--resume and --restart need an output file (out)")
+        out = None if self.out is None else check_out(self.out)
+        return replace(self, scheduler=scheduler, out=out, log=sys.stderr if self.log is None else self.log)
+
+
+@dataclass
+class _RunState:
+    """What the end of a run (done or interrupted) must know: the scenes of the study, the store of
+    finished scenes (checkpoint or memory) once open, whether the result file is complete."""
+
+    total: int | None = None
+    store: object = None
+    written: bool = False
+
+
+def _run(study_or_path, options: RunOptions):
     """Returns (dataset, reused); see run_study."""
-    st = {"total": None, "store": None, "written": False}
+    state = _RunState()
     sig = _Signals()
     with sig:
         try:
-            return _steps(
-                st,
-                sig,
-                study_or_path,
-                out,
-                workers=workers,
-                scheduler=scheduler,
-                resume=resume,
-                restart=restart,
-                batch=batch,
-                progress=progress,
-                command=command,
-                log=log,
-                cluster=cluster,
-            )
+            return _steps(study_or_path, options, state, sig)
         except KeyboardInterrupt:
-            store = st["store"]
-            saved = st["total"] if st["written"] else (store.count if store is not None else 0)
-            raise Interrupted(saved, st["total"]) from None
+            store = state.store
+            saved = state.total if state.written else (store.count if store is not None else 0)
+            raise Interrupted(saved, state.total) from None
         finally:
-            store = st["store"]
-            if store is not None and not st["written"]:
+            store = state.store
+            if store is not None and not state.written:
                 with sig.shielded():
                     if store.created and not store.count:
                         store.remove()  # a run that computed nothing leaves nothing
@@ -286,24 +345,30 @@ def _cluster_config(cluster, study):
         raise RunError(str(e)) from None
 
 
-def _steps(
-    st, sig, study_or_path, out, *, workers, scheduler, resume, restart, batch, progress, command, log, cluster=None
-):
+def _steps(study_or_path, options: RunOptions, state: _RunState, sig: _Signals):
+    """A run in its steps: refuse bad input, reuse a complete result, compute what is missing, assemble."""
+    # everything that can be refused is refused first, before any work (and before the heavy
+    # imports: a refusal takes ~0.3 s, not the ~1.5 s of xarray, netCDF4, numba and git)
+    opts = options.checked()
+    study, jobqueue = _load(study_or_path, opts)
+    m = state.total = len(study.scenes)
+    plan = "new" if opts.out is None else _plan_existing(opts.out, study, opts.resume, opts.restart)
+    header = _header(study)
+    if plan == "reuse":
+        return _reuse(study, opts, header), True
+    store = state.store = _open_store(study, opts, header, sig)
+    import numpy as np
+
+    todo = np.flatnonzero(~store.done[:m])
+    executor = _compute(study, todo, opts, jobqueue, store, sig) if len(todo) else "reused"
+    return _assemble(study, store, opts, {"command": opts.command, "executor": executor}, state, sig), False
+
+
+def _load(study_or_path, opts: RunOptions):
+    """The study (loaded from its file unless given) and its job queue ([cluster] or None), refused
+    as ``RunError`` when malformed or when the queue cannot be used with these options."""
     from sweep.pipeline.study import Study, StudyError, load_study
 
-    # -- everything that can be refused is refused here, before any work (and before the heavy
-    # imports: a refusal takes ~0.3 s, not the ~1.5 s of xarray, netCDF4, numba and git)
-    if isinstance(workers, bool) or not isinstance(workers, int) or workers < 0:
-        raise RunError(f"--workers must be a whole number >= 0 (0 = in-process, no dask), got {workers!r}")
-    if batch is not None and (isinstance(batch, bool) or not isinstance(batch, int) or not 1 <= batch <= MAX_BATCH):
-        raise RunError(f"--batch must be a whole number in [1, {MAX_BATCH}] (scenes per task), got {batch!r}")
-    if resume and restart:
-        raise RunError("--resume and --restart exclude each other")
-    if scheduler is not None:
-        scheduler = check_scheduler(scheduler)
-    if out is None and (resume or restart):
-        raise RunError("--resume and --restart need an output file (out)")
-    out = None if out is None else check_out(out)
     if isinstance(study_or_path, Study):
         study = study_or_path
     else:
@@ -311,9 +376,9 @@ def _steps(
             study = load_study(study_or_path)
         except StudyError as e:
             raise RunError(f"{study_or_path}: {e}") from None
-    jobqueue = _cluster_config(cluster, study)
+    jobqueue = _cluster_config(opts.cluster, study)
     if jobqueue is not None:
-        if scheduler is not None:
+        if opts.scheduler is not None:
             raise RunError(
                 "--scheduler and a [cluster] (the study's, or --cluster) exclude each other: the job "
                 "queue's scheduler runs here"
@@ -324,129 +389,156 @@ def _steps(
             check_submit(jobqueue)
         except ClusterError as e:
             raise RunError(str(e)) from None
-    m = st["total"] = len(study.scenes)
-    plan = "new" if out is None else _plan_existing(out, study, resume, restart)
+    return study, jobqueue
 
-    import numpy as np
 
-    from sweep.pipeline.checkpoint import Checkpoint, CheckpointError, Memory, record_schema
+def _header(study) -> dict:
+    """The identity of the run's output: the study (hash, file, title, size, normalised form) and
+    the code (sweep.pipeline.result.provenance); the checkpoint's header and the result's attributes."""
+    from sweep.pipeline.result import provenance
+
+    return {
+        "study_hash": study.hash,
+        "study_file": str(study.path),
+        "title": study.title,
+        "scenes": len(study.scenes),
+        "normalised_study": study.normalised(),
+        **provenance(),
+    }
+
+
+def _open_lazily(out):
+    import xarray as xr
+
+    return xr.open_dataset(out, engine="netcdf4", chunks={})  # lazily: a million scenes stay on disk
+
+
+def _reuse(study, opts: RunOptions, header: dict):
+    """The complete result of this study at ``out``, opened (``--resume``: nothing to compute)."""
+    m = len(study.scenes)
+    ds = _open_lazily(opts.out)
+    _note(opts.log, f"reused {m} of {m} scenes: {opts.out} is complete")
+    _commit_warning(opts.log, {"git_commit": ds.attrs.get("git_commit")}, header, "result")
+    return ds
+
+
+def _open_store(study, opts: RunOptions, header: dict, sig: _Signals):
+    """Where finished scenes go: the checkpoint ``OUT.partial/`` (new, or continued by ``--resume``)
+    or, without ``out``, memory."""
+    from sweep.pipeline.checkpoint import Checkpoint, CheckpointError, Memory
+
+    m = len(study.scenes)
+    with sig.critical():
+        try:
+            store = (
+                Memory(m)
+                if opts.out is None
+                else Checkpoint(opts.out, header, resume=opts.resume, restart=opts.restart, total=m)
+            )
+        except CheckpointError as e:
+            raise RunError(str(e)) from None
+    if opts.resume:
+        _note(opts.log, f"reused {int(store.done[:m].sum())} of {m} scenes")
+        _commit_warning(opts.log, store.old_header, header, "checkpoint")
+    return store
+
+
+def _start_executor(opts: RunOptions, jobqueue, sig: _Signals):
+    """The workers: a job queue's, an existing scheduler's, a LocalCluster's, or this process (workers = 0)."""
+    from sweep.pipeline.execute import Dask, InProcess, SchedulerError
+
+    with sig.critical():
+        try:
+            if jobqueue is not None:
+                return Dask(jobqueue=jobqueue)
+            if opts.scheduler is not None:
+                return Dask(address=opts.scheduler)
+            return InProcess() if opts.workers == 0 else Dask(workers=opts.workers)
+        except SchedulerError as e:
+            raise RunError(f"--scheduler: {e}") from None
+
+
+def _compute(study, todo, opts: RunOptions, jobqueue, store, sig: _Signals) -> str:
+    """The scenes ``todo`` solved on the executor and appended to ``store`` as they arrive; returns
+    the executor's name.  ``LostScenes`` when tasks failed after their retries."""
+    executor = None
+    stopping = True  # until the fan-out returns; then the workers are idle and close gently
+    try:
+        executor = _start_executor(opts, jobqueue, sig)
+        lost = _fan_out(study, todo, executor, opts, store, sig)
+        stopping = False
+    finally:
+        if executor is not None:
+            with sig.critical():
+                executor.close(fast=stopping)
+    if lost:
+        raise LostScenes(len(lost), store.count, len(study.scenes), store.dir)
+    return executor.name
+
+
+def _fan_out(study, todo, executor, opts: RunOptions, store, sig: _Signals) -> list:
+    """Plan line, kernels warm in this process, progress line, then the tasks; the lost indices."""
+    from sweep.pipeline.checkpoint import record_schema
     from sweep.pipeline.execute import (
-        Dask,
-        InProcess,
         Progress,
-        SchedulerError,
         choose_batch,
         fan_out_study,
         kernels_need_compiling,
         representatives,
         warm,
     )
-    from sweep.pipeline.result import dataset_from_reader, provenance, write_atomic
 
-    header = {
-        "study_hash": study.hash,
-        "study_file": str(study.path),
-        "title": study.title,
-        "scenes": m,
-        "normalised_study": study.normalised(),
-        **provenance(),
-    }
+    m = len(study.scenes)
+    nb = choose_batch(len(todo), executor.nthreads, study.batch, opts.batch)
+    if opts.progress:
+        # printed once the executor is up, so that a scheduler that cannot be reached is one
+        # line on stderr like any other refusal (the LocalCluster starts in ~1-3 s)
+        n = executor.nthreads
+        _note(
+            opts.log,
+            f"{study.title}: {len(todo)} scenes to run ({m} in the study) on {executor.name}, "
+            f"{nb} per task ({math.ceil(len(todo) / nb)} tasks for {n} worker{'s' if n != 1 else ''})",
+        )
+    reps = representatives(study.scenes.kinds())
+    if opts.progress and kernels_need_compiling(reps):
+        _note(opts.log, "compiling kernels (first run only, ~20 s)")
+    warm(reps)
+    bar = Progress(
+        m,
+        m - len(todo),
+        stream=opts.log,
+        enabled=opts.progress,
+        workers=executor if getattr(executor, "job_errors", None) is not None else None,
+    )
+    bar.start()
 
-    if plan == "reuse":
-        import xarray as xr
+    def save(b):
+        with sig.critical():
+            store.append(b)
 
-        ds = xr.open_dataset(out, engine="netcdf4", chunks={})  # lazily: a million scenes stay on disk
-        _note(log, f"reused {m} of {m} scenes: {out} is complete")
-        _commit_warning(log, {"git_commit": ds.attrs.get("git_commit")}, header, "result")
-        return ds, True
+    try:
+        return fan_out_study(study.scenes, todo, nb, executor, record_schema(study), save, bar)
+    finally:
+        bar.close()
 
-    # -- the work
-    with sig.critical():
-        try:
-            store = st["store"] = (
-                Memory(m) if out is None else Checkpoint(out, header, resume=resume, restart=restart, total=m)
-            )
-        except CheckpointError as e:
-            raise RunError(str(e)) from None
-    done = store.done[:m]
-    if resume:
-        _note(log, f"reused {int(done.sum())} of {m} scenes")
-        _commit_warning(log, store.old_header, header, "checkpoint")
-    todo = np.flatnonzero(~done)
-    executor = None
-    if len(todo):
-        stopping = True  # until the fan-out returns; then the workers are idle and close gently
-        try:
-            with sig.critical():
-                try:
-                    executor = (
-                        Dask(jobqueue=jobqueue)
-                        if jobqueue is not None
-                        else InProcess()
-                        if scheduler is None and workers == 0
-                        else Dask(address=scheduler)
-                        if scheduler
-                        else Dask(workers=workers)
-                    )
-                except SchedulerError as e:
-                    raise RunError(f"--scheduler: {e}") from None
-            nb = choose_batch(len(todo), executor.nthreads, study.batch, batch)
-            if progress:
-                # printed once the executor is up, so that a scheduler that cannot be reached is one
-                # line on stderr like any other refusal (the LocalCluster starts in ~1-3 s)
-                n = executor.nthreads
-                _note(
-                    log,
-                    f"{study.title}: {len(todo)} scenes to run ({m} in the study) on {executor.name}, "
-                    f"{nb} per task ({math.ceil(len(todo) / nb)} tasks for {n} worker{'s' if n != 1 else ''})",
-                )
-            reps = representatives(study.scenes.kinds())
-            if progress and kernels_need_compiling(reps):
-                _note(log, "compiling kernels (first run only, ~20 s)")
-            warm(reps)
-            bar = Progress(
-                m,
-                m - len(todo),
-                stream=log,
-                enabled=progress,
-                workers=executor if getattr(executor, "job_errors", None) is not None else None,
-            )
-            bar.start()
-            schema = record_schema(study)
 
-            def save(b):
-                with sig.critical():
-                    store.append(b)
+def _assemble(study, store, opts: RunOptions, info: dict, state: _RunState, sig: _Signals):
+    """The labelled result from the store's columns: written atomically to ``out`` (the checkpoint
+    then removed) and opened lazily, or loaded in memory without ``out``."""
+    from sweep.pipeline.result import dataset_from_reader, write_atomic
 
-            try:
-                lost = fan_out_study(study.scenes, todo, nb, executor, schema, save, bar)
-            finally:
-                bar.close()
-            stopping = False
-        finally:
-            if executor is not None:
-                with sig.critical():
-                    executor.close(fast=stopping)
-        if lost:
-            raise LostScenes(len(lost), store.count, m, store.dir)
-    info = {"command": command, "executor": executor.name if executor else "reused"}
     reader = store.reader()
     try:
         ds = dataset_from_reader(study, reader, info)
-        if out is None:
-            ds = _in_memory(ds)
-        else:
-            with sig.critical():
-                write_atomic(ds, out)
-                store.remove()
-                st["written"] = True
+        if opts.out is None:
+            return _in_memory(ds)
+        with sig.critical():
+            write_atomic(ds, opts.out)
+            store.remove()
+            state.written = True
     finally:
         reader.close()
-    if out is not None:
-        import xarray as xr
-
-        ds = xr.open_dataset(out, engine="netcdf4", chunks={})  # lazily: a million scenes stay on disk
-    return ds, False
+    return _open_lazily(opts.out)
 
 
 def _in_memory(ds):
@@ -527,19 +619,18 @@ def run_study(
         f"out={None if out is None else str(out)!r}, workers={workers!r}, scheduler={scheduler!r}, "
         f"resume={resume!r}, restart={restart!r}, batch={batch!r})"
     )
-    ds, _ = _run(
-        study_or_path,
-        out,
+    options = RunOptions(
+        out=out,
         workers=workers,
         scheduler=scheduler,
         resume=resume,
         restart=restart,
         batch=batch,
         progress=progress,
-        command=command,
-        log=sys.stderr,
         cluster=cluster,
+        command=command,
     )
+    ds, _ = _run(study_or_path, options)
     return ds
 
 
@@ -556,19 +647,19 @@ def cli_run(args) -> int:
         )
     command = "python -m sweep " + " ".join(shlex.quote(a) for a in args.argv)
     try:
-        ds, reused = _run(
-            args.study,
-            args.out,
+        options = RunOptions(
+            out=args.out,
             workers=2 if args.workers is None else args.workers,
             scheduler=args.scheduler,
             resume=args.resume,
             restart=args.restart,
             batch=args.batch,
             progress=not args.quiet,
+            cluster=cluster,
             command=command,
             log=sys.stderr,
-            cluster=cluster,
         )
+        ds, reused = _run(args.study, options)
     except RunError as e:
         raise InputError(str(e)) from None
     except Interrupted as e:

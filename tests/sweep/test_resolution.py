@@ -22,7 +22,8 @@ import pytest
 from solver import resolution as R
 from solver.physics import drying_peclet
 from solver.policy import DEFAULT_POLICY as P
-from sweep.pipeline.execute import InProcess, fan_out
+from sweep.pipeline.checkpoint import Schema
+from sweep.pipeline.execute import InProcess, fan_out_study
 from sweep.scene import Scene, run_scene
 
 first_grid = R.first_grid
@@ -107,7 +108,8 @@ def test_split_reports_a_at_the_requested_times(split_and_plain):
 def test_studies_run_the_expensive_scenes_first():
     scenes = [Scene(fd_star=f) for f in (1e2, 1e5, 1e4, 3e4)]
     order = []
-    fan_out(scenes, [0, 1, 2, 3], 1, InProcess(), lambda pairs: order.extend(i for i, _ in pairs))
+    schema = Schema([("max_s_theta", "f8")])
+    fan_out_study(scenes, [0, 1, 2, 3], 1, InProcess(), schema, lambda b: order.extend(b.idx.tolist()))
     assert order == [1, 3, 2, 0]
 
 

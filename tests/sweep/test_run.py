@@ -26,7 +26,7 @@ from sweep import meta
 from sweep import scene as scene_mod
 from sweep.cli import commands as cli
 from sweep.pipeline.checkpoint import HEAD, LOG, Checkpoint, pack, partial_dir, peek, record_schema
-from sweep.pipeline.execute import run_chunk
+from sweep.pipeline.execute import run_scenes
 from sweep.pipeline.result import build_dataset, write_atomic
 from sweep.pipeline.study import load_study
 from sweep.plot import free_drying_limit
@@ -233,8 +233,7 @@ def test_torn_last_record_is_dropped(work):
 
 def test_result_format_and_bit_exact_round_trip(work):
     study = load_study(write_study(work / "fmt.toml", tolerance_extra="", axes="fd_star = [1e4, inf]\nbeta = [1.5]"))
-    pairs = run_chunk(list(enumerate(study.scenes)))
-    ds = build_dataset(study, dict(pairs), {"command": "test", "executor": "test"})
+    ds = build_dataset(study, dict(enumerate(run_scenes(study.scenes))), {"command": "test", "executor": "test"})
     out = work / "fmt.nc"
     write_atomic(ds, out)
     back = xr.open_dataset(out, engine="netcdf4")  # plain xarray
@@ -414,7 +413,7 @@ def test_requested_times_become_a_time_dimension(work):
     text = text.replace("batch = 2\n", 'batch = 2\nobservables = ["max_s_theta", "a_at", "a_at_err"]\n')
     path.write_text(text)
     study = load_study(path)
-    ds = build_dataset(study, dict(run_chunk(list(enumerate(study.scenes)))), {})
+    ds = build_dataset(study, dict(enumerate(run_scenes(study.scenes))), {})
     assert ds.a_at.dims == ("fd_star", "time") and list(ds.time.values) == [1e-5, 1e-4, 1e3]
     assert ds.a_at_m.attrs["units"] == "m" and "t99" not in ds
     direct = scene_mod.run_scene(study.scenes[0])
@@ -580,7 +579,7 @@ def test_resume_continues_the_checkpoint_of_a_restarted_run(small, work, capsys)
     ck = Checkpoint(
         out, {"study_hash": st.hash, "study_file": str(study)}, resume=False, restart=True, total=len(st.scenes)
     )
-    ck.append(pack([0], [r for _, r in run_chunk([(0, st.scenes[0])])], record_schema(st)))
+    ck.append(pack([0], run_scenes([st.scenes[0]]), record_schema(st)))
     ck.close()
     rc, err = run(["run", study, "--out", out, "--workers", "0", "--resume", "--quiet"], capsys)
     assert rc == 0 and "reused 1 of 6 scenes" in err and "wrote" in err
@@ -632,7 +631,7 @@ def test_batch_is_chosen_so_every_worker_gets_work(work):
     (seen in the scheduler's task stream).  An explicit --batch is kept; big studies keep theirs."""
     from distributed import get_task_stream
 
-    from sweep.pipeline.execute import Dask, choose_batch, fan_out
+    from sweep.pipeline.execute import Dask, choose_batch, fan_out_study
 
     assert choose_batch(2, 2, 16) == 1
     assert choose_batch(100, 2, 16) == 13 and choose_batch(10500, 2, 16) == 16
@@ -643,8 +642,8 @@ def test_batch_is_chosen_so_every_worker_gets_work(work):
         nb = choose_batch(len(study.scenes), d.nthreads, study.batch)
         got = []
         with get_task_stream(client=d.client) as ts:
-            lost = fan_out(study.scenes, [0, 1], nb, d, got.extend)
-        assert not lost and sorted(i for i, _ in got) == [0, 1]
+            lost = fan_out_study(study.scenes, [0, 1], nb, d, record_schema(study), got.append)
+        assert not lost and sorted(int(i) for b in got for i in b.idx) == [0, 1]
         assert len({t["worker"] for t in ts.data}) == 2, ts.data
     finally:
         d.close()
@@ -750,3 +749,34 @@ def test_interrupt_during_the_final_write_keeps_a_complete_result(small, work, m
     assert (e.value.saved, e.value.total) == (6, 6) and str(e.value).startswith("interrupted: 6 of 6 scenes saved")
     assert not partial_dir(out).exists()
     xr.testing.assert_identical(comparable(open_result(out)), comparable(ref))
+
+
+GUARD_SCRIPT = """\
+import sweep
+
+with open({marker!r}, "a") as f:
+    f.write("ran\\n")  # the script's top level: once, not again in each worker process
+{body}
+"""
+GUARD_CALL = """\
+ds = sweep.run_study({study!r}, workers=2, progress=False)
+print("scenes", int(ds.attrs["scenes"]), "failed", int(ds.attrs["failed_scenes"]), "on", ds.attrs["executor"])
+"""
+
+
+@pytest.mark.parametrize("guard", [False, True], ids=["no main guard", "main guard"])
+def test_run_study_from_a_script_with_and_without_the_main_guard(work, guard):
+    """`python script.py` calling run_study on a LocalCluster of 2 worker processes, at the script's
+    top level or under `if __name__ == "__main__":`: both run on the workers and print the result;
+    no traceback, and the workers never run the script (multiprocessing's spawn would)."""
+    study = write_study(work / f"guard_{guard}.toml", axes="fd_star = [1e4, inf]\nbeta = [1.5]", kind="grid")
+    marker = work / f"guard_{guard}.ran"
+    call = GUARD_CALL.format(study=str(study))
+    body = 'if __name__ == "__main__":\n' + "".join("    " + ln + "\n" for ln in call.splitlines()) if guard else call
+    script = work / f"script_{guard}.py"
+    script.write_text(GUARD_SCRIPT.format(marker=str(marker), body=body))
+    r = subprocess.run([sys.executable, str(script)], cwd=work, capture_output=True, text=True, timeout=300)
+    assert r.returncode == 0, r.stderr
+    assert "Traceback" not in r.stderr and "Nanny failed" not in r.stderr, r.stderr
+    assert r.stdout.strip() == "scenes 2 failed 0 on dask LocalCluster (2 worker processes)", r.stdout + r.stderr
+    assert marker.read_text() == "ran\n"

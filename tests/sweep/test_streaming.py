@@ -41,7 +41,7 @@ from sweep.pipeline.checkpoint import (
     partial_dir,
     record_schema,
 )
-from sweep.pipeline.execute import InProcess, fan_out_study, make_tasks, run_chunk
+from sweep.pipeline.execute import InProcess, fan_out_study, make_tasks, run_scenes
 from sweep.pipeline.result import build_dataset, contiguous_chunks, dataset_from_reader, write_atomic
 from sweep.pipeline.study import StudyError, load_study, parse_study
 from sweep.scene import Scene
@@ -90,7 +90,7 @@ def test_streamed_result_equals_the_in_memory_build(tmp_path, case, monkeypatch)
         text = text.replace("batch = 2\n", 'batch = 2\nobservables = ["max_s_theta", "t99", "a_at", "a_at_err"]\n')
         path.write_text(text)
         study = load_study(path)
-    pairs = dict(run_chunk(list(enumerate(study.scenes))))
+    pairs = dict(enumerate(run_scenes(study.scenes)))
     if case == "times_and_failure":
         pairs[3] = {
             "status": "exception",
@@ -132,7 +132,7 @@ def test_run_study_writes_what_the_in_memory_build_gives(tmp_path):
     out = tmp_path / "r.nc"
     ds = run_study(study, out, workers=0, progress=False)
     assert ds.max_s_theta.chunks is not None  # returned lazily
-    ref = build_dataset(study, dict(run_chunk(list(enumerate(study.scenes)))), {})
+    ref = build_dataset(study, dict(enumerate(run_scenes(study.scenes))), {})
     xr.testing.assert_identical(comparable(open_result(out)), comparable(ref.load()))
     assert set(np.unique(open_result(out).method_used.values)) == {"quasi-static"}
 
