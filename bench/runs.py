@@ -346,11 +346,11 @@ def fracture_map_two_workers(log, workers: int = FM_WORKERS, repeats: int = FM_R
     it (the checkpoint, the netCDF file) is in the study line (fracture_map_study)."""
     import numpy as np
 
-    from sweep.pipeline.checkpoint import record_schema
+    from sweep.pipeline import stages
     from sweep.pipeline.execute import Dask, fan_out_study, representatives, warm
 
     study = fracture_map_study_object()
-    scenes, schema = study.scenes, record_schema(study)
+    scenes, schema = study.scenes, stages.schema(study)
     ex = Dask(workers=workers)
     try:
         ex.client.run(warm, representatives(scenes.kinds()))  # load the compile cache in every worker

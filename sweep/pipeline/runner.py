@@ -478,7 +478,7 @@ def _compute(study, todo, opts: RunOptions, jobqueue, store, sig: _Signals) -> s
 
 def _fan_out(study, todo, executor, opts: RunOptions, store, sig: _Signals) -> list:
     """Plan line, kernels warm in this process, progress line, then the tasks; the lost indices."""
-    from sweep.pipeline.checkpoint import record_schema
+    from sweep.pipeline import stages
     from sweep.pipeline.execute import (
         Progress,
         choose_batch,
@@ -517,7 +517,7 @@ def _fan_out(study, todo, executor, opts: RunOptions, store, sig: _Signals) -> l
             store.append(b)
 
     try:
-        return fan_out_study(study.scenes, todo, nb, executor, record_schema(study), save, bar)
+        return fan_out_study(study.scenes, todo, nb, executor, stages.schema(study), save, bar)
     finally:
         bar.close()
 
@@ -525,11 +525,12 @@ def _fan_out(study, todo, executor, opts: RunOptions, store, sig: _Signals) -> l
 def _assemble(study, store, opts: RunOptions, info: dict, state: _RunState, sig: _Signals):
     """The labelled result from the store's columns: written atomically to ``out`` (the checkpoint
     then removed) and opened lazily, or loaded in memory without ``out``."""
-    from sweep.pipeline.result import dataset_from_reader, write_atomic
+    from sweep.pipeline import stages
+    from sweep.pipeline.result import write_atomic
 
     reader = store.reader()
     try:
-        ds = dataset_from_reader(study, reader, info)
+        ds = stages.from_reader(study, reader, info)
         if opts.out is None:
             return _in_memory(ds)
         with sig.critical():
