@@ -131,6 +131,7 @@ SWEEP_RULES = (
     ("sweep.analysis", ("sweep.pipeline", "sweep.cli", "sweep.plot", "sweep.paper_figures", "sweep.warm")),
     ("sweep.pipeline.checkpoint", ("sweep.analysis",)),
     ("sweep.pipeline.result", ("sweep.analysis",)),
+    ("sweep.pipeline", ("sweep.cli",)),
     ("sweep.meta", ("sweep.analysis", "sweep.pipeline", "sweep.cli", "sweep.plot")),
     ("sweep.units", ("sweep.analysis", "sweep.pipeline", "sweep.cli", "sweep.plot")),
 )

@@ -1,8 +1,8 @@
 """The command line: ``gelsweep`` (also ``python -m sweep``).
 
 ``commands`` the parser and the sub-commands (scene, run, plot, fields, cluster-script, warm),
-``args`` the shared option handling, ``lab`` the lab-unit commands (critical), ``fit`` the fit
-command.
+``run`` the run and cluster-script commands over sweep.pipeline.runner, ``args`` the shared
+option handling, ``lab`` the lab-unit commands (critical), ``fit`` the fit command.
 """
 
 from sweep.cli.commands import main

@@ -232,16 +232,16 @@ def cmd_scene(args) -> int:
 
 
 def cmd_run(args) -> int:
-    # the body, its exit statuses and the Python API (sweep.run_study) are in sweep/pipeline/runner.py
-    from sweep.pipeline.runner import cli_run
+    # the run and its exit statuses are in sweep/pipeline/runner.py (also the Python API, sweep.run_study)
+    from sweep.cli import run
 
-    return cli_run(args)
+    return run.cmd_run(args)
 
 
 def cmd_cluster_script(args) -> int:
-    from sweep.pipeline.runner import cli_cluster_script
+    from sweep.cli import run
 
-    return cli_cluster_script(args)
+    return run.cmd_cluster_script(args)
 
 
 def cmd_plot(args) -> int:

@@ -37,7 +37,6 @@ import contextlib
 import math
 import os
 import re
-import shlex
 import signal
 import sys
 import tempfile
@@ -312,8 +311,9 @@ class _RunState:
     written: bool = False
 
 
-def _run(study_or_path, options: RunOptions):
-    """Returns (dataset, reused); see run_study."""
+def run_with_options(study_or_path, options: RunOptions):
+    """``run_study`` with its options as one record: returns (dataset, reused), ``reused`` True when an
+    existing complete result was reused (``--resume``); the errors of run_study."""
     state = _RunState()
     sig = _Signals()
     with sig:
@@ -333,7 +333,7 @@ def _run(study_or_path, options: RunOptions):
                         store.close()
 
 
-def _cluster_config(cluster, study):
+def cluster_config(cluster, study):
     """The [cluster] to run on: ``cluster`` (--cluster FILE.toml, or a dict) over the study's own; None."""
     from sweep.pipeline.cluster import ClusterError, load_cluster_file, parse_cluster
 
@@ -376,7 +376,7 @@ def _load(study_or_path, opts: RunOptions):
             study = load_study(study_or_path)
         except StudyError as e:
             raise RunError(f"{study_or_path}: {e}") from None
-    jobqueue = _cluster_config(opts.cluster, study)
+    jobqueue = cluster_config(opts.cluster, study)
     if jobqueue is not None:
         if opts.scheduler is not None:
             raise RunError(
@@ -631,79 +631,5 @@ def run_study(
         cluster=cluster,
         command=command,
     )
-    ds, _ = _run(study_or_path, options)
+    ds, _ = run_with_options(study_or_path, options)
     return ds
-
-
-def cli_run(args) -> int:
-    """``python -m sweep run``: run_study with the command line's options; the exit status above."""
-    from sweep.cli.args import InputError
-
-    if args.workers is not None and args.scheduler:
-        raise InputError("--workers and --scheduler exclude each other (the scheduler's cluster has its workers)")
-    cluster = getattr(args, "cluster", None)
-    if cluster is not None and (args.workers is not None or args.scheduler):
-        raise InputError(
-            "--cluster excludes --workers and --scheduler; give one of them (the job queue's jobs are the workers)"
-        )
-    command = "python -m sweep " + " ".join(shlex.quote(a) for a in args.argv)
-    try:
-        options = RunOptions(
-            out=args.out,
-            workers=2 if args.workers is None else args.workers,
-            scheduler=args.scheduler,
-            resume=args.resume,
-            restart=args.restart,
-            batch=args.batch,
-            progress=not args.quiet,
-            cluster=cluster,
-            command=command,
-            log=sys.stderr,
-        )
-        ds, reused = _run(args.study, options)
-    except RunError as e:
-        raise InputError(str(e)) from None
-    except Interrupted as e:
-        print(str(e), file=sys.stderr)
-        return 130
-    except LostScenes as e:
-        print(f"error: {e}", file=sys.stderr)
-        return 3
-    m = int(ds.attrs["scenes"])
-    failed = int(ds.attrs["failed_scenes"])
-    if not reused:
-        print(
-            f"wrote {args.out}: {m} scenes" + (f", {failed} failed (see variables status, message)" if failed else ""),
-            file=sys.stderr,
-        )
-    elif failed:
-        print(f"{args.out}: {failed} of {m} scenes failed (see variables status, message)", file=sys.stderr)
-    return 3 if failed else 0
-
-
-def cli_cluster_script(args) -> int:
-    """``python -m sweep cluster-script STUDY [--cluster FILE.toml]``: print the job script that
-    ``run`` would submit (dask-jobqueue's, for the study's [cluster] or FILE's), start nothing."""
-    from sweep.cli.args import InputError
-    from sweep.pipeline.cluster import describe, job_script
-    from sweep.pipeline.study import StudyError, load_study
-
-    try:
-        study = load_study(args.study)
-    except StudyError as e:
-        raise InputError(f"{args.study}: {e}") from None
-    try:
-        c = _cluster_config(args.cluster, study)
-    except RunError as e:
-        raise InputError(str(e)) from None
-    if c is None:
-        raise InputError(
-            f"{args.study} has no [cluster] section and no --cluster FILE.toml was given; add a "
-            "[cluster] table (system, cores, memory, walltime, ...: docs/cluster.md)"
-        )
-    print(
-        f"# {describe(c)}: the job script dask-jobqueue submits for {args.study} (SCHEDULER-ADDRESS and the "
-        "worker name are filled in at submission)"
-    )
-    print(job_script(c), end="")
-    return 0
