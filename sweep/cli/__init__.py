@@ -1,8 +1,9 @@
 """The command line: ``gelsweep`` (also ``python -m sweep``).
 
 ``commands`` the parser and the sub-commands (scene, run, plot, critical, fit, fields,
-cluster-script, studies, warm), ``args`` the shared option handling, ``lab`` the lab-unit
-commands (critical), ``fit`` the fit command.
+cluster-script, studies, warm), ``run`` the run and cluster-script commands over
+sweep.pipeline.runner, ``args`` the shared option handling, ``lab`` the lab-unit commands
+(critical), ``fit`` the fit command.
 """
 
 import os
