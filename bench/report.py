@@ -445,7 +445,9 @@ def _throughput(run):
     if tw:
         L.append(
             f"- **Two cores** (the issue's measure): the same {tw['scenes']} scenes on a LocalCluster of "
-            f"{tw['workers']} worker processes (`sweep.pipeline.execute.Dask` + `fan_out`, 4 scenes per task, longest "
+            f"{tw['workers']} worker processes (`sweep.pipeline.execute.Dask` + `{tw.get('path', 'fan_out')}`"
+            + (", the task path of `run_study`" if tw.get("path") else "")
+            + ", 4 scenes per task, longest "
             f"first; workers started and warm, timed from the first submit to the last result, median of "
             f"{len(tw['walls_s'])}: " + ", ".join(f"{w:.2f}" for w in tw["walls_s"]) + f" s): "
             f"**{tw['scenes_per_s']:.1f} scenes/s** (issue target >= 20); status {tw['status']}."
@@ -476,7 +478,7 @@ def _fields(run):
     cfg = run["meta"]["config"]
     target = cfg.get("fields_target", 1.5)
     L = [
-        "## Fields cost (issue #12)\n",
+        "## Fields cost\n",
         f"`run_scene(scene, fields_at=T)` with {cfg.get('fields_times', 50)} times (t = 0 and log-spaced over "
         "[t_final 1e-6, t_final] of the plain run) against `run_scene(scene)`: whole calls in one process, "
         "alternated pair by pair after a warm-up, medians (ratio: the median of the pairwise ratios, its range "
@@ -521,7 +523,7 @@ def _critical(run):
     if not cq:
         return []
     L = [
-        "## Critical drying rate queries (issue #11)\n",
+        "## Critical drying rate queries\n",
         "`sweep.analysis.critical.critical_rate(Scene(mu0=0, mu=-5e3), s_f)` (`python -m sweep critical`): the paper's "
         "drying scene at the default settings, each fracture stress s_f (units of kB T/Omega_p) from an empty "
         "memo, median of the repeats; then the same query again with the memo warm.\n",
