@@ -477,7 +477,7 @@ def _fields(run):
     target = cfg.get("fields_target", 1.5)
     L = [
         "## Fields cost (issue #12)\n",
-        f"`run_scene(scene, fields_at=T)` with {cfg.get('fields_times', 50)} times (t = 0 and log-spaced over "
+        f"`scene_fields(scene, T)` with {cfg.get('fields_times', 50)} times (t = 0 and log-spaced over "
         "[t_final 1e-6, t_final] of the plain run) against `run_scene(scene)`: whole calls in one process, "
         "alternated pair by pair after a warm-up, medians (ratio: the median of the pairwise ratios, its range "
         f"in brackets). The fields call returns the Dataset (fields of the two finest grids of the ladder, the "
@@ -841,7 +841,7 @@ def render_headline(run: dict) -> str:
     if fh:
         L.append(
             _fill(
-                f"- **Fields on request** (`run_scene(scene, fields_at=T)`, {fh['times']} times, the whole call "
+                f"- **Fields on request** (`scene_fields(scene, T)`, {fh['times']} times, the whole call "
                 f"against the scene without; issue target {fh['target']}x): "
                 + ", ".join(f"{n} {r:.2f}x" for n, r in fh["ratio"].items())
                 + "."

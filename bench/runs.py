@@ -434,7 +434,7 @@ def fields_cost(log, quick: bool = False) -> dict:
     ``run_scene`` calls (the ladder, the fields of its two finest grids, the Dataset), alternated
     pair by pair after a warm-up of each, medians and the median of the pairwise ratios; the
     fields' own solve (the ladder's wall_s) apart from the rest of the call."""
-    from sweep.analysis.fields import log_times
+    from sweep.analysis.fields import log_times, scene_fields
     from sweep.scene import run_scene
 
     out = {}
@@ -444,13 +444,13 @@ def fields_cost(log, quick: bool = False) -> dict:
         first = run_scene(sc)
         tf = first["t_final"]
         times = log_times(tf * 1e-6, tf, FIELDS_TIMES - 1)
-        ds = run_scene(sc, fields_at=times)
+        ds = scene_fields(sc, times)
         plain, fields, ratios, solve = [], [], [], []
         for _ in range(pairs):
             t0 = time.perf_counter()
             run_scene(sc)
             t1 = time.perf_counter()
-            ds = run_scene(sc, fields_at=times)
+            ds = scene_fields(sc, times)
             t2 = time.perf_counter()
             plain.append(t1 - t0)
             fields.append(t2 - t1)

@@ -43,14 +43,53 @@ class PlotError(ValueError):
     pass
 
 
-def pyplot():
-    """matplotlib.pyplot on the Agg backend (files only, no display)."""
-    import matplotlib
+class _Figures:
+    """The few pyplot calls the figures use, made on ``matplotlib.figure.Figure`` objects: no
+    pyplot state, no backend chosen or switched (a notebook's backend stays as it is;
+    tests/sweep/test_plot_api.py), and ``savefig`` writes any format matplotlib knows."""
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    @staticmethod
+    def _figure(figsize=None, constrained_layout=False, layout=None):
+        from matplotlib.figure import Figure
 
-    return plt
+        return Figure(figsize=figsize, layout=layout or ("constrained" if constrained_layout else None))
+
+    def subplots(self, *args, figsize=None, constrained_layout=False, layout=None, **kw):
+        fig = self._figure(figsize, constrained_layout, layout)
+        return fig, fig.subplots(*args, **kw)
+
+    def subplot_mosaic(self, mosaic, *, figsize=None, layout=None, **kw):
+        fig = self._figure(figsize, layout=layout)
+        return fig, fig.subplot_mosaic(mosaic, **kw)
+
+    @staticmethod
+    def get_cmap(name):
+        import matplotlib
+
+        return matplotlib.colormaps[name]
+
+    @staticmethod
+    def close(fig) -> None:
+        """Nothing to do: a Figure made here is not registered with pyplot."""
+
+
+FIGURES = _Figures()
+
+
+def figures() -> _Figures:
+    """The figure maker of every plot here (``subplots``, ``subplot_mosaic``, ``get_cmap``):
+    bare ``matplotlib.figure.Figure`` objects, independent of pyplot and of the backend."""
+    return FIGURES
+
+
+def _new_or_given(fig, figsize, layout="constrained"):
+    """``fig`` cleared for drawing, or a new Figure."""
+    if fig is None:
+        return FIGURES._figure(figsize, layout=layout)
+    fig.clear()
+    if figsize is not None and fig.get_layout_engine() is None:
+        fig.set_layout_engine(layout)
+    return fig
 
 
 def figure_formats() -> list:
@@ -276,10 +315,33 @@ def _out_of_range(stresses, verdict, y):
     return lines
 
 
-def fracture_map(ds, out):
-    """Stress field over (F_d*, beta) with the critical-rate curves, the crossover-time field below it
-    (shared axes), and, when the file has them, the critical rate and the drying time at it against beta."""
-    plt = pyplot()
+def fracture_map(ds, out=None, *, fig=None):
+    """The fracture map of a study result: stress field over (F_d*, beta) with the critical-rate
+    curves, the crossover-time field below it (shared axes), and, when the file has them, the
+    critical rate and the drying time at it against beta.
+
+    Parameters
+    ----------
+    ds : xarray.Dataset
+        A ``fracture_map`` study result (``run_study`` or ``load_result``).
+    out : str or Path, optional
+        If given, the figure is also written there (format from the suffix, atomically).
+    fig : matplotlib.figure.Figure, optional
+        A figure to draw into (cleared first; the map is a mosaic of several axes); default a new one.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+
+    Raises
+    ------
+    PlotError
+        If the dataset lacks what the map needs.
+
+    Examples
+    --------
+    >>> fig = fracture_map(sweep.run_study("fracture_map.toml"))  # doctest: +SKIP
+    """
     from matplotlib import patheffects
     from matplotlib.colors import LogNorm
 
@@ -317,10 +379,9 @@ def fracture_map(ds, out):
 
     right = curves is not None
     mosaic = [["A", "fA", "cA"] + (["B"] if right else []), ["C", "fC", "cC"] + (["D"] if right else [])]
-    fig, axd = plt.subplot_mosaic(
+    fig = _new_or_given(fig, (15.5 if right else 11, 9.6))
+    axd = fig.subplot_mosaic(
         mosaic,
-        figsize=(15.5 if right else 11, 9.6),
-        layout="constrained",
         width_ratios=[8, 0.55, 0.28] + ([5.6] if right else []),
         gridspec_kw={"hspace": 0.08},
     )
@@ -451,8 +512,9 @@ def fracture_map(ds, out):
     if right:
         _critical_panels(ds, axd["B"], axd["D"], curves, y, k, hours)
     fig.suptitle(ds.attrs.get("title", "") + (f"  [{', '.join(note)}]" if note else ""), fontsize=12)
-    save_figure(fig, out)
-    plt.close(fig)
+    if out is not None:
+        save_figure(fig, out)
+    return fig
 
 
 def _critical_panels(ds, ax_r, ax_t, curves, y, k, hours):
@@ -549,8 +611,30 @@ def _overlay(ax, other):
         ax.plot(fd[finite], y.values[finite], styles[i % 3], lw=1.2, color=("C2", "C4", "C5")[i % 3], label=label)
 
 
-def max_stress_curve(ds, out, others=()):
-    plt = pyplot()
+def max_stress_curve(ds, out=None, others=(), *, ax=None):
+    """The overall max azimuthal stress against F_d* (log-log), with the quasi-static and the
+    free-drying limits, error bars and the crossover time on a second axis.
+
+    Parameters
+    ----------
+    ds : xarray.Dataset
+        A ``max_stress_curve`` study result (an ``fd_star`` axis).
+    out : str or Path, optional
+        If given, the figure is also written there (format from the suffix, atomically).
+    others : sequence of xarray.Dataset, optional
+        Further max-stress curves drawn over it (e.g. the paper's grid).
+    ax : matplotlib.axes.Axes, optional
+        The axes to draw on (the crossover time goes on its twin); default a new figure.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        The figure holding ``ax``.
+
+    Examples
+    --------
+    >>> fig = max_stress_curve(sweep.run_study("max_stress_curve.toml"))  # doctest: +SKIP
+    """
     if "max_s_theta" not in ds:
         raise PlotError("a max-stress curve needs variable 'max_s_theta'")
     ok = ds["status"] == 0
@@ -579,7 +663,10 @@ def max_stress_curve(ds, out, others=()):
     if finite.sum() < 2:
         raise PlotError("a max-stress curve needs at least two finite fd_star values")
     limit, limit_label = free_drying_limit(smax)
-    fig, ax = plt.subplots(figsize=(7.5, 5.8), constrained_layout=True)
+    if ax is None:
+        fig, ax = FIGURES.subplots(figsize=(7.5, 5.8), constrained_layout=True)
+    else:
+        fig = ax.figure
     y = smax.values[finite]
     yerr = err.values[finite] if err is not None else None
     ax.errorbar(
@@ -623,8 +710,9 @@ def max_stress_curve(ds, out, others=()):
     else:
         ax.legend(fontsize=8, loc="upper center", bbox_to_anchor=(0.5, -0.13), ncol=2)
     ax.set_title(ds.attrs.get("title", "") + (f"  [{', '.join(note)}]" if note else ""), fontsize=10)
-    save_figure(fig, out)
-    plt.close(fig)
+    if out is not None:
+        save_figure(fig, out)
+    return fig
 
 
 PROFILE_PANELS = (
@@ -637,15 +725,45 @@ PROFILE_PANELS = (
 )
 
 
-def profiles(ds, out, title=None) -> None:
+def profiles(ds, out=None, title=None, *, fig=None, axes=None):
     """The paper's six-panel profile figure (Figs. 2, 4): phi_f, s_r, p, u_s, s_theta, mu_f
     against the current radius r at each field time, light to dark red as time goes on (t = 0
-    in grey).  Dimensionless, as the paper's."""
-    plt = pyplot()
-    fig, axes = plt.subplots(2, 3, figsize=(13, 7.2), constrained_layout=True)
+    in grey).  Dimensionless, as the paper's.
+
+    Parameters
+    ----------
+    ds : xarray.Dataset
+        The fields of one scene (``scene_fields``).
+    out : str or Path, optional
+        If given, the figure is also written there (format from the suffix, atomically).
+    title : str, optional
+        The figure's title (default: the scene's parameters).
+    fig : matplotlib.figure.Figure, optional
+        A figure to draw into (cleared first, 2 x 3 axes made in it); default a new one.
+    axes : sequence of six matplotlib.axes.Axes, optional
+        Draw the six panels on these instead (in the order phi_f, s_r, p, u_s, s_theta, mu_f).
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+
+    Examples
+    --------
+    >>> ds = scene_fields(Scene(mu0=-5e3, mu=0.0), [0.0, 1e-4, 1e-3, 1e-2])  # doctest: +SKIP
+    >>> fig = profiles(ds)  # doctest: +SKIP
+    """
+    if axes is not None:
+        axes = np.asarray(axes, dtype=object).ravel()
+        if axes.size != len(PROFILE_PANELS):
+            raise PlotError(f"profiles draws {len(PROFILE_PANELS)} panels; got {axes.size} axes")
+        fig = axes[0].figure
+    else:
+        fig = _new_or_given(fig, (13, 7.2))
+        axes = fig.subplots(2, 3)
+    axes = np.asarray(axes, dtype=object)
     t = ds["time"].values
     later = t[t > 0]
-    cmap = plt.get_cmap("Reds")
+    cmap = FIGURES.get_cmap("Reds")
     for ax, (name, label) in zip(axes.flat, PROFILE_PANELS):
         for k, tk in enumerate(t):
             r = ds["r"].isel(time=k).values
@@ -669,8 +787,9 @@ def profiles(ds, out, title=None) -> None:
         f"beta = {a.get('beta'):g}; {a.get('cells_fields')} cells"
     )
     fig.suptitle(head, fontsize=10)
-    save_figure(fig, out)
-    plt.close(fig)
+    if out is not None:
+        save_figure(fig, out)
+    return fig
 
 
 def plot_result(path, out, compare=()) -> list:

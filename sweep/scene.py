@@ -17,6 +17,7 @@ from dataclasses import dataclass, fields
 
 from solver.physics import chi_critical, equilibrium_problem
 from solver.policy import DEFAULT_POLICY, Policy
+from sweep.results import SceneResult
 
 
 def _tidy(s: str) -> str:
@@ -350,9 +351,50 @@ def _d(name):
 
 @dataclass(frozen=True)
 class Scene:
-    """Parameters of one scene (dimensionless, as in the paper).  Defaults: the paper's drying
-    scene.  Meaning, units, defaults and allowed ranges: ``PARAMS`` (``python -m sweep scene
-    --help``, the README's parameter table)."""
+    """One scene: a gel sphere, one parameter set, one sudden change of the ambient chemical potential.
+
+    Dimensionless, in the paper's scales (stress and chemical potential in kB T/Omega_p, time in
+    tau, lengths in the dry radius a_d); :class:`sweep.Scales` converts lab units.  Frozen,
+    hashable and validated on construction: a bad value raises :class:`SceneError` naming the
+    parameter, what is wrong and what is allowed.  Defaults: the paper's drying scene.  The table
+    of every parameter's meaning, units, default and range is ``sweep.scene.PARAMS`` (also
+    ``gelsweep scene --help``).
+
+    Parameters
+    ----------
+    mu0 : float, default 0
+        Ambient chemical potential before t = 0 (the gel starts in equilibrium with it), <= 0.
+    mu : float, default -5e3
+        Ambient chemical potential from t = 0+ (below mu0: drying, above: swelling); ln(RH)/omega_ratio.
+    fd_star : float, default inf
+        Evaporation limit F_d* on the drying flux (inf: free drying).
+    beta : float, default 1.5
+        Permeability exponent, k(phi) = phi/(1 - phi)**beta.
+    omega_ratio : float, default 1.28e-4
+        Omega_f/Omega_p, solvent over polymer molecular volume.
+    alpha : float, default 250
+        Flory-Huggins chain size parameter.
+    chi : float, default 0.4
+        Flory-Huggins interaction parameter (below its critical value for alpha).
+    rtol : float, default 1e-3
+        Relative accuracy target of max_s_theta, t_crossover and t99.
+    cells : int, optional
+        One fixed grid of that many cells (no error estimates); default: the grid ladder.
+    times : tuple of float, default ()
+        Times at which a(t) is reported (``a_at``).
+    method : str, default "auto"
+        Time integration: auto, rosenbrock, ros2, rkc or explicit.
+    grid : str, default "clustered"
+        clustered, uniform or paper (the paper's Eulerian scheme).
+
+    Examples
+    --------
+    >>> from sweep import Scene
+    >>> Scene(fd_star=1e4).drying
+    True
+    >>> Scene(fd_star=1e4).replace(beta=1.85).beta
+    1.85
+    """
 
     mu0: float = _d("mu0")
     mu: float = _d("mu")
@@ -405,42 +447,86 @@ class Scene:
 
     @property
     def drying(self) -> bool:
+        """Whether the scene dries (mu < mu0)."""
         return self.mu < self.mu0
 
     def replace(self, **changes) -> Scene:
+        """A copy with some parameters changed, validated as a new Scene.
+
+        Parameters
+        ----------
+        **changes
+            Parameter values by name.
+
+        Returns
+        -------
+        Scene
+        """
         kw = {f.name: getattr(self, f.name) for f in fields(self)}
         kw.update(changes)
         return Scene(**kw)
 
 
-def run_scene(scene: Scene, trace_rows: int = 0, policy: Policy = DEFAULT_POLICY, fields_at=None):
-    """Solve one scene; returns the observables as a flat dict (the ``--json`` keys).
+def run_scene(scene: Scene, trace_rows: int = 0, policy: Policy = DEFAULT_POLICY, **removed) -> SceneResult:
+    """Solve one scene and return its observables.
 
-    With ``scene.cells`` given: one grid, as asked.  With ``cells=None`` (the default): the
-    grid ladder of the resolution policy (solver.resolution, its constants in solver.policy);
+    With ``scene.cells`` given: one grid, as asked.  With ``cells=None`` (the default): the grid
+    ladder of the resolution policy (``solver.resolution``, its constants in ``solver.policy``);
     the result carries the extrapolated values, their error estimates ``<key>_err``, the finest
     grid's other observables and ``cells`` = the finest grid; ``levels`` lists the grids,
-    ``wall_s``/``steps``/``rhs_evals`` add up all of them.  ``trace_rows`` > 0 also returns
-    ``trace`` (of the finest grid): per accepted step t, a, F_d, phi_s, max_r s_t, mu_s, capped.
-    No fields are stored otherwise.  ``policy``: the numerics constants, e.g.
-    ``dataclasses.replace(DEFAULT_POLICY, max_cells=800)`` for a smaller cell budget.
+    ``wall_s``/``steps``/``rhs_evals`` add up all of them.  No fields are stored: the space-time
+    fields of a scene are :func:`sweep.scene_fields`'s.  Pure: never writes files.
 
-    ``fields_at`` (times >= 0): returns an ``xarray.Dataset`` instead, the space-time fields at
-    exactly those times and the time series of every accepted step (sweep.analysis.fields.scene_fields:
-    the layout), with the scalars as attributes.  Asking for fields runs the full model (never
-    the quasi-static shortcut) and records every accepted step.
+    Parameters
+    ----------
+    scene : Scene
+        The scene to solve.
+    trace_rows : int, optional
+        If > 0, the result also holds ``trace`` (of the finest grid): per accepted step t, a,
+        F_d, phi_s, max_r s_t, mu_s, capped.
+    policy : solver.policy.Policy, optional
+        The numerics constants, e.g. ``dataclasses.replace(DEFAULT_POLICY, max_cells=800)`` for a
+        smaller cell budget.
+
+    Returns
+    -------
+    SceneResult
+        The observables by attribute (``r.max_s_theta``, ``r.max_s_theta_err``, ``r.t99``, ...),
+        also a read-only mapping; ``r.to_dict()`` has exactly the keys of ``gelsweep scene
+        --json``; units and long names by ``r.units(name)``, ``r.long_name(name)`` and
+        ``r.to_xarray()``.
+
+    Examples
+    --------
+    >>> from sweep import Scene, run_scene
+    >>> r = run_scene(Scene(fd_star=1e4))
+    >>> round(r.max_s_theta, 3)
+    2.93
+    >>> sorted(r.to_dict()) == sorted(r)
+    True
     """
-    if fields_at is not None:
-        from sweep.analysis.fields import scene_fields
-
-        return scene_fields(scene, fields_at, policy=policy)
+    if removed:
+        if "fields_at" in removed:
+            raise TypeError("run_scene has no fields_at: use sweep.scene_fields(scene, times) for the fields")
+        raise TypeError(f"run_scene() got an unexpected keyword argument {next(iter(removed))!r}")
     # imported here, not at the top: the solver's modules load numba and the kernels (~0.7 s),
     # which --help, the bad-input checks before validation and the plot command do not need
     from solver.resolution import run
 
-    return run(scene, trace_rows, policy)
+    return SceneResult(run(scene, trace_rows, policy), scene)
 
 
 def run_batch(scenes, policy: Policy = DEFAULT_POLICY) -> list:
-    """Run several scenes in one call (one result dict each, in order)."""
+    """Run several scenes in one call.
+
+    Parameters
+    ----------
+    scenes : iterable of Scene
+    policy : solver.policy.Policy, optional
+
+    Returns
+    -------
+    list of SceneResult
+        One per scene, in order.
+    """
     return [run_scene(s, policy=policy) for s in scenes]

@@ -27,7 +27,7 @@ from dataclasses import dataclass, fields, replace
 
 import pint
 
-UREG = pint.UnitRegistry()  # the one registry: quantities from two registries cannot be combined
+UREG = pint.UnitRegistry()  # this module's registry (a caller's quantities are carried over: as_quantity)
 Q_ = UREG.Quantity
 
 PAPER_SOURCE = (
@@ -101,11 +101,32 @@ def parse_quantity(text: str, kind: str, option: str):
     return Q_(number, units)
 
 
+def is_quantity(value) -> bool:
+    """Whether value is a pint Quantity of any registry (this module's, the application registry,
+    a caller's own ``pint.UnitRegistry()``)."""
+    return isinstance(value, pint.Quantity) or all(hasattr(value, a) for a in ("magnitude", "units", "dimensionality"))
+
+
+def as_quantity(value, option: str = "value"):
+    """A pint Quantity of any registry -> the same quantity in this module's registry.
+
+    Quantities of two registries cannot be combined or compared, so a foreign one is rebuilt
+    from its magnitude and the name of its unit (``str(q.units)``, which every registry with
+    pint's default definitions reads the same way; offset units such as degC included).
+    """
+    if isinstance(value, UREG.Quantity):
+        return value
+    try:
+        return Q_(value.magnitude, str(value.units))
+    except Exception as e:  # noqa: BLE001  (a unit this registry does not define: one line)
+        raise UnitsError(f"{option}: {value!r}: its unit {str(value.units)!r} is not known here ({e})") from None
+
+
 def quantity(value, dimension: str, option: str) -> float:
     """A lab value -> float in the SI unit of ``dimension`` (a key of DIMENSIONS).
 
-    value: a string with its unit ("0.76 mm"; bare only for "fraction"), a pint Quantity of
-    UREG, or a number (taken as SI).  Raises UnitsError for a wrong dimension, a missing or
+    value: a string with its unit ("0.76 mm"; bare only for "fraction"), a pint Quantity of any
+    registry, or a number (taken as SI).  Raises UnitsError for a wrong dimension, a missing or
     unknown unit, or a value that is not finite and > 0.
     """
     if dimension not in DIMENSIONS:
@@ -120,8 +141,8 @@ def quantity(value, dimension: str, option: str) -> float:
     else:
         if isinstance(value, str):
             q = parse_quantity(value, dimension, option)
-        elif isinstance(value, UREG.Quantity):
-            q = value
+        elif is_quantity(value):
+            q = as_quantity(value, option)
         else:
             raise UnitsError(f"{option}: {value!r} is not a quantity; {want}")
         try:
@@ -170,11 +191,41 @@ def a_d_from_swollen(a_swollen_m: float, omega_ratio: float, alpha: float, chi: 
 
 @dataclass(frozen=True)
 class Scales:
-    """Lab scales of the model, in SI.  Defaults: the paper's Sec. III.B values (``source``).
+    """The lab scales of the model, in SI: they turn the dimensionless scene into lab units and back.
 
-    a_d is the dry radius; None means unknown (stresses convert, times, lengths and rates do not).
-    The scales that depend on the material take omega_ratio = Omega_f/Omega_p as an argument,
-    since it is a scene parameter (it may be a study axis).
+    Each value is an SI number, a string with its unit (``"0.76 mm"``, ``"295 K"``) or a pint
+    Quantity of any registry; all are stored as SI floats.  The scales that depend on the
+    material take omega_ratio = Omega_f/Omega_p as an argument, since it is a scene parameter.
+
+    Parameters
+    ----------
+    a_d : float, str or Quantity, optional
+        Dry radius [m]; None (default): unknown, so stresses convert but times, lengths and rates
+        do not.
+    k0 : float, str or Quantity, default 8.0e-20 m^2
+        Permeability scale (fitted to the paper's swelling beads).
+    eta : float, str or Quantity, default 1e-3 Pa s
+        Solvent viscosity (water).
+    T : float, str or Quantity, default 295 K
+        Temperature.
+    Omega_f : float, str or Quantity, default 2.99e-29 m^3
+        Volume of a solvent molecule.
+    kB : float, str or Quantity, default 1.38e-23 J/K
+        Boltzmann's constant as the paper rounds it.
+    source : str
+        Where the values come from (default: the paper, Sec. III.B).
+
+    Raises
+    ------
+    UnitsError
+        A value of the wrong dimension, without a unit in a string, or not finite and > 0.
+
+    Examples
+    --------
+    >>> from sweep import Scales
+    >>> s = Scales(a_d="0.76 mm")
+    >>> f"{s.tau(1.09e-4):.2g} s"  # the poroelastic time scale tau
+    '4.9e+05 s'
     """
 
     a_d: float | None = None  # m, dry radius (paper Fig. 1 bead: 0.76 mm; no default: bead-specific)

@@ -31,6 +31,7 @@ import math
 import time
 from collections import OrderedDict
 
+from sweep.results import AtRateResult, CriticalResult
 from sweep.scene import Scene, run_scene
 from sweep.units import Scales, UnitsError
 
@@ -109,19 +110,50 @@ def _stress_star(fracture_stress, scales: Scales, w: float) -> float:
     return scales.stress_star(fracture_stress, w, "fracture stress")
 
 
-def critical_rate(scene: Scene, fracture_stress, scales: Scales | None = None, *, rtol: float | None = None) -> dict:
-    """The largest F_d* at which max_s_theta stays below the fracture stress (module docstring).
+def critical_rate(
+    scene: Scene, fracture_stress, scales: Scales | None = None, *, rtol: float | None = None
+) -> CriticalResult:
+    """The critical drying rate: the largest F_d* at which max_s_theta stays below the fracture stress.
 
-    scene: a drying Scene (mu < mu0); its fd_star is ignored.  fracture_stress: a plain number is
-    dimensionless (units of kB T/Omega_p, like max_s_theta); a string with a unit ("100 kPa") or
-    a pint Quantity is divided by the stress scale of ``scales`` (default: the paper's values).
-    rtol: accuracy of every scene solve (default scene.rtol); the root is found to XTOL_FACTOR rtol.
+    How it is found and what its error bar means: this module's docstring.
 
-    Returns a dict: verdict (VERDICTS), critical_fd_star, critical_fd_star_err, and with a dry
-    radius critical_rate_m_s, critical_rate_mm_h and their _err (else None), solves (new solves in
-    this call), wall_s, fracture_stress (dimensionless), fracture_stress_pa, stress_scale_pa,
-    max_s_theta_qs, max_s_theta_free (+ _err), tau_s, bracket, points (every solved F_d*, its
-    max_s_theta and error estimate, sorted), monotone, message.
+    Parameters
+    ----------
+    scene : Scene
+        A drying scene (mu < mu0); its fd_star is ignored.
+    fracture_stress : float, str or pint.Quantity
+        A plain number is dimensionless (units of kB T/Omega_p, like max_s_theta); a string with
+        a unit (``"100 kPa"``) or a pint Quantity (from any registry) is divided by the stress
+        scale of ``scales``.
+    scales : Scales, optional
+        The dimensional scales (default: the paper's values, ``Scales()``); a dry radius ``a_d``
+        adds the rate in m/s and mm/h.
+    rtol : float, optional
+        Accuracy of every scene solve (default ``scene.rtol``); the root is found to
+        ``XTOL_FACTOR * rtol``.
+
+    Returns
+    -------
+    CriticalResult
+        ``verdict`` (one of VERDICTS), ``critical_fd_star`` (+ ``_err``), with a dry radius
+        ``critical_rate_m_s`` and ``critical_rate_mm_h`` (+ ``_err``; else None), ``solves`` (new
+        solves in this call), ``wall_s``, ``fracture_stress`` (dimensionless),
+        ``fracture_stress_pa``, ``stress_scale_pa``, ``max_s_theta_qs``, ``max_s_theta_free``
+        (+ ``_err``), ``tau_s``, ``rtol``, ``bracket``, ``points`` (every solved F_d*, its
+        max_s_theta and error estimate, sorted), ``monotone``, ``message``; by attribute or key,
+        ``to_dict()`` for the ``critical --json`` dict.
+
+    Raises
+    ------
+    CriticalError
+        A scene that is not drying, or a fracture stress that is not a positive stress.
+
+    Examples
+    --------
+    >>> from sweep import Scales, Scene, critical_rate
+    >>> c = critical_rate(Scene(mu0=0.0, mu=-5e3), "100 kPa", Scales(a_d="0.8 mm"))  # doctest: +SKIP
+    >>> c.verdict, c.critical_rate_mm_h  # doctest: +SKIP
+    ('critical', ...)
     """
     t0 = time.perf_counter()
     if not isinstance(scene, Scene):
@@ -184,7 +216,7 @@ def critical_rate(scene: Scene, fracture_stress, scales: Scales | None = None, *
             )
         out["solves"] = counter[0]
         out["wall_s"] = time.perf_counter() - t0
-        return out
+        return CriticalResult(out)
 
     if s_f <= s_qs:
         return finish(
@@ -341,14 +373,35 @@ def _monotone(points, s_qs, s_free):
     return True
 
 
-def at_rate(scene: Scene, rate_or_fd_star, scales: Scales | None = None) -> dict:
+def at_rate(scene: Scene, rate_or_fd_star, scales: Scales | None = None) -> AtRateResult:
     """The inverse question: max stress and crossover time at one drying rate.
 
-    rate_or_fd_star: a plain number is F_d* (dimensionless, inf = free drying); a string with a
-    unit ("0.284 mm/h") or a pint Quantity is converted with ``scales`` (which then needs a_d).
-    Returns fd_star, rate_m_s, rate_mm_h, max_s_theta (+ _err) and its _pa/_kpa twins,
-    t_crossover (+ _err) and its _s/_h twins (None when never evaporation-limited), tau_s,
-    status, message, solves, wall_s.  Uses the same memo as critical_rate.
+    Uses the same memo of solved scenes as :func:`critical_rate`.
+
+    Parameters
+    ----------
+    scene : Scene
+        The scene; its fd_star is replaced by the rate asked for.
+    rate_or_fd_star : float, str or pint.Quantity
+        A plain number is F_d* (dimensionless, ``inf`` = free drying); a string with a unit
+        (``"0.284 mm/h"``) or a pint Quantity is converted with ``scales`` (which then needs a_d).
+    scales : Scales, optional
+        The dimensional scales (default: the paper's values).
+
+    Returns
+    -------
+    AtRateResult
+        ``fd_star``, ``rate_m_s``, ``rate_mm_h``, ``max_s_theta`` (+ ``_err``) and its
+        ``_pa``/``_kpa`` twins, ``t_crossover`` (+ ``_err``) and its ``_s``/``_h`` twins (None when
+        never evaporation-limited), ``tau_s``, ``stress_scale_pa``, ``status``, ``message``,
+        ``solves``, ``wall_s``; by attribute or key, ``to_dict()`` for a plain dict.
+
+    Examples
+    --------
+    >>> from sweep import Scene, at_rate
+    >>> a = at_rate(Scene(mu0=0.0, mu=-5e3), 1e4)  # doctest: +SKIP
+    >>> round(a.max_s_theta, 2)  # doctest: +SKIP
+    2.93
     """
     from sweep.units import dimensional_twins
 
@@ -393,4 +446,4 @@ def at_rate(scene: Scene, rate_or_fd_star, scales: Scales | None = None) -> dict
     out["rate_mm_h"] = out.pop("fd_star_mm_h")
     out["solves"] = counter[0]
     out["wall_s"] = time.perf_counter() - t0
-    return out
+    return AtRateResult(out)

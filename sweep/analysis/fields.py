@@ -1,5 +1,5 @@
-"""Space-time fields of one scene as an ``xarray.Dataset`` (``run_scene(scene, fields_at=TIMES)``,
-``python -m sweep fields``).
+"""Space-time fields of one scene as an ``xarray.Dataset`` (``scene_fields(scene, times)``,
+``gelsweep fields``).
 
 Layout:
 - dims ``(time, R)``: R the dry (Lagrangian) radius, the cell centres of the finest grid the
@@ -161,8 +161,40 @@ SCALAR_KEYS = (
 
 
 def scene_fields(scene, times, policy=None, scales=None) -> xr.Dataset:
-    """The fields of one scene at ``times`` (see the module docstring); FieldsError on bad input
-    (before any work).  ``policy``: solver.policy.Policy (default: DEFAULT_POLICY)."""
+    """The space-time fields of one scene at the requested times.
+
+    Asking for fields runs the full model (never the quasi-static shortcut) and records every
+    accepted step; the scalars (attributes of the Dataset) are those of ``run_scene(scene)``.
+
+    Parameters
+    ----------
+    scene : Scene
+        The scene to solve (not ``grid="paper"``: the paper's scheme keeps no snapshots).
+    times : sequence of float
+        Times >= 0 (in tau), at most MAX_TIMES; sorted, duplicates kept once.
+    policy : solver.policy.Policy, optional
+        The numerics constants (default: ``DEFAULT_POLICY``).
+    scales : sweep.units.Scales, optional
+        If given, dimensional twins (``_pa``, ``_s``, ``_m``, ``_m_s``) are added.
+
+    Returns
+    -------
+    xarray.Dataset
+        Fields on ``(time, R)``, the time series of every accepted step on ``t_step``, isolines on
+        ``level`` (layout: this module's docstring), CF attributes from ``sweep.meta``.
+
+    Raises
+    ------
+    FieldsError
+        On bad input, before any work: the message names what is wrong and what is allowed.
+
+    Examples
+    --------
+    >>> from sweep import Scene, scene_fields
+    >>> ds = scene_fields(Scene(mu0=-5e3, mu=0.0), [0.0, 1e-4, 1e-3])
+    >>> ds.phi_f.dims
+    ('time', 'R')
+    """
     from solver.fields import FIELD_NAMES, FIELD_TRACE_ROWS, ladder_fields
     from solver.policy import DEFAULT_POLICY
     from solver.resolution import run

@@ -8,6 +8,7 @@ built from options, JSON with non-finite floats as strings, and the bad-input er
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping
 
 from sweep.scene import PARAMS, Scene, SceneError
 
@@ -99,7 +100,7 @@ def scene_from_args(args) -> Scene:
 
 def jsonable(x):
     """inf/-inf/nan -> "inf"/"-inf"/"nan"; None stays null; numpy scalars -> Python."""
-    if isinstance(x, dict):
+    if isinstance(x, Mapping):
         return {k: jsonable(v) for k, v in x.items()}
     if isinstance(x, (list, tuple)):
         return [jsonable(v) for v in x]

@@ -243,7 +243,7 @@ def cmd_scene(args) -> int:
         _note(f"compiling kernels (first run only: {cold}; numba caches them in .numba-cache/)")
     _warm_up(scene, rows)
     t_solve = time.perf_counter()
-    result = _scene.run_scene(scene, trace_rows=rows)
+    result = _scene.run_scene(scene, trace_rows=rows).to_dict()
     result["startup_s"] = t_solve - args.t_start
     if scales is not None:  # lab units given: fd_star, tau_s and every dimensional twin (SI and mm, h, kPa)
         result = dimensional_twins(result, scales, scene)

@@ -285,9 +285,9 @@ def format_result(result) -> str:
 def plot_fit(result, out: Path) -> None:
     """One column per file: data (with sigma bars) and the fitted curve above, data - model below,
     both in the data's own units (time unit and radius or diameter as measured)."""
-    from sweep.plot import pyplot
+    from sweep.plot import figures
 
-    plt = pyplot()
+    plt = figures()
     n = len(result.curves)
     fig, axes = plt.subplots(
         2, n, figsize=(5.0 * n, 5.5), sharex="col", squeeze=False, gridspec_kw={"height_ratios": [3, 1]}

@@ -211,7 +211,7 @@ def cmd_critical(args) -> int:
     except UnitsError as e:
         raise _cli.InputError(str(e)) from None
     try:
-        r = critical_rate(scene, fs, s)
+        r = critical_rate(scene, fs, s).to_dict()
     except CriticalError as e:
         raise _cli.InputError(str(e)) from None
     r["scene"] = {f.name: getattr(scene, f.name) for f in fields(scene) if f.name != "fd_star"}

@@ -20,10 +20,10 @@ KIND:
   swelling_maps  OUT a directory: stress_map_swelling.png (app:stressmap: sigma_mean and
                sigma_shear over log t and r, symlog colours, zero of sigma_mean dashed) and
                porosity_isolines.png (app:coreshell: r_phi(t), a(t), inset early times), both
-               from one fields run of free swelling (run_scene(scene, fields_at=MAP_TIMES))
+               from one fields run of free swelling (scene_fields(scene, MAP_TIMES))
 
 Each scene is solved once (run_scene with trace_rows: every accepted step of the finest grid;
-swelling_maps: with fields_at).
+swelling_maps: scene_fields).
 Prints the numbers docs/figures.md records.
 
 Modules: common (trace columns, one solve per scene), drying (family, quasistatic), swelling

@@ -6,7 +6,7 @@ import math
 
 import numpy as np
 
-from sweep.plot import pyplot, save_figure
+from sweep.plot import figures, save_figure
 from sweep.scene import Scene
 
 from .common import FD, PHI_S, S_MAX, A, T, trace_of
@@ -15,7 +15,7 @@ FAMILY_FD = tuple(float(x) for x in np.logspace(5, 3, 9))
 
 
 def family(out) -> dict:
-    plt = pyplot()
+    plt = figures()
     runs = [(math.inf, *trace_of(Scene(mu0=0.0, mu=-5e3)))]
     runs += [(fd, *trace_of(Scene(mu0=0.0, mu=-5e3, fd_star=fd))) for fd in FAMILY_FD]
     fig, axes = plt.subplots(2, 2, figsize=(10, 7.5), sharex=True)
@@ -59,7 +59,7 @@ def quasistatic(out) -> dict:
     from kernels.quasistatic import s_qs
     from solver.driver import run_quasi_static
 
-    plt = pyplot()
+    plt = figures()
     scene = Scene(mu0=0.0, mu=-5e3, fd_star=1.0)
     r, tr = trace_of(scene)  # a trace always runs the full model (solver.resolution.uses_quasi_static)
     qs = run_quasi_static(scene)

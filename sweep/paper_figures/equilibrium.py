@@ -11,9 +11,9 @@ import math
 
 import numpy as np
 
-from sweep.analysis.fields import log_times
-from sweep.plot import pyplot, save_figure
-from sweep.scene import Scene, run_scene
+from sweep.analysis.fields import log_times, scene_fields
+from sweep.plot import figures, save_figure
+from sweep.scene import Scene
 from sweep.units import mu_from_rh
 
 DRY_RH = (0.3, 0.5, 0.6, 0.7, 0.9, 0.95, 0.99)
@@ -104,7 +104,7 @@ def equilibrium_contributions(mus=DRY_MU_TOP, material: Scene | None = None) -> 
 
 
 def drysize(out) -> dict:
-    plt = pyplot()
+    plt = figures()
     m = equilibrium_material()
     top = equilibrium_contributions(material=m)
     d = drysize_map(material=m)
@@ -180,13 +180,13 @@ SMALL_PROFILE_SPAN = (1e-9, 1e-4)
 
 
 def progress(mu0: float, mu: float, rtol: float = 1e-3) -> dict:
-    """(a(t) - a_0)/(a_eq - a_0) on MIRROR_TIMES by the integrator's dense output (run_scene with
-    fields_at: a_at at exactly those times, and its ladder error a_at_err); t50 by linear
+    """(a(t) - a_0)/(a_eq - a_0) on MIRROR_TIMES by the integrator's dense output (scene_fields:
+    a_at at exactly those times, and its ladder error a_at_err); t50 by linear
     interpolation in log t at the first crossing of 1/2; t99 the scene's."""
     from kernels.laws import a_eq
 
     sc = Scene(mu0=mu0, mu=mu, rtol=rtol)
-    ds = run_scene(sc, fields_at=log_times(*MIRROR_TIMES))
+    ds = scene_fields(sc, log_times(*MIRROR_TIMES))
     a0 = a_eq(mu0, sc.omega_ratio, sc.alpha, sc.chi)
     ae = a_eq(mu, sc.omega_ratio, sc.alpha, sc.chi)
     t = ds.time.values[1:]  # t = 0 has no place on a log axis
@@ -234,7 +234,7 @@ def diffusivity_change(pair) -> float:
 
 
 def mirror(out) -> dict:
-    plt = pyplot()
+    plt = figures()
     pairs = {"small": pair_progress(SMALL_PAIR), "large": pair_progress(LARGE_PAIR)}
     fig, axes = plt.subplots(1, 2, figsize=(11, 4.3), sharey=True)
     for ax, (name, pair), (mu0, mu) in zip(axes, pairs.items(), (SMALL_PAIR, LARGE_PAIR)):

@@ -16,7 +16,7 @@ import math
 
 import numpy as np
 
-from sweep.plot import CURVE_COLOURS, pyplot, save_figure
+from sweep.plot import CURVE_COLOURS, figures, save_figure
 from sweep.scene import Scene
 from sweep.units import Scales, dimensional_twins, mu_from_rh
 
@@ -90,7 +90,7 @@ def swelling_experiment_numbers() -> dict:
 
 
 def swelling_experiment(out) -> dict:
-    plt = pyplot()
+    plt = figures()
     s = swelling_experiment_numbers()
     tau = s["tau_s"]
     fig, ax = plt.subplots(figsize=(7, 5))
@@ -138,7 +138,7 @@ def drying_experiment_runs() -> list:
 
 
 def drying_experiment(out) -> list:
-    plt = pyplot()
+    plt = figures()
     runs = drying_experiment_runs()
     fig, (ax1, ax2) = plt.subplots(1, 2, figsize=(11, 4.5))
     for k, (r, fd, paper) in enumerate(zip(runs, EXP_FD, EXP_RATE_MM_H)):
@@ -188,7 +188,7 @@ def free_drying_experiment_numbers() -> dict:
 
 
 def free_drying_experiment(out) -> dict:
-    plt = pyplot()
+    plt = figures()
     r = free_drying_experiment_numbers()
     fig, (ax1, ax2) = plt.subplots(1, 2, figsize=(11, 4.5))
     a_d_mm = r["a_d_mm"]

@@ -11,9 +11,9 @@ import sys
 
 import numpy as np
 
-from sweep.analysis.fields import core_level, isolines, log_times
-from sweep.plot import pyplot, save_figure
-from sweep.scene import Scene, run_scene
+from sweep.analysis.fields import core_level, isolines, log_times, scene_fields
+from sweep.plot import figures, save_figure
+from sweep.scene import Scene
 
 SWELL = Scene(mu0=-5e3, mu=0.0)
 # t = 0 and 240 log-spaced times 1e-7..1: swelling runs from a_0 = 1.067 to a_eq = 6 (t99 = 0.03),
@@ -40,7 +40,7 @@ ADVANCE, RETREAT, WITHIN, NEITHER = "advances then retreats", "only retreats", "
 
 def swelling_fields(scene: Scene = SWELL, times=MAP_TIMES):
     """The one fields run both swelling maps are drawn from."""
-    return run_scene(scene, fields_at=times)
+    return scene_fields(scene, times)
 
 
 def _cell_volumes(ds) -> np.ndarray:
@@ -180,7 +180,7 @@ def draw_stress_map(ds, out) -> None:
     total stress dashed (top)."""
     from matplotlib.colors import SymLogNorm
 
-    plt = pyplot()
+    plt = figures()
     d = ds.isel(time=ds.time.values > 0.0)  # t = 0 has no place on a log axis
     t = d.time.values
     # the centre r = 0 added to every profile (the first point is the first cell centre, r ~ 0.1 at
@@ -219,7 +219,7 @@ def draw_stress_map(ds, out) -> None:
 def draw_isolines(ds, out, motion: dict, threshold) -> None:
     """r_phi(t) of the Dataset's levels (solid: advances then retreats; dashed: only retreats,
     from isoline_motion), a(t) black, a_core dotted; inset: the early times, zoomed in r."""
-    plt = pyplot()
+    plt = figures()
     d = ds.isel(time=ds.time.values > 0.0)
     t, a = d.time.values, d.r.values[:, -1]
     rp, tol = isoline_tracks(d, tuple(float(x) for x in d.level.values))

@@ -6,7 +6,7 @@ import math
 
 import numpy as np
 
-from sweep.plot import pyplot, save_figure
+from sweep.plot import figures, save_figure
 from sweep.scene import Scene
 
 from .common import A, T, trace_of
@@ -37,7 +37,7 @@ def swelling_exponents(scene: Scene | None = None) -> tuple[dict, np.ndarray, fl
 
 
 def powerlaw(out) -> float:
-    plt = pyplot()
+    plt = figures()
     r, tr, n, halves = swelling_exponents()
     fig, ax = plt.subplots(figsize=(6, 4.5))
     ax.loglog(tr[:, T], tr[:, A] / A_DRY - 1.0, "k", lw=1.2, label="model, a/a_d - 1")

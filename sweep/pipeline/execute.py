@@ -24,6 +24,7 @@ import signal
 import sys
 import threading
 import time
+from collections.abc import Mapping
 
 import numpy as np
 
@@ -37,7 +38,7 @@ TASK_RETRIES = 3  # a task whose worker dies is retried by the scheduler
 
 def _plain(x):
     """run_scene output -> plain Python (JSON-able, picklable, bit-exact floats)."""
-    if isinstance(x, dict):
+    if isinstance(x, Mapping):
         return {k: _plain(v) for k, v in x.items()}
     if isinstance(x, (list, tuple, np.ndarray)):
         return [_plain(v) for v in x]

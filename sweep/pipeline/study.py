@@ -72,6 +72,14 @@ class StudyError(ValueError):
 
 @dataclass
 class Study:
+    """A validated grid of scenes and what to record: what :func:`sweep.run_study` runs.
+
+    Made by :func:`load_study` from a TOML file or by :meth:`Study.from_dict` from Python; never
+    by hand.  ``fixed`` holds every Scene parameter that is not swept, ``axes`` the swept ones
+    (the dimensions of the result, in order), ``scenes`` the flat, C-ordered lazy sequence of
+    ``Scene`` objects; ``hash`` identifies the study (checkpoints and resumed runs).
+    """
+
     path: str
     text: str
     title: str
@@ -108,6 +116,89 @@ class Study:
     def hash(self) -> str:
         blob = json.dumps(self.normalised(), sort_keys=True, allow_nan=True, separators=(",", ":"))
         return hashlib.sha256(blob.encode()).hexdigest()[:16]
+
+    @classmethod
+    def from_dict(cls, doc: dict | None = None, /, **sections) -> Study:
+        """A study from a Python dict of the study file's tables, validated exactly as the file is.
+
+        The dict is written out as TOML and read back by the same parser as a study file, so every
+        key is checked with the same messages, and the result's ``study_toml`` attribute is a study
+        file that reproduces it.
+
+        Parameters
+        ----------
+        doc : dict, optional
+            {section: {key: value}} with the sections of a study file: ``study`` (title, kind,
+            description, observables, batch), ``scene``, ``tolerance``, ``axes``, ``scales``,
+            ``fracture``, ``cluster``.  Axes as lists of values or tables
+            (``{"start": 1e2, "stop": 1e6, "per_decade": 4}``).
+        **sections
+            The same sections as keyword arguments (merged over ``doc``).
+
+        Returns
+        -------
+        Study
+
+        Raises
+        ------
+        StudyError
+            One line naming the offending key, as for a study file.
+
+        Examples
+        --------
+        >>> from sweep import Study, run_study
+        >>> study = Study.from_dict(
+        ...     study={"title": "two beta", "kind": "grid"},
+        ...     scene={"mu0": 0.0, "mu": -5e3, "fd_star": 1e4},
+        ...     tolerance={"rtol": 1e-2},
+        ...     axes={"beta": [1.5, 1.85]},
+        ... )
+        >>> study.shape
+        (2,)
+        >>> ds = run_study(study, workers=0, progress=False)  # doctest: +SKIP
+        """
+        merged = dict(doc or {})
+        merged.update(sections)
+        if not all(isinstance(k, str) for k in merged):
+            raise StudyError("a study's sections are named by strings: study, scene, tolerance, axes, ...")
+        try:
+            text = to_toml(merged)
+        except TypeError as e:
+            raise StudyError(str(e)) from None
+        return parse_study(tomllib.loads(text), text=text, path="<dict>")
+
+
+def _toml_value(v, where: str) -> str:
+    if isinstance(v, bool):
+        return "true" if v else "false"
+    if isinstance(v, (int, np.integer)):
+        return str(int(v))
+    if isinstance(v, (float, np.floating)):
+        f = float(v)
+        if math.isnan(f):
+            return "nan"
+        if math.isinf(f):
+            return "inf" if f > 0 else "-inf"
+        return repr(f)
+    if isinstance(v, str):
+        return json.dumps(v)  # a TOML basic string: JSON's escapes are TOML's
+    if isinstance(v, (list, tuple, np.ndarray)):
+        return "[" + ", ".join(_toml_value(x, where) for x in v) + "]"
+    if isinstance(v, dict):
+        return "{" + ", ".join(f"{json.dumps(str(k))} = {_toml_value(x, f'{where}.{k}')}" for k, x in v.items()) + "}"
+    raise TypeError(f"{where} = {v!r}: a study value is a number, string, bool, list or table")
+
+
+def to_toml(doc: dict) -> str:
+    """A study document ({section: {key: value}}) as the text of a study file."""
+    out = []
+    for sec, table in doc.items():
+        if not isinstance(table, dict):
+            raise TypeError(f"{sec!r} must be a table (a dict of keys), got {type(table).__name__}")
+        out.append(f"[{sec}]")
+        out += [f"{json.dumps(str(k))} = {_toml_value(v, f'{sec}.{k}')}" for k, v in table.items()]
+        out.append("")
+    return "\n".join(out)
 
 
 def _plain(x):
@@ -281,6 +372,26 @@ def expand_axis(name: str, spec) -> tuple:
 
 
 def load_study(path) -> Study:
+    """A study from its TOML file, every key checked (the layout: this module's docstring).
+
+    Parameters
+    ----------
+    path : str or Path
+
+    Returns
+    -------
+    Study
+
+    Raises
+    ------
+    StudyError
+        One line naming the offending key.
+
+    Examples
+    --------
+    >>> from sweep import load_study
+    >>> load_study("studies/smoke.toml").shape  # doctest: +SKIP
+    """
     path = Path(path)
     try:
         text = path.read_text()

@@ -17,7 +17,7 @@ from sweep.scene import Scene, run_scene
 from sweep.units import Scales, mu_from_rh
 
 A_D, W, K0, RATE = 0.80e-3, 1.10e-4, 8.0e-20, 0.28e-3 / 3600
-KEYS = ("params", "correlation", "rms", "solves", "wall_s", "status", "warnings")
+KEYS = ("params", "correlation", "covariance", "rms", "solves", "wall_s", "status", "warnings")
 
 
 def engine_csv(path, kind, seed, n=40):
@@ -88,6 +88,8 @@ def test_swelling_interface_line_in_a_real_process(data):
     assert r["fixed"] == {"a_d": {"value": 0.0008, "unit": "m"}}
     py = fit([data["swelling"]], "omega_ratio,k0", {"a_d": "0.80mm"}, conditions={"rh0": "60%", "rh": "100%"})
     assert r["params"]["k0"]["value"] == py.values["k0"] and r["params"]["k0"]["stderr"] == py.stderr["k0"]
+    cov = r["covariance"]  # SI, {name: {name: cov}} beside the correlation
+    assert set(cov) == {"omega_ratio", "k0"} and cov["k0"]["k0"] == pytest.approx(py.stderr["k0"] ** 2, rel=1e-12)
 
 
 def test_drying_interface_line_with_plot_in_a_real_process(data, tmp_path):
@@ -245,9 +247,10 @@ def test_a_failed_scene_is_exit_3_with_its_message(data, capsys, monkeypatch):
             "a_at": [None] * len(scene.times),
         }
 
-    monkeypatch.setattr(fit_mod, "_run_scene", failing)
+    monkeypatch.setattr(fit_mod.problem, "_run_scene", failing)
     rc, out, err = run_main(capsys, [data["swelling"], "--free", "omega_ratio,k0", "--a-d", "0.80mm", "--json"])
     r = strict_json(out)
     assert rc == 3 and r["status"] == "failed" and "max_steps" in r["message"]
-    assert r["params"]["k0"]["value"] is None and r["params"]["k0"]["unit"] == "m^2" and r["correlation"] == {}
+    assert r["params"]["k0"]["value"] is None and r["params"]["k0"]["unit"] == "m^2"
+    assert r["correlation"] == {} and r["covariance"] == {}
     assert "the fit failed" in err

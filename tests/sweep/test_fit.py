@@ -105,6 +105,16 @@ def test_swelling_recovers_omega_ratio_and_k0_within_three_standard_errors(swell
     c = res.correlation
     assert c["k0"]["omega_ratio"] == c["omega_ratio"]["k0"] and abs(c["k0"]["omega_ratio"]) < 0.99
     assert res.solves > 0 and res.wall_s > 0
+    # the covariance in SI, ordered as names: its diagonal the squared standard errors, its
+    # normalised off-diagonal the correlation; in as_dict beside the correlation
+    cov = res.covariance
+    assert cov.shape == (2, 2) and np.array_equal(cov, cov.T)
+    for k, n in enumerate(res.names):
+        assert cov[k, k] == pytest.approx(res.stderr[n] ** 2, rel=1e-12)
+    assert cov[0, 1] / np.sqrt(cov[0, 0] * cov[1, 1]) == pytest.approx(c["omega_ratio"]["k0"], rel=1e-12)
+    d = res.as_dict()["covariance"]
+    assert d["k0"]["k0"] == cov[res.names.index("k0"), res.names.index("k0")]
+    assert d["k0"]["omega_ratio"] == d["omega_ratio"]["k0"]
 
 
 def test_drying_recovers_rate_and_omega_ratio_within_three_standard_errors_with_sigma(drying):
@@ -191,6 +201,9 @@ def test_no_time_origin_warns_that_a_d_and_t_offset_cannot_be_separated():
         bad.warnings
     )
     assert bad.stderr["a_d"] is None and bad.stderr["t_offset"] is None
+    # the covariance cannot be estimated for the pair: NaN in the matrix, null in as_dict
+    assert np.all(np.isnan(bad.covariance))
+    assert bad.as_dict()["covariance"]["a_d"] == {"a_d": None, "t_offset": None}
     good = fit([Experiment(c)], "t_offset,drying_rate", {"omega_ratio": W, "a_d": A_D}, conditions=DRY)
     assert good.warnings == []
     within_three(good, {"drying_rate": RATE})
@@ -209,8 +222,8 @@ def test_k0_columns_of_swelling_cost_no_extra_solve(swelling, monkeypatch):
     """In swelling k0 only rescales time: the residuals at x + h e_k0 come from the scene already solved
     at x (its times added to the same solve), so a Jacobian costs one solve (the omega_ratio column)."""
     t, a = swelling
-    exps = fit_mod._resolve_experiments([Experiment(curve(t, a))], SWELL)
-    pb = fit_mod._Problem(exps, [("omega_ratio", False), ("k0", False)], {"a_d": A_D}, Scales(), 1e-3, None)
+    exps = fit_mod.problem.resolve_experiments([Experiment(curve(t, a))], SWELL)
+    pb = fit_mod.problem.Problem(exps, [("omega_ratio", False), ("k0", False)], {"a_d": A_D}, Scales(), 1e-3, None)
     x = np.array([math.log(W), math.log(K0)])
     pts, hs = pb.steps(x, np.full(2, -np.inf), np.full(2, np.inf))
     before = pb.solves
@@ -314,7 +327,7 @@ def no_solves(monkeypatch):
     def refuse(*a, **k):
         raise AssertionError("a scene was solved for bad input")
 
-    monkeypatch.setattr(fit_mod, "_run_scene", refuse)
+    monkeypatch.setattr(fit_mod.problem, "_run_scene", refuse)
 
 
 @pytest.mark.parametrize(

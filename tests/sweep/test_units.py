@@ -225,3 +225,24 @@ def test_dimensional_twins_of_a_scene():
     assert tf["t_crossover"] is None and tf["t_crossover_s"] is None and tf["t_crossover_h"] is None
     bare = dimensional_twins(r, Scales(), scene)
     assert "max_s_theta_pa" in bare and "tau_s" not in bare and "t_crossover_s" not in bare
+
+
+@pytest.mark.parametrize("registry", ["application", "fresh"])
+def test_quantities_of_any_pint_registry(registry):
+    """A quantity of pint's application registry or of a caller's own UnitRegistry converts as a
+    string with the same unit does: lengths, rates, stresses, temperatures in degC and percentages,
+    in Scales and in the critical-rate helpers."""
+    import pint
+
+    ureg = pint.get_application_registry() if registry == "application" else pint.UnitRegistry()
+    assert not isinstance(ureg.Quantity(1.0, "m"), Q_)  # really foreign: not this module's class
+    assert quantity(ureg.Quantity(0.76, "mm"), "length", "a_d") == quantity("0.76 mm", "length", "a_d")
+    assert quantity(ureg.Quantity(0.284, "mm/h"), "speed", "rate") == quantity("0.284 mm/h", "speed", "rate")
+    assert quantity(ureg.Quantity(22.0, "degC"), "temperature", "T") == pytest.approx(295.15, rel=1e-12)
+    assert relative_humidity(ureg.Quantity(40.0, "percent"), "--rh") == pytest.approx(0.4, rel=1e-15)
+    sc = Scales(a_d=ureg.Quantity(0.76, "mm"), T=ureg.Quantity(295.0, "K"))
+    assert sc == Scales(a_d=A_D, T="295 K")
+    assert sc.stress_star(ureg.Quantity(100.0, "kPa"), W_BEADS) == sc.stress_star("100 kPa", W_BEADS)
+    assert sc.fd_star(ureg.Quantity(0.284, "mm/h"), W_BEADS) == sc.fd_star("0.284 mm/h", W_BEADS)
+    with pytest.raises(UnitsError, match=r"a_d: .* is a time, not a length"):
+        quantity(ureg.Quantity(3.0, "s"), "length", "a_d")
