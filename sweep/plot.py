@@ -15,6 +15,11 @@
 
 Every input is checked before anything is drawn (``load_result``, ``check_out``); a bad one is a
 ``PlotError`` naming the file.  The figure is written atomically (temp file + rename).
+
+From Python (a notebook): ``fracture_map(ds)``, ``max_stress_curve(ds, ax=ax)`` and
+``profiles(ds, fig=fig)`` return their ``matplotlib.figure.Figure`` and write a file only when
+given ``out``.  Figures are made as bare ``Figure`` objects, never through pyplot, so importing or
+drawing neither switches the backend nor opens windows (tests/sweep/test_plot_api.py).
 """
 
 from __future__ import annotations
@@ -83,11 +88,11 @@ def figures() -> _Figures:
 
 
 def _new_or_given(fig, figsize, layout="constrained"):
-    """``fig`` cleared for drawing, or a new Figure."""
+    """``fig`` cleared for drawing (constrained layout unless it has one), or a new Figure."""
     if fig is None:
         return FIGURES._figure(figsize, layout=layout)
     fig.clear()
-    if figsize is not None and fig.get_layout_engine() is None:
+    if fig.get_layout_engine() is None:
         fig.set_layout_engine(layout)
     return fig
 

@@ -322,19 +322,42 @@ class SceneResult(Result):
         return ds
 
 
+# fields of both critical_rate's and at_rate's results
+_SEARCH_META = {
+    "tau_s": ("s", "poroelastic time scale tau"),
+    "stress_scale_pa": ("Pa", "stress scale kB T/Omega_p"),
+    "solves": ("1", "scene solves of this call beyond the memo"),
+    "wall_s": ("s", "wall-clock time spent on the call"),
+}
+
 _RATE = "critical evaporation limit F_d*, below which the overall maximum of s_theta stays below the fracture stress"
 
 
 class CriticalResult(Result):
     """The critical drying rate of one drying scene: what :func:`sweep.critical_rate` returns.
 
-    Fields (attributes, and keys of this read-only ``Mapping``; ``to_dict()`` gives exactly the
-    keys of ``gelsweep critical --json``): ``verdict`` (``critical``, ``cracks-at-any-rate``,
-    ``never-cracks`` or ``failed``), ``critical_fd_star`` (+ ``_err``), ``critical_rate_m_s`` and
-    ``critical_rate_mm_h`` (+ ``_err``; ``None`` without a dry radius), ``fracture_stress``
-    (dimensionless) and ``fracture_stress_pa``, ``stress_scale_pa``, ``max_s_theta_qs``,
-    ``max_s_theta_free`` (+ ``_err``), ``tau_s``, ``rtol``, ``bracket``, ``points`` (every solved
-    F_d* with its max_s_theta and error estimate), ``monotone``, ``message``, ``solves``, ``wall_s``.
+    Every field is an attribute and a key of this read-only ``Mapping``; ``to_dict()`` gives
+    exactly the keys of ``gelsweep critical --json`` (without the command's ``scene`` and
+    ``scales``).  ``None``: no value (e.g. no rate in m/s without a dry radius).
+
+    Attributes
+    ----------
+    verdict : str
+        ``critical``, ``cracks-at-any-rate``, ``never-cracks`` or ``failed``.
+    critical_fd_star, critical_fd_star_err : float or None
+        The largest solved F_d* below the fracture stress, and its error bar.
+    critical_rate_m_s, critical_rate_mm_h : float or None
+        The same in m/s and mm/h (each with ``_err``), given a dry radius.
+    fracture_stress, fracture_stress_pa, stress_scale_pa : float
+        The fracture stress (dimensionless and in Pa) and the stress scale kB T/Omega_p.
+    max_s_theta_qs, max_s_theta_free : float or None
+        The quasi-static and free-drying limits of the max stress (``max_s_theta_free_err``).
+    bracket, points : list
+        The final bracket, and every solved [F_d*, max_s_theta, max_s_theta_err], sorted.
+    monotone : bool or None
+        Whether the solved stresses rise with F_d* within their error estimates.
+    tau_s, rtol, solves, wall_s, message
+        Time scale, accuracy asked, new solves, time spent, and the verdict in words.
 
     Examples
     --------
@@ -362,7 +385,6 @@ class CriticalResult(Result):
         "critical_fd_star_err": ("1", "error estimate of critical_fd_star, scaled by a_d/tau"),
         "fracture_stress": ("1", "fracture stress of the gel, scaled by the stress scale kB T/Omega_p"),
         "fracture_stress_pa": ("Pa", "fracture stress of the gel"),
-        "stress_scale_pa": ("Pa", "stress scale kB T/Omega_p"),
         "max_s_theta_qs": (
             "1",
             "quasi-static limit (F_d* -> 0) of the overall maximum of s_theta, scaled by the stress scale kB T/Omega_p",
@@ -372,15 +394,12 @@ class CriticalResult(Result):
             "overall maximum of s_theta in free drying (F_d* = inf), scaled by the stress scale kB T/Omega_p",
         ),
         "max_s_theta_free_err": ("1", "error estimate of max_s_theta_free, scaled by the stress scale kB T/Omega_p"),
-        "tau_s": ("s", "poroelastic time scale tau"),
         "rtol": ("1", "requested relative accuracy of every scene solve"),
         "bracket": ("1", "final bracket [below, above] of the critical F_d*, scaled by a_d/tau"),
         "points": ("1", "every solved [F_d*, max_s_theta, max_s_theta_err], sorted by F_d*"),
         "monotone": (None, "whether the solved max stresses rise with F_d* within their error estimates"),
         "message": (None, "message of the critical drying-rate search"),
-        "solves": ("1", "scene solves of this call beyond the memo"),
-        "wall_s": ("s", "wall-clock time spent on the search"),
-    }
+    } | _SEARCH_META
 
     def _title(self) -> str:
         return f"CriticalResult: {self._data.get('verdict')}"
@@ -389,11 +408,21 @@ class CriticalResult(Result):
 class AtRateResult(Result):
     """Max stress and crossover time at one drying rate: what :func:`sweep.at_rate` returns.
 
-    Fields (attributes, and keys of this read-only ``Mapping``; ``to_dict()`` a plain dict of
-    them): ``fd_star, ``rate_m_s``, ``rate_mm_h``,
-    ``max_s_theta`` (+ ``_err``) and its ``_pa``/``_kpa`` twins, ``t_crossover`` (+ ``_err``) and its
-    ``_s``/``_h`` twins (``None`` when never evaporation-limited), ``tau_s``, ``stress_scale_pa``,
-    ``status``, ``message``, ``solves``, ``wall_s``.
+    Every field is an attribute and a key of this read-only ``Mapping``; ``to_dict()`` gives a
+    plain dict of them.
+
+    Attributes
+    ----------
+    fd_star, rate_m_s, rate_mm_h : float or None
+        The evaporation limit, dimensionless and (given a dry radius) in m/s and mm/h.
+    max_s_theta, max_s_theta_err : float or None
+        The overall max azimuthal stress and its error estimate, with ``_pa``/``_kpa`` twins.
+    t_crossover, t_crossover_err : float or None
+        The crossover time (None when never evaporation-limited), with ``_s``/``_h`` twins.
+    tau_s, stress_scale_pa : float or None
+        The scales used.
+    status, message, solves, wall_s
+        How the scene ended, new solves, time spent.
 
     Examples
     --------
@@ -415,13 +444,9 @@ class AtRateResult(Result):
         "t_crossover_h": ("h", "crossover time t_c at which drying stops being evaporation-limited"),
         "t_crossover_err_s": ("s", "error estimate of t_crossover"),
         "t_crossover_err_h": ("h", "error estimate of t_crossover"),
-        "tau_s": ("s", "poroelastic time scale tau"),
-        "stress_scale_pa": ("Pa", "stress scale kB T/Omega_p"),
         "status": (None, "scene status word"),
         "message": (None, "status message of the scene"),
-        "solves": ("1", "scene solves of this call beyond the memo"),
-        "wall_s": ("s", "wall-clock time spent on the call"),
-    }
+    } | _SEARCH_META
 
     def _title(self) -> str:
         return f"AtRateResult: {self._data.get('status')}"

@@ -521,6 +521,12 @@ def run_study(
         Some tasks failed after their retries; no result, the others are in the checkpoint.
     Interrupted
         (a ``KeyboardInterrupt``) Ctrl-C; ``.saved`` of ``.total`` scenes are kept on disk.
+
+    Examples
+    --------
+    >>> from sweep import run_study
+    >>> ds = run_study("studies/smoke.toml", workers=0)  # doctest: +SKIP
+    >>> ds.max_s_theta.sel(beta=1.5)  # doctest: +SKIP
     """
     command = (
         f"sweep.run_study({str(study_or_path) if not hasattr(study_or_path, 'scenes') else study_or_path.path!r}, "

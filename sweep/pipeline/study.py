@@ -78,6 +78,27 @@ class Study:
     by hand.  ``fixed`` holds every Scene parameter that is not swept, ``axes`` the swept ones
     (the dimensions of the result, in order), ``scenes`` the flat, C-ordered lazy sequence of
     ``Scene`` objects; ``hash`` identifies the study (checkpoints and resumed runs).
+
+    Attributes
+    ----------
+    title, kind, description : str
+        From the ``[study]`` table (kind: fracture_map, max_stress_curve or grid).
+    fixed : dict
+        Every Scene parameter that is not swept -> its value.
+    axes : dict
+        Swept parameter -> tuple of values, in file order.
+    observables : tuple of str
+        The run_scene keys recorded.
+    scenes : sequence of Scene
+        Lazy, flat, C order over the axes.
+    scales, fracture, cluster : dict or None
+        The ``[scales]``, ``[fracture]`` and ``[cluster]`` tables.
+
+    Examples
+    --------
+    >>> from sweep import load_study
+    >>> study = load_study("studies/smoke.toml")  # doctest: +SKIP
+    >>> study.shape, study.scenes[0]  # doctest: +SKIP
     """
 
     path: str

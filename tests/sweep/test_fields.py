@@ -1,4 +1,4 @@
-"""Space-time fields of one scene (issue #12): run_scene(scene, fields_at=TIMES) -> xarray.Dataset.
+"""Space-time fields of one scene (issue #12): scene_fields(scene, TIMES) -> xarray.Dataset.
 
 Specified: the fields agree with the scene's scalars (the peak of s_theta, a(t), the solid
 volume, the final equilibrium); the times are exactly the requested ones, by dense output that
@@ -16,7 +16,7 @@ import pytest
 
 from kernels.laws import a_eq
 from sweep import meta
-from sweep.analysis.fields import FieldsError, log_times
+from sweep.analysis.fields import FieldsError, log_times, scene_fields
 from sweep.scene import Scene, run_scene
 
 SWELL = Scene(mu0=-5e3, mu=0.0, rtol=1e-2)
@@ -27,12 +27,12 @@ SWELL_TIMES = list(log_times(1e-6, 1e-1, 6)) + [1e4]
 
 @pytest.fixture(scope="module")
 def swell():
-    return run_scene(SWELL, fields_at=SWELL_TIMES)
+    return scene_fields(SWELL, SWELL_TIMES)
 
 
 @pytest.fixture(scope="module")
 def dry():
-    return run_scene(DRY, fields_at=log_times(1e-9, 1e-3, 7))
+    return scene_fields(DRY, log_times(1e-9, 1e-3, 7))
 
 
 def test_times_are_exactly_the_requested_ones_and_the_run_is_the_run_without_fields(swell):
@@ -48,7 +48,7 @@ def test_dense_output_at_an_accepted_step_is_that_step(swell):
     """Requested at accepted step times of the finest grid, the fields are those states: the
     surface radius equals the trace's a to round-off (the Hermite interpolant ends on the step)."""
     steps = swell.t_step.values[[5, 20, 40]]
-    ds = run_scene(SWELL, fields_at=steps)
+    ds = scene_fields(SWELL, steps)
     a = swell.a.sel(t_step=steps).values
     np.testing.assert_allclose(ds.r.isel(R=-1).values, a, rtol=1e-14, atol=0)
 
@@ -132,7 +132,7 @@ def test_peak_of_the_field_is_max_s_theta():
     """max over R of s_theta at t_max_s_theta equals max_s_theta within max_s_theta_err plus the
     field's own error estimate there (evaporation-limited drying, F_d* = 1e4: an interior-time peak)."""
     plain = run_scene(LIMITED)
-    ds = run_scene(LIMITED, fields_at=[plain["t_max_s_theta"]])
+    ds = scene_fields(LIMITED, [plain["t_max_s_theta"]])
     st = ds.s_theta.isel(time=0)
     i = int(np.argmax(st.values))
     err = ds.attrs["max_s_theta_err"] + float(ds.s_theta_err.isel(time=0).values[i])
@@ -142,7 +142,7 @@ def test_peak_of_the_field_is_max_s_theta():
 def test_crossover_is_when_the_surface_porosity_reaches_equilibrium():
     """Sec. V.C: t_crossover agrees (within 2 %) with the first accepted step at which the surface
     porosity phi_s comes within 1 % of its total change of the equilibrium porosity."""
-    ds = run_scene(LIMITED, fields_at=[0.0])
+    ds = scene_fields(LIMITED, [0.0])
     phi0 = 1.0 - 1.0 / ds.attrs["a0"] ** 3
     phi_eq = 1.0 - 1.0 / ds.attrs["a_eq"] ** 3
     near = ds.phi_s.values - phi_eq <= 0.01 * (phi0 - phi_eq)
@@ -160,7 +160,6 @@ def test_every_field_variable_has_declared_units_and_names(swell):
 
 def test_dimensional_twins_with_scales():
     """With Scales (a_d given): stress fields in Pa = value * kB T/Omega_p, lengths in m, times in s."""
-    from sweep.analysis.fields import scene_fields
     from sweep.units import Scales
 
     sc = Scales(a_d=0.76e-3)
@@ -178,7 +177,7 @@ def test_dimensional_twins_with_scales():
 )
 def test_bad_times_are_refused_before_any_work(times, words):
     with pytest.raises(FieldsError, match=words):
-        run_scene(SWELL, fields_at=times)
+        scene_fields(SWELL, times)
 
 
 def test_fields_of_all_times_at_once_are_the_fields_of_each_state():
@@ -245,7 +244,7 @@ def test_dense_output_keeps_every_cell_inside_the_model_over_long_steps():
     each cell's volume with a monotone cubic keeps it between its values at the step's ends, so
     J > 1 everywhere: J no lower than the run's own min_J over its accepted steps (the core dips
     6e-7 below J_0 = a_0**3 while the shell swells) and no higher than J_eq = a_eq**3."""
-    ds = run_scene(Scene(mu0=-5e3, mu=0.0, cells=384), fields_at=log_times(1e-7, 1e-2, 60))
+    ds = scene_fields(Scene(mu0=-5e3, mu=0.0, cells=384), log_times(1e-7, 1e-2, 60))
     J = ds.J.values
     assert np.all(np.isfinite(J)) and J.min() > 1.0
     assert J.min() >= ds.attrs["min_J"] * (1.0 - 1e-12)

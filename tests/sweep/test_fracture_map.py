@@ -209,6 +209,22 @@ def test_the_map_is_plotted_through_the_cli(run, tmp_path):
     assert (tmp_path / "map.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
 
 
+def test_the_map_from_python_returns_its_figure_and_draws_into_a_given_one(run):
+    """sweep.plot.fracture_map: the Figure returned (nothing written without out), or drawn into
+    the figure given (cleared first: the map is a mosaic of several axes)."""
+    from matplotlib.figure import Figure
+
+    from sweep.plot import fracture_map, load_result
+
+    _, _, path = run
+    ds = load_result(path)
+    fig = fracture_map(ds)
+    assert isinstance(fig, Figure) and len(fig.axes) >= 4
+    own = Figure()
+    own.add_subplot()  # replaced: the map clears the figure it is given
+    assert fracture_map(ds, fig=own) is own and len(own.axes) == len(fig.axes)
+
+
 def test_a_result_without_critical_variables_still_plots(run, tmp_path):
     """A fracture map written before issue #11 (no fracture_stress dimension, no critical_* variables)."""
     _, ds, _ = run

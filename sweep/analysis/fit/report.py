@@ -44,6 +44,13 @@ class FitResult:
     -----
     ``as_dict()`` is the ``gelsweep fit --json`` object; ``curves`` (data and model per file, for
     plots) is not in it.
+
+    Examples
+    --------
+    >>> res = fit(["bead1.csv"], "omega_ratio,k0", {"a_d": "0.80 mm"})  # doctest: +SKIP
+    >>> i = res.names.index("k0")  # doctest: +SKIP
+    >>> res.covariance[i, i] ** 0.5 == res.stderr["k0"]  # doctest: +SKIP
+    True
     """
 
     status: str
