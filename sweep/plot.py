@@ -7,7 +7,7 @@
   ("1 MPa: never cracks by drying"); below it, on shared axes, the crossover time in hours; twin
   axes in mm/h (the exact conversion a_d/tau).  Beside them, against beta: the critical drying
   rate in mm/h (twin axis F_d*) and the drying time t99 at it.  A file without critical curves
-  (written before issue #11) gets contours interpolated between its rows, said so in the title.
+  (from an older version) gets contours interpolated between its rows, said so in the title.
 - ``max_stress_curve``: max_s_theta vs fd_star (log-log) with the quasi-static limit and the
   free-drying limit taken from the run's free-drying point (marked at its stand-in fd_star, or
   the largest fd_star when there is none), crossover time on a second axis, error bars: the
@@ -284,7 +284,7 @@ def _smooth(ax, x, y, v, norm, cmap):
 
 def _curves(ds):
     """(fracture stresses [Pa], critical_fd_star, its error, verdict codes), each (beta, stress), or None
-    for a file without critical curves (written before issue #11)."""
+    for a file without critical curves (from an older version)."""
     if "critical_fd_star" not in ds or "fracture_stress" not in ds.dims:
         return None
     keep = ("beta", "fracture_stress")
@@ -450,7 +450,7 @@ def fracture_map(ds, out=None, *, fig=None):
         rel = rel[np.isfinite(rel)]
         lines = "critical rate per fracture stress" + (f" (bars <= {100 * rel.max():.2g} %)" if rel.size else "")
     else:
-        # a file written before the critical curves (issue #11): contours interpolated between the grid rows
+        # a file from before the critical curves: contours interpolated between the grid rows
         lines = "fracture stresses, interpolated (file has no critical_fd_star)"
         inside = levels[(levels * su > pos.min()) & (levels * su < pos.max())] if pa else np.array([])
         if inside.size:
