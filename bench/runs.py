@@ -97,7 +97,7 @@ def run_budgeted(scene, max_steps: int) -> dict:
     from solver.policy import DEFAULT_POLICY
     from sweep.scene import run_scene
 
-    r = run_scene(scene, policy=replace(DEFAULT_POLICY, max_steps=max_steps))
+    r = run_scene(scene, policy=replace(DEFAULT_POLICY, max_steps=max_steps)).to_dict()
     if r["status"] == "max_steps":
         r["status"] = "budget"
     return r
@@ -107,7 +107,7 @@ def one_run(method: str, name: str, cells, tol: float) -> dict:
     if method == "auto":  # the DEFAULT settings: Scene(..., rtol=tol), cells=None, the solver's own budget
         from sweep.scene import run_scene
 
-        return run_scene(make_scene(name, rtol=tol))
+        return run_scene(make_scene(name, rtol=tol)).to_dict()
     if method == "scipy-bdf":
         from solver.schemes import solve_reference
 

@@ -18,6 +18,6 @@ TRACE_ROWS = 200_000
 
 
 def trace_of(scene: Scene) -> tuple[dict, np.ndarray]:
-    r = run_scene(scene, trace_rows=TRACE_ROWS)
+    r = run_scene(scene, trace_rows=TRACE_ROWS).to_dict()
     tr = np.asarray(r.pop("trace"))
     return r, tr[tr[:, T] > 0.0]  # t = 0 has no place on a log axis
