@@ -134,6 +134,9 @@ SWEEP_RULES = (
     ("sweep.pipeline", ("sweep.cli",)),
     ("sweep.meta", ("sweep.analysis", "sweep.pipeline", "sweep.cli", "sweep.plot")),
     ("sweep.units", ("sweep.analysis", "sweep.pipeline", "sweep.cli", "sweep.plot")),
+    # one scene knows nothing of analyses, studies or the CLI (fields are sweep.analysis.fields')
+    ("sweep.scene", ("sweep.analysis", "sweep.pipeline", "sweep.cli")),
+    ("sweep.results", ("sweep.analysis", "sweep.pipeline", "sweep.cli", "sweep.plot")),
 )
 
 
