@@ -443,19 +443,18 @@ def _open_store(study, opts: RunOptions, header: dict, sig: _Signals):
     return store
 
 
-def _start_executor(opts: RunOptions, jobqueue, sig: _Signals):
+def _start_executor(opts: RunOptions, jobqueue):
     """The workers: a job queue's, an existing scheduler's, a LocalCluster's, or this process (workers = 0)."""
     from sweep.pipeline.execute import Dask, InProcess, SchedulerError
 
-    with sig.critical():
-        try:
-            if jobqueue is not None:
-                return Dask(jobqueue=jobqueue)
-            if opts.scheduler is not None:
-                return Dask(address=opts.scheduler)
-            return InProcess() if opts.workers == 0 else Dask(workers=opts.workers)
-        except SchedulerError as e:
-            raise RunError(f"--scheduler: {e}") from None
+    try:
+        if jobqueue is not None:
+            return Dask(jobqueue=jobqueue)
+        if opts.scheduler is not None:
+            return Dask(address=opts.scheduler)
+        return InProcess() if opts.workers == 0 else Dask(workers=opts.workers)
+    except SchedulerError as e:
+        raise RunError(f"--scheduler: {e}") from None
 
 
 def _compute(study, todo, opts: RunOptions, jobqueue, store, sig: _Signals) -> str:
@@ -464,7 +463,10 @@ def _compute(study, todo, opts: RunOptions, jobqueue, store, sig: _Signals) -> s
     executor = None
     stopping = True  # until the fan-out returns; then the workers are idle and close gently
     try:
-        executor = _start_executor(opts, jobqueue, sig)
+        with sig.critical():
+            # assigned inside the section: an interrupt deferred to its end must find the
+            # executor to stop (tests/sweep/test_interrupt.py, Ctrl-C while the cluster starts)
+            executor = _start_executor(opts, jobqueue)
         lost = _fan_out(study, todo, executor, opts, store, sig)
         stopping = False
     finally:
@@ -575,7 +577,9 @@ def run_study(
         written, the scenes are kept in memory only.
     workers : int, default 2
         Worker processes of a local dask cluster (127.0.0.1 only); 0 runs in this process, no
-        dask.  Ignored when ``scheduler`` is given.
+        dask.  Ignored when ``scheduler`` is given.  The workers do not run the calling script
+        again, so a plain script may call ``run_study`` at its top level, without
+        ``if __name__ == "__main__":``.
     scheduler : str, optional
         Address of a running dask scheduler, ``SCHEME://HOST:PORT`` (e.g. ``tcp://10.0.0.1:8786``);
         its workers must import ``sweep`` and ``kernels``.  A scheduler that does not answer within
