@@ -3,7 +3,7 @@
 PY      := .venv/bin/python
 STAMP   := .venv/.installed
 
-.PHONY: test lint bench fracture-map max-stress-curve paper-figures clean venv
+.PHONY: test test-hpc test-wheel lint bench fracture-map max-stress-curve paper-figures clean venv docs tutorial
 
 # WARM: the kernels compiled into numba's cache (python -m sweep.warm, ~25-75 s once, ~2 s when
 # warm), so that a user's first `scene`, `run` or test starts solving at once.  Numba's cache
@@ -25,6 +25,35 @@ $(WARM): $(STAMP) $(wildcard kernels/*.py kernels/*/*.py)
 test: $(STAMP) $(WARM)
 	$(PY) -m pytest -q
 
+# The real-queue tests (tests/hpc/, marker hpc): tests/hpc/slurm starts a one-node SLURM on
+# 127.0.0.1 in a temporary directory (installing slurm-wlm and munge with apt-get if missing;
+# root), runs them with SLURM_CONF set, and stops every daemon it started, also on failure.
+test-hpc: $(STAMP) $(WARM)
+	tests/hpc/slurm run $(PY) -m pytest -q -m hpc tests/hpc
+
+# The wheel built from this tree, installed into a fresh virtual environment and run from an empty
+# directory (tests/test_wheel.py: its file list, gelsweep --version/warm/scene/studies/run, numba's
+# cache outside site-packages); slow (a venv, a cold compile), so not part of `make test`.
+test-wheel: $(STAMP) $(WARM)
+	$(PY) -m pytest -q -s -m wheel tests/test_wheel.py
+
+# DOCS: the tools of the `docs` extra (pdoc, nbclient) on top of the test install.
+DOCS_STAMP := .venv/.installed-docs
+$(DOCS_STAMP): $(STAMP)
+	$(PY) -m pip install --quiet -e '.[test,docs]'
+	touch $(DOCS_STAMP)
+
+# The API reference from the docstrings (pdoc) into build/api/ (git-ignored): open build/api/index.html.
+# A docstring pdoc cannot parse or a module it cannot import is an error, not a warning.
+docs: $(DOCS_STAMP)
+	rm -rf build/api
+	$(PY) -W error::UserWarning -W error::RuntimeWarning -m pdoc --docformat numpy -o build/api kernels solver sweep
+
+# The tutorial notebook executed top to bottom (nbclient); any error fails.  The executed copy goes
+# to build/tutorial.ipynb: the notebook in docs/ keeps no outputs.
+tutorial: $(DOCS_STAMP) $(WARM)
+	$(PY) docs/run_notebook.py docs/tutorial.ipynb build/tutorial.ipynb
+
 # ruff (configured in pyproject.toml): lint, and the formatting checked (`ruff format .` applies it)
 lint: $(STAMP)
 	$(PY) -m ruff check .
@@ -44,7 +73,7 @@ max-stress-curve: $(STAMP) $(WARM)
 		--out results/max_stress_curve.png
 
 # Every model figure of the paper (docs/figures.md: each, its parameters, what the paper says, and
-# whether we reproduce it); each scene computed once; ~2 min here.
+# whether we reproduce it); each scene computed once; ~2 min on 2 cores.
 FIG := docs/figures
 paper-figures: $(STAMP) $(WARM)
 	$(PY) -m sweep fields --mu0 -5e3 --mu 0 --log-times 1e-6,1e-1,6 --out $(FIG)/free_swelling.nc

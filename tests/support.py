@@ -21,7 +21,7 @@ SMALL_STUDY = """\
 [study]
 title = "test study"
 kind = "{kind}"
-batch = {batch}
+{batch_line}
 
 [scene]
 mu0 = 0.0
@@ -60,12 +60,18 @@ def write_study(
     cells=24,
     tolerance_extra="",
 ) -> Path:
-    """A small study file; cells=None leaves the grid to the solver (or to an axis)."""
+    """A small study file; cells=None leaves the grid to the solver (or to an axis), batch=None
+    the tasks to the run (sized from the scenes' estimated cost)."""
     path = Path(path)
     cells_line = "" if cells is None else f"cells = {cells}"
     path.write_text(
         SMALL_STUDY.format(
-            axes=axes, kind=kind, batch=batch, rtol=rtol, cells_line=cells_line, tolerance_extra=tolerance_extra
+            axes=axes,
+            kind=kind,
+            batch_line="" if batch is None else f"batch = {batch}",
+            rtol=rtol,
+            cells_line=cells_line,
+            tolerance_extra=tolerance_extra,
         )
     )
     return path
@@ -226,15 +232,16 @@ def snapshot(root) -> dict:
     return out
 
 
-def assert_bad_input(argv, expected, cwd, timeout=120.0) -> str:
-    """Run ``python -m sweep *argv`` in ``cwd`` (a real process) and assert the bad-input
+def assert_bad_input(argv, expected, cwd, timeout=120.0, env=None) -> str:
+    """Run ``python -m sweep *argv`` (the gelsweep command) in ``cwd`` (a real process) and assert the bad-input
     contract: exit status 2, nothing on stdout, exactly one stderr line of the form
-    ``python -m sweep[ <command>]: error: <what is wrong>; <what is allowed>`` that contains
+    ``gelsweep[ <command>]: error: <what is wrong>; <what is allowed>`` that contains
     ``expected``, no traceback, and no file under ``cwd`` created, changed or removed.
+    ``env``: variables set (over this process's environment) for the run, e.g. PATH.
     Returns the stderr line."""
     cwd = Path(cwd)
     before = snapshot(cwd)
-    env = dict(os.environ, PYTHONPATH=str(REPO) + os.pathsep + os.environ.get("PYTHONPATH", ""))
+    env = dict(os.environ, PYTHONPATH=str(REPO) + os.pathsep + os.environ.get("PYTHONPATH", ""), **(env or {}))
     p = subprocess.run(sweep_cmd(*argv), capture_output=True, text=True, cwd=cwd, env=env, timeout=timeout)
     lines = p.stderr.splitlines()
     where = f"argv={list(argv)} rc={p.returncode} stderr={p.stderr!r}"
@@ -242,33 +249,33 @@ def assert_bad_input(argv, expected, cwd, timeout=120.0) -> str:
     assert "Traceback" not in p.stderr, where
     assert len(lines) == 1, where
     line = lines[0]
-    assert line.startswith("python -m sweep") and ": error: " in line and "; " in line, where
+    assert line.startswith("gelsweep") and ": error: " in line and "; " in line, where
     assert expected in line, f"{expected!r} not in the message; {where}"
     assert p.stdout == "", where
     assert snapshot(cwd) == before, f"files under {cwd} changed; {where}"
     return line
 
 
-README = REPO / "README.md"
+PARAMS_DOC = REPO / "docs" / "cli.md"  # the user documentation that carries the generated parameter table
 PARAMS_BEGIN = "<!-- scene-params:begin"
 PARAMS_END = "<!-- scene-params:end -->"
 
 
-def readme_params(text: str) -> str:
-    """The README's generated parameter block (between the scene-params markers)."""
+def doc_params(text: str) -> str:
+    """The generated parameter block of docs/cli.md (between the scene-params markers)."""
     i = text.index(PARAMS_BEGIN)
     i = text.index("\n", i) + 1
     return text[i : text.index(PARAMS_END, i)]
 
 
-def update_readme_params(path=README) -> bool:
-    """Rewrite the README's parameter block from sweep.scene.params_markdown(); True if it changed.
-    ``python -m support`` runs it."""
+def update_doc_params(path=PARAMS_DOC) -> bool:
+    """Rewrite the parameter block of docs/cli.md from sweep.scene.params_markdown(); True if it changed.
+    ``python tests/support.py`` runs it."""
     from sweep.scene import params_markdown
 
     path = Path(path)
     text = path.read_text()
-    old = readme_params(text)
+    old = doc_params(text)
     new = params_markdown()
     if old == new:
         return False
@@ -278,4 +285,4 @@ def update_readme_params(path=README) -> bool:
 
 
 if __name__ == "__main__":
-    print("README.md parameter table " + ("updated" if update_readme_params() else "already current"))
+    print("docs/cli.md parameter table " + ("updated" if update_doc_params() else "already current"))

@@ -11,12 +11,12 @@ from __future__ import annotations
 import shlex
 import sys
 
-from sweep.cli.args import InputError
+from sweep.cli.args import PROG, InputError
 from sweep.pipeline.runner import Interrupted, LostScenes, RunError, RunOptions, cluster_config, run_with_options
 
 
 def cmd_run(args) -> int:
-    """``python -m sweep run``: run_study with the command line's options; the exit status (sweep.pipeline.runner)."""
+    """``gelsweep run``: run_study with the command line's options; the exit status (sweep.pipeline.runner)."""
     if args.workers is not None and args.scheduler:
         raise InputError("--workers and --scheduler exclude each other (the scheduler's cluster has its workers)")
     cluster = getattr(args, "cluster", None)
@@ -24,7 +24,7 @@ def cmd_run(args) -> int:
         raise InputError(
             "--cluster excludes --workers and --scheduler; give one of them (the job queue's jobs are the workers)"
         )
-    command = "python -m sweep " + " ".join(shlex.quote(a) for a in args.argv)
+    command = shlex.join([PROG, *args.argv])
     try:
         options = RunOptions(
             out=args.out,
@@ -60,7 +60,7 @@ def cmd_run(args) -> int:
 
 
 def cmd_cluster_script(args) -> int:
-    """``python -m sweep cluster-script STUDY [--cluster FILE.toml]``: print the job script that
+    """``gelsweep cluster-script STUDY [--cluster FILE.toml]``: print the job script that
     ``run`` would submit (dask-jobqueue's, for the study's [cluster] or FILE's), start nothing."""
     from sweep.pipeline.cluster import describe, job_script
     from sweep.pipeline.study import StudyError, load_study

@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import itertools
 import math
+import re
 import signal
 import sys
 import threading
@@ -26,7 +27,7 @@ import time
 
 import numpy as np
 
-from solver.resolution import cost_hint
+from solver.resolution import cost_hint, uses_quasi_static
 from sweep import meta
 from sweep import scene as _scene
 from sweep.pipeline.checkpoint import pack
@@ -117,7 +118,7 @@ def kernels_need_compiling(scenes) -> bool:
     Reads the cache index of the solver entry points (``kernels.solve.solve_scene``, whose cache
     entry holds every kernel it calls, and ``kernels.eulerian.loop.solve_loop`` for grid = "paper")
     through the dispatcher's own cache object, which checks the source stamp and the CPU; an
-    entry counts only if its key equals the one this process would look up.  Measured here: 13 s
+    entry counts only if its key equals the one this process would look up.  Measured on 2 shared cores: 13 s
     of compilation on a cold cache, 15-64 s for the first explicit-method study (a second
     specialisation), against ~1.4 s to load a warm cache.  Any failure to read the index (a numba
     version with another layout) answers True: the notice is then printed without need, never
@@ -143,9 +144,10 @@ def warm(scenes) -> None:
     """Compile (or load from cache) the kernels once, in this process, before any fan-out.
 
     Workers that start together would otherwise race to compile and write the numba cache
-    (numba #4807, #10128).  Compilation depends on argument types, not values, so one cheap
-    scene per distinct (method, grid) -- default material, free drying, 16 cells -- is enough;
-    the study's own first scene could be slow (small fd_star runs long).
+    (https://github.com/numba/numba/issues/4807 and /10128).  Compilation depends on argument
+    types, not values, so one cheap scene per distinct (method, grid) -- default material, free
+    drying, 16 cells -- is enough; the study's own first scene could be slow (small fd_star runs
+    long).
     """
     kinds = sorted({(s.method, s.grid) for s in scenes})
     for method, grid in kinds:
@@ -187,13 +189,15 @@ def representatives(kinds) -> list:
 LOAD_BALANCE = 4  # tasks per worker at least, when the study is small enough to need it
 
 
-def choose_batch(todo: int, workers: int, study_batch: int, explicit: int | None = None) -> int:
+def choose_batch(todo: int, workers: int, study_batch: int | None, explicit: int | None = None) -> int | None:
     """Scenes per task: ``explicit`` (``--batch``) as given, else the study's batch, made smaller
     when that would leave workers idle: at most ceil(todo / (LOAD_BALANCE * workers)), so every
     worker gets ~LOAD_BALANCE tasks and a slow task cannot form a long tail.  (A 2-scene study
     with the default batch of 16 went to one worker while the other idled.)"""
     if explicit is not None:
         return explicit
+    if study_batch is None:
+        return None  # no batch anywhere: size_tasks sizes the tasks from the scenes' estimated cost
     if todo <= 0 or workers <= 1:
         return study_batch
     return max(1, min(study_batch, math.ceil(todo / (LOAD_BALANCE * workers))))
@@ -246,19 +250,21 @@ class Progress:
         except Exception:  # noqa: BLE001 -- the scheduler is closing: nothing to show
             return ""
         errors = self.workers.job_errors
-        if errors.first is not None and not self._reported_error:
+        # with no worker yet the run ends on the error (Dask._await_first_worker, one line)
+        if errors.first is not None and k > 0 and not self._reported_error:
             self._reported_error = True
             self.stream.write(
                 ("\n" if self.tty else "")
-                + f"a job could not be started (dask-jobqueue): {errors.first}; fix [cluster] (or the queue) and "
-                "rerun with --resume; still waiting, Ctrl-C stops\n"
+                + f"warning: a job could not be started (dask-jobqueue): {errors.first}; the run goes on with "
+                "the workers that joined\n"
             )
         if k == 0 and not self._noticed and elapsed >= self.workers.wait_notice:
             self._noticed = True
+            states = self.workers.queue_states()
             notice = (
-                f"no worker has joined after {_hms(elapsed)}: the queue holds the jobs or has rejected "
-                "them (check the queue, e.g. squeue -u $USER, and the jobs' output files); still waiting, "
-                "Ctrl-C stops"
+                f"no worker has joined after {_hms(elapsed)}: "
+                + (f"the queue holds the jobs ({states})" if states else "the queue holds the jobs or they failed")
+                + " (check the queue, e.g. squeue -u $USER, and the jobs' output files); still waiting, Ctrl-C stops"
             )
             self.stream.write(("\n" if self.tty else "") + notice + "\n")
         return f"  workers {k}/{self.workers.workers_expected}"
@@ -360,6 +366,24 @@ def _sigint_blocked():
     return cm()
 
 
+class JobsRejected(RuntimeError):
+    """The job queue refused the jobs (a submission failed) before any worker joined."""
+
+
+def job_error_text(err) -> str:
+    """One line for a job that could not be started: the queue's own words when dask-jobqueue
+    ran its submit command (``sbatch: error: Batch job submission failed: Invalid partition
+    name specified``, from the command's stderr), else the exception's type and text."""
+    text = str(err)
+    m = re.search(r"Exit code: (\d+)\nCommand:\n(\S+).*?\nstderr:\n(.*)", text, re.S)
+    if m is not None and m[3].strip():
+        cmd = m[2].rsplit("/", 1)[-1]
+        text = f"{cmd} exited with status {m[1]}: " + "; ".join(ln.strip() for ln in m[3].splitlines() if ln.strip())
+    elif isinstance(err, BaseException):
+        text = f"{type(err).__name__}: {err}"
+    return " ".join(text.split())[:400]
+
+
 class JobErrors:
     """What dask-jobqueue logs when a job cannot be started (a rejected submission: sbatch's error,
     a worker command that exits), as one line instead of its tracebacks: the first error.
@@ -376,9 +400,8 @@ class JobErrors:
         class _Handler(logging.Handler):
             def emit(self, record):
                 exc = record.exc_info[1] if record.exc_info else None
-                text = f"{type(exc).__name__}: {exc}" if exc is not None else record.getMessage()
                 if outer.first is None:
-                    outer.first = " ".join(text.split())[:400]
+                    outer.first = job_error_text(exc if exc is not None else record.getMessage())
 
         self.first = None
         self.handler = _Handler(level=logging.ERROR)
@@ -474,6 +497,7 @@ class Dask:
                 self.name = f"dask-jobqueue {_cluster.describe(jobqueue)}"
                 self.workers_expected = expected
                 self.wait_notice = jobqueue["wait_notice"]
+                self.system = jobqueue["system"]
             elif address is None:
                 self.local = True
                 # Everything on 127.0.0.1: scheduler, workers, and the scheduler's HTTP endpoint
@@ -535,6 +559,27 @@ class Dask:
         """Workers connected to the scheduler now."""
         return len(self.client.nthreads())
 
+    def queue_states(self) -> str:
+        """The queue's word on this run's jobs (SLURM: ``job 12 PENDING (BeginTime)``), "" if it cannot say."""
+        from sweep.pipeline import cluster as _cluster
+
+        try:
+            ids = [j.job_id for j in self.cluster.workers.values() if getattr(j, "job_id", None)]
+            return _cluster.job_states(self.system, ids)
+        except Exception:  # noqa: BLE001 -- a notice, not a result: nothing to add
+            return ""
+
+    def _await_first_worker(self, poll: float = 0.2) -> None:
+        """A job-queue run, its first tasks submitted (an adaptive cluster asks for jobs only then):
+        return once a worker has joined; JobsRejected if a job could not be started before that
+        (the queue refused the submission: no worker will ever come, so the run ends instead of
+        waiting for ever).  Later failures (an adaptive cluster's next job) are reported by
+        Progress and the run goes on with the workers it has."""
+        while not self.workers_joined():
+            if self.job_errors.first is not None:
+                raise JobsRejected(self.job_errors.first)
+            time.sleep(poll)
+
     def map(self, tasks, on_result, on_lost, fn=run_task):
         from distributed import as_completed
 
@@ -548,6 +593,8 @@ class Dask:
 
         ac = as_completed([submit(t) for t in itertools.islice(it, self.window)])
         try:
+            if self.job_errors is not None:
+                self._await_first_worker()
             for fut in ac:
                 _, task = pending.pop(fut.key)
                 try:
@@ -575,7 +622,7 @@ class Dask:
         see a cancel, and a nanny waits 4 s (0.8 x its 5 s timeout) for a busy worker before it
         kills it: measured 4.4 s per interrupt.  So all worker processes are killed at once, in
         parallel (``Nanny.kill``, which also keeps the nanny from restarting them: 0.2 s), then
-        the cluster closes (~1 s here, more under load).  Workers of an external scheduler are
+        the cluster closes (~1 s on an idle machine, more under load).  Workers of an external scheduler are
         not ours: their tasks were cancelled and they finish the scene in hand.
         """
         import asyncio
@@ -619,7 +666,7 @@ class Dask:
                 _HiddenMain.leave()
 
 
-SAMPLES = 4  # scenes per task whose cost_hint orders the tasks (cost_hint takes ~16 us a scene here)
+SAMPLES = 4  # scenes per task whose cost_hint orders the tasks (cost_hint takes ~16 us a scene)
 
 
 def make_tasks(scenes, todo, batch: int) -> list:
@@ -640,9 +687,77 @@ def make_tasks(scenes, todo, batch: int) -> list:
     return [tasks[k] for k in np.argsort(-cost, kind="stable")]
 
 
-def fan_out_study(scenes, todo, batch, executor, schema, on_batch, progress=None):
-    """Run the study's scenes ``scenes[i]`` for i in ``todo`` in tasks of ``batch`` (``make_tasks``);
-    ``on_batch(checkpoint.Batch)`` in the client for every finished task.  Returns lost indices.
+# Task sizing when neither the study nor --batch gives a batch (size_tasks).  The estimate of a
+# scene's work: solver.resolution.cost_hint (its finest grids, squared) times SECONDS_PER_COST, or
+# QUASI_STATIC_SECONDS where the closed-form quasi-static model answers (cost_hint does not see
+# that shortcut, which is ~2000 times cheaper).  Both measured on one core of the development
+# machine (docs/scaling.md, "Task sizing"); a factor of a few off only moves the task length
+# within the range aimed at.
+SECONDS_PER_COST = 3e-6  # s per cost_hint unit: 1.9e-6 .. 4.7e-6 over F_d* 1e1 .. 1e7 at rtol 1e-2, 1e-3
+QUASI_STATIC_SECONDS = 1e-4  # s per closed-form scene (0.09-0.13 ms measured)
+# TASK_SECONDS and TASKS_PER_WORKER: the fracture map's makespan on 2, 4 and 16 workers, simulated
+# from its measured scene times, is within 0.5 % / 5 % of batch = 4's (docs/scaling.md)
+TASK_SECONDS = 0.5  # the longest task aimed at: a lost or late task costs at most about this much
+TASKS_PER_WORKER = 32  # at least, while the tasks are shorter than TASK_SECONDS: a short tail
+MAX_TASK = 1024  # scenes per task at most (as study.batch): the checkpoint's records stay small
+EXACT_UP_TO = 2048  # scenes whose cost is estimated one by one (~0.1-0.25 ms each); beyond, sampled
+SAMPLE_BLOCKS = 1024  # blocks of consecutive scenes, SAMPLES estimated per block, beyond EXACT_UP_TO
+
+
+def scene_seconds(scene) -> float:
+    """Estimated seconds of one core for a scene (see SECONDS_PER_COST)."""
+    if uses_quasi_static(scene):
+        return QUASI_STATIC_SECONDS
+    return SECONDS_PER_COST * cost_hint(scene)
+
+
+def estimated_seconds(scenes, todo) -> np.ndarray:
+    """scene_seconds of ``scenes[i]`` for i in ``todo`` (sorted): each scene up to EXACT_UP_TO
+    scenes, else the mean of SAMPLES scenes spread over each of SAMPLE_BLOCKS blocks of consecutive
+    ones (~4,000 estimates, ~0.5-1 s, for any size: a scene's estimate takes ~0.1-0.25 ms)."""
+    n = len(todo)
+    if n <= EXACT_UP_TO:
+        return np.array([scene_seconds(scenes[int(i)]) for i in todo], dtype=float)
+    est = np.empty(n)
+    edges = np.linspace(0, n, SAMPLE_BLOCKS + 1).round().astype(np.int64)
+    for a, b in zip(edges[:-1], edges[1:]):
+        if b > a:
+            pos = np.unique(np.linspace(a, b - 1, SAMPLES).round().astype(np.int64))
+            est[a:b] = np.mean([scene_seconds(scenes[int(todo[p])]) for p in pos])
+    return est
+
+
+def size_tasks(scenes, todo, workers: int):
+    """Tasks sized from the scenes' estimated cost, longest first: (tasks, seconds aimed at per task).
+
+    Each task is a run of consecutive indices of ``todo`` (sorted, as make_tasks) holding about
+    ``target`` seconds of estimated work, where target = min(TASK_SECONDS, total work /
+    (TASKS_PER_WORKER x workers)): a cheap study gets long tasks (1024 closed-form scenes, ~0.1 s),
+    an expensive one a scene per task, and every worker has many tasks, so that none idles while
+    another finishes a long tail.  A scene longer than target is a task of its own; no task
+    holds more than MAX_TASK scenes.  Ordered by estimated cost, longest first (LPT)."""
+    todo = np.sort(np.asarray(todo, dtype=np.int64))
+    if not len(todo):
+        return [], 0.0
+    est = estimated_seconds(scenes, todo)
+    target = min(TASK_SECONDS, float(est.sum()) / (TASKS_PER_WORKER * max(1, workers)))
+    # a scene fills est/target of a task, and at least 1/MAX_TASK of one; a task is the scenes that
+    # start within one unit of the running sum (so it holds <= MAX_TASK scenes and <= target
+    # seconds but for its last scene)
+    fill = np.maximum(est / target, 1.0 / MAX_TASK) if target > 0 else np.ones(len(todo))
+    tid = np.floor(np.cumsum(fill) - fill + 1e-9).astype(np.int64)
+    bounds = np.concatenate(([0], np.flatnonzero(np.diff(tid)) + 1, [len(todo)]))
+    tasks = [todo[a:b] for a, b in zip(bounds[:-1], bounds[1:])]
+    cost = np.add.reduceat(est, bounds[:-1])
+    order = np.argsort(-cost, kind="stable")
+    return [tasks[k] for k in order], target
+
+
+def fan_out_study(scenes, todo, batch, executor, schema, on_batch, progress=None, tasks=None):
+    """Run the study's scenes ``scenes[i]`` for i in ``todo`` in tasks of ``batch`` (``make_tasks``),
+    or, batch None, in tasks sized by their estimated cost (``size_tasks``), or in ``tasks`` (a list
+    of index arrays, as those make); ``on_batch(checkpoint.Batch)`` in the client for every
+    finished task.  Returns lost indices.
 
     The study's path (sweep.run_study): a task is (scenes, indices, schema), its result a Batch of
     arrays; the client handles one Batch at a time and keeps nothing once on_batch returns."""
@@ -661,6 +776,8 @@ def fan_out_study(scenes, todo, batch, executor, schema, on_batch, progress=None
             file=sys.stderr,
         )
 
-    work = ((scenes, idx, schema) for idx in make_tasks(scenes, todo, batch))
+    if tasks is None:
+        tasks = make_tasks(scenes, todo, batch) if batch is not None else size_tasks(scenes, todo, executor.nthreads)[0]
+    work = ((scenes, idx, schema) for idx in tasks)
     executor.map(work, got, gone, fn=run_task)
     return lost

@@ -1,6 +1,6 @@
-"""A study file -> a labelled result: ``sweep.run_study`` and ``python -m sweep run`` (one code path).
+"""A study file -> a labelled result: ``sweep.run_study`` and ``gelsweep run`` (one code path).
 
-Exit status of ``python -m sweep run`` (the CLI-wide policy):
+Exit status of ``gelsweep run`` (the CLI-wide policy):
 
 - 0: every scene ok; the result is written (or, with ``--resume``, an existing complete result of
   the same study is reused).
@@ -8,7 +8,11 @@ Exit status of ``python -m sweep run`` (the CLI-wide policy):
   That covers the study file, ``--out`` (suffix, a directory, a place that cannot be created or
   written), the flags, the ``--scheduler`` address and a scheduler that cannot be reached, a
   ``[cluster]`` (the study's or ``--cluster FILE.toml``) that is malformed or whose queue's submit
-  command is not on PATH, and an existing result or checkpoint this run would overwrite (below).
+  command is not on PATH, a job queue that refuses the jobs before any worker has joined
+  (``a job could not be started (SLURM): sbatch exited with status 1: sbatch: error: Batch job
+  submission failed: Invalid partition name specified; ...``: the submit command's own words; the
+  jobs are cancelled, the checkpoint stays as it was), and an existing result or checkpoint this
+  run would overwrite (below).
 - 3: the work ran but some scene failed (the result is written; ``status`` and ``message`` per
   scene) or was lost (its task failed after the retries: the others are kept in the checkpoint,
   no result is written; rerun with ``--resume``).
@@ -34,7 +38,6 @@ interrupt during the final cluster shutdown left both the result and the checkpo
 from __future__ import annotations
 
 import contextlib
-import math
 import os
 import re
 import signal
@@ -261,7 +264,8 @@ class RunOptions:
         overwrite ``out``; exclusive.
     batch : int or None
         Scenes per task in [1, MAX_BATCH]; None: the study's, made smaller for small studies
-        (sweep.pipeline.execute.choose_batch).
+        (sweep.pipeline.execute.choose_batch), or, without one, sized from the scenes' estimated
+        cost (sweep.pipeline.execute.size_tasks).
     progress : bool
         The plan, the compile notice and the progress line on ``log``.
     cluster : str, os.PathLike, dict or None
@@ -482,25 +486,34 @@ def _fan_out(study, todo, executor, opts: RunOptions, store, sig: _Signals) -> l
     """Plan line, kernels warm in this process, progress line, then the tasks; the lost indices."""
     from sweep.pipeline import stages
     from sweep.pipeline.execute import (
+        JobsRejected,
         Progress,
         choose_batch,
         fan_out_study,
         kernels_need_compiling,
+        make_tasks,
         representatives,
+        size_tasks,
         warm,
     )
 
     m = len(study.scenes)
     nb = choose_batch(len(todo), executor.nthreads, study.batch, opts.batch)
+    n = executor.nthreads
+    if nb is None:
+        tasks, target = size_tasks(study.scenes, todo, n)
+        sizes = [len(t) for t in tasks]
+        per_task = (
+            f"{min(sizes)}-{max(sizes)} per task by estimated cost, ~{target:.2g} s each "
+            f"({len(tasks)} tasks for {n} worker{'s' if n != 1 else ''})"
+        )
+    else:
+        tasks = make_tasks(study.scenes, todo, nb)
+        per_task = f"{nb} per task ({len(tasks)} tasks for {n} worker{'s' if n != 1 else ''})"
     if opts.progress:
         # printed once the executor is up, so that a scheduler that cannot be reached is one
         # line on stderr like any other refusal (the LocalCluster starts in ~1-3 s)
-        n = executor.nthreads
-        _note(
-            opts.log,
-            f"{study.title}: {len(todo)} scenes to run ({m} in the study) on {executor.name}, "
-            f"{nb} per task ({math.ceil(len(todo) / nb)} tasks for {n} worker{'s' if n != 1 else ''})",
-        )
+        _note(opts.log, f"{study.title}: {len(todo)} scenes to run ({m} in the study) on {executor.name}, {per_task}")
     reps = representatives(study.scenes.kinds())
     if opts.progress and kernels_need_compiling(reps):
         _note(opts.log, "compiling kernels (first run only, ~20 s)")
@@ -519,7 +532,12 @@ def _fan_out(study, todo, executor, opts: RunOptions, store, sig: _Signals) -> l
             store.append(b)
 
     try:
-        return fan_out_study(study.scenes, todo, nb, executor, stages.schema(study), save, bar)
+        return fan_out_study(study.scenes, todo, nb, executor, stages.schema(study), save, bar, tasks=tasks)
+    except JobsRejected as e:
+        raise RunError(
+            f"a job could not be started ({executor.system.upper()}): {e}; fix [cluster] (queue, memory, "
+            "cores, walltime, account: what the queue allows) and rerun; no worker joined, nothing was computed"
+        ) from None
     finally:
         bar.close()
 
@@ -565,12 +583,14 @@ def run_study(
     progress=True,
     cluster=None,
 ):
-    """Run every scene of a study and return the labelled result; the code path of ``python -m sweep run``.
+    """Run every scene of a study and return the labelled result; the code path of ``gelsweep run``.
 
     Parameters
     ----------
     study_or_path : str, os.PathLike or sweep.pipeline.study.Study
-        A study TOML file (see ``studies/`` and the README, "Studies") or a loaded ``Study``.
+        A study TOML file (see ``studies/`` and docs/studies.md), the name of a shipped
+        study (``"smoke"``, ``"fracture_map"``, ...: ``gelsweep studies`` lists them; a file that
+        exists wins) or a loaded ``Study``.
     out : str or os.PathLike, optional
         The netCDF4 result file (must end in ``.nc``).  Finished scenes are checkpointed as they
         arrive in ``OUT.partial/`` (removed once the result is written).  Default None: nothing is
@@ -590,8 +610,10 @@ def run_study(
     restart : bool, default False
         Discard a checkpoint and overwrite an existing result (of any study) at ``out``.
     batch : int, optional
-        Scenes per task, in [1, 1024].  Default: the study's ``batch`` (16 unless the study sets
-        it), made smaller when the study is too small for every worker to get about 4 tasks.
+        Scenes per task, in [1, 1024], as given.  Default: the study's ``batch`` if it sets one
+        (made smaller when the study is too small for every worker to get about 4 tasks), else
+        tasks sized from the scenes' estimated cost (``sweep.pipeline.execute.size_tasks``: up to
+        ~0.5 s of work each, many per worker, longest first; 1 to 1024 scenes).
     progress : bool, default True
         Print what is happening on stderr: the plan, a compile notice when numba must compile,
         and the progress line from ``0/M`` on.

@@ -3,7 +3,8 @@
 Layout of a study file (every key is checked; unknown keys are errors)::
 
     [study]       title, kind ("fracture_map" | "max_stress_curve" | "grid"), description,
-                  observables (list, default all), batch (scenes per task)
+                  observables (list, default all), batch (scenes per task; default: sized
+                  by the run from the scenes' estimated cost)
     [scene]       fixed physical parameters: mu0, mu, fd_star, beta, omega_ratio, alpha, chi, times
     [tolerance]   rtol, cells, method, grid, refine (true: also run cells*2, adds a `cells` axis)
     [axes]        NAME = [v1, v2, ...]                      explicit values
@@ -19,7 +20,7 @@ Layout of a study file (every key is checked; unknown keys are errors)::
 
 Every grid point is checked before anything runs, so an invalid point is refused up front with a
 message naming the study key, but the grid is not built as a list of ``Scene`` objects: a Scene
-takes ~31 us to build and validate here (31 s and ~0.5 GB for a million scenes).  Scene checks
+takes ~31 us to build and validate (31 s and ~0.5 GB for a million scenes).  Scene checks
 each parameter alone except the few it checks together (``JOINT``: mu0, mu, omega_ratio, alpha,
 chi: mu differs from mu0, chi is below the critical value of alpha, one equilibrium), so the
 study validates each axis value alone and every combination of the JOINT axes only (usually a
@@ -36,6 +37,7 @@ import json
 import math
 import tomllib
 from dataclasses import dataclass, field, fields
+from importlib import resources
 from pathlib import Path
 
 import numpy as np
@@ -60,7 +62,6 @@ SECTIONS = {
 }
 AXIS_KEYS = ("start", "stop", "num", "per_decade", "spacing", "extra", "values")
 SCALE_UNITS = {"a_d": "m", "k0": "m^2", "eta": "Pa s", "T": "K", "Omega_f": "m^3", "kB": "J/K"}
-DEFAULT_BATCH = 16
 # Parameters Scene.__post_init__ checks together (mu vs mu0, chi vs alpha's critical chi, the equilibrium
 # of (mu0 or mu, omega_ratio, alpha, chi), sweep.equilibrium); every other one is checked alone.
 JOINT = ("mu0", "mu", "omega_ratio", "alpha", "chi")
@@ -80,7 +81,7 @@ class Study:
     fixed: dict  # every Scene field not swept -> value
     axes: dict  # name -> tuple of values, in file order (dims of the result)
     observables: tuple
-    batch: int
+    batch: int | None  # scenes per task; None: sized by the run from the scenes' estimated cost
     scales: dict | None
     fracture: dict | None
     refine: bool
@@ -280,8 +281,37 @@ def expand_axis(name: str, spec) -> tuple:
     return tuple(out)
 
 
+def shipped_studies() -> dict:
+    """{name: path} of the example studies shipped with the package, by file stem (``smoke``,
+    ``fracture_map``, ...): the checkout's ``studies/*.toml``, which a wheel installs as the package
+    data ``sweep/studies/`` (pyproject.toml's package-dir); a checkout (editable or not installed)
+    reads its ``studies/``."""
+    root = resources.files("sweep").joinpath("studies")  # a data directory, not imported
+    if not root.is_dir():
+        root = Path(__file__).resolve().parents[2] / "studies"
+    files = [Path(str(f)) for f in root.iterdir() if f.name.endswith(".toml")] if root.is_dir() else []
+    return {f.stem: f for f in sorted(files, key=lambda f: f.stem)}
+
+
+def study_file(path_or_name) -> Path:
+    """The study file meant by ``path_or_name``: a file that exists wins; else the shipped study of
+    that name (``shipped_studies``); else StudyError saying what is allowed."""
+    path = Path(path_or_name)
+    if path.exists():
+        return path
+    shipped = shipped_studies()
+    name = str(path_or_name)
+    if name in shipped:
+        return shipped[name]
+    allowed = f"allowed: a study file, or a shipped study: {', '.join(shipped) or '(none found)'}"
+    if path.suffix or len(path.parts) > 1:  # meant as a file
+        raise StudyError(f"cannot read study file {name!r}: No such file or directory; {allowed}")
+    raise StudyError(f"no such study file, nor a shipped study of that name; {allowed}")
+
+
 def load_study(path) -> Study:
-    path = Path(path)
+    """The validated study of a TOML file, or of a shipped study by name (``study_file``)."""
+    path = study_file(path)
     try:
         text = path.read_text()
     except OSError as e:
@@ -307,9 +337,11 @@ def parse_study(doc: dict, text: str = "", path: str = "<string>") -> Study:
     kind = st.get("kind", "grid")
     if kind not in KINDS:
         raise StudyError(f"study.kind = {kind!r} is not one of {', '.join(KINDS)}")
-    batch = _number("study.batch", st.get("batch", DEFAULT_BATCH), integer=True)
-    if not 1 <= batch <= 1024:
-        raise StudyError(f"study.batch = {batch} is outside the allowed range [1, 1024]")
+    batch = None  # not given: the run sizes its tasks from the scenes' cost (sweep.pipeline.execute.size_tasks)
+    if "batch" in st:
+        batch = _number("study.batch", st["batch"], integer=True)
+        if not 1 <= batch <= 1024:
+            raise StudyError(f"study.batch = {batch} is outside the allowed range [1, 1024]")
     all_obs = tuple(meta.OBSERVABLES)
     obs = st.get("observables", [o for o in all_obs if o not in ("a_at", "a_at_err")])
     if not isinstance(obs, list) or not obs:
