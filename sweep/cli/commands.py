@@ -229,6 +229,10 @@ def _note(text: str) -> None:
 
 
 def cmd_scene(args) -> int:
+    if getattr(args, "stages", None) is not None:  # a protocol in stages (sweep.cli.protocol)
+        from sweep.cli.protocol import cmd_scene_stages
+
+        return cmd_scene_stages(args)
     scene, scales = lab_cli.scene_from_lab_args(args)  # dimensionless options, or lab units (+ scales)
     trace_path = _trace_target(args)
     rows = args.trace_rows if trace_path is not None else 0
@@ -405,7 +409,9 @@ def build_parser() -> argparse.ArgumentParser:
         epilog="exit status: 0 ok; 2 bad input (nothing run or written); 3 some scene(s) failed "
         "or were lost (the others kept); 130 interrupted; 1 internal error",
     )
-    sub = p.add_subparsers(dest="command", required=True, metavar="{scene,run,plot,critical,fit,fields,cluster-script}")
+    sub = p.add_subparsers(
+        dest="command", required=True, metavar="{scene,run,plot,critical,protocol,fit,fields,cluster-script}"
+    )
 
     s = sub.add_parser(
         "scene",
@@ -428,6 +434,11 @@ def build_parser() -> argparse.ArgumentParser:
         metavar="N",
         help=f"at most N trace rows (default 200000; allowed: whole numbers in "
         f"[{TRACE_ROWS_RANGE[0]}, {TRACE_ROWS_RANGE[1]}])",
+    )
+    s.add_argument(
+        "--stages",
+        metavar="FILE.toml",
+        help="a protocol: the stages of a stage file (sweep.protocol), the gel's state carried from stage to stage",
     )
     s.set_defaults(func=cmd_scene)
 
@@ -460,6 +471,9 @@ def build_parser() -> argparse.ArgumentParser:
     )
     q.set_defaults(func=cmd_plot)
     c = lab_cli.add_critical_parser(sub, add_scene_options)
+    from sweep.cli import protocol as protocol_cli
+
+    pr = protocol_cli.add_protocol_parser(sub, add_scene_options)
     f = fit_cli.add_fit_parser(sub)
     d = sub.add_parser(
         "fields",
@@ -479,7 +493,16 @@ def build_parser() -> argparse.ArgumentParser:
     k.add_argument("study", metavar="STUDY.toml")
     k.add_argument("--cluster", metavar="FILE.toml", help="a [cluster] table; overrides the study's")
     k.set_defaults(func=cmd_cluster_script)
-    p.subcommands = {"scene": s, "run": r, "plot": q, "critical": c, "fit": f, "fields": d, "cluster-script": k}
+    p.subcommands = {
+        "scene": s,
+        "run": r,
+        "plot": q,
+        "critical": c,
+        "protocol": pr,
+        "fit": f,
+        "fields": d,
+        "cluster-script": k,
+    }
     return p
 
 
