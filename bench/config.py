@@ -146,6 +146,14 @@ CRITICAL_STRESSES = (0.5, 2.0, 5.0, 10.0, 20.0)
 CRITICAL_QUICK_STRESSES = (2.0, 10.0)
 CRITICAL_REPEATS, CRITICAL_QUICK_REPEATS = 3, 1
 
+# ----------------------------------------------------------------------------- protocol queries
+# `gelsweep protocol --fracture-stress S --a-d 0.76mm`: the stress-limited schedule with its staged
+# recipes on the paper's drying scene, one query per fracture stress from an empty memo, CPU seconds
+# (the query's target: under 30 s on 2 cores) and wall.
+PROTOCOL_STRESSES = ("30 kPa", "100 kPa", "300 kPa")
+PROTOCOL_QUICK_STRESSES = ("100 kPa",)
+PROTOCOL_A_D = "0.76 mm"
+
 
 def make_scene(name: str, **over):
     """The benchmark scene ``name`` as a sweep.scene.Scene, with keyword overrides."""

@@ -547,6 +547,41 @@ def _critical(run):
     return L + [""]
 
 
+def _protocol(run):
+    pq = run.get("protocol") or {}
+    if not pq:
+        return []
+    L = [
+        "## Stress-limited schedule queries\n",
+        "`sweep.analysis.schedule.stress_limited_schedule` (`gelsweep protocol --fracture-stress S --a-d 0.76mm`): "
+        "the paper's drying scene, one query per fracture stress from an empty memo (the constant critical rate, "
+        "the schedule and its 2/3/5-stage recipes); CPU seconds of the query (target: under 30 s on 2 cores) "
+        "and wall.\n",
+    ]
+    rows = []
+    for r in pq.values():
+        f = lambda x: "-" if x is None else f"{x:.4g}"  # noqa: E731
+        rows.append(
+            [
+                str(r["fracture_stress"]),
+                r["verdict"],
+                f"**{r['cpu_s']:.1f}**",
+                f"{r['wall_s']:.1f}",
+                f"{r['solves']} + {r['ladder_runs']} ladders",
+                f(r["drying_time_h"]),
+                f(r["constant_drying_time_h"]),
+                f(r["speedup"]),
+                ", ".join(f"{k}: {f(v)}" for k, v in r["staged"].items()) or "-",
+            ]
+        )
+    L += table(
+        ["fracture stress", "verdict", "CPU (s)", "wall (s)", "solves", "schedule (h)", "constant (h)", "speedup",
+         "recipes (h)"],
+        rows,
+    )  # fmt: skip
+    return L + [""]
+
+
 def _skin(run):
     """The skin-grid peak references beside the clustered-grid ones they replace."""
     refs = run["references"]
@@ -658,6 +693,7 @@ def render_report(run: dict, png_name: str) -> str:
         + _throughput(run)
         + _fields(run)
         + _critical(run)
+        + _protocol(run)
         + _skin(run)
         + _work_precision(run, png_name)
     )

@@ -74,6 +74,7 @@ def parse(argv):
     ap.add_argument("--no-throughput", action="store_true", help="skip the fracture-map throughput runs")
     ap.add_argument("--no-fields", action="store_true", help="skip the fields-cost pairs (issue #12)")
     ap.add_argument("--no-critical", action="store_true", help="skip the critical-rate queries (issue #11)")
+    ap.add_argument("--no-protocol", action="store_true", help="skip the stress-limited schedule queries")
     ap.add_argument(
         "--no-study",
         dest="study",
@@ -91,7 +92,15 @@ def suffix(args) -> str:
     """'' for the complete full run (the one the README quotes), else '_quick' or '_partial'."""
     if args.quick:
         return "_quick"
-    if args.scenes or args.no_compile or args.no_throughput or args.no_fields or args.no_critical or not args.study:
+    if (
+        args.scenes
+        or args.no_compile
+        or args.no_throughput
+        or args.no_fields
+        or args.no_critical
+        or args.no_protocol
+        or not args.study
+    ):
         return "_partial"
     return ""
 
@@ -144,6 +153,7 @@ def main(argv=None):
     thr = {} if args.no_throughput else runs.throughput(log, args.quick, args.study)
     fields = {} if args.no_fields else runs.fields_cost(log, args.quick)
     critical = {} if args.no_critical else runs.critical_cost(log, args.quick)
+    protocol = {} if args.no_protocol else runs.protocol_cost(log, args.quick)
     meta = dict(
         quick=args.quick,
         date=_dt.datetime.now(_dt.UTC).strftime("%Y-%m-%d %H:%M UTC"),
@@ -162,6 +172,7 @@ def main(argv=None):
         throughput=thr,
         fields=fields,
         critical=critical,
+        protocol=protocol,
         compile=comp,
         references=refs,
     )

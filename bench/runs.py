@@ -35,6 +35,9 @@ from .config import (
     FM_REPEATS,
     FM_WORKERS,
     PEER_WALL_BUDGET,
+    PROTOCOL_A_D,
+    PROTOCOL_QUICK_STRESSES,
+    PROTOCOL_STRESSES,
     ROOT,
     SCENES,
     STEP_BUDGET,
@@ -514,6 +517,48 @@ def critical_cost(log, quick: bool = False) -> dict:
         log(
             f"critical s_f {s_f:g}: {e['verdict']} F_d* {e['critical_fd_star']} in {e['wall_s']:.2f} s "
             f"({e['solves']} solves); memo warm {e['warm_wall_s'] * 1e3:.1f} ms ({e['warm_solves']} solves)"
+        )
+    clear_memo()
+    return out
+
+
+# ----------------------------------------------------------------------------- protocol queries
+def protocol_cost(log, quick: bool = False) -> dict:
+    """``sweep.analysis.schedule.stress_limited_schedule`` (``gelsweep protocol``) on the paper's drying
+    scene with a 0.76 mm bead, per fracture stress: CPU and wall seconds of one query from an empty
+    memo (the constant critical rate, the schedule, and the 2/3/5-stage recipes), solves, ladder
+    runs, drying times and the speedup."""
+    from sweep.analysis.critical import clear_memo
+    from sweep.analysis.schedule import stress_limited_schedule
+    from sweep.scene import Scene
+    from sweep.units import Scales
+
+    scene = Scene(mu0=0.0, mu=-5e3)
+    scales = Scales(a_d=PROTOCOL_A_D)
+    out = {}
+    for s_f in PROTOCOL_QUICK_STRESSES if quick else PROTOCOL_STRESSES:
+        clear_memo()
+        c0, t0 = time.process_time(), time.perf_counter()
+        r = stress_limited_schedule(scene, s_f, scales, recipes=() if quick else (2, 3, 5))
+        cpu, wall = time.process_time() - c0, time.perf_counter() - t0
+        out[s_f] = {
+            "fracture_stress": s_f,
+            "cpu_s": cpu,
+            "wall_s": wall,
+            "solves": r["solves"],
+            "ladder_runs": r["ladder_runs"],
+            "verdict": r["verdict"],
+            "stages": None if r["schedule"] is None else len(r["schedule"]["t"]),
+            "drying_time_h": r["drying_time_h"],
+            "constant_drying_time_h": r["constant_drying_time_h"],
+            "speedup": r["speedup"],
+            "max_s_theta_kpa": r["max_s_theta_kpa"],
+            "staged": {str(x["stages"]): x.get("drying_time_h") for x in r["staged"]},
+        }
+        e = out[s_f]
+        log(
+            f"protocol {s_f}: {e['verdict']} speedup {e['speedup']} in {e['cpu_s']:.2f} s CPU "
+            f"({e['wall_s']:.2f} s wall, {e['solves']} solves, {e['ladder_runs']} ladder runs)"
         )
     clear_memo()
     return out

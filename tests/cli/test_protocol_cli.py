@@ -75,3 +75,52 @@ def test_bad_stage_files_are_one_line_exit_2(tmp_path, text, extra, words):
 def test_missing_stage_file(tmp_path):
     p = run("scene", "--stages", tmp_path / "nope.toml")
     assert p.returncode == 2 and "does not exist" in p.stderr and len(p.stderr.strip().splitlines()) == 1
+
+
+PROTOCOL_KEYS = (
+    "verdict",
+    "schedule",
+    "drying_time_h",
+    "max_s_theta_kpa",
+    "constant_rate_mm_h",
+    "constant_drying_time_h",
+    "speedup",
+    "staged",
+    "solves",
+    "wall_s",
+)
+
+
+def test_protocol_out_replays_within_the_limit(tmp_path):
+    """The issue's check: `protocol --out S.toml`, replayed by `scene --stages S.toml`, stays within
+    the fracture stress (at most +0.2 %) and reaches at least 95 % of it, with the drying time
+    within 1 % of the reported one; and the schedule dries faster than the constant critical rate."""
+    out = tmp_path / "s.toml"
+    p = run("protocol", "--fracture-stress", "100kPa", "--a-d", "0.76mm", "--json", "--out", out, "--no-recipes")
+    assert p.returncode == 0, p.stderr
+    r = json.loads(p.stdout)
+    for k in PROTOCOL_KEYS:
+        assert k in r, k
+    assert r["verdict"] == "critical"
+    sch = r["schedule"]
+    assert len(sch["t_h"]) == len(sch["rate_mm_h"]) == len(sch["t"]) == len(sch["fd"]) >= 2
+    assert sch["t"][0] == 0.0 and all(b > a for a, b in zip(sch["t"], sch["t"][1:]))
+    assert r["speedup"] > 1.0 and r["drying_time_h"] < r["constant_drying_time_h"]
+    q = run("scene", "--stages", out, "--json")
+    assert q.returncode == 0, q.stderr
+    s = json.loads(q.stdout)
+    assert 0.95 * 100.0 <= s["max_s_theta_kpa"] <= 1.002 * 100.0
+    assert s["t99_h"] == pytest.approx(r["drying_time_h"], rel=1e-2)
+    assert len(s["stages"]) == len(sch["t"])
+
+
+def test_protocol_bad_input_is_one_line(tmp_path):
+    for args, words in (
+        (("--fracture-stress", "100kPa", "--fd-star", "1e4"), "do not give --fd-star"),
+        (("--fracture-stress", "100 m"), "--fracture-stress"),
+        (("--fracture-stress", "100kPa", "--out", tmp_path / "no" / "s.toml"), "does not exist"),
+        (("--fracture-stress", "100kPa", "--mu0", "-5e3", "--mu", "0"), "needs a drying scene"),
+    ):
+        p = run("protocol", *args)
+        assert p.returncode == 2, (args, p.stderr)
+        assert len(p.stderr.strip().splitlines()) == 1 and words in p.stderr, p.stderr
