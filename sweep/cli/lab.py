@@ -22,6 +22,7 @@ from __future__ import annotations
 import argparse
 import copy
 import json
+import math
 from dataclasses import fields
 
 from sweep.cli import args as _cli
@@ -176,6 +177,7 @@ def add_critical_parser(subparsers, add_scene_options=add_scene_options):
     )
     c.add_argument("--fracture-stress", required=True, metavar="STRESS", help="fracture stress, e.g. 100kPa")
     c.add_argument("--json", action="store_true", help="print one JSON object (inf/nan as strings, None as null)")
+    add_uncertainty_options(c)
     add_scene_options(c)
     add_scale_options(c)
     c.set_defaults(func=cmd_critical)
@@ -199,6 +201,39 @@ CRITICAL_TABLE = (
 )
 
 
+def add_uncertainty_options(parser) -> None:
+    """--params FIT.json and --confidence (sweep.analysis.uncertainty)."""
+    parser.add_argument(
+        "--params",
+        metavar="FIT.json",
+        help="fitted parameters with their uncertainty (what fit --json writes): an interval and a safe rate",
+    )
+    parser.add_argument(
+        "--confidence", default="0.95", metavar="P", help="confidence of the interval and safe rate (default 0.95)"
+    )
+
+
+def fit_from_args(args):
+    """(fit parameters or None, confidence) from --params/--confidence, checked before any work."""
+    try:
+        conf = float(args.confidence)
+    except ValueError:
+        conf = math.nan
+    if not 0.0 < conf < 1.0:
+        raise _cli.InputError(f"--confidence {args.confidence!r} must be a number in (0, 1); allowed: e.g. 0.95")
+    if args.params is None:
+        return None, conf
+    from sweep.analysis.uncertainty import ParamsError, read_fit_params
+
+    try:
+        return read_fit_params(args.params), conf
+    except ParamsError as e:
+        raise _cli.InputError(str(e)) from None
+
+
+UNCERTAINTY_TABLE = ("critical_rate_mm_h_interval", "safe_rate_mm_h", "confidence", "uncertainty_method")
+
+
 def cmd_critical(args) -> int:
     from sweep.analysis.critical import CriticalError, critical_rate
 
@@ -210,8 +245,14 @@ def cmd_critical(args) -> int:
         fs = s.stress_star(args.fracture_stress, scene.omega_ratio, "--fracture-stress")
     except UnitsError as e:
         raise _cli.InputError(str(e)) from None
+    fit, conf = fit_from_args(args)
     try:
-        r = critical_rate(scene, fs, s)
+        if fit is None:
+            r = critical_rate(scene, fs, s)
+        else:  # the stress with its unit: its dimensionless value moves with a fitted omega_ratio
+            from sweep.analysis.uncertainty import critical_with_uncertainty
+
+            r = critical_with_uncertainty(scene, args.fracture_stress, s, fit, conf)
     except CriticalError as e:
         raise _cli.InputError(str(e)) from None
     r["scene"] = {f.name: getattr(scene, f.name) for f in fields(scene) if f.name != "fd_star"}
@@ -219,8 +260,8 @@ def cmd_critical(args) -> int:
     if args.json:
         print(json.dumps(_cli.jsonable(r), allow_nan=False))
     else:
-        width = max(len(k) for k in CRITICAL_TABLE)
-        for k in CRITICAL_TABLE:
+        width = max(len(k) for k in CRITICAL_TABLE + UNCERTAINTY_TABLE)
+        for k in CRITICAL_TABLE + (UNCERTAINTY_TABLE if fit is not None else ()):
             print(f"{k:<{width}}  {_cli.fmt(r[k])}")
         print(r["message"])
     return 0 if r["verdict"] != "failed" else 3
