@@ -70,6 +70,8 @@ paper-figures: $(STAMP) $(WARM)
 	$(PY) -m sweep.paper_figures drying_experiment $(FIG)/drying_experiment.png
 	$(PY) -m sweep.paper_figures free_drying_experiment $(FIG)/free_drying_experiment.png
 	$(PY) -m sweep.paper_figures swelling_maps $(FIG)
+	$(PY) -m sweep.paper_figures schedule $(FIG)/schedule.png
+	$(PY) -m sweep.paper_figures speedup $(FIG)/speedup.png
 	rm -f $(FIG)/*.nc
 
 # Drops the numba caches too: edits in one kernel file can leave a stale cached caller.

@@ -18,9 +18,12 @@ schedule wins back.  Formulation: a piecewise-constant drying-rate schedule foun
    the early, thin-skinned stages): each limited stage's rate is then moved so that its maximum
    on the grid ladder (sweep.protocol.run_protocol, as ``scene --stages`` solves it: the stage
    maxima are extrapolated there) is TARGET of the fracture stress, a diagonal Newton step per
-   stage (REFINE_ITERS rounds at most), and last the rates are scaled by one common factor, a
-   secant on ln(factor), until the protocol's overall maximum is within CAL_TOL of TARGET.  The
-   reported drying time and maximum are that ladder run's, so a replay reproduces them.
+   stage (REFINE_ITERS rounds at most, secant slopes between rounds); a final free stage that
+   overshoots on the ladder becomes a limited stage to equilibrium.  The schedule is accepted
+   when its overall maximum is within [ACCEPT_LO, ACCEPT_HI] of the fracture stress.  (A common
+   factor on every rate does not work: slower early stages leave a wetter gel to the last ones,
+   whose maximum then rises.)  The reported drying time and maximum are the last ladder run's, so
+   a replay of the schedule reproduces them.
 
 Staged recipes: K constant-rate stages, stage j ending at ``T q**-(K-1-j)`` (j = 1..K-1, q =
 RECIPE_RATIO), the last to equilibrium; each rate the root of step 1, the end T of the
@@ -43,25 +46,27 @@ from sweep.units import Scales
 STAGE_RATIO = 1.35  # stage ends t_k = t_1 STAGE_RATIO**(k-1)
 FIRST_FRACTION = 1e-3  # t_1 = FIRST_FRACTION x the constant critical rate's drying time (t99)
 MAX_STAGES = 40
-RATE_XTOL = 2e-3  # ln F_d* of each stage's root
+RATE_XTOL = 1e-2  # ln F_d* of each stage's root on the build grid (the ladder refinement of step 2 follows)
 BRACKET_FACTOR = 3.0
 FD_CEIL = 1e9  # above this a stage's rate is free drying in all but name (the bracket search stops)
-# calibrated overall max / fracture stress, to within CAL_TOL: the band [0.9992, 0.9998] of the limit.  The
-# constant critical rate sits within rtol/4 below the limit (sweep.analysis.critical); the ladder's error
-# estimate of the protocol's maximum is ~1e-4 relative, so the band stays below the limit.
-TARGET = 0.9995
-CAL_TOL = 3e-4
-CAL_ITERS = 8
-REFINE_ITERS = 3  # per-stage refinements on the ladder (step 2); RECIPE_REFINE_ITERS for the recipes
-RECIPE_REFINE_ITERS = 2
+# each limited stage's maximum on the ladder / fracture stress, to within REFINE_TOL.  The constant critical
+# rate sits within rtol/4 below the limit (sweep.analysis.critical); the ladder's error estimate of a
+# protocol's maximum is ~1e-4 relative.
+TARGET = 0.999
+REFINE_ITERS = 6  # per-stage refinements on the ladder (step 2); RECIPE_REFINE_ITERS for the recipes
+RECIPE_REFINE_ITERS = 4
+# the refined schedule is accepted when its overall maximum is within this band of the fracture stress
+# (the band the replay check asks for is [0.95, 1.002]; the refinement aims at TARGET +- REFINE_TOL)
+ACCEPT_LO, ACCEPT_HI = 0.98, 1.0015
+REFINE_STEP = 1.25  # at most this factor on a stage's rate per refinement
 REFINE_TOL = 1e-3  # ... until every limited stage's maximum is within this of TARGET s_f
 RECIPE_STAGES = (2, 3, 5)
 RECIPE_RATIO = 2.5
-RECIPE_ENDS = (0.01, 0.04, 0.15, 0.4, 0.8)  # a tiny first end: the recipe tends to the constant rate
+RECIPE_ENDS = (0.02, 0.1, 0.4)  # a tiny first end: the recipe tends to the constant rate
 
 
 class ScheduleFailed(Exception):
-    """A stage could not be kept at the limit (no rate brackets it) or the calibration failed."""
+    """A stage could not be kept at the limit (no rate brackets it) or the refinement did not settle."""
 
 
 def _builder(scene: Scene, fc: float):
@@ -186,8 +191,17 @@ def _refine(p: Protocol, s_f: float, counter: list, slopes, iters: int = REFINE_
     prev = None
     for _ in range(iters):
         ms = [st["max_s_theta"] for st in r["stages"]]
+        last = p.stages[-1]
+        if math.isinf(last.fd_star) and ms[-1] > goal * (1.0 + REFINE_TOL) and len(p.stages) > 1:
+            # the final free stage overshoots on the ladder (the build grid put it just below): it
+            # becomes a limited stage to equilibrium at the rate of the stage before, refined as they are
+            p = p.replace(stages=p.stages[:-1] + (Stage(last.mu, p.stages[-2].fd_star, math.inf),))
+            slopes = list(slopes[:-1]) + [0.5]
+            prev = None
+            r = _ladder(p, counter)
+            continue
         limited = [k for k, st in enumerate(p.stages) if math.isfinite(st.fd_star)]
-        if all(abs(ms[k] / goal - 1.0) <= REFINE_TOL for k in limited):
+        if all(abs(ms[k] / goal - 1.0) <= REFINE_TOL for k in limited) and max(ms) <= goal * (1.0 + REFINE_TOL):
             break
         new = list(p.stages)
         for k in limited:
@@ -198,34 +212,24 @@ def _refine(p: Protocol, s_f: float, counter: list, slopes, iters: int = REFINE_
                 if dm / dr > 0.05:
                     pk = slopes[k] = dm / dr
             st = p.stages[k]
-            new[k] = Stage(st.mu, st.fd_star * (goal / ms[k]) ** (1.0 / max(pk, 0.05)), st.duration)
+            f = (goal / ms[k]) ** (1.0 / max(pk, 0.05))
+            new[k] = Stage(st.mu, st.fd_star * min(max(f, 1.0 / REFINE_STEP), REFINE_STEP), st.duration)
         prev = (p, ms)
         p = p.replace(stages=tuple(new))
         r = _ladder(p, counter)
     return p, r
 
 
-def _calibrate(p: Protocol, s_f: float, counter: list, r=None):
-    """(Protocol with every finite rate x c, its ladder result, c): overall max = TARGET s_f +- CAL_TOL."""
-    goal = TARGET * s_f
-    c = 1.0
-    hist = []
-    for _ in range(CAL_ITERS):
-        q = _scaled(p, c)
-        if r is None or c != 1.0:
-            r = _ladder(q, counter)
-        m = r["max_s_theta"]
-        hist.append((math.log(c), math.log(m)))
-        if abs(m / s_f - TARGET) <= CAL_TOL:
-            return q, r, c
-        if len(hist) >= 2 and hist[-1][1] != hist[-2][1]:
-            slope = (hist[-1][1] - hist[-2][1]) / (hist[-1][0] - hist[-2][0])
-        else:
-            slope = 0.5  # max stress ~ F_d***0.5 in the limited regime (a first guess only)
-        if not slope > 0.05:
-            slope = 0.05
-        c = math.exp(math.log(c) + (math.log(goal) - math.log(m)) / slope)
-    raise ScheduleFailed(f"the calibration did not reach {TARGET:g} of the fracture stress (last max {m:.6g})")
+def _accept(p: Protocol, r: dict, s_f: float) -> float:
+    """The refined schedule's overall maximum over the fracture stress, if within [ACCEPT_LO, ACCEPT_HI]
+    (ScheduleFailed otherwise)."""
+    ratio = r["max_s_theta"] / s_f
+    if not ACCEPT_LO <= ratio <= ACCEPT_HI:
+        raise ScheduleFailed(
+            f"the refined schedule's overall max s_theta is {ratio:.5f} of the fracture stress, outside "
+            f"[{ACCEPT_LO:g}, {ACCEPT_HI:g}] after its refinements"
+        )
+    return ratio
 
 
 def _summary(p: Protocol, r: dict, scales: Scales | None, w: float) -> dict:
@@ -273,7 +277,7 @@ def stress_limited_schedule(scene: Scene, fracture_stress, scales: Scales | None
         "speedup": None,
         "staged": [],
         "stages": None,
-        "calibration": None,
+        "max_over_limit": None,
         "build_cells": None,
         "solves": 0,
         "ladder_runs": 0,
@@ -309,7 +313,7 @@ def stress_limited_schedule(scene: Scene, fracture_stress, scales: Scales | None
         slopes = []
         stages = _greedy(run, scene, s_f, ends, counter, fc, slopes)
         p, r = _refine(Protocol(base, stages), s_f, counter, slopes)
-        p, r, c = _calibrate(p, s_f, counter, r)
+        c = _accept(p, r, s_f)
     except ScheduleFailed as e:
         out["verdict"] = "failed"
         out["message"] = f"no stress-limited schedule: {e}"
@@ -324,7 +328,7 @@ def stress_limited_schedule(scene: Scene, fracture_stress, scales: Scales | None
         max_at_surface=r["max_at_surface"],
         speedup=const["t99"] / r["t99"],
         stages=r["stages"],
-        calibration=c,
+        max_over_limit=c,
         protocol=p,
         drying_time_err=r.get("t99_err"),
     )
@@ -370,7 +374,7 @@ def _recipe(run, scene, base, s_f, k, t_sl, fc, counter, scales, w, hours, kpa) 
     if best is None:
         raise ScheduleFailed(f"no {k}-stage recipe reached equilibrium")
     p, r = _refine(Protocol(base, best[1]), s_f, counter, best[3], RECIPE_REFINE_ITERS)
-    p, r, c = _calibrate(p, s_f, counter, r)
+    _accept(p, r, s_f)
     return {
         "stages": k,
         "drying_time": r["t99"],

@@ -92,7 +92,8 @@ def read_fit_params(path) -> dict:
     return {"names": names, "values": values, "stderr": stderr, "cov": cov, "ignored": ignored, "covariance_from": src}
 
 
-def _apply(scene, scales: Scales, values: dict):
+def apply_fit(scene, scales: Scales, values: dict):
+    """(scene, scales) with the fitted values of MATERIAL and SCALE_PARAMS in place of theirs."""
     mat = {k: values[k] for k in MATERIAL if k in values}
     sc = scene.replace(**mat) if mat else scene
     over = {k: values[k] for k in SCALE_PARAMS if k in values}
@@ -110,7 +111,7 @@ def critical_with_uncertainty(scene, fracture_stress, scales: Scales, fit: dict,
     stress should carry its unit ("100 kPa"): its dimensionless value moves with omega_ratio."""
     if not 0.0 < confidence < 1.0:
         raise CriticalError(f"--confidence {confidence!r} must be in (0, 1), e.g. 0.95")
-    sc0, s0 = _apply(scene, scales, fit["values"])
+    sc0, s0 = apply_fit(scene, scales, fit["values"])
     base = critical_rate(sc0, fracture_stress, s0)
     out = dict(base)
     out.update(
@@ -131,7 +132,7 @@ def critical_with_uncertainty(scene, fracture_stress, scales: Scales, fit: dict,
 
     def y_at(values):
         nonlocal solves
-        sc, s = _apply(scene, scales, values)
+        sc, s = apply_fit(scene, scales, values)
         r = critical_rate(sc, fracture_stress, s)
         solves += r["solves"]
         if r["verdict"] != "critical":

@@ -130,6 +130,7 @@ def add_protocol_parser(subparsers, add_scene_options):
     c.add_argument(
         "--no-recipes", action="store_true", help="skip the staged recipes of 2, 3 and 5 constant rates (faster)"
     )
+    lab_cli.add_uncertainty_options(c)
     add_scene_options(c)
     lab_cli.add_scale_options(c)
     c.set_defaults(func=cmd_protocol)
@@ -172,10 +173,22 @@ def cmd_protocol(args) -> int:
     except UnitsError as e:
         raise _cli.InputError(str(e)) from None
     out_path = _check_out(args.out) if args.out else None
+    fit, conf = lab_cli.fit_from_args(args)
+    unc = None
     try:
+        if fit is not None:  # the schedule at the fitted values; the constant rate's interval beside it
+            from sweep.analysis.uncertainty import apply_fit, critical_with_uncertainty
+
+            unc = critical_with_uncertainty(scene, args.fracture_stress, s, fit, conf)
+            scene, s = apply_fit(scene, s, fit["values"])
+            fs = s.stress_star(args.fracture_stress, scene.omega_ratio, "--fracture-stress")
         r = stress_limited_schedule(scene, fs, s, recipes=() if args.no_recipes else (2, 3, 5))
     except CriticalError as e:
         raise _cli.InputError(str(e)) from None
+    if unc is not None:
+        for k in lab_cli.UNCERTAINTY_TABLE + ("critical_fd_star_interval", "safe_fd_star", "params_used"):
+            r[k] = unc.get(k)
+        r["drying_time_interval"] = None  # not propagated: each point would be a whole schedule search
     p = r.pop("protocol")
     if out_path is not None and p is not None:
         text = stage_file_text(

@@ -21,6 +21,9 @@ KIND:
                sigma_shear over log t and r, symlog colours, zero of sigma_mean dashed) and
                porosity_isolines.png (app:coreshell: r_phi(t), a(t), inset early times), both
                from one fields run of free swelling (run_scene(scene, fields_at=MAP_TIMES))
+  schedule     our own figure: the stress-limited drying schedule at 100 kPa against the constant
+               critical rate (drying rate, max_r s_theta, a over t in lab units; 0.76 mm bead)
+  speedup      our own figure: its speedup and both drying times over the fracture stress
 
 Each scene is solved once (run_scene with trace_rows: every accepted step of the finest grid;
 swelling_maps: with fields_at).
@@ -45,6 +48,8 @@ from .experiments import *  # noqa: F403
 from .experiments import drying_experiment, free_drying_experiment, swelling_experiment
 from .maps import *  # noqa: F403
 from .maps import swelling_maps
+from .schedule import *  # noqa: F403
+from .schedule import schedule, speedup
 from .swelling import *  # noqa: F403
 from .swelling import powerlaw
 
@@ -58,6 +63,8 @@ KINDS = {
     "swelling_experiment": swelling_experiment,
     "drying_experiment": drying_experiment,
     "free_drying_experiment": free_drying_experiment,
+    "schedule": schedule,
+    "speedup": speedup,
     "swelling_maps": swelling_maps,
 }
 
