@@ -72,6 +72,11 @@ def _solve(scene: Scene, counter: list) -> dict:
     return r
 
 
+def memo_run(scene: Scene) -> dict:
+    """run_scene through this module's memo (a scene critical_rate solved is not solved again)."""
+    return _solve(scene, [0])
+
+
 def _first_guess(scene: Scene, s_f: float, s_qs: float) -> float:
     """F_d* from the linear quasi-static error model s = s_qs (1 + qs_c F/D(J*)) (solver.physics),
     which holds for small excess stress; FD_FIRST where it does not apply."""

@@ -38,7 +38,7 @@ from __future__ import annotations
 import math
 import time
 
-from sweep.analysis.critical import CriticalError, _solve, critical_rate
+from sweep.analysis.critical import CriticalError, critical_rate, memo_run
 from sweep.protocol import Protocol, Stage, run_protocol, stage_file_text
 from sweep.scene import Scene
 from sweep.units import Scales
@@ -300,7 +300,7 @@ def stress_limited_schedule(scene: Scene, fracture_stress, scales: Scales | None
     if crit["verdict"] != "critical":
         return finish()
     fc = crit["critical_fd_star"]
-    const = _solve(scene.replace(fd_star=fc), [0])
+    const = memo_run(scene.replace(fd_star=fc))
     out["constant_drying_time"] = const["t99"]
     out["constant_drying_time_h"] = hours(const["t99"])
     out["constant_max_s_theta"] = const["max_s_theta"]

@@ -61,13 +61,13 @@ def stage_twins(result: dict, scales: Scales, p) -> dict:
 
 def cmd_scene_stages(args) -> int:
     """``scene --stages FILE.toml``: the protocol's result as ``scene`` prints a scene's."""
-    from sweep.cli.commands import _warm_up
+    from sweep.pipeline.execute import warm
     from sweep.protocol import run_protocol
 
     if getattr(args, "trace", None) is not None:
         raise _cli.InputError("--trace is not available with --stages; allowed: --json or the table")
     p, scales = protocol_from_args(args)
-    _warm_up(p.scene, 0)
+    warm([p.scene])  # load the compiled solver before the timed solve (as scene does)
     t0 = time.perf_counter()
     result = run_protocol(p)
     result["startup_s"] = t0 - args.t_start
