@@ -2,7 +2,8 @@
 
 FIT.json is what ``fit --json`` writes: ``params`` {name: {value, stderr, unit, ...}} in SI,
 ``correlation`` {name: {name: r}} and, when present, ``covariance`` {name: {name: cov}} (used as it
-is; else cov = r_ij stderr_i stderr_j).  The parameters that set the critical rate are used
+is; else cov = r_ij stderr_i stderr_j); its ``fixed`` values (e.g. a known dry radius) are used
+as exact.  The parameters that set the critical rate are used
 (MATERIAL: omega_ratio, chi, alpha, beta into the scene; k0, a_d into the lab scales); the others
 (t_offset, an evaporation limit, per-file NAME@each values) do not enter it and are listed in
 ``params_ignored``.  A parameter that is fitted replaces the scene's or the command line's value.
@@ -68,6 +69,11 @@ def read_fit_params(path) -> dict:
         names.append(n)
         values[n] = v
         stderr[n] = float(se)
+    fixed = doc.get("fixed") if isinstance(doc.get("fixed"), dict) else {}
+    for n, d in fixed.items():  # the fit's fixed values of the parameters that matter: known, no error
+        if n in MATERIAL + SCALE_PARAMS and n not in values and isinstance(d, dict):
+            if isinstance(d.get("value"), (int, float)) and not isinstance(d.get("value"), bool):
+                values[n] = float(d["value"])
     if not names:
         raise ParamsError(
             f"--params {path} fits none of {', '.join(MATERIAL + SCALE_PARAMS)}: nothing sets the critical "
