@@ -18,7 +18,7 @@ from .common import TRACE_ROWS
 
 A_D = "0.76 mm"
 FRACTURE = "100 kPa"
-SPEEDUP_STRESSES = (20.0, 30.0, 50.0, 100.0, 200.0, 300.0, 500.0)
+SPEEDUP_STRESSES = (30.0, 60.0, 100.0, 200.0, 300.0)
 
 
 def _scene():
