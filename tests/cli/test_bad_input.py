@@ -64,7 +64,7 @@ TOP_ROWS = [
     ([], "python -m sweep: error: the following arguments are required"),
     (
         ["simulate"],
-        "python -m sweep: error: argument {scene,run,plot,critical,fit,fields,cluster-script}: "
+        "python -m sweep: error: argument {scene,run,plot,critical,protocol,fit,fields,cluster-script}: "
         "invalid choice: 'simulate'",
     ),
 ]
