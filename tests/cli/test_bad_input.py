@@ -64,7 +64,7 @@ TOP_ROWS = [
     ([], "gelsweep: error: the following arguments are required"),
     (
         ["simulate"],
-        "gelsweep: error: argument {scene,run,plot,critical,fit,fields,cluster-script,studies,warm}: "
+        "gelsweep: error: argument {scene,run,plot,critical,protocol,fit,fields,cluster-script,studies,warm}: "
         "invalid choice: 'simulate'",
     ),
 ]
