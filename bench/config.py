@@ -94,6 +94,14 @@ STEP_BUDGET = 60_000
 PEER_WALL_BUDGET = 30.0
 TARGET = 1e-3  # the accuracy the issue asks for on max_s_theta and t_crossover
 
+# ----------------------------------------------------------------------------- cold compile A/B
+# The cold compile of the default build (python -m sweep.warm, an empty cache each) is measured for
+# COMPILE_BASE (A, checked out into a temporary git worktree) and the working tree (B), alternating,
+# COMPILE_REPEATS times each (bench.runs.cold_build); --compile-base overrides the commit.  The base
+# is the last commit before the kernels took their arguments as named bundles.
+COMPILE_BASE = "346eae7"
+COMPILE_REPEATS = 3
+
 # ----------------------------------------------------------------------------- fracture-map throughput
 FM_FD = dict(start=1e2, stop=1e6, per_decade=6)  # the issue's throughput workload
 FM_BETA = (1.5, 1.75, 1.85)

@@ -210,6 +210,9 @@ def _compile(run):
     L = ["## Compile and cache load\n"]
     if not comp:
         L.append("- not measured in this run (`--no-compile`).")
+    cb = comp.get("cold_build")
+    if cb:
+        L.append(_cold_build_line(cb))
     for label in ("cold", "warm") if comp else ():
         c = comp.get(label, {})
         if "error" in c:
@@ -222,6 +225,24 @@ def _compile(run):
             f"first 20-cell scene per method: {parts}; whole process {c['process_s']:.2f} s."
         )
     return L + [""]
+
+
+def _cold_build_line(cb) -> str:
+    """The cold-compile A/B of the default build (bench.runs.cold_build) as one line."""
+    if "error" in cb:
+        return f"- cold compile of the default build: not measured ({cb['error'][-300:]})"
+
+    def side(k):
+        runs = [r for r in cb[k] if "error" not in r]
+        cpus = ", ".join(f"{r['cpu_s']:.1f}" for r in runs)
+        med = cb[k + "_median_cpu_s"]
+        return f"{med:.1f} s CPU (median of {cpus})" if med is not None else "failed"
+
+    ratio = f"{cb['ratio']:.2f}" if cb.get("ratio") is not None else "-"
+    return (
+        f"- cold compile of the default build (`python -m sweep.warm`, an empty cache each, CPU seconds "
+        f"of the process): A = commit {cb['base']} {side('A')}; B = this tree {side('B')}; B/A = {ratio}."
+    )
 
 
 def _default(run):
@@ -731,6 +752,14 @@ def headline(run: dict) -> dict:
             "cold": {m: comp["cold"][m] for m in _fixed(run) if m != "scipy-bdf" and m in comp["cold"]},
             "warm_process_s": comp["warm"]["process_s"],
         }
+    cb = comp.get("cold_build") or {}
+    if cb.get("ratio") is not None:
+        out.setdefault("compile", {})["cold_build"] = {
+            "base": cb["base"],
+            "A_cpu_s": cb["A_median_cpu_s"],
+            "B_cpu_s": cb["B_median_cpu_s"],
+            "ratio": cb["ratio"],
+        }
     return out
 
 
@@ -858,7 +887,7 @@ def render_headline(run: dict) -> str:
             )
         )
     c = h.get("compile")
-    if c and c["cold"]:
+    if c and c.get("cold"):
         (m0, t0), rest = list(c["cold"].items())[0], list(c["cold"].items())[1:]
         L.append(
             _fill(
@@ -870,6 +899,15 @@ def render_headline(run: dict) -> str:
                     else ""
                 )
                 + f"; a later process loads the cache and runs them all in {_s(c['warm_process_s'])}."
+            )
+        )
+    cb = (c or {}).get("cold_build")
+    if cb:
+        L.append(
+            _fill(
+                f"- Cold compile of the default build (`python -m sweep.warm`, CPU seconds, empty caches): "
+                f"{cb['B_cpu_s']:.1f} s against {cb['A_cpu_s']:.1f} s at commit {cb['base']} "
+                f"({cb['ratio']:.2f}x)."
             )
         )
     hist = list(reversed(run.get("history") or []))[:HISTORY_SHOWN]

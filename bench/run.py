@@ -70,7 +70,13 @@ def parse(argv):
     ap.add_argument("--quick", action="store_true", help="a fast subset (3 scenes, short ladders)")
     ap.add_argument("--recompute-reference", action="store_true", help="ignore the cached reference")
     ap.add_argument("--scenes", nargs="+", metavar="NAME", help="restrict to these scenes (of bench.config.SCENES)")
-    ap.add_argument("--no-compile", action="store_true", help="skip the cold/warm compile measurement")
+    ap.add_argument("--no-compile", action="store_true", help="skip the cold/warm compile measurements")
+    ap.add_argument(
+        "--compile-base",
+        default=config.COMPILE_BASE,
+        metavar="COMMIT",
+        help=f"the A side of the cold-compile A/B (default {config.COMPILE_BASE})",
+    )
     ap.add_argument("--no-throughput", action="store_true", help="skip the fracture-map throughput runs")
     ap.add_argument("--no-fields", action="store_true", help="skip the fields-cost pairs (issue #12)")
     ap.add_argument("--no-critical", action="store_true", help="skip the critical-rate queries (issue #11)")
@@ -139,6 +145,7 @@ def main(argv=None):
     comp = {} if args.no_compile else runs.compile_times(methods)
     if comp:
         log(f"compile: {json.dumps(comp)[:400]}")
+        comp["cold_build"] = runs.cold_build(args.compile_base, 1 if args.quick else config.COMPILE_REPEATS, log)
     runs.warm_up(methods)
     rows = runs.work_precision(scenes, methods, refs, args.quick, log)
     thr = {} if args.no_throughput else runs.throughput(log, args.quick, args.study)

@@ -12,6 +12,7 @@ import json
 import math
 import os
 import platform
+import resource
 import statistics
 import subprocess
 import sys
@@ -20,6 +21,8 @@ import time
 from pathlib import Path
 
 from .config import (
+    COMPILE_BASE,
+    COMPILE_REPEATS,
     CRITICAL_QUICK_REPEATS,
     CRITICAL_QUICK_STRESSES,
     CRITICAL_REPEATS,
@@ -257,6 +260,52 @@ def compile_times(methods) -> dict:
             else:
                 res[label] = dict(json.loads(p.stdout.strip().splitlines()[-1]), process_s=wall)
     return res
+
+
+def _cold_build_cpu(tree: Path) -> dict:
+    """CPU seconds (user + system) of ``python -m sweep.warm`` run from the source tree ``tree``
+    with an empty numba cache of its own (GELSWEEP_CACHE_DIR, kernels/__init__.py): the cold
+    compile of the default build, in a fresh process."""
+    with tempfile.TemporaryDirectory(prefix="gelsweep_cold_") as d:
+        env = {k: v for k, v in os.environ.items() if k not in ("NUMBA_CACHE_DIR", "PYTHONPATH")}
+        env.update(GELSWEEP_CACHE_DIR=d, PYTHONPATH=str(tree))
+        before = resource.getrusage(resource.RUSAGE_CHILDREN)
+        t0 = time.perf_counter()
+        p = subprocess.run([sys.executable, "-m", "sweep.warm"], cwd=tree, env=env, capture_output=True, text=True)
+        wall = time.perf_counter() - t0
+        after = resource.getrusage(resource.RUSAGE_CHILDREN)
+    cpu = (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
+    if p.returncode != 0:
+        return {"error": p.stderr[-2000:], "cpu_s": cpu, "wall_s": wall}
+    return {"cpu_s": cpu, "wall_s": wall}
+
+
+def cold_build(base: str = COMPILE_BASE, repeats: int = COMPILE_REPEATS, log=print) -> dict:
+    """Cold compile of the default build (``python -m sweep.warm``, fresh caches each) as CPU
+    seconds: A = the commit ``base`` (checked out into a temporary ``git worktree``), B = this
+    working tree; ``repeats`` alternating runs of each, their medians and the ratio B/A."""
+    out = {"base": base, "repeats": repeats, "A": [], "B": []}
+    with tempfile.TemporaryDirectory(prefix="gelsweep_base_") as d:
+        tree = Path(d) / "tree"
+        git = ["git", "-C", str(ROOT)]
+        try:
+            subprocess.run(git + ["worktree", "add", "--detach", str(tree), base], capture_output=True, check=True)
+        except (OSError, subprocess.CalledProcessError) as exc:
+            return {"base": base, "error": f"git worktree add {base}: {getattr(exc, 'stderr', b'') or exc}"}
+        try:
+            for i in range(repeats):
+                for side, where in (("A", tree), ("B", ROOT)):
+                    r = _cold_build_cpu(where)
+                    out[side].append(r)
+                    log(f"cold build {side} ({base if side == 'A' else 'working tree'}) {i + 1}/{repeats}: {r}")
+        finally:
+            subprocess.run(git + ["worktree", "remove", "--force", str(tree)], capture_output=True)
+    for side in ("A", "B"):
+        ok = [r["cpu_s"] for r in out[side] if "error" not in r]
+        out[side + "_median_cpu_s"] = statistics.median(ok) if ok else None
+    a, b = out["A_median_cpu_s"], out["B_median_cpu_s"]
+    out["ratio"] = b / a if a and b else None
+    return out
 
 
 # ----------------------------------------------------------------------------- fracture-map throughput

@@ -43,7 +43,7 @@ def work_rows(work):
 
 
 @njit(cache=True, error_model="numpy")
-def cell_states(v, dvref, Rc, w, alpha, chi, beta, work):
+def cell_states(v, pb, work):
     """Cell J, centre radius, s_r - Pi, s_r - s_t, k and s_t into the work rows J..ST   (eq:J_to_u,
     eq:sigprime, eq:PiMix_nondim).
 
@@ -55,6 +55,12 @@ def cell_states(v, dvref, Rc, w, alpha, chi, beta, work):
     some J is not > 1 (the state is outside the model's domain).
     """
     n = v.shape[0]
+    dvref = pb.geo.dvref
+    Rc = pb.geo.Rc
+    w = pb.mat.w
+    alpha = pb.mat.alpha
+    chi = pb.mat.chi
+    beta = pb.mat.beta
     J, rc, lnr, m, g, k, st, q = work_rows(work)
     J[0] = v[0] / dvref[0]
     lnr[0] = 1.5 * v[0]
@@ -101,21 +107,28 @@ def cell_states(v, dvref, Rc, w, alpha, chi, beta, work):
 
 
 @njit(cache=True, error_model="numpy")
-def surface_flux(mu_s, a, J_N, rc_N, lnr_N, m_N, g_N, k_N, w, alpha, chi, beta, Js_guess, out):
+def surface_flux(mu_s, a, work, mat, Js_guess, out):
     """Outward flux Q through r = a for surface chemical potential mu_s   (eq:sigrstar, eq:mustar).
 
     The surface state J_s solves s_r(J_s, a) - Pi(J_s) = mu_s; mu just inside is
-    m_N - sigma_r(r_N) with sigma_r(r_N) = int_{r_N}^a 2 (s_r - s_t)/r dr (trapezoid in ln r).
-    Writes out[0] = J_s and returns Q.
+    m_N - sigma_r(r_N) with sigma_r(r_N) = int_{r_N}^a 2 (s_r - s_t)/r dr (trapezoid in ln r),
+    the last cell's states from work (a cell_states call).  Writes out[0] = J_s and returns Q.
     """
-    Js = surface_J(a, mu_s, w, alpha, chi, Js_guess)
+    Js = surface_J(a, mu_s, mat.w, mat.alpha, mat.chi, Js_guess)
     out[0] = Js
-    return _outflow(Js, mu_s, a, rc_N, lnr_N, m_N, g_N, k_N, beta)
+    return _outflow(Js, mu_s, a, work, mat.beta)
 
 
 @njit(cache=True, error_model="numpy")
-def _outflow(Js, mu_s, a, rc_N, lnr_N, m_N, g_N, k_N, beta):
-    """Q through r = a between the last cell's centre and the surface state (J_s, mu_s)."""
+def _outflow(Js, mu_s, a, work, beta):
+    """Q through r = a between the last cell's centre (work's last column) and the surface state
+    (J_s, mu_s)."""
+    n = work.shape[1]
+    rc_N = work[Work.RC, n - 1]
+    lnr_N = work[Work.LNR, n - 1]
+    m_N = work[Work.M, n - 1]
+    g_N = work[Work.G, n - 1]
+    k_N = work[Work.K, n - 1]
     lam_r = Js / (a * a)
     g_s = (lam_r * lam_r - a * a) / Js
     dmu = mu_s - m_N + (g_N + g_s) * (math.log(a) - lnr_N)
@@ -154,43 +167,29 @@ AUTO = 2  # whichever gives the smaller outflow: min(Q(mu_star), a^2 F_d*)
 
 
 @njit(cache=True, error_model="numpy")
-def rhs_mode(v, dvref, Rc, w, alpha, chi, beta, mu_star, fd_star, mode, work, surf, dvdt):
+def rhs_mode(v, pb, mode, work, surf, dvdt):
     """dv/dt = -Q with the surface in a given mode   (eq:phi_law; appendix Evaporation-limited drying).
 
     The surface sees max(mu_star, mu_d(t)), i.e. the outflow is min(Q(mu_star), a^2 F_d*).  The
     driver integrates each mode with its own smooth right-hand side and switches at located
     events (FREE/CAPPED), which avoids chattering at the kink; AUTO takes the min pointwise.
-    surf (kernels.state.Surf): F_FREE = Q(mu_star)/a^2, CAPPED (0/1), JS = J_s of the free state
-    (also the Newton guess), A = a, SCRATCH.  work: (state.N_WORK_ROWS, N) cell-state scratch.
-    Returns 0, or 1 if some J <= 1.
+    pb: kernels.params.Problem (the grid, MATERIAL and AMBIENT records).  surf (kernels.state.Surf):
+    F_FREE = Q(mu_star)/a^2, CAPPED (0/1), JS = J_s of the free state (also the Newton guess),
+    A = a, SCRATCH.  work: (state.N_WORK_ROWS, N) cell-state scratch.  Returns 0, or 1 if some
+    J <= 1.
     """
     n = v.shape[0]
-    J, rc, lnr, m, g, k, _, Q = work_rows(work)
-    if cell_states(v, dvref, Rc, w, alpha, chi, beta, work) != 0:
+    _, rc, lnr, m, g, k, _, Q = work_rows(work)
+    if cell_states(v, pb, work) != 0:
         return 1
     interior_fluxes(v, rc, lnr, m, g, k, Q, dvdt.view(np.int64))  # dvdt: scratch until the end
     a = (3.0 * v[n - 1]) ** THIRD
     tmp = surf[Surf.SCRATCH : Surf.SCRATCH + 1]
-    Qs = surface_flux(
-        mu_star,
-        a,
-        J[n - 1],
-        rc[n - 1],
-        lnr[n - 1],
-        m[n - 1],
-        g[n - 1],
-        k[n - 1],
-        w,
-        alpha,
-        chi,
-        beta,
-        surf[Surf.JS],
-        tmp,
-    )
+    Qs = surface_flux(pb.amb.mu_star, a, work, pb.mat, surf[Surf.JS], tmp)
     surf[Surf.JS] = tmp[0]
     surf[Surf.F_FREE] = Qs / (a * a)
     surf[Surf.A] = a
-    cap = a * a * fd_star
+    cap = a * a * pb.amb.fd_star
     if mode == CAPPED or (mode == AUTO and Qs > cap):
         Qs = cap
         surf[Surf.CAPPED] = 1.0
@@ -203,13 +202,13 @@ def rhs_mode(v, dvref, Rc, w, alpha, chi, beta, mu_star, fd_star, mode, work, su
 
 
 @njit(cache=True, error_model="numpy")
-def rhs(v, dvref, Rc, w, alpha, chi, beta, mu_star, fd_star, work, surf, dvdt):
+def rhs(v, pb, work, surf, dvdt):
     """dv/dt with the evaporation limit applied pointwise, F_d = min(F_free, F_d*)   (rhs_mode AUTO)."""
-    return rhs_mode(v, dvref, Rc, w, alpha, chi, beta, mu_star, fd_star, AUTO, work, surf, dvdt)
+    return rhs_mode(v, pb, AUTO, work, surf, dvdt)
 
 
 @njit(cache=True, error_model="numpy")
-def capped_surface_mu(a, fd_star, mu_star, J_N, rc_N, lnr_N, m_N, g_N, k_N, w, alpha, chi, beta, Js_guess, out):
+def capped_surface_mu(a, amb, work, mat, Js_guess, out):
     """mu_d > mu_star at which the outflow equals a^2 F_d*   (appendix Evaporation-limited drying).
 
     The nested form (a surface solve for J_s inside each iterate in mu); the observers use
@@ -217,32 +216,35 @@ def capped_surface_mu(a, fd_star, mu_star, J_N, rc_N, lnr_N, m_N, g_N, k_N, w, a
 
     Called only when the free outflow exceeds the limit (else it returns mu_star).  The flux
     falls as mu_s rises (drying slows as the surface is wetter): kernels.roots' falling-root
-    search in mu from mu_star.  Writes out[0] = J_s and returns mu_d.
+    search in mu from mu_star.  work: the cell states of the state.  Writes out[0] = J_s and
+    returns mu_d.
     """
-    target = a * a * fd_star
+    mu_star = amb.mu_star
+    target = a * a * amb.fd_star
+    m_N = work[Work.M, work.shape[1] - 1]
     out[0] = Js_guess  # each surface solve starts from the last one's J_s
     s = falling_root_start(mu_star, max(1.0, abs(m_N - mu_star)), True)
     while s.phase != DONE:
-        q = surface_flux(s.x, a, J_N, rc_N, lnr_N, m_N, g_N, k_N, w, alpha, chi, beta, out[0], out)
+        q = surface_flux(s.x, a, work, mat, out[0], out)
         s = falling_root_next(s, q - target, 60, 1e-13 * target, 200)
     return s.x
 
 
 @njit(cache=True, error_model="numpy")
-def flux_at_surface_z(z, a, rc_N, lnr_N, m_N, g_N, k_N, w, alpha, chi, beta, out):
+def flux_at_surface_z(z, a, work, mat, out):
     """Outflow through r = a for the surface state J_s = 1 + e^z, whose chemical potential is then
     explicit, mu_s = s_r(J_s, a) - Pi(J_s)   (eq:sigrstar, eq:mustar; as surface_flux).
     Writes out[0] = J_s, out[1] = mu_s and returns Q."""
     x = math.exp(z)
     Js = 1.0 + x
-    mu_s = surface_residual_x(x, a, 0.0, w, alpha, chi)
+    mu_s = surface_residual_x(x, a, 0.0, mat.w, mat.alpha, mat.chi)
     out[0] = Js
     out[1] = mu_s
-    return _outflow(Js, mu_s, a, rc_N, lnr_N, m_N, g_N, k_N, beta)
+    return _outflow(Js, mu_s, a, work, mat.beta)
 
 
 @njit(cache=True, error_model="numpy")
-def capped_surface_state(a, fd_star, J_N, rc_N, lnr_N, m_N, g_N, k_N, w, alpha, chi, beta, Js_free, out):
+def capped_surface_state(a, fd_star, work, mat, Js_free, out):
     """The evaporation-limited surface state: J_s > J_s(mu_star) with outflow a^2 F_d*, and its
     mu_d = s_r - Pi > mu_star   (appendix Evaporation-limited drying).
 
@@ -255,6 +257,6 @@ def capped_surface_state(a, fd_star, J_N, rc_N, lnr_N, m_N, g_N, k_N, w, alpha, 
     target = a * a * fd_star
     s = falling_root_start(math.log(Js_free - 1.0), 0.25, False)
     while s.phase != DONE:
-        q = flux_at_surface_z(s.x, a, rc_N, lnr_N, m_N, g_N, k_N, w, alpha, chi, beta, out)
+        q = flux_at_surface_z(s.x, a, work, mat, out)
         s = falling_root_next(s, q - target, 80, 1e-13 * target, 200)
     return out[1]

@@ -13,13 +13,19 @@ from .state import Surf, Work
 
 
 @njit(cache=True, error_model="numpy")
-def fd_jacobian(v, f0, dvref, Rc, w, alpha, chi, beta, mu_star, fd_star, mode, work, surf, delta, vp, fp, lo, di, up):
-    """lo/di/up of d(dv/dt)/dv at v (f0 = rhs(v), whose call left the cell J in work[Work.J]).
+def fd_jacobian(v, f0, pb, mode, work, surf, fd_work, jac):
+    """jac (kernels.params.Tridiag) = d(dv/dt)/dv at v (f0 = rhs(v), whose call left the cell J
+    in work[Work.J]); fd_work: (3, N) scratch (the steps, the perturbed state and its rhs).
 
     Column j perturbs v[j] by 1e-7 of the smaller fluid volume of its two cells, which keeps
     both cells' J > 1.  Columns j, j+3, j+6, ... share one RHS call.  Returns 0 or rhs status.
     """
     n = v.shape[0]
+    dvref = pb.geo.dvref
+    lo, di, up = jac
+    delta = fd_work[0]
+    vp = fd_work[1]
+    fp = fd_work[2]
     J = work[Work.J]
     for j in range(n):
         fl_lo = (J[j] - 1.0) * dvref[j]
@@ -36,7 +42,7 @@ def fd_jacobian(v, f0, dvref, Rc, w, alpha, chi, beta, mu_star, fd_star, mode, w
         for j in range(colour, n, 3):
             vp[j] = v[j] + delta[j]
         surf[Surf.JS] = guess
-        st = rhs_mode(vp, dvref, Rc, w, alpha, chi, beta, mu_star, fd_star, mode, work, surf, fp)
+        st = rhs_mode(vp, pb, mode, work, surf, fp)
         if st != 0:
             surf[Surf.JS] = guess
             return st
@@ -86,12 +92,13 @@ def _cell_face_partials(Ji, r_c, k_i, Rc_i, dvref_i, w, alpha, chi, beta):
 
 
 @njit(cache=True, error_model="numpy")
-def analytic_jacobian(v, f0, dvref, Rc, w, alpha, chi, beta, mu_star, fd_star, mode, work, surf, lo, di, up):
-    """lo/di/up of d(dv/dt)/dv at v by the chain rule through rhs_mode   (eq:darcy, eq:mustar).
+def analytic_jacobian(v, pb, mode, work, surf, jac):
+    """jac (kernels.params.Tridiag: lo, di, up) = d(dv/dt)/dv at v by the chain rule through
+    rhs_mode   (eq:darcy, eq:mustar).
 
-    Precondition: rhs_mode(v, ..., mode, work, surf, f0) was the last call, so the work rows hold
+    Precondition: rhs_mode(v, pb, mode, work, surf, f0) was the last call, so the work rows hold
     J, rc, lnr, m, g, k, st, Q and surf[Surf.JS], surf[Surf.A] the free surface J_s and a; work and surf
-    are only read (f0 is unused: the signature is fd_jacobian's).
+    are only read.
     Cell i moves with v[i-1], v[i]: dJ/dv = -+1/dvref, dr_c/dv = 1/(2 r_c^2).
     Face i < N-1: Q = -C dmu, C = r_f^2 k_f/(r_c[i+1] - r_c[i]), so dQ = Q dlnC - C d(dmu).
     Surface, FREE: as surface_flux, with da/dv = 1/a^2 and dJ_s/da from surface_J_slope;
@@ -100,6 +107,13 @@ def analytic_jacobian(v, f0, dvref, Rc, w, alpha, chi, beta, mu_star, fd_star, m
     Returns 0, or 1 if some J is not > 1.
     """
     n = v.shape[0]
+    lo, di, up = jac
+    dvref = pb.geo.dvref
+    Rc = pb.geo.Rc
+    w = pb.mat.w
+    alpha = pb.mat.alpha
+    chi = pb.mat.chi
+    beta = pb.mat.beta
     J, rc, lnr, m, g, k, _, _ = work_rows(work)
     # cell A = i (its derivatives w.r.t. its lower face v[i-1] (L) and upper face v[i] (R))
     JA = J[0]
@@ -151,7 +165,7 @@ def analytic_jacobian(v, f0, dvref, Rc, w, alpha, chi, beta, mu_star, fd_star, m
     if mode == CAPPED or (mode == AUTO and surf[Surf.CAPPED] > 0.5):
         if i > 0:
             lo[i] = 0.0
-        di[i] = -2.0 * fd_star / a
+        di[i] = -2.0 * pb.amb.fd_star / a
         return 0
     Js = surf[Surf.JS]
     p = 1.0 / (a * a)  # da/dv[N-1]
@@ -161,7 +175,7 @@ def analytic_jacobian(v, f0, dvref, Rc, w, alpha, chi, beta, mu_star, fd_star, m
     dgs = (1.0 / a4 + a * a / (Js * Js)) * dJs - (4.0 * Js / (a4 * a) + 2.0 * a / Js) * p
     G = g[i] + gs
     L = math.log(a) - lnr[i]
-    dmu = mu_star - m[i] + G * L
+    dmu = pb.amb.mu_star - m[i] + G * L
     ks = permeability_J(Js, beta)
     kf = 0.5 * (k[i] + ks)
     iD = 1.0 / (a - rA)

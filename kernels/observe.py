@@ -32,8 +32,9 @@ def monotone_slopes(t0, t1, y0, y1, d0, d1):
     the gel is nearly settled (the L-stable steppers allow it), and there the slopes are no longer
     those of a cubic through the step: free drying, 48 cells, a step 3.5e-4 -> 4.3e-4 with
     h d0 = 3.9 (y1 - y0) overshot a_eq; at rest (y1 = y0 to round-off) the slopes are round-off of
-    the rhs (|da/dt| ~ 1e-8..1e-6), and h d0 across a step of 1e5 moved a by up to 0.23 (issue #9;
-    kernels.solve now stops there, and this keeps the last steps before it monotone).
+    the rhs (|da/dt| ~ 1e-8..1e-6), and h d0 across a step of 1e5 moved a by up to 0.23
+    (kernels.solve stops there, and this keeps the last steps before it monotone;
+    tests/kernels/test_a_at.py).
     """
     delta = (y1 - y0) / (t1 - t0)
     if delta == 0.0:
@@ -78,50 +79,38 @@ def hermite_crossing(t0, t1, y0, y1, d0, d1, target):
 
 
 @njit(cache=True, error_model="numpy")
-def surface_state(a, capped, Js_free, mu_star, fd_star, work, w, alpha, chi, beta, tmp):
+def surface_state(a, capped, Js_free, amb, work, mat, tmp):
     """(J_s, mu_s) at the surface: the free state, or the evaporation-limited one with mu_d.
 
-    work holds the cell states of the same state (left by the rhs call that produced surf).
+    work holds the cell states of the same state (left by the rhs call that produced surf);
+    amb, mat: the AMBIENT and MATERIAL records (kernels.params).
     """
     if capped < 0.5:
-        return Js_free, mu_star
-    n = work.shape[1]
-    mu_d = capped_surface_state(
-        a,
-        fd_star,
-        work[Work.J, n - 1],
-        work[Work.RC, n - 1],
-        work[Work.LNR, n - 1],
-        work[Work.M, n - 1],
-        work[Work.G, n - 1],
-        work[Work.K, n - 1],
-        w,
-        alpha,
-        chi,
-        beta,
-        Js_free,
-        tmp,
-    )
+        return Js_free, amb.mu_star
+    mu_d = capped_surface_state(a, amb.fd_star, work, mat, Js_free, tmp)
     return tmp[0], mu_d
 
 
 @njit(cache=True, error_model="numpy")
-def snapshot_rows(
-    v_all, which, initial, dvref, Rc, w, alpha, chi, beta, mu0, mu_star, fd_star, cells, surface, work, surf, dvdt, tmp
-):
+def snapshot_rows(v_all, which, initial, pb0, pb, cells, surface, sc):
     """Raw field rows of the snapshot states v_all[which] (eq:phi_law surface in mode AUTO, eq:mustar).
 
     cells[:, row]: J, r_c, ln r_c, m = s_r - Pi, g = s_r - s_t, s_t of the cells; surface[:, row]:
     a, capped, J_s, mu_s, F_d.  initial[k]: state k is before the ambient change (its surface
-    sees mu0, free).  Returns -1, or the first row whose state is outside the model's domain.
+    sees pb0's ambient, mu0 and no limit), else pb's (kernels.params.Problem each).  sc: a
+    kernels.params.Scratch (its vec's first row holds the rhs).  Returns -1, or the first row
+    whose state is outside the model's domain.
     """
     n = v_all.shape[1]
+    work = sc.work
+    surf = sc.surf
+    dvdt = sc.vec[0]
     for row in range(which.shape[0]):
         k = which[row]
-        ms, fs = (mu0, math.inf) if initial[k] else (mu_star, fd_star)
+        p = pb0 if initial[k] else pb
         surf[:] = 0.0
         surf[Surf.JS] = 2.0  # the surface solve's first guess, as for a first rhs call
-        if rhs_mode(v_all[k], dvref, Rc, w, alpha, chi, beta, ms, fs, AUTO, work, surf, dvdt) != 0:
+        if rhs_mode(v_all[k], p, AUTO, work, surf, dvdt) != 0:
             return row
         cells[0, row] = work[Work.J]
         cells[1, row] = work[Work.RC]
@@ -131,7 +120,7 @@ def snapshot_rows(
         cells[5, row] = work[Work.ST]
         a = surf[Surf.A]
         capped = surf[Surf.CAPPED]
-        Js, mu_s = surface_state(a, capped, surf[Surf.JS], ms, fs, work, w, alpha, chi, beta, tmp)
+        Js, mu_s = surface_state(a, capped, surf[Surf.JS], p.amb, work, p.mat, sc.tmp)
         surface[0, row] = a
         surface[1, row] = capped
         surface[2, row] = Js

@@ -54,10 +54,9 @@ def tridiagonal_sparsity(n: int):
 class Model:
     """The compiled RHS with its scratch arrays, and the observables of one state."""
 
-    def __init__(self, dvref, Rc, w, alpha, chi, beta, mu_star, fd_star):
-        self.n = dvref.shape[0]
-        self.args = (dvref, Rc, w, alpha, chi, beta, mu_star, fd_star)
-        self.p = (w, alpha, chi, beta, mu_star, fd_star)
+    def __init__(self, pb):
+        self.n = pb.geo.dvref.shape[0]
+        self.pb = pb
         self.work = np.zeros((N_WORK_ROWS, self.n))
         self.surf = np.zeros(N_SURF)
         self.surf[Surf.JS] = 2.0
@@ -69,7 +68,7 @@ class Model:
         out = np.empty(self.n)
         y = np.ascontiguousarray(y, dtype=float)
         self.nfev += 1
-        if rhs_mode(y, *self.args, self.mode, self.work, self.surf, out) != 0:
+        if rhs_mode(y, self.pb, self.mode, self.work, self.surf, out) != 0:
             out[:] = np.nan
         return out
 
@@ -78,13 +77,12 @@ class Model:
         out = np.empty(self.n)
         y = np.ascontiguousarray(y, dtype=float)
         self.nfev += 1
-        if rhs_mode(y, *self.args, self.mode, self.work, self.surf, out) != 0:
+        if rhs_mode(y, self.pb, self.mode, self.work, self.surf, out) != 0:
             return None
-        w, al, ch, be, mu, fd = self.p
         a = self.surf[Surf.A]
         capped = self.surf[Surf.CAPPED]
         F_free = self.surf[Surf.F_FREE]
-        Js, _ = surface_state(a, capped, self.surf[Surf.JS], mu, fd, self.work, w, al, ch, be, self.tmp)
+        Js, _ = surface_state(a, capped, self.surf[Surf.JS], self.pb.amb, self.work, self.pb.mat, self.tmp)
         st_surf = (a * a - 1.0) / Js
         st_cell, ic = max_cell_stress(self.work)
         return a, capped, F_free, -out[-1] / (a * a), st_surf, st_cell, self.work[Work.RC, ic]
@@ -101,20 +99,14 @@ def _stress(model, y):
 
 
 def integrate(
-    dvref,
-    Rc,
+    pb,
     y0,
-    w,
-    al,
-    ch,
-    be,
-    mu,
-    fd,
     a0,
     aeq,
     times,
     rtol: float,
     atol: float,
+    *,
     settle: float = 1e-5,
     t_max: float = 1e6,
     first_step: float = 1e-14,
@@ -123,15 +115,17 @@ def integrate(
     modes: bool = True,
     max_restarts: int = 20,
 ) -> dict:
-    """Integrate one scene with SciPy BDF from the state y0 on the grid (dvref, Rc).
+    """Integrate one scene with SciPy BDF from the state y0.
 
-    Material (w, al, ch, be), ambient mu, limit fd, initial and equilibrium radii a0, aeq;
+    pb: the kernels.params.Problem (grid, material, ambient); initial and equilibrium radii a0, aeq;
     ``times``: the a(t) report times (any order).  ``max_wall`` (s) aborts with status S_BUDGET.
     Returns the observables as plain numbers (NaN where a time never came; ``a_at`` in the order
     of ``times``) with the status code; solver.schemes.solve_reference builds the result dict.
     """
+    dvref = pb.geo.dvref
+    fd = pb.amb.fd_star
     n = dvref.shape[0]
-    model = Model(dvref, Rc, w, al, ch, be, mu, fd)
+    model = Model(pb)
     sparsity = tridiagonal_sparsity(n)
     times = np.asarray(times, dtype=float)
     order = np.argsort(times, kind="stable")

@@ -32,9 +32,12 @@ the paper's scheme (kernels/eulerian/steps.py) runs the same recursion over its 
 
 import math
 
+import numpy as np
 from numba import njit
 
 from .fv import rhs_mode
+from .params import Tridiag
+from .state import Vec
 from .tridiag import tridiag_matvec
 
 EPS_DAMP = 2.0 / 13.0
@@ -67,7 +70,7 @@ def chebyshev(s, w0):
 #     w0, w1, mt1, cs = rkc2_start(s)
 #     rkc2_first(y, f0, mt1, h, Y_0, Y_1)
 #     for j in 2..s:  F(Y_{j-1});  mu, nu, mt, gt, cs = rkc2_stage(j, w0, w1, cs);
-#                     rkc2_combine(mu, nu, mt, gt, h, y, Y_{j-1}, Y_{j-2}, F(Y_{j-1}), f0, Y_j)
+#                     rkc2_combine((mu, nu, mt, gt), h, y, Y_{j-1}, Y_{j-2}, F(Y_{j-1}), f0, Y_j)
 #     F(Y_s);  rkc2_error(y, Y_s, f0, F(Y_s), h, errv)
 
 
@@ -110,8 +113,10 @@ def rkc2_first(y, f0, mt1, h, y0, y1):
 
 
 @njit(cache=True)
-def rkc2_combine(mu, nu, mt, gt, h, y, yjm1, yjm2, fy, f0, out):
-    """Y_j = (1 - mu - nu) y + mu Y_{j-1} + nu Y_{j-2} + mt h F(Y_{j-1}) + gt h F_0 into out."""
+def rkc2_combine(coef, h, y, yjm1, yjm2, fy, f0, out):
+    """Y_j = (1 - mu - nu) y + mu Y_{j-1} + nu Y_{j-2} + mt h F(Y_{j-1}) + gt h F_0 into out;
+    coef = (mu, nu, mt, gt) of stage j (rkc2_stage)."""
+    mu, nu, mt, gt = coef
     c0 = 1.0 - mu - nu
     for i in range(y.shape[0]):
         out[i] = c0 * y[i] + mu * yjm1[i] + nu * yjm2[i] + h * (mt * fy[i] + gt * f0[i])
@@ -157,44 +162,26 @@ def rkc2_h_max(rho, s):
 
 
 @njit(cache=True)
-def _f(problem, y, lo, di, up, dvref, Rc, w, alpha, chi, beta, mu_star, fd_star, mode, work, surf, out):
+def _f(problem, y, jac, pb, mode, work, surf, out):
     """F(y) for the chosen problem; returns the RHS status (0 ok)."""
     if problem == P_MODEL:
-        return rhs_mode(y, dvref, Rc, w, alpha, chi, beta, mu_star, fd_star, mode, work, surf, out)
-    tridiag_matvec(lo, di, up, y, out)
+        return rhs_mode(y, pb, mode, work, surf, out)
+    tridiag_matvec(jac.lo, jac.di, jac.up, y, out)
     return 0
 
 
 @njit(cache=True)
-def _rkc2_core(
-    problem,
-    v,
-    f0,
-    h,
-    s,
-    lo,
-    di,
-    up,
-    dvref,
-    Rc,
-    w,
-    alpha,
-    chi,
-    beta,
-    mu_star,
-    fd_star,
-    mode,
-    work,
-    surf,
-    yjm1,
-    yjm2,
-    fy,
-    vnew,
-    fnew,
-    errv,
-):
+def _rkc2_core(problem, v, f0, h, s, mode, jac, pb, sc, new):
     """The Chebyshev recursion (module docstring) with s >= 2 stages; see ``rkc2_step``."""
     n = v.shape[0]
+    work = sc.work
+    surf = sc.surf
+    yjm1 = sc.vec[Vec.K1]
+    yjm2 = sc.vec[Vec.K2]
+    fy = sc.vec[Vec.Y2]
+    errv = sc.vec[Vec.ERR]
+    vnew = new[0]
+    fnew = new[1]
     if s < 2:
         s = 2
     w0, w1, mt1, cs = rkc2_start(s)
@@ -204,11 +191,11 @@ def _rkc2_core(
     ycur = vnew
     which = 1  # buffer holding yjm1: 0 = the caller's yjm2, 1 = yjm1, 2 = vnew
     for j in range(2, s + 1):
-        st = _f(problem, yjm1, lo, di, up, dvref, Rc, w, alpha, chi, beta, mu_star, fd_star, mode, work, surf, fy)
+        st = _f(problem, yjm1, jac, pb, mode, work, surf, fy)
         if st != 0:
             return 1
         mu, nu, mt, gt, cs = rkc2_stage(j, w0, w1, cs)
-        rkc2_combine(mu, nu, mt, gt, h, v, yjm1, yjm2, fy, f0, ycur)
+        rkc2_combine((mu, nu, mt, gt), h, v, yjm1, yjm2, fy, f0, ycur)
         # shift j -> j + 1
         tmp = yjm2
         yjm2 = yjm1
@@ -219,7 +206,7 @@ def _rkc2_core(
     if which != 2:
         for i in range(n):
             vnew[i] = yjm1[i]
-    st = _f(problem, vnew, lo, di, up, dvref, Rc, w, alpha, chi, beta, mu_star, fd_star, mode, work, surf, fnew)
+    st = _f(problem, vnew, jac, pb, mode, work, surf, fnew)
     if st != 0:
         return 1
     rkc2_error(v, vnew, f0, fnew, h, errv)
@@ -227,77 +214,25 @@ def _rkc2_core(
 
 
 @njit(cache=True)
-def rkc2_step(
-    v, f0, h, s, dvref, Rc, w, alpha, chi, beta, mu_star, fd_star, mode, work, surf, yjm1, yjm2, fy, vnew, fnew, errv
-):
-    """One RKC2 step of dv/dt = kernels.fv.rhs_mode(v, ..., mode) with s stages (s >= 2; from ``rkc2_stages``).
+def rkc2_step(v, f0, h, s, mode, pb, sc, new):
+    """One RKC2 step of dv/dt = kernels.fv.rhs_mode(v, pb, mode, ...) with s stages (s >= 2; from ``rkc2_stages``).
 
-    f0 = rhs_mode(v) in the same mode (given).  mode: kernels.fv FREE, CAPPED or AUTO.  Scratch:
-    yjm1, yjm2, fy (N each).  Outputs: vnew = y_{n+1}, fnew = rhs_mode(vnew) (so work/surf hold
-    the state of vnew on return), errv = the SSV98 estimate 0.8 (v - vnew) + 0.4 h (f0 + fnew).
+    f0 = rhs_mode(v) in the same mode (given).  mode: kernels.fv FREE, CAPPED or AUTO.  pb: the
+    kernels.params.Problem; sc: the Scratch (work, surf; vec rows K1, K2, Y2 the stages'
+    scratch).  Outputs: new[0] = y_{n+1}, new[1] = rhs_mode(y_{n+1}) (so work/surf hold that
+    state on return), sc.vec[Vec.ERR] = the SSV98 estimate 0.8 (v - vnew) + 0.4 h (f0 + fnew).
     RHS calls: s (s - 1 stages + fnew).  Returns 0, or 1 if a stage or vnew leaves the model's
     domain (rhs returned nonzero).
     """
-    return _rkc2_core(
-        P_MODEL,
-        v,
-        f0,
-        h,
-        s,
-        f0,
-        f0,
-        f0,
-        dvref,
-        Rc,
-        w,
-        alpha,
-        chi,
-        beta,
-        mu_star,
-        fd_star,
-        mode,
-        work,
-        surf,
-        yjm1,
-        yjm2,
-        fy,
-        vnew,
-        fnew,
-        errv,
-    )
+    return _rkc2_core(P_MODEL, v, f0, h, s, mode, Tridiag(f0, f0, f0), pb, sc, new)
 
 
 @njit(cache=True)
-def rkc2_step_tridiag(v, f0, h, s, lo, di, up, work, surf, yjm1, yjm2, fy, vnew, fnew, errv):
-    """The same recursion for F(y) = A y with A tridiagonal (lo: sub, di: diag, up: super).
+def rkc2_step_tridiag(v, f0, h, s, jac, pb, sc, new):
+    """The same recursion for F(y) = A y with A = jac tridiagonal (kernels.params.Tridiag).
 
-    For tests (linear diffusion with a known solution).  work (any 2-D float array) and surf
-    are unused placeholders that keep one compiled recursion for both problems.
+    For tests (linear diffusion with a known solution).  pb (any Problem of the model's
+    types), sc.work and sc.surf are unused placeholders that keep one compiled recursion for
+    both problems.
     """
-    return _rkc2_core(
-        P_TRIDIAG,
-        v,
-        f0,
-        h,
-        s,
-        lo,
-        di,
-        up,
-        lo,
-        lo,
-        0.0,
-        0.0,
-        0.0,
-        0.0,
-        0.0,
-        0.0,
-        0,
-        work,
-        surf,
-        yjm1,
-        yjm2,
-        fy,
-        vnew,
-        fnew,
-        errv,
-    )
+    return _rkc2_core(P_TRIDIAG, v, f0, h, s, np.int64(0), jac, pb, sc, new)

@@ -29,6 +29,7 @@ from numba import njit
 from .fv import CAPPED, FREE, rhs_mode
 from .jacobian import analytic_jacobian
 from .observe import hermite, hermite_crossing, max_cell_stress, monotone_slopes, reset, settled, surface_state
+from .params import Problem, Run, Tridiag
 from .rkc import S_MAX as RKC_S_MAX
 from .rkc import rkc2_h_max, rkc2_stages, rkc2_step
 from .roots import falsi_point, illinois_update
@@ -74,10 +75,14 @@ ZOOM_PASSES = 2
 
 FRACTIONS = (0.5, 0.9, 0.99)  # of the change a0 -> a_eq: t50, t90, t99
 
-# Position of ``steppers`` in solve_scene's signature (the compiled-build kind: none = ROS34PW2 only,
-# int64 = every stepper): cache readers (sweep.cli, sweep.execute) look it up there, not at the
-# last argument, which the optional snapshot arrays follow.
-STEPPERS_ARG = 26
+# solve_scene's compile-time switches: each value is a type of its own, so numba compiles one
+# build per value and prunes the branches the type rules out.  The cache readers (sweep.execute
+# compiled_kinds) find the switches by these parameter names.
+ROS34PW2_ONLY = None  # every_stepper: only ROS34PW2 is compiled; another method returns S_METHOD
+EVERY_STEPPER = 1  # every_stepper: every stepper is compiled, ``method`` chooses
+NO_SNAPSHOTS = None  # snaps: no dense output compiled
+STEPPER_SWITCH = "every_stepper"
+SNAPSHOT_SWITCH = "snaps"
 
 # The step control holds the error of the radius a per step below A_TOL_FACTOR tol min(a, |a0 - a_eq|)
 # (steppers.error_norm); the same scale says when a is at a_eq "to the solver's tolerance".
@@ -121,14 +126,14 @@ def accept_factor(err, err_prev, expo, rejected):
 
 
 @njit(cache=True, error_model="numpy")
-def _cap_step(method, h, t, t_max, lo, di, up):
-    """h capped at the explicit methods' stability limit (Jacobian lo/di/up) and at t_max - t."""
+def _cap_step(method, h, t, t_max, jac):
+    """h capped at the explicit methods' stability limit (Jacobian jac) and at t_max - t."""
     if method == M_HEUN:
-        h_stab = HEUN_SAFETY * 2.0 / gershgorin_radius(lo, di, up)
+        h_stab = HEUN_SAFETY * 2.0 / gershgorin_radius(jac.lo, jac.di, jac.up)
         if h > h_stab:
             h = h_stab
     elif method == M_RKC2:
-        h_stab = rkc2_h_max(RKC_RHO_MARGIN * gershgorin_radius(lo, di, up), RKC_S_MAX)
+        h_stab = rkc2_h_max(RKC_RHO_MARGIN * gershgorin_radius(jac.lo, jac.di, jac.up), RKC_S_MAX)
         if h > h_stab:
             h = h_stab
     if t + h > t_max:
@@ -142,258 +147,71 @@ def _cap_step(method, h, t, t_max, lo, di, up):
 
 
 @njit(cache=True, error_model="numpy")
-def _trial(
-    method,
-    mode,
-    h,
-    v,
-    f0,
-    lo,
-    di,
-    up,
-    dvref,
-    Rc,
-    w,
-    alpha,
-    chi,
-    beta,
-    mu_star,
-    fd_star,
-    tol,
-    work,
-    surf,
-    surf_guess,
-    vec,
-    vnew,
-    fnew,
-    steppers,
-):
-    """One trial step of length h in a fixed surface mode; on success fnew = rhs(vnew) and
-    work/surf describe vnew.  Returns (status, error norm, rhs calls); error inf on failure."""
-    k1 = vec[Vec.K1]
-    k2 = vec[Vec.K2]
-    y2 = vec[Vec.Y2]
-    errv = vec[Vec.ERR]
-    mlo = vec[Vec.MLO]
-    mdi = vec[Vec.MDI]
-    mup = vec[Vec.MUP]
-    c = vec[Vec.C]
-    d = vec[Vec.D]
+def _trial(rn, mode, h, v, f0, surf_guess, new, every_stepper):
+    """One trial step of length h from (v, f0) in a fixed surface mode; on success new[0] is the
+    state, new[1] = rhs(new[0]) and work/surf describe it.  Returns (status, error norm, rhs
+    calls); error inf on failure.  every_stepper: solve_scene's compile-time switch."""
+    pb = rn.pb
+    sc = rn.sc
+    surf = sc.surf
+    vnew = new[0]
+    fnew = new[1]
+    tol = rn.ctl.tol
+    dvref = pb.geo.dvref
     surf[Surf.JS] = surf_guess
-    if steppers is None:
-        # ROS34PW2 only: with steppers = None (a type, so numba prunes the other branch when it
-        # compiles) the other steppers are not compiled at all, ~7 s of a cold start
-        st = ros34pw2_step(
-            v,
-            f0,
-            h,
-            lo,
-            di,
-            up,
-            dvref,
-            Rc,
-            w,
-            alpha,
-            chi,
-            beta,
-            mu_star,
-            fd_star,
-            mode,
-            work,
-            surf,
-            mlo,
-            mdi,
-            mup,
-            c,
-            d,
-            k1,
-            k2,
-            vec[Vec.K3],
-            vec[Vec.K4],
-            y2,
-            vec[Vec.TMP],
-            vnew,
-            errv,
-        )
-    elif method == M_ROS34:
-        st = ros34pw2_step(
-            v,
-            f0,
-            h,
-            lo,
-            di,
-            up,
-            dvref,
-            Rc,
-            w,
-            alpha,
-            chi,
-            beta,
-            mu_star,
-            fd_star,
-            mode,
-            work,
-            surf,
-            mlo,
-            mdi,
-            mup,
-            c,
-            d,
-            k1,
-            k2,
-            vec[Vec.K3],
-            vec[Vec.K4],
-            y2,
-            vec[Vec.TMP],
-            vnew,
-            errv,
-        )
-    elif method == M_RKC2:
-        # rho, for RKC2, from lo/di/up: the Gershgorin bound with RKC_RHO_MARGIN
-        rho = RKC_RHO_MARGIN * gershgorin_radius(lo, di, up)
+    if every_stepper is None:
+        # ROS34PW2 only: with every_stepper = None (a type, so numba prunes the other branch when
+        # it compiles) the other steppers are not compiled at all
+        st = ros34pw2_step(v, f0, h, mode, rn.jac, pb, sc, vnew)
+    elif rn.method == M_ROS34:
+        st = ros34pw2_step(v, f0, h, mode, rn.jac, pb, sc, vnew)
+    elif rn.method == M_RKC2:
+        # rho, for RKC2, from the Jacobian: the Gershgorin bound with RKC_RHO_MARGIN
+        rho = RKC_RHO_MARGIN * gershgorin_radius(rn.jac.lo, rn.jac.di, rn.jac.up)
         ns = rkc2_stages(h, rho, RKC_S_MAX)
-        st = rkc2_step(
-            v,
-            f0,
-            h,
-            ns,
-            dvref,
-            Rc,
-            w,
-            alpha,
-            chi,
-            beta,
-            mu_star,
-            fd_star,
-            mode,
-            work,
-            surf,
-            k1,
-            k2,
-            y2,
-            vnew,
-            fnew,
-            errv,
-        )
+        st = rkc2_step(v, f0, h, ns, mode, pb, sc, new)
         if st != 0:
             return S_DOMAIN, math.inf, ns
-        err = error_norm(errv, vnew, dvref, tol, surf[Surf.DJ], surf[Surf.DA])
+        err = error_norm(sc.vec[Vec.ERR], vnew, dvref, tol, surf[Surf.DJ], surf[Surf.DA])
         return 0, err, ns
-    elif method == M_ROS2:
-        st = ros2_step(
-            v,
-            f0,
-            h,
-            lo,
-            di,
-            up,
-            dvref,
-            Rc,
-            w,
-            alpha,
-            chi,
-            beta,
-            mu_star,
-            fd_star,
-            mode,
-            work,
-            surf,
-            mlo,
-            mdi,
-            mup,
-            c,
-            d,
-            k1,
-            k2,
-            y2,
-            vnew,
-            errv,
-        )
+    elif rn.method == M_ROS2:
+        st = ros2_step(v, f0, h, mode, rn.jac, pb, sc, vnew)
     else:
-        st = heun_step(v, f0, h, dvref, Rc, w, alpha, chi, beta, mu_star, fd_star, mode, work, surf, y2, k2, vnew, errv)
+        st = heun_step(v, f0, h, mode, pb, sc, vnew)
     if st == S_LINEAR:
         return S_LINEAR, math.inf, 1
     if st != 0:
         return S_DOMAIN, math.inf, 1
-    err = error_norm(errv, vnew, dvref, tol, surf[Surf.DJ], surf[Surf.DA])
+    err = error_norm(sc.vec[Vec.ERR], vnew, dvref, tol, surf[Surf.DJ], surf[Surf.DA])
     if not (err <= 1.0):
         return 0, err, 1
     surf[Surf.JS] = surf_guess
-    if rhs_mode(vnew, dvref, Rc, w, alpha, chi, beta, mu_star, fd_star, mode, work, surf, fnew) != 0:
+    if rhs_mode(vnew, pb, mode, sc.work, surf, fnew) != 0:
         return S_DOMAIN, math.inf, 2
     return 0, err, 2
 
 
 @njit(cache=True, error_model="numpy")
-def _attempt(
-    method,
-    mode,
-    h,
-    t,
-    t_max,
-    expo,
-    v,
-    f0,
-    lo,
-    di,
-    up,
-    dvref,
-    Rc,
-    w,
-    alpha,
-    chi,
-    beta,
-    mu_star,
-    fd_star,
-    tol,
-    work,
-    surf,
-    surf_guess,
-    vec,
-    vnew,
-    fnew,
-    steppers,
-    o,
-):
-    """Trial steps from the accepted state (t, v) until one is accepted (error norm <= 1), the
-    linear solve fails or the step underflows; after each rejection h shrinks by reject_factor.
+def _attempt(rn, mode, h, t, expo, v, surf_guess, every_stepper):
+    """Trial steps from the accepted state (t, v; its rhs in the row F0) until one is accepted
+    (error norm <= 1; the rows VNEW, FNEW then hold it), the linear solve fails or the step
+    underflows; after each rejection h shrinks by reject_factor.
     Returns (status of the last trial, its error norm, its step, rhs calls, rejections)."""
+    vec = rn.sc.vec
+    f0 = vec[Vec.F0]
+    new = vec[Vec.VNEW : Vec.FNEW + 1]
+    t_max = rn.ctl.t_max
     nrhs = 0
     rejects = 0
     while True:
-        h = _cap_step(method, h, t, t_max, lo, di, up)
-        st, err, nc = _trial(
-            method,
-            mode,
-            h,
-            v,
-            f0,
-            lo,
-            di,
-            up,
-            dvref,
-            Rc,
-            w,
-            alpha,
-            chi,
-            beta,
-            mu_star,
-            fd_star,
-            tol,
-            work,
-            surf,
-            surf_guess,
-            vec,
-            vnew,
-            fnew,
-            steppers,
-        )
+        h = _cap_step(rn.method, h, t, t_max, rn.jac)
+        st, err, nc = _trial(rn, mode, h, v, f0, surf_guess, new, every_stepper)
         nrhs += nc
         if st == S_LINEAR or (err <= 1.0) or _too_small(h, t):
             break
         rejects += 1
         if err == math.inf:
-            o.rejected_domain += 1.0
+            rn.o.rejected_domain += 1.0
         h *= reject_factor(err, expo)
     return st, err, h, nrhs, rejects
 
@@ -404,42 +222,22 @@ def _attempt(
 
 
 @njit(cache=True, error_model="numpy")
-def _locate_release(
-    method,
-    mode,
-    h,
-    c_old,
-    c_new,
-    v,
-    f0,
-    lo,
-    di,
-    up,
-    dvref,
-    Rc,
-    w,
-    alpha,
-    chi,
-    beta,
-    mu_star,
-    fd_star,
-    tol,
-    work,
-    surf,
-    surf_guess,
-    vec,
-    vnew,
-    fnew,
-    steppers,
-):
-    """The release inside the accepted CAPPED step of length h, where c = F_free - F_d* falls from
-    c_old > 0 to c_new < 0: Illinois regula falsi on the step length (kernels.roots), each point
-    a trial step from v; every accepted trial replaces (vnew, fnew).  Ends when |c| <=
-    RELEASE_C_TOL F_d*, the bracket is below RELEASE_H_TOL h, or a trial fails (the best
-    bracketing step found so far stands).  Returns (its step length, c there, rhs calls)."""
+def _locate_release(rn, mode, h, c_old, c_new, v, surf_guess, every_stepper):
+    """The release inside the accepted CAPPED step of length h from v, where c = F_free - F_d*
+    falls from c_old > 0 to c_new < 0: Illinois regula falsi on the step length (kernels.roots),
+    each point a trial step from v; every accepted trial replaces the rows (VNEW, FNEW).  Ends
+    when |c| <= RELEASE_C_TOL F_d*, the bracket is below RELEASE_H_TOL h, or a trial fails (the
+    best bracketing step found so far stands).  Returns (its step length, c there, rhs calls)."""
     n = v.shape[0]
+    vec = rn.sc.vec
+    surf = rn.sc.surf
+    f0 = vec[Vec.F0]
+    vnew = vec[Vec.VNEW]
+    fnew = vec[Vec.FNEW]
+    best = vec[Vec.VBEST : Vec.FBEST + 1]
     vbest = vec[Vec.VBEST]
     fbest = vec[Vec.FBEST]
+    fd_star = rn.pb.amb.fd_star
     h_used = h
     nrhs = 0
     h_lo = 0.0
@@ -451,32 +249,7 @@ def _locate_release(
         if abs(c_new) <= RELEASE_C_TOL * fd_star or (h_hi - h_lo) <= RELEASE_H_TOL * h or c_lo <= 0.0:
             break
         he = falsi_point(h_lo, h_hi, c_lo, c_hi)
-        st, err, nc = _trial(
-            method,
-            mode,
-            he,
-            v,
-            f0,
-            lo,
-            di,
-            up,
-            dvref,
-            Rc,
-            w,
-            alpha,
-            chi,
-            beta,
-            mu_star,
-            fd_star,
-            tol,
-            work,
-            surf,
-            surf_guess,
-            vec,
-            vbest,
-            fbest,
-            steppers,
-        )
+        st, err, nc = _trial(rn, mode, he, v, f0, surf_guess, best, every_stepper)
         nrhs += nc
         if st != 0 or not (err <= 1.0):
             break
@@ -515,9 +288,12 @@ def _switched(o, mode, t_event, surf):
 
 
 @njit(cache=True, error_model="numpy")
-def _report(t, t_new, a, a_new, da_old, da_new, times, it_times, a_at, a_lo, a_hi):
-    """a(t) at the requested times inside the accepted step [t, t_new]: the Hermite cubic with
-    monotone slopes, clipped to [a_lo, a_hi].  Returns the index of the next requested time."""
+def _report(t, t_new, a, a_new, da_old, da_new, out, it_times, a_lo, a_hi):
+    """a(t) at the requested times (out.times into out.a_at) inside the accepted step [t, t_new]:
+    the Hermite cubic with monotone slopes, clipped to [a_lo, a_hi].  Returns the index of the
+    next requested time."""
+    times = out.times
+    a_at = out.a_at
     while it_times < times.shape[0] and times[it_times] <= t_new:
         a_at[it_times] = min(a_hi, max(a_lo, hermite(t, t_new, a, a_new, da_old, da_new, times[it_times])))
         it_times += 1
@@ -561,10 +337,12 @@ def _vertex(t0, t1, t2, y0, y1, y2):
 
 
 @njit(cache=True, error_model="numpy")
-def _stress_at(a, capped, surf, mu_star, fd_star, work, w, alpha, chi, beta, tmp):
+def _stress_at(rn, a, capped):
     """(max_r s_t including the surface, its radius, at-surface flag, s_t at the surface, J_s, mu_s)
     of the state that the last rhs call described (work/surf)."""
-    Js, mu_s = surface_state(a, capped, surf[Surf.JS], mu_star, fd_star, work, w, alpha, chi, beta, tmp)
+    work = rn.sc.work
+    surf = rn.sc.surf
+    Js, mu_s = surface_state(a, capped, surf[Surf.JS], rn.pb.amb, work, rn.pb.mat, rn.sc.tmp)
     st_surf = (a * a - 1.0) / Js
     st_cell, ic = max_cell_stress(work)
     if st_cell > st_surf:
@@ -587,18 +365,17 @@ def _fold_stress(o, t, m, r, at_surface, st_surf, st_cell):
 
 
 @njit(cache=True, error_model="numpy")
-def _observe(t, v, f, a, capped, surf, mu_star, fd_star, work, w, alpha, chi, beta, tmp, o, trace):
+def _observe(rn, t, v, f, a, capped, trace):
     """Update the running observables at an accepted state (work/surf from rhs at this state).
     Returns max_r s_t there."""
     n = v.shape[0]
-    m, r, at_surface, st_surf, st_cell, Js, mu_s = _stress_at(
-        a, capped, surf, mu_star, fd_star, work, w, alpha, chi, beta, tmp
-    )
+    o = rn.o
+    m, r, at_surface, st_surf, st_cell, Js, mu_s = _stress_at(rn, a, capped)
     fd = -f[n - 1] / (a * a)
     _fold_stress(o, t, m, r, at_surface, st_surf, st_cell)
     if fd > o.fd_max:
         o.fd_max = fd
-    J = work[Work.J]
+    J = rn.sc.work[Work.J]
     for i in range(n):
         if J[i] < o.min_J:
             o.min_J = J[i]
@@ -616,116 +393,35 @@ def _observe(t, v, f, a, capped, surf, mu_star, fd_star, work, w, alpha, chi, be
 
 
 @njit(cache=True, error_model="numpy")
-def _sample(
-    t_from,
-    v_from,
-    f_from,
-    hz,
-    method,
-    mode,
-    dvref,
-    Rc,
-    w,
-    alpha,
-    chi,
-    beta,
-    mu_star,
-    fd_star,
-    tol,
-    work,
-    surf,
-    surf_guess,
-    vec,
-    tmp,
-    o,
-    steppers,
-):
+def _sample(rn, t_from, v_from, f_from, hz, mode, surf_guess, every_stepper):
     """Integrate one step of length hz from a stored accepted state and fold the stress there into
     the running maximum.  Returns the sampled max_r s_t (nan if the step failed) and rhs calls."""
-    lo = vec[Vec.LO]
-    di = vec[Vec.DI]
-    up = vec[Vec.UP]
+    sc = rn.sc
+    surf = sc.surf
     surf[Surf.JS] = surf_guess
-    if rhs_mode(v_from, dvref, Rc, w, alpha, chi, beta, mu_star, fd_star, mode, work, surf, vec[Vec.FP]) != 0:
+    if rhs_mode(v_from, rn.pb, mode, sc.work, surf, sc.vec[Vec.FP]) != 0:
         return math.nan, 1
-    st = analytic_jacobian(
-        v_from, f_from, dvref, Rc, w, alpha, chi, beta, mu_star, fd_star, mode, work, surf, lo, di, up
-    )
-    if st != 0:
+    if analytic_jacobian(v_from, rn.pb, mode, sc.work, surf, rn.jac) != 0:
         return math.nan, 1
-    st, err, nc = _trial(
-        method,
-        mode,
-        hz,
-        v_from,
-        f_from,
-        lo,
-        di,
-        up,
-        dvref,
-        Rc,
-        w,
-        alpha,
-        chi,
-        beta,
-        mu_star,
-        fd_star,
-        tol,
-        work,
-        surf,
-        surf_guess,
-        vec,
-        vec[Vec.VBEST],
-        vec[Vec.FBEST],
-        steppers,
-    )
+    st, err, nc = _trial(rn, mode, hz, v_from, f_from, surf_guess, sc.vec[Vec.VBEST : Vec.FBEST + 1], every_stepper)
     if st != 0 or not (err <= 1.0):
         return math.nan, 1 + nc
     a = surf[Surf.A]
-    m, r, at_surface, st_surf, st_cell, Js, mu_s = _stress_at(
-        a, float(mode), surf, mu_star, fd_star, work, w, alpha, chi, beta, tmp
-    )
-    _fold_stress(o, t_from + hz, m, r, at_surface, st_surf, st_cell)
-    o.zooms += 1.0
+    m, r, at_surface, st_surf, st_cell, Js, mu_s = _stress_at(rn, a, float(mode))
+    _fold_stress(rn.o, t_from + hz, m, r, at_surface, st_surf, st_cell)
+    rn.o.zooms += 1.0
     return m, 1 + nc
 
 
 @njit(cache=True, error_model="numpy")
-def _zoom(
-    tA,
-    mA,
-    vA,
-    fA,
-    tB,
-    mB,
-    vB,
-    fB,
-    t,
-    m_cur,
-    method,
-    mode,
-    dvref,
-    Rc,
-    w,
-    alpha,
-    chi,
-    beta,
-    mu_star,
-    fd_star,
-    tol,
-    work,
-    surf,
-    surf_guess,
-    vec,
-    tmp,
-    o,
-    steppers,
-):
-    """A maximum of max_r s_t between the last three accepted states (A, B and the current one at
-    t): sample at the vertex of the parabola through them, ZOOM_PASSES times, integrating from the
-    stored state just before it.  The samples are true states of the scheme, so this can only
-    raise the maximum toward the peak.  Returns (rhs calls, whether a sample ran: work and surf
-    then describe it, not the current state)."""
+def _zoom(rn, tA, mA, tB, mB, t, m_cur, mode, surf_guess, every_stepper):
+    """A maximum of max_r s_t between the last three accepted states (A at tA, B at tB, both in
+    the rows VA/FA, VB/FB, and the current one at t): sample at the vertex of the parabola
+    through them, ZOOM_PASSES times, integrating from the stored state just before it.  The
+    samples are true states of the scheme, so this can only raise the maximum toward the peak.
+    Returns (rhs calls, whether a sample ran: work and surf then describe it, not the current
+    state)."""
+    vec = rn.sc.vec
     nrhs = 0
     sampled = False
     t0 = tA
@@ -740,55 +436,9 @@ def _zoom(
             break
         sampled = True
         if tv < tB:
-            mz, nc = _sample(
-                tA,
-                vA,
-                fA,
-                tv - tA,
-                method,
-                mode,
-                dvref,
-                Rc,
-                w,
-                alpha,
-                chi,
-                beta,
-                mu_star,
-                fd_star,
-                tol,
-                work,
-                surf,
-                surf_guess,
-                vec,
-                tmp,
-                o,
-                steppers,
-            )
+            mz, nc = _sample(rn, tA, vec[Vec.VA], vec[Vec.FA], tv - tA, mode, surf_guess, every_stepper)
         else:
-            mz, nc = _sample(
-                tB,
-                vB,
-                fB,
-                tv - tB,
-                method,
-                mode,
-                dvref,
-                Rc,
-                w,
-                alpha,
-                chi,
-                beta,
-                mu_star,
-                fd_star,
-                tol,
-                work,
-                surf,
-                surf_guess,
-                vec,
-                tmp,
-                o,
-                steppers,
-            )
+            mz, nc = _sample(rn, tB, vec[Vec.VB], vec[Vec.FB], tv - tB, mode, surf_guess, every_stepper)
         nrhs += nc
         if not (mz == mz):
             break
@@ -815,14 +465,17 @@ def _zoom(
 
 
 @njit(cache=True, error_model="numpy")
-def _snapshot(t, t_new, v, vnew, f, fnew, snap_t, snap_v, k):
+def _snapshot(t, t_new, v, vnew, f, fnew, snaps, k):
     """Dense output for the requested field times in (t, t_new]: per cell, the cubic Hermite of its
     volume v_i - v_{i-1} from the values and right-hand sides at both ends of the accepted step,
     slopes limited to a monotone interpolant (observe.monotone_slopes), and the faces' cumulative
     volumes v_i as the running sums.  A monotone interpolant stays between its end values, so
     every cell keeps J > 1; the faces interpolated one by one did not (neighbouring faces crossed
     over the long late steps of free swelling on 384 cells: a cell of volume -0.14 at t = 3e-3).
-    The step sequence is the one a run without snapshots takes, bit for bit.  Returns the next k."""
+    The step sequence is the one a run without snapshots takes, bit for bit.  snaps:
+    kernels.params.Snapshots.  Returns the next k."""
+    snap_t = snaps.t
+    snap_v = snaps.v
     while k < snap_t.shape[0] and snap_t[k] <= t_new:
         acc = 0.0
         p0 = 0.0
@@ -872,66 +525,50 @@ def _peak_final(mode, o, fd, fd_star, m_cur, m_prev, peak_drop):
 
 
 @njit(cache=True, error_model="numpy")
-def solve_scene(
-    method,
-    v,
-    dvref,
-    Rc,
-    w,
-    alpha,
-    chi,
-    beta,
-    mu_star,
-    fd_star,
-    a0,
-    a_eq,
-    tol,
-    h0,
-    t_max,
-    max_steps,
-    settle,
-    times,
-    a_at,
-    trace,
-    obs,
-    work,
-    vec,
-    surf,
-    tmp,
-    peak_drop=0.0,
-    steppers=1,
-    snap_t=None,
-    snap_v=None,
-):
+def solve_scene(method, v, geo, mat, amb, ctl, out, sc, every_stepper=EVERY_STEPPER, snaps=NO_SNAPSHOTS):
     """Integrate one scene from the state v (overwritten with the final state) until it settles.
 
     The surface is in one of two modes, FREE (mu_star) or CAPPED (outflow a^2 F_d*), each with a
     smooth right-hand side; a release (CAPPED -> FREE) is an event located on the step length
     (c = F_free - F_d* crossing zero), and t_crossover is the FIRST release; a re-engagement
     (FREE -> CAPPED, c > tol F_d*) switches at the end of its step.
-    times (sorted) -> a_at (a_eq for times after t_final of a settled run); trace (rows,
-    state.NTRACE_COLS) filled while rows last; obs: a record of the observables
-    (``kernels.state.OBS.new()``; every field is reset here).
-    work (state.N_WORK_ROWS, N), vec (state.NVEC, N), surf (state.N_SURF,), tmp (2,) are scratch
-    (``kernels.state.scratch``).  Returns a status code of kernels/status.py.
-    peak_drop > 0 (drying only): stop as soon as the stress peak and t_crossover are final by the
-    rule of _peak_final (the field ``stop`` = 1); the time-course observables are then incomplete.
-    steppers: any int (default) compiles every stepper and uses ``method``; None compiles the
-    default ROS34PW2 only (a cold start ~7 s shorter) and refuses any other method (S_METHOD).
-    snap_t (sorted), snap_v (len(snap_t), N): the state v at those times (dense output, _snapshot),
-    the final state after t_final, NaN rows after a peak stop; None (default) compiles none of it.
+    geo, mat, amb, ctl: the scene (kernels.params: Geometry, MATERIAL, AMBIENT, CONTROL).
+    out (kernels.params.Outputs): out.times (sorted) -> out.a_at (a_eq for times after t_final of
+    a settled run); out.trace (rows, state.NTRACE_COLS) filled while rows last; out.obs: a
+    record of the observables (``kernels.state.OBS.new()``; every field is reset here).
+    sc (kernels.params.Scratch, ``kernels.state.scratch``): the work arrays.  Returns a status
+    code of kernels/status.py.
+    ctl.peak_drop > 0 (drying only): stop as soon as the stress peak and t_crossover are final
+    by the rule of _peak_final (the field ``stop`` = 1); the time-course observables are then
+    incomplete.
+    every_stepper, snaps: compile-time switches (a type each: numba compiles a build per type
+    and prunes the branch the type rules out).  every_stepper = EVERY_STEPPER (default) compiles
+    every stepper and uses ``method``; ROS34PW2_ONLY compiles the default ROS34PW2 only and
+    refuses any other method (S_METHOD).  snaps (kernels.params.Snapshots, sorted times): the
+    state v at those times (dense output, _snapshot), the final state after t_final, NaN rows
+    after a peak stop; NO_SNAPSHOTS (default) compiles none of it.
     """
-    if steppers is None and method != M_ROS34:
+    if every_stepper is None and method != M_ROS34:
         return S_METHOD
     n = v.shape[0]
+    vec = sc.vec
+    surf = sc.surf
+    work = sc.work
+    pb = Problem(geo, mat, amb)
+    a0 = ctl.a0
+    a_eq = ctl.a_eq
+    tol = ctl.tol
+    fd_star = amb.fd_star
+    times = out.times
+    a_at = out.a_at
+    trace = out.trace
     f0 = vec[Vec.F0]
     vnew = vec[Vec.VNEW]
     fnew = vec[Vec.FNEW]
-    lo = vec[Vec.LO]
-    di = vec[Vec.DI]
-    up = vec[Vec.UP]
     fp = vec[Vec.FP]
-    o = reset(obs, OBS_INIT)
+    o = reset(out.obs, OBS_INIT)
+    jac = Tridiag(vec[Vec.LO], vec[Vec.DI], vec[Vec.UP])
+    rn = Run(method, pb, ctl, sc, jac, o)
     nfr = np.int64(0)  # fractions found so far (int64: see mode)
     it_times = 0
     while it_times < times.shape[0] and times[it_times] <= 0.0:
@@ -939,59 +576,51 @@ def solve_scene(
         it_times += 1
     t_need = times[times.shape[0] - 1] if times.shape[0] > 0 else 0.0
     it_snap = 0
-    if snap_t is not None:
-        snap_v[:, :] = math.nan
-        while it_snap < snap_t.shape[0] and snap_t[it_snap] <= 0.0:
-            snap_v[it_snap, :] = v
+    if snaps is not None:
+        snaps.v[:, :] = math.nan
+        while it_snap < snaps.t.shape[0] and snaps.t[it_snap] <= 0.0:
+            snaps.v[it_snap, :] = v
             it_snap += 1
-        if snap_t.shape[0] > 0:
-            t_need = max(t_need, snap_t[snap_t.shape[0] - 1])
-    # Requested times after the gel has settled are not integrated to.  Until issue #9 the run went
-    # on to t_need: the state stayed at a_eq to round-off (|a - a_eq| ~ 2e-16: the uniform state
-    # is an exact fixed point and the steps are L-stable), but the error estimate there is ~0, so
-    # the steps grew 4x each up to ~t_need, and a(t) was the Hermite cubic across such a step,
-    # whose end slopes are round-off of the rhs (|da/dt| ~ 1e-8 on 48 cells, growing with N) times
-    # h ~ 1e5: a(3e5) off by 0.9 % at rtol 1e-3 (192 cells), 22 % at 1e-6 (1536 cells).  The error
-    # norm's scales and the fixed point were fine; the interpolation across a huge step was not.
-    # Now: settled (as without times) and |a - a_eq| within the step control's tolerance on a
-    # (A_TOL_FACTOR tol min(a, da), steppers.error_norm), the run stops and later times get a_eq:
-    # a approaches a_eq monotonically, so |a(t) - a_eq| <= |a(t_final) - a_eq| for t > t_final
-    # (sweep.scene reports that bound in a_at_err).  Stopping rather than integrating on: a time
-    # past t_max (1e6) is answered too, and it costs nothing.  Without times (t_need = 0) nothing
-    # changes; with times the run ends where it would without, or a few steps later (free drying:
-    # 3 more, to reach the tolerance on a; the settling criterion alone, 1e-5 of |a0 - a_eq| = 4.9e-5
-    # in free drying, would be 46x rtol a_eq at rtol 1e-6).
+        if snaps.t.shape[0] > 0:
+            t_need = max(t_need, snaps.t[snaps.t.shape[0] - 1])
+    # Requested times after the gel has settled are not integrated to: at the settled state the
+    # error estimate is ~0, the steps grow 4x each, and a(t) interpolated across such a step carries
+    # round-off slopes times a huge h (docs/kernels.md, "Settled runs stop").  Settled (as without
+    # times) and |a - a_eq| within the step control's tolerance on a (A_TOL_FACTOR tol min(a, da),
+    # steppers.error_norm), the run stops and later times get a_eq: a approaches a_eq
+    # monotonically, so |a(t) - a_eq| <= |a(t_final) - a_eq| for t > t_final (sweep.scene reports
+    # that bound in a_at_err; tests/kernels/test_a_at.py).  A time past t_max is answered too.
     a_done = A_TOL_FACTOR * tol * min(a_eq, abs(a0 - a_eq))
     # a(t) lies between a0 and a_eq (a monotone approach); the accepted states can pass a_eq by a
     # fraction of the tolerance once the L-stable steps span relaxation times (ROS34PW2's stability
-    # function is negative at large h lambda, so a - a_eq alternates sign: swelling, 96 cells,
-    # +9.7e-7 at tol 2.5e-4, none at 1e-6), and a_at is clipped to that interval, which only moves
-    # it toward the solution.  The accepted states themselves (trace, t50..t99) are not clipped.
+    # function is negative at large h lambda, so a - a_eq alternates sign), and a_at is clipped to
+    # that interval, which only moves it toward the solution (tests/kernels/test_a_at.py).  The
+    # accepted states themselves (trace, t50..t99) are not clipped.
     a_lo = min(a0, a_eq)
     a_hi = max(a0, a_eq)
     # The release (CAPPED -> FREE at c = F_free - F_d* = 0) is located exactly; re-engaging the limit
     # needs c > tol F_d*: F_free carries the integration error and on fine grids grazes F_d* right
-    # after release, and without this margin the mode chatters (seen at F_d* = 1e5 on 400-800 cells:
-    # step-size underflow at t_c).
+    # after release, and without this margin the mode chatters on fine grids into a step-size
+    # underflow at t_c (docs/kernels.md, "Re-engagement margin").
     hyst = tol * fd_star
     surf[Surf.JS] = 2.0
     surf[Surf.DJ] = abs(a0 * a0 * a0 - a_eq * a_eq * a_eq)  # scales of the scene's change for error_norm
     surf[Surf.DA] = abs(a0 - a_eq)
     nrhs = 1
-    # modes as int64, not the literal constants: a literal argument is a specialisation of its own
-    # (rhs_mode was compiled three times, for Literal 0, Literal 1 and int64: ~2 s of a cold start)
+    # modes as int64, not the literal constants: a literal argument is a specialisation of its own,
+    # and rhs_mode would be compiled once per literal mode besides int64
     mode = np.int64(FREE)
-    if rhs_mode(v, dvref, Rc, w, alpha, chi, beta, mu_star, fd_star, mode, work, surf, f0) != 0:
+    if rhs_mode(v, pb, mode, work, surf, f0) != 0:
         return S_DOMAIN
     if surf[Surf.F_FREE] > fd_star:
         mode = np.int64(CAPPED)
         o.ever_capped = 1.0
         nrhs += 1
-        rhs_mode(v, dvref, Rc, w, alpha, chi, beta, mu_star, fd_star, mode, work, surf, f0)
+        rhs_mode(v, pb, mode, work, surf, f0)
     t = 0.0
     a = surf[Surf.A]
     c_old = surf[Surf.F_FREE] - fd_star
-    m_cur = _observe(t, v, f0, a, float(mode), surf, mu_star, fd_star, work, w, alpha, chi, beta, tmp, o, trace)
+    m_cur = _observe(rn, t, v, f0, a, float(mode), trace)
     # the last two accepted states (A older, B newer) for zooming in on a maximum between steps
     vA = vec[Vec.VA]
     fA = vec[Vec.FA]
@@ -1007,7 +636,7 @@ def solve_scene(
         vB[i] = v[i]
         fB[i] = f0[i]
     o.fd_initial = -f0[n - 1] / (a * a)
-    h = h0
+    h = ctl.h0
     steps = 0
     rejects = 0
     njac = 0
@@ -1017,10 +646,10 @@ def solve_scene(
     err_prev = 1.0
     stale = False  # True when work/surf no longer describe (v, mode)
     while True:
-        if steps >= max_steps:
+        if steps >= ctl.max_steps:
             status = S_MAXSTEPS
             break
-        if t >= t_max:
+        if t >= ctl.t_max:
             status = S_TMAX
             break
         if _too_small(h, t):
@@ -1029,53 +658,23 @@ def solve_scene(
         # ---- Jacobian at the accepted state, fresh every step (Rosenbrock: the stage matrix;
         # explicit methods: their stability limit); analytic, from the cell states that the last
         # rhs call at v left in work (refreshed when an event search or a zoom sample ran since).
-        # Reusing it for 3 steps, which the W-method property of ROS34PW2/ROS2 allows, was measured
-        # with the finite-difference Jacobian and removed: ~25 % faster at F_d* = 1e6, 30-60 %
-        # slower at 1e4-1e5 (more steps and rejections).
+        # Not reused across steps, which the W-method property of ROS34PW2/ROS2 would allow: more
+        # steps and rejections on most scenes (docs/kernels.md).
         surf[Surf.JS] = surf_guess
         if stale:
-            if rhs_mode(v, dvref, Rc, w, alpha, chi, beta, mu_star, fd_star, mode, work, surf, fp) != 0:
+            if rhs_mode(v, pb, mode, work, surf, fp) != 0:
                 status = S_DOMAIN
                 break
             nrhs += 1
             stale = False
-        st = analytic_jacobian(v, f0, dvref, Rc, w, alpha, chi, beta, mu_star, fd_star, mode, work, surf, lo, di, up)
+        st = analytic_jacobian(v, pb, mode, work, surf, jac)
         surf[Surf.JS] = surf_guess
         njac += 1
         if st != 0:
             status = S_DOMAIN
             break
         # ---- trial steps until one is accepted
-        st, err, h, nc, nrej = _attempt(
-            method,
-            mode,
-            h,
-            t,
-            t_max,
-            expo,
-            v,
-            f0,
-            lo,
-            di,
-            up,
-            dvref,
-            Rc,
-            w,
-            alpha,
-            chi,
-            beta,
-            mu_star,
-            fd_star,
-            tol,
-            work,
-            surf,
-            surf_guess,
-            vec,
-            vnew,
-            fnew,
-            steppers,
-            o,
-        )
+        st, err, h, nc, nrej = _attempt(rn, mode, h, t, expo, v, surf_guess, every_stepper)
         nrhs += nc
         rejects += nrej
         if st == S_LINEAR:
@@ -1094,34 +693,7 @@ def solve_scene(
             new_mode = np.int64(CAPPED)
         if new_mode == FREE and mode == CAPPED:
             # the release defines t_crossover: land a step on it
-            h_used, c_new, nc = _locate_release(
-                method,
-                mode,
-                h,
-                c_old,
-                c_new,
-                v,
-                f0,
-                lo,
-                di,
-                up,
-                dvref,
-                Rc,
-                w,
-                alpha,
-                chi,
-                beta,
-                mu_star,
-                fd_star,
-                tol,
-                work,
-                surf,
-                surf_guess,
-                vec,
-                vnew,
-                fnew,
-                steppers,
-            )
+            h_used, c_new, nc = _locate_release(rn, mode, h, c_old, c_new, v, surf_guess, every_stepper)
             nrhs += nc
         event = 0.0
         if new_mode != mode:
@@ -1130,7 +702,7 @@ def solve_scene(
             mode = new_mode
             event = 1.0
             surf[Surf.JS] = surf_guess
-            rhs_mode(vnew, dvref, Rc, w, alpha, chi, beta, mu_star, fd_star, mode, work, surf, fnew)
+            rhs_mode(vnew, pb, mode, work, surf, fnew)
             nrhs += 1
             stale = False
             _switched(o, mode, t + h_used, surf)
@@ -1140,9 +712,9 @@ def solve_scene(
         # slopes limited to a monotone interpolant of the step (observe.monotone_slopes: why), for
         # a_at and the crossings t50..t99 alike (unchanged, bit for bit, where already monotone)
         da_old, da_new = monotone_slopes(t, t_new, a, a_new, f0[n - 1] / (a * a), fnew[n - 1] / (a_new * a_new))
-        if snap_t is not None:
-            it_snap = _snapshot(t, t_new, v, vnew, f0, fnew, snap_t, snap_v, it_snap)
-        it_times = _report(t, t_new, a, a_new, da_old, da_new, times, it_times, a_at, a_lo, a_hi)
+        if snaps is not None:
+            it_snap = _snapshot(t, t_new, v, vnew, f0, fnew, snaps, it_snap)
+        it_times = _report(t, t_new, a, a_new, da_old, da_new, out, it_times, a_lo, a_hi)
         nfr = _fractions(o, nfr, a0, a_eq, t, t_new, a, a_new, da_old, da_new)
         for i in range(n):
             v[i] = vnew[i]
@@ -1152,7 +724,7 @@ def solve_scene(
         c_old = c_new
         surf_guess = surf[Surf.JS]
         steps += 1
-        m_cur = _observe(t, v, f0, a, float(mode), surf, mu_star, fd_star, work, w, alpha, chi, beta, tmp, o, trace)
+        m_cur = _observe(rn, t, v, f0, a, float(mode), trace)
         # ---- a maximum of max_r s_t between accepted states (B the highest of the last three)
         if (
             nhist >= 2
@@ -1162,36 +734,7 @@ def solve_scene(
             and mB >= m_cur
             and mB >= (1.0 - ZOOM_WINDOW * tol) * o.max_s_theta
         ):
-            nc, sampled = _zoom(
-                tA,
-                mA,
-                vA,
-                fA,
-                tB,
-                mB,
-                vB,
-                fB,
-                t,
-                m_cur,
-                method,
-                mode,
-                dvref,
-                Rc,
-                w,
-                alpha,
-                chi,
-                beta,
-                mu_star,
-                fd_star,
-                tol,
-                work,
-                surf,
-                surf_guess,
-                vec,
-                tmp,
-                o,
-                steppers,
-            )
+            nc, sampled = _zoom(rn, tA, mA, tB, mB, t, m_cur, mode, surf_guess, every_stepper)
             nrhs += nc
             if sampled:
                 stale = True
@@ -1207,15 +750,15 @@ def solve_scene(
         if (
             mode == FREE
             and nfr == 3
-            and settled(v, dvref, a, a0, a_eq, settle)
+            and settled(v, geo.dvref, a, a0, a_eq, ctl.settle)
             and (t >= t_need or abs(a - a_eq) <= a_done)
         ):
             break
         if (
-            peak_drop > 0.0
+            ctl.peak_drop > 0.0
             and a_eq < a0
             and t >= t_need
-            and _peak_final(mode, o, -f0[n - 1] / (a * a), fd_star, m_cur, mA, peak_drop)
+            and _peak_final(mode, o, -f0[n - 1] / (a * a), fd_star, m_cur, mA, ctl.peak_drop)
         ):
             o.stop = 1.0
             break
@@ -1227,9 +770,9 @@ def solve_scene(
         while it_times < times.shape[0]:
             a_at[it_times] = a_eq  # after t_final: settled (see a_done above)
             it_times += 1
-        if snap_t is not None:
-            while it_snap < snap_t.shape[0]:
-                snap_v[it_snap, :] = v  # after t_final: the settled final state
+        if snaps is not None:
+            while it_snap < snaps.t.shape[0]:
+                snaps.v[it_snap, :] = v  # after t_final: the settled final state
                 it_snap += 1
     o.a_final = a
     o.t_final = t

@@ -11,11 +11,10 @@ an observable is one ``Field`` here (and its update in the loop) plus one ``swee
 
 Why a record and not integer slots: numba compiles record fields to loads and stores at a fixed
 offset, exactly as ``obs[<constant>]``, and caches such functions (``cache=True``: a second
-process loads solve_scene and the paper's loop from the cache) like any other.  Measured on the
-fracture-map workload (114 scenes in one process, 6 alternating runs each, issue #10): CPU time
-median 5.75 s with the hand-counted slots, 5.77 s with this record (and solve_scene split into
-its parts); the same 104559 steps.  The record is a 1-element array of float64 fields, so the loop resets
-every field from ``Layout.init`` through its float64 view (kernels.observe.reset).
+process loads solve_scene and the paper's loop from the cache) like any other; the same speed
+as hand-counted slots (docs/kernels.md).  The record is a 1-element array of float64 fields, so
+the loop resets every field from ``Layout.init`` through its float64 view (kernels.observe.reset).
+The scene's scalars travel the same way (kernels/params.py).
 
 Scratch arrays (``Surf``, ``Work``, ``Vec``, ``Trace``): named slots, an ``IntEnum`` generated from
 one ordered tuple of (name, meaning) each, usable as compile-time constant indices in nopython
@@ -30,6 +29,8 @@ from dataclasses import dataclass
 from enum import IntEnum
 
 import numpy as np
+
+from .params import Scratch
 
 
 def nan2none(x):
@@ -299,6 +300,6 @@ Trace = slots("Trace", TRACE_COLS)
 NTRACE_COLS = len(Trace)
 
 
-def scratch(cells: int):
-    """(work, vec, surf, tmp): zeroed scratch arrays of kernels.solve.solve_scene for ``cells`` cells."""
-    return np.zeros((N_WORK_ROWS, cells)), np.zeros((NVEC, cells)), np.zeros(N_SURF), np.zeros(2)
+def scratch(cells: int) -> Scratch:
+    """Scratch(work, vec, surf, tmp): zeroed scratch arrays of kernels.solve.solve_scene for ``cells`` cells."""
+    return Scratch(np.zeros((N_WORK_ROWS, cells)), np.zeros((NVEC, cells)), np.zeros(N_SURF), np.zeros(2))

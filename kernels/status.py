@@ -4,9 +4,7 @@ The compiled solver (kernels/solve.py), the paper's scheme (kernels/eulerian/), 
 reference path (kernels/reference.py) and the sweep layer (an exception in a scene) all return
 these codes, and each code means one thing everywhere: a study that mixes schemes writes one
 unambiguous CF ``flag_values``/``flag_meanings`` for its ``status`` variable (sweep/meta.py
-takes them from ``ROWS``).  Until issue #10 the schemes numbered their own: 6 was "method" in
-solve.py and "budget" in reference.py, and the paper's scheme used 3/4/5 for what solve.py
-calls 4 and for two codes of its own.
+takes them from ``ROWS``); tests/kernels/test_state.py checks the table.
 
 The constants are plain ints so that nopython code returns them as compile-time constants.
 """
@@ -32,7 +30,7 @@ ROWS = (
     (S_TMAX, "t_max", "did not settle before t_max"),
     (S_HMIN, "step_underflow", "step size underflow"),
     (S_LINEAR, "linear_solve", "singular linear system in the implicit step"),
-    (S_METHOD, "method", "the solver was compiled for ROS34PW2 only (steppers=None) and asked for another method"),
+    (S_METHOD, "method", "the solver was compiled for ROS34PW2 only (ROS34PW2_ONLY) and asked for another method"),
     (S_BUDGET, "budget", "wall-time budget exhausted"),
     (S_INIT, "initial_domain", "the initial state is outside the model's domain"),
     (S_STALLED, "stalled", "came to rest away from a_eq: solid volume drifted (tighten rtol)"),

@@ -13,7 +13,7 @@
 
 kernels.solve passes the exact tridiagonal Jacobian (kernels.jacobian.analytic_jacobian, fresh
 every step), so the W-method property is not relied on; it is what would allow a frozen or
-approximate one (reusing it was measured and rejected: kernels/solve.py).  The time order of
+approximate one (reusing it is slower on most scenes: docs/kernels.md).  The time order of
 both Rosenbrock methods is checked through the solver: tests/kernels/test_solver.py
 ``test_time_step_refinement_converges_and_error_follows_the_tolerance``.
 
@@ -26,6 +26,7 @@ import math
 from numba import njit
 
 from .fv import rhs_mode
+from .state import Vec
 from .status import S_DOMAIN, S_LINEAR
 from .tridiag import factor_shifted, thomas_solve, tridiag_matvec
 
@@ -33,46 +34,24 @@ GAMMA_ROS2 = 1.0 + 1.0 / math.sqrt(2.0)
 
 
 @njit(cache=True, error_model="numpy")
-def ros2_step(
-    v,
-    f0,
-    h,
-    lo,
-    di,
-    up,
-    dvref,
-    Rc,
-    w,
-    alpha,
-    chi,
-    beta,
-    mu_star,
-    fd_star,
-    mode,
-    work,
-    surf,
-    mlo,
-    mdi,
-    mup,
-    c,
-    d,
-    k1,
-    k2,
-    y2,
-    vnew,
-    errv,
-):
+def ros2_step(v, f0, h, mode, jac, pb, sc, vnew):
     """ROS2: (I - g h A) k1 = f(y); (I - g h A) k2 = f(y + h k1) - 2 k1; y+ = y + h(3 k1 + k2)/2.
 
-    errv = y+ - (y + h k1).  Returns 0, S_DOMAIN (a stage outside the domain) or S_LINEAR (singular matrix).
+    errv = y+ - (y + h k1) into sc.vec[Vec.ERR].  jac: kernels.params.Tridiag (A); pb: the
+    Problem; sc: the Scratch (its vec rows MLO..D, K1, K2, Y2 are the stages' scratch).  Returns
+    0, S_DOMAIN (a stage outside the domain) or S_LINEAR (singular matrix).
     """
     n = v.shape[0]
+    lo, di, up = jac
+    vec = sc.vec
+    mlo, mdi, mup, c, d = vec[Vec.MLO], vec[Vec.MDI], vec[Vec.MUP], vec[Vec.C], vec[Vec.D]
+    k1, k2, y2, errv = vec[Vec.K1], vec[Vec.K2], vec[Vec.Y2], vec[Vec.ERR]
     if factor_shifted(lo, di, up, GAMMA_ROS2 * h, mlo, mdi, mup, c, d) != 0:
         return S_LINEAR
     thomas_solve(mlo, c, d, f0, k1)
     for i in range(n):
         y2[i] = v[i] + h * k1[i]
-    if rhs_mode(y2, dvref, Rc, w, alpha, chi, beta, mu_star, fd_star, mode, work, surf, k2) != 0:
+    if rhs_mode(y2, pb, mode, sc.work, sc.surf, k2) != 0:
         return S_DOMAIN
     for i in range(n):
         k2[i] -= 2.0 * k1[i]
@@ -84,12 +63,14 @@ def ros2_step(
 
 
 @njit(cache=True, error_model="numpy")
-def heun_step(v, f0, h, dvref, Rc, w, alpha, chi, beta, mu_star, fd_star, mode, work, surf, y2, f2, vnew, errv):
-    """Heun: y+ = y + h (f(y) + f(y + h f(y)))/2; errv = y+ - (y + h f(y)).  Returns 0 or S_DOMAIN."""
+def heun_step(v, f0, h, mode, pb, sc, vnew):
+    """Heun: y+ = y + h (f(y) + f(y + h f(y)))/2; errv = y+ - (y + h f(y)) into sc.vec[Vec.ERR]
+    (scratch: the rows Y2, K2).  Returns 0 or S_DOMAIN."""
     n = v.shape[0]
+    y2, f2, errv = sc.vec[Vec.Y2], sc.vec[Vec.K2], sc.vec[Vec.ERR]
     for i in range(n):
         y2[i] = v[i] + h * f0[i]
-    if rhs_mode(y2, dvref, Rc, w, alpha, chi, beta, mu_star, fd_star, mode, work, surf, f2) != 0:
+    if rhs_mode(y2, pb, mode, sc.work, sc.surf, f2) != 0:
         return S_DOMAIN
     for i in range(n):
         vnew[i] = v[i] + 0.5 * h * (f0[i] + f2[i])
@@ -156,41 +137,18 @@ R34_BH4 = 2.1793326075422950e-1
 
 
 @njit(cache=True, error_model="numpy")
-def ros34pw2_step(
-    v,
-    f0,
-    h,
-    lo,
-    di,
-    up,
-    dvref,
-    Rc,
-    w,
-    alpha,
-    chi,
-    beta,
-    mu_star,
-    fd_star,
-    mode,
-    work,
-    surf,
-    mlo,
-    mdi,
-    mup,
-    c,
-    d,
-    k1,
-    k2,
-    k3,
-    k4,
-    y2,
-    tmp,
-    vnew,
-    errv,
-):
-    """One ROS34PW2 step; errv = y+ - y^ (order-2 embedded).  Returns 0, S_DOMAIN (a stage outside
-    the domain) or S_LINEAR (singular matrix).  Scratch: k1..k4, y2, tmp (N each)."""
+def ros34pw2_step(v, f0, h, mode, jac, pb, sc, vnew):
+    """One ROS34PW2 step; errv = y+ - y^ (order-2 embedded) into sc.vec[Vec.ERR].  Returns 0,
+    S_DOMAIN (a stage outside the domain) or S_LINEAR (singular matrix).  jac, pb, sc as ros2_step
+    (scratch rows MLO..D, K1..K4, Y2, TMP)."""
     n = v.shape[0]
+    lo, di, up = jac
+    vec = sc.vec
+    work = sc.work
+    surf = sc.surf
+    mlo, mdi, mup, c, d = vec[Vec.MLO], vec[Vec.MDI], vec[Vec.MUP], vec[Vec.C], vec[Vec.D]
+    k1, k2, k3, k4 = vec[Vec.K1], vec[Vec.K2], vec[Vec.K3], vec[Vec.K4]
+    y2, tmp, errv = vec[Vec.Y2], vec[Vec.TMP], vec[Vec.ERR]
     if factor_shifted(lo, di, up, R34_G * h, mlo, mdi, mup, c, d) != 0:
         return S_LINEAR
     # stage 1
@@ -200,7 +158,7 @@ def ros34pw2_step(
     # stage 2
     for i in range(n):
         y2[i] = v[i] + R34_A21 * k1[i]
-    if rhs_mode(y2, dvref, Rc, w, alpha, chi, beta, mu_star, fd_star, mode, work, surf, k2) != 0:
+    if rhs_mode(y2, pb, mode, work, surf, k2) != 0:
         return S_DOMAIN
     for i in range(n):
         y2[i] = R34_G21 * k1[i]
@@ -211,7 +169,7 @@ def ros34pw2_step(
     # stage 3
     for i in range(n):
         y2[i] = v[i] + R34_A31 * k1[i] + R34_A32 * k2[i]
-    if rhs_mode(y2, dvref, Rc, w, alpha, chi, beta, mu_star, fd_star, mode, work, surf, k3) != 0:
+    if rhs_mode(y2, pb, mode, work, surf, k3) != 0:
         return S_DOMAIN
     for i in range(n):
         y2[i] = R34_G31 * k1[i] + R34_G32 * k2[i]
@@ -222,7 +180,7 @@ def ros34pw2_step(
     # stage 4
     for i in range(n):
         y2[i] = v[i] + k3[i]
-    if rhs_mode(y2, dvref, Rc, w, alpha, chi, beta, mu_star, fd_star, mode, work, surf, k4) != 0:
+    if rhs_mode(y2, pb, mode, work, surf, k4) != 0:
         return S_DOMAIN
     for i in range(n):
         y2[i] = R34_G41 * k1[i] + R34_G42 * k2[i] + R34_G43 * k3[i]

@@ -12,7 +12,7 @@ import time
 
 import numpy as np
 
-from kernels import grid, solve, state, status
+from kernels import grid, params, solve, state, status
 from kernels.laws import a_eq as a_eq_fn
 from kernels.quasistatic import quasistatic_scene
 
@@ -71,44 +71,29 @@ def solve_on_grid(
     a_at = np.full(times.shape, np.nan)
     trace = np.empty((trace_rows, state.NTRACE_COLS))  # rows past the filled ones are never read
     obs = state.OBS.new()
-    work, vec, surf, tmp = state.scratch(cells)
-    h0 = 1e-14
-    snap = ()
+    snaps = solve.NO_SNAPSHOTS
     if fields_at is not None:
         snap_t = np.asarray(fields_at, dtype=float)
         if np.any(np.diff(snap_t) < 0.0):
             raise ValueError("fields_at must be sorted")
-        snap = (snap_t, np.full((snap_t.shape[0], cells), np.nan))
+        snaps = params.Snapshots(snap_t, np.full((snap_t.shape[0], cells), np.nan))
+    mat = params.material(w=w, alpha=al, chi=ch, beta=scene.beta)
+    amb = params.ambient(mu_star=scene.mu, fd_star=scene.fd_star)
+    ctl = params.control(
+        a0=a0,
+        a_eq=aeq,
+        tol=tol,
+        h0=1e-14,
+        t_max=policy.t_max,
+        max_steps=policy.max_steps,
+        settle=policy.settle,
+        peak_drop=peak_drop,
+    )
+    outputs = params.Outputs(times, a_at, trace, obs)
+    build = solve.ROS34PW2_ONLY if code == solve.M_ROS34 else solve.EVERY_STEPPER
     t0 = time.perf_counter()
     st = solve.solve_scene(
-        code,
-        v,
-        dvref,
-        Rc,
-        w,
-        al,
-        ch,
-        scene.beta,
-        scene.mu,
-        scene.fd_star,
-        a0,
-        aeq,
-        tol,
-        h0,
-        policy.t_max,
-        policy.max_steps,
-        policy.settle,
-        times,
-        a_at,
-        trace,
-        obs,
-        work,
-        vec,
-        surf,
-        tmp,
-        peak_drop,
-        None if code == solve.M_ROS34 else 1,  # None: the default stepper only
-        *snap,
+        code, v, params.Geometry(dvref, Rc), mat, amb, ctl, outputs, state.scratch(cells), build, snaps
     )
     wall = time.perf_counter() - t0
     a_at_out = np.empty_like(a_at)
@@ -140,8 +125,8 @@ def solve_on_grid(
             out[k] = None
         out["a_at"] = [None] * len(out["a_at"])
         out["a_at_err"] = [None] * len(out["a_at"])
-    if snap:
-        out["snap_t"], out["snap_v"], out["R_f"] = snap[0], snap[1], R_f
+    if snaps is not None:
+        out["snap_t"], out["snap_v"], out["R_f"] = snaps.t, snaps.v, R_f
     return out
 
 

@@ -13,10 +13,14 @@ the scheme's fluxes.  Nothing of the physics is re-derived here.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
+from kernels import params
 from kernels.grid import geometry
 from kernels.observe import snapshot_rows
+from kernels.params import Geometry
 from kernels.state import scratch
 
 # Rows of the accepted-step trace of a fields run (every accepted step; 11 MB): the longest scenes
@@ -51,27 +55,12 @@ def _cell_rows(v_all, which, initial, dvref, Rc, scene) -> tuple:
     which = np.asarray(which, dtype=np.int64)
     cells = np.empty((6, which.shape[0], n))
     surface = np.empty((5, which.shape[0]))
-    work, _, surf, tmp = scratch(n)
-    bad = snapshot_rows(
-        v_all,
-        which,
-        np.asarray(initial, dtype=np.bool_),
-        dvref,
-        Rc,
-        scene.omega_ratio,
-        scene.alpha,
-        scene.chi,
-        scene.beta,
-        scene.mu0,
-        scene.mu,
-        scene.fd_star,
-        cells,
-        surface,
-        work,
-        surf,
-        np.zeros(n),
-        tmp,
-    )
+    geo = Geometry(dvref, Rc)
+    mat = params.material(w=scene.omega_ratio, alpha=scene.alpha, chi=scene.chi, beta=scene.beta)
+    before = params.problem(geo, mat, params.ambient(mu_star=scene.mu0, fd_star=math.inf))
+    after = params.problem(geo, mat, params.ambient(mu_star=scene.mu, fd_star=scene.fd_star))
+    initial = np.asarray(initial, dtype=np.bool_)
+    bad = snapshot_rows(v_all, which, initial, before, after, cells, surface, scratch(n))
     if bad >= 0:
         raise ValueError("a snapshot state is outside the model's domain (some J <= 1)")
     return tuple(cells), tuple(surface)

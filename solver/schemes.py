@@ -15,7 +15,7 @@ import time
 import numpy as np
 
 from kernels import grid as grid_mod
-from kernels import state, status
+from kernels import params, state, status
 from kernels.eulerian import loop as euler_loop
 from kernels.eulerian import model as euler_model
 from kernels.laws import a_eq as a_eq_fn
@@ -52,34 +52,18 @@ def solve_paper(scene, cells: int, rtol: float = 1e-3, max_steps: int = 2_000_00
     y[:cells] = 1.0 - 1.0 / a0**3
     y[cells] = a0
     obs = state.EULER_OBS.new()
-    work = np.zeros((euler_model.N_WORK_ROWS, cells))
-    vecs = np.zeros((euler_loop.NVEC, cells + 1))
-    surf = np.zeros(euler_model.N_SURF)
-    tmp = np.zeros(2)
-    tol = rtol * PAPER_TIME_TOL_FACTOR
-    t0 = time.perf_counter()
-    st = euler_loop.solve_loop(
-        y,
-        xf,
-        xc,
-        vol,
-        w,
-        al,
-        ch,
-        beta,
-        scene.mu,
-        float(scene.fd_star),
-        a0,
-        aeq,
-        tol,
-        h0,
-        int(max_steps),
-        obs,
-        work,
-        vecs,
-        surf,
-        tmp,
+    sc = params.Scratch(
+        np.zeros((euler_model.N_WORK_ROWS, cells)),
+        np.zeros((euler_loop.NVEC, cells + 1)),
+        np.zeros(euler_model.N_SURF),
+        np.zeros(2),
     )
+    mat = params.material(w=w, alpha=al, chi=ch, beta=beta)
+    amb = params.ambient(mu_star=scene.mu, fd_star=float(scene.fd_star))
+    tol = rtol * PAPER_TIME_TOL_FACTOR
+    ctl = params.control(a0=a0, a_eq=aeq, tol=tol, h0=h0, t_max=math.inf, max_steps=int(max_steps))
+    t0 = time.perf_counter()
+    st = euler_loop.solve_loop(y, params.EulerGeometry(xf, xc, vol), mat, amb, ctl, obs, sc)
     wall = time.perf_counter() - t0
     rb = state.EULER_OBS.readback(obs)
     return {
@@ -128,16 +112,11 @@ def solve_reference(
     dvref, Rc = grid_mod.geometry(R_f)
     y0 = grid_mod.uniform_state(R_f, a0**3)
     atol = rtol * 1e-3 if atol is None else atol
+    mat = params.material(w=scene.omega_ratio, alpha=scene.alpha, chi=scene.chi, beta=scene.beta)
+    amb = params.ambient(mu_star=scene.mu, fd_star=scene.fd_star)
     r = integrate(
-        dvref,
-        Rc,
+        params.problem(params.Geometry(dvref, Rc), mat, amb),
         y0,
-        scene.omega_ratio,
-        scene.alpha,
-        scene.chi,
-        scene.beta,
-        scene.mu,
-        scene.fd_star,
         a0,
         aeq,
         scene.times,

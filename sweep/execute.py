@@ -122,25 +122,31 @@ def run_chunk(chunk):
 
 
 def _stepper_kind(method: str) -> str:
-    """The numba type of solve_scene's last argument for a method (sweep.scene.solve_on_grid passes
-    None for ROS34PW2, the default stepper, and 1 otherwise): one compiled specialisation each."""
+    """The numba type of solve_scene's stepper switch for a method (solver.driver passes
+    ROS34PW2_ONLY = None for ROS34PW2, the default stepper, and EVERY_STEPPER = 1 otherwise):
+    one compiled build each."""
     return "none" if method in ("auto", "rosenbrock") else "int64"
 
 
 def compiled_kinds(disp) -> set:
-    """The build kinds of a solver entry point (the numba type of solve_scene's steppers argument,
-    "" for an entry without one) loaded in this process or in numba's on-disk cache index for this
-    machine and source.  Reads the index through the dispatcher's own cache object, which checks
-    the source stamp and the CPU: an entry counts only if its key equals the one this process would
-    look up.  Private numba API: callers treat any exception as "cannot tell"."""
-    from kernels.solve import STEPPERS_ARG
+    """The build kinds of a solver entry point (the numba type of solve_scene's compile-time
+    switch ``kernels.solve.STEPPER_SWITCH``, "+fields" when its ``SNAPSHOT_SWITCH`` holds
+    snapshots; "" for an entry without them) loaded in this process or in numba's on-disk cache
+    index for this machine and source.  Reads the index through the dispatcher's own cache object,
+    which checks the source stamp and the CPU: an entry counts only if its key equals the one this
+    process would look up.  Private numba API: callers treat any exception as "cannot tell"."""
+    import inspect
+
+    from kernels.solve import SNAPSHOT_SWITCH, STEPPER_SWITCH
+
+    names = list(inspect.signature(disp.py_func).parameters)
 
     def kind(sig):
-        if len(sig) <= STEPPERS_ARG:
+        if STEPPER_SWITCH not in names or len(sig) <= names.index(STEPPER_SWITCH):
             return ""
-        # a fields run passes the snapshot arrays after the steppers argument (its own build)
-        fields = len(sig) > STEPPERS_ARG + 1 and "array" in str(sig[STEPPERS_ARG + 1])
-        return str(sig[STEPPERS_ARG]) + ("+fields" if fields else "")
+        snap = names.index(SNAPSHOT_SWITCH)
+        fields = len(sig) > snap and "none" not in str(sig[snap]).lower()
+        return str(sig[names.index(STEPPER_SWITCH)]) + ("+fields" if fields else "")
 
     kinds = {kind(sig) for sig in disp.overloads}
     cache = disp._cache

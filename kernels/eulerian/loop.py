@@ -7,33 +7,21 @@ go to a record (kernels.state.EULER_OBS), the status to a code of kernels/status
 """
 
 import math
+from typing import NamedTuple
 
 from numba import njit
 
 from ..fv import AUTO, CAPPED, FREE
 from ..observe import max_index, reset
+from ..params import Problem
 from ..rkc import S_MAX, rkc2_h_max, rkc2_stages
 from ..roots import falsi_point, illinois_update
-from ..state import EULER_OBS_INIT, slots
+from ..state import EULER_OBS_INIT
 from ..status import S_DOMAIN, S_HMIN, S_INIT, S_MAXSTEPS, S_OK, S_STALLED
 from .model import Surf, Work, capped_surface_J, rhs, solid_volume
-from .steps import err_norm, rkc2_step, spectral_radius
+from .steps import NVEC, Vec, err_norm, rkc2_step, spectral_radius  # noqa: F401 -- NVEC: the scratch rows
 
-# scratch rows of vecs (one row of N + 1 each)
-VEC_ROWS = (
-    ("F0", "rhs at the accepted state"),
-    ("YJM1", "RKC2 stage Y_(j-1)"),
-    ("YJM2", "RKC2 stage Y_(j-2)"),
-    ("FY", "rhs at Y_(j-1)"),
-    ("YNEW", "the trial state"),
-    ("FNEW", "rhs at the trial state"),
-    ("ERR", "error estimate of the trial"),
-    ("EIG", "power-iteration direction (warm start of the next estimate)"),
-    ("YT", "perturbed state of the power iteration"),
-    ("FT", "rhs there"),
-)
-Vec = slots("EulerVec", VEC_ROWS)
-NVEC = len(Vec)
+__all__ = ["NVEC", "Switch", "Vec", "solve_loop"]
 
 SETTLE = 1e-4  # settled when |a - a_eq| <= SETTLE |a0 - a_eq|
 EVENT_TOL = 1e-6  # a located switch has |F_free - target| <= EVENT_TOL F_d*
@@ -41,7 +29,7 @@ RHO_EVERY = 25  # accepted steps between spectral-radius updates
 
 
 @njit(cache=True, error_model="numpy")
-def _observe(y, t, mode, xf, xc, vol, w, alpha, chi, beta, mu_star, fd_star, work, surf, tmp, o, solid0):
+def _observe(y, t, mode, pb, work, surf, tmp, o, solid0):
     """Fold the accepted state y (work/surf from an rhs call at y) into the record o."""
     n = y.shape[0] - 1
     a = y[n]
@@ -51,7 +39,7 @@ def _observe(y, t, mode, xf, xc, vol, w, alpha, chi, beta, mu_star, fd_star, wor
         o.t_max_s_theta_cells = t
         o.r_max_s_theta_cells = work[Work.RC, ib]
     if mode == CAPPED:
-        capped_surface_J(y, fd_star, mu_star, xf, xc, w, alpha, chi, beta, work, surf[Surf.JS], tmp)
+        capped_surface_J(y, pb.amb, pb.mat, work, surf[Surf.JS], tmp)
         Js = tmp[0]
     else:
         Js = surf[Surf.JS]
@@ -72,7 +60,7 @@ def _observe(y, t, mode, xf, xc, vol, w, alpha, chi, beta, mu_star, fd_star, wor
             o.phi_min = y[i]
         if y[i] > o.phi_max:
             o.phi_max = y[i]
-    sv = solid_volume(y, vol)
+    sv = solid_volume(y, pb.geo.vol)
     d = abs(sv - solid0) / solid0
     if d > o.solid_drift:
         o.solid_drift = d
@@ -90,43 +78,30 @@ def _linear_crossing(tk, frac, a0, dA, t_old, t, a_old, a_new):
     return tk
 
 
+class Switch(NamedTuple):
+    """The bracket of a surface-mode switch: g(0) = g0 < 0 and g(h) = g1 >= -ctol, where
+    g = sign (c - target), c = F_free - F_d*; located to |g| <= ctol."""
+
+    g0: float
+    g1: float
+    sign: float
+    target: float
+    ctol: float
+
+
 @njit(cache=True, error_model="numpy")
-def _locate_switch(
-    y,
-    f0,
-    h,
-    t,
-    rho,
-    g0,
-    g1,
-    sg,
-    target,
-    ctol,
-    mode,
-    xf,
-    xc,
-    vol,
-    w,
-    alpha,
-    chi,
-    beta,
-    mu_star,
-    fd_star,
-    work,
-    surf,
-    yjm1,
-    yjm2,
-    fy,
-    ynew,
-    fnew,
-    errv,
-):
+def _locate_switch(y, f0, h, t, rho, sw, mode, pb, sc):
     """The surface-mode switch inside the accepted step of length h: Illinois regula falsi
-    (kernels.roots) on g(h) = sg (c(h) - target), c = F_free - F_d*, from g(0) = g0 < 0 and
-    g(h) = g1 >= -ctol, until |g| <= ctol; a trial that leaves the domain shrinks the bracket.
-    If no point gets within ctol, the bracket's end past the switch is taken.  ynew/fnew and
-    work/surf describe the step found.  Returns (its length, 1 if that step failed else 0, rhs
-    calls)."""
+    (kernels.roots) on g(h) = sg (c(h) - target), c = F_free - F_d*, from the bracket sw
+    (Switch) until |g| <= ctol; a trial that leaves the domain shrinks the bracket.  If no
+    point gets within ctol, the bracket's end past the switch is taken.  The rows YNEW/FNEW of
+    sc.vec and sc.work/sc.surf describe the step found.  Returns (its length, 1 if that step failed
+    else 0, rhs calls)."""
+    g0, g1, sg, target, ctol = sw
+    fd_star = pb.amb.fd_star
+    work = sc.work
+    surf = sc.surf
+    vecs = sc.vec
     nrhs = 0
     hlo = 0.0
     glo = g0
@@ -142,30 +117,7 @@ def _locate_switch(
         if not (hh > hlo and hh < hhi):
             hh = 0.5 * (hlo + hhi)
         s2 = rkc2_stages(hh, rho, S_MAX)
-        st2 = rkc2_step(
-            y,
-            f0,
-            hh,
-            s2,
-            mode,
-            xf,
-            xc,
-            vol,
-            w,
-            alpha,
-            chi,
-            beta,
-            mu_star,
-            fd_star,
-            work,
-            surf,
-            yjm1,
-            yjm2,
-            fy,
-            ynew,
-            fnew,
-            errv,
-        )
+        st2 = rkc2_step(y, f0, hh, s2, mode, pb, work, surf, vecs)
         nrhs += s2
         if st2 != 0:
             hhi = hh
@@ -181,30 +133,7 @@ def _locate_switch(
     if not ok:
         # the last trial is not within ctol: take the bracket end past the switch
         s2 = rkc2_stages(hhi, rho, S_MAX)
-        st2 = rkc2_step(
-            y,
-            f0,
-            hhi,
-            s2,
-            mode,
-            xf,
-            xc,
-            vol,
-            w,
-            alpha,
-            chi,
-            beta,
-            mu_star,
-            fd_star,
-            work,
-            surf,
-            yjm1,
-            yjm2,
-            fy,
-            ynew,
-            fnew,
-            errv,
-        )
+        st2 = rkc2_step(y, f0, hhi, s2, mode, pb, work, surf, vecs)
         nrhs += s2
         if st2 != 0:
             return hhi, 1, nrhs
@@ -213,56 +142,61 @@ def _locate_switch(
 
 
 @njit(cache=True, error_model="numpy")
-def solve_loop(
-    y, xf, xc, vol, w, alpha, chi, beta, mu_star, fd_star, a0, aeq, rtol, h0, max_steps, obs, work, vecs, surf, tmp
-):
+def solve_loop(y, geo, mat, amb, ctl, obs, sc):
     """Integrate the paper's scheme from y (uniform equilibrium at t = 0) until settled.
 
     Whole loop in nopython.  Surface modes FREE/CAPPED with located switches: CAPPED -> FREE
     (the release; t_c) when F_free falls to F_d*; FREE -> CAPPED when F_free rises to
     (1 + rtol) F_d* (the margin avoids chattering where F_free grazes F_d*).
-    obs: a record of kernels.state.EULER_OBS (every field is reset here); work
-    (model.N_WORK_ROWS, N), vecs (NVEC, N + 1), surf (model.N_SURF,), tmp (2,): scratch.
-    Returns a status code of kernels/status.py.
+    geo: kernels.params.EulerGeometry; mat, amb: MATERIAL and AMBIENT records; ctl: the CONTROL
+    record (a0, a_eq, tol: the step tolerance, h0, max_steps: accepted plus rejected steps).
+    obs: a record of kernels.state.EULER_OBS (every field is reset here); sc: a
+    kernels.params.Scratch of work (model.N_WORK_ROWS, N), vec (NVEC, N + 1), surf
+    (model.N_SURF,), tmp (2,).  Returns a status code of kernels/status.py.
     """
+    pb = Problem(geo, mat, amb)
+    work = sc.work
+    vecs = sc.vec
+    surf = sc.surf
+    tmp = sc.tmp
+    fd_star = amb.fd_star
+    a0 = ctl.a0
+    aeq = ctl.a_eq
+    rtol = ctl.tol
+    max_steps = ctl.max_steps
     n1 = y.shape[0]
     n = n1 - 1
     f0 = vecs[Vec.F0]
-    yjm1 = vecs[Vec.YJM1]
-    yjm2 = vecs[Vec.YJM2]
-    fy = vecs[Vec.FY]
     ynew = vecs[Vec.YNEW]
     fnew = vecs[Vec.FNEW]
     errv = vecs[Vec.ERR]
     eig = vecs[Vec.EIG]
-    yt = vecs[Vec.YT]
-    ft = vecs[Vec.FT]
     o = reset(obs, EULER_OBS_INIT)
     nrhs = 0
     has_cap = fd_star < math.inf
     surf[Surf.JS] = y[n] ** 3
-    if rhs(y, AUTO, xf, xc, vol, w, alpha, chi, beta, mu_star, fd_star, work, surf, f0) != 0:
+    if rhs(y, AUTO, pb, work, surf, f0) != 0:
         return S_INIT
     nrhs += 1
     o.fd_free_initial = surf[Surf.F_FREE]
     mode = CAPPED if surf[Surf.CAPPED] > 0.5 else FREE
     o.capped_at_start = 1.0 if mode == CAPPED else 0.0
     o.fd_initial = -surf[Surf.ADOT]
-    solid0 = solid_volume(y, vol)
+    solid0 = solid_volume(y, geo.vol)
     t = 0.0
-    _observe(y, t, mode, xf, xc, vol, w, alpha, chi, beta, mu_star, fd_star, work, surf, tmp, o, solid0)
+    _observe(y, t, mode, pb, work, surf, tmp, o, solid0)
     c = surf[Surf.F_FREE] - fd_star if has_cap else -math.inf
     dA = aeq - a0
     a_scale = abs(dA)
     for i in range(n1):
         eig[i] = 0.0
-    rho = spectral_radius(y, f0, mode, xf, xc, vol, w, alpha, chi, beta, mu_star, fd_star, work, surf, eig, yt, ft, 50)
+    rho = spectral_radius(y, f0, mode, pb, work, surf, vecs, 50)
     nrhs += 50
     o.rho_evals += 1
     if rho <= 0.0:
         return S_INIT
     o.rho_max = rho
-    h = h0
+    h = ctl.h0
     since_rho = 0
     rejected_last = False
     need_rho = False
@@ -272,9 +206,7 @@ def solve_loop(
     status = S_MAXSTEPS
     while steps + rejects < max_steps:
         if need_rho or since_rho >= RHO_EVERY:
-            r = spectral_radius(
-                y, f0, mode, xf, xc, vol, w, alpha, chi, beta, mu_star, fd_star, work, surf, eig, yt, ft, 20
-            )
+            r = spectral_radius(y, f0, mode, pb, work, surf, vecs, 20)
             nrhs += 20
             o.rho_evals += 1
             if r > 0.0:
@@ -286,30 +218,7 @@ def solve_loop(
         s = rkc2_stages(h, rho, S_MAX)
         if s == S_MAX and h > rkc2_h_max(rho, S_MAX):
             h = rkc2_h_max(rho, S_MAX)
-        st = rkc2_step(
-            y,
-            f0,
-            h,
-            s,
-            mode,
-            xf,
-            xc,
-            vol,
-            w,
-            alpha,
-            chi,
-            beta,
-            mu_star,
-            fd_star,
-            work,
-            surf,
-            yjm1,
-            yjm2,
-            fy,
-            ynew,
-            fnew,
-            errv,
-        )
+        st = rkc2_step(y, f0, h, s, mode, pb, work, surf, vecs)
         nrhs += s
         err = err_norm(y, errv, rtol, a_scale) if st == 0 else math.inf
         if not (err <= 1.0):
@@ -333,36 +242,8 @@ def solve_loop(
             sg = -1.0 if mode == CAPPED else 1.0
             ctol = EVENT_TOL * fd_star
             if sg * (c1 - target) > -ctol:
-                h, failed, nc = _locate_switch(
-                    y,
-                    f0,
-                    h,
-                    t,
-                    rho,
-                    sg * (c - target),
-                    sg * (c1 - target),
-                    sg,
-                    target,
-                    ctol,
-                    mode,
-                    xf,
-                    xc,
-                    vol,
-                    w,
-                    alpha,
-                    chi,
-                    beta,
-                    mu_star,
-                    fd_star,
-                    work,
-                    surf,
-                    yjm1,
-                    yjm2,
-                    fy,
-                    ynew,
-                    fnew,
-                    errv,
-                )
+                sw = Switch(sg * (c - target), sg * (c1 - target), sg, target, ctol)
+                h, failed, nc = _locate_switch(y, f0, h, t, rho, sw, mode, pb, sc)
                 nrhs += nc
                 if failed:
                     status = S_DOMAIN
@@ -385,7 +266,7 @@ def solve_loop(
                 mode = CAPPED
             need_rho = True
             # RHS of the new mode at the accepted state (F_0 of the next step)
-            if rhs(y, mode, xf, xc, vol, w, alpha, chi, beta, mu_star, fd_star, work, surf, f0) != 0:
+            if rhs(y, mode, pb, work, surf, f0) != 0:
                 status = S_DOMAIN
                 break
             nrhs += 1
@@ -394,7 +275,7 @@ def solve_loop(
             for i in range(n1):
                 f0[i] = fnew[i]
         c = surf[Surf.F_FREE] - fd_star if has_cap else -math.inf
-        _observe(y, t, mode, xf, xc, vol, w, alpha, chi, beta, mu_star, fd_star, work, surf, tmp, o, solid0)
+        _observe(y, t, mode, pb, work, surf, tmp, o, solid0)
         # progress times (linear between accepted states)
         a_new = y[n]
         o.t50 = _linear_crossing(o.t50, 0.5, a0, dA, t_old, t, a_old, a_new)

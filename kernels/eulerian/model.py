@@ -80,33 +80,37 @@ def cell_states(phi, a, xf, xc, w, alpha, chi, beta, work):
 
 
 @njit(cache=True, error_model="numpy")
-def surface_flux(mu_s, a, m_in, g_in, rc_in, w, alpha, chi, beta, Js_guess, out):
+def surface_flux(mu_s, a, m_in, g_in, rc_in, mat, Js_guess, out):
     """Outward fluid flux Q (per steradian) through r = a for surface potential mu_s.
 
     The outer half of the surface cell: from its centre rc_in to the surface state J_s
-    (kernels.laws.surface_J, eq:sigrstar + eq:mustar), k at the surface state.  out[0] = J_s.
+    (kernels.laws.surface_J, eq:sigrstar + eq:mustar), k at the surface state; mat: the
+    MATERIAL record (kernels.params).  out[0] = J_s.
     """
-    Js = surface_J(a, mu_s, w, alpha, chi, Js_guess)
+    Js = surface_J(a, mu_s, mat.w, mat.alpha, mat.chi, Js_guess)
     lam_r = Js / (a * a)
     g_s = (lam_r * lam_r - a * a) / Js
     dmudr = (mu_s - m_in) / (a - rc_in) + (g_in + g_s) / (0.5 * (a + rc_in))
-    ks = permeability(1.0 - 1.0 / Js, beta)
+    ks = permeability(1.0 - 1.0 / Js, mat.beta)
     out[0] = Js
     return -a * a * ks * dmudr
 
 
 @njit(cache=True, error_model="numpy")
-def rhs(y, mode, xf, xc, vol, w, alpha, chi, beta, mu_star, fd_star, work, surf, dydt):
+def rhs(y, mode, pb, work, surf, dydt):
     """dy/dt of the paper's scheme (module docstring) in surface mode FREE, CAPPED or AUTO.
 
-    surf (Surf): F_FREE, CAPPED, JS (free), A, ADOT, SCRATCH.  Returns 0, or 1 outside the domain.
+    pb: kernels.params.Problem with the grid an EulerGeometry.  surf (Surf): F_FREE, CAPPED, JS
+    (free), A, ADOT, SCRATCH.  Returns 0, or 1 outside the domain.
     """
+    xf = pb.geo.xf
+    mat = pb.mat
     n = y.shape[0] - 1
     a = y[n]
     if not (a > 0.0 and a < 1e100):
         return 1
     phi = y[:n]
-    if cell_states(phi, a, xf, xc, w, alpha, chi, beta, work) != 0:
+    if cell_states(phi, a, xf, pb.geo.xc, mat.w, mat.alpha, mat.chi, mat.beta, work) != 0:
         return 1
     m = work[Work.M]
     g = work[Work.G]
@@ -114,13 +118,13 @@ def rhs(y, mode, xf, xc, vol, w, alpha, chi, beta, mu_star, fd_star, work, surf,
     rcs = work[Work.RC]
     B = work[Work.B]
     tmp = surf[Surf.SCRATCH : Surf.SCRATCH + 1]
-    Qf = surface_flux(mu_star, a, m[n - 1], g[n - 1], rcs[n - 1], w, alpha, chi, beta, surf[Surf.JS], tmp)
+    Qf = surface_flux(pb.amb.mu_star, a, m[n - 1], g[n - 1], rcs[n - 1], mat, surf[Surf.JS], tmp)
     if not (tmp[0] > 1.0 and Qf == Qf):
         return 1
     surf[Surf.JS] = tmp[0]
     surf[Surf.F_FREE] = Qf / (a * a)
     surf[Surf.A] = a
-    cap = a * a * fd_star
+    cap = a * a * pb.amb.fd_star
     Qs = Qf
     surf[Surf.CAPPED] = 0.0
     if mode == CAPPED or (mode == AUTO and Qf > cap):
@@ -139,7 +143,7 @@ def rhs(y, mode, xf, xc, vol, w, alpha, chi, beta, mu_star, fd_star, work, surf,
     a3 = a * a * a
     for i in range(n):
         Bin = B[i - 1] if i > 0 else 0.0
-        dydt[i] = -3.0 * phi[i] / a * adot + (B[i] - Bin) / (a3 * vol[i])
+        dydt[i] = -3.0 * phi[i] / a * adot + (B[i] - Bin) / (a3 * pb.geo.vol[i])
     dydt[n] = adot
     return 0
 
@@ -156,7 +160,7 @@ def solid_volume(y, vol):
 
 
 @njit(cache=True, error_model="numpy")
-def capped_surface_J(y, fd_star, mu_star, xf, xc, w, alpha, chi, beta, work, Js_guess, out):
+def capped_surface_J(y, amb, mat, work, Js_guess, out):
     """J_s of the evaporation-limited surface: mu_d in [mu_star, m_in] with Q(mu_d) = a^2 F_d*.
 
     Needs work from an rhs call at y.  kernels.roots' falling-root search in mu from mu_star
@@ -173,10 +177,11 @@ def capped_surface_J(y, fd_star, mu_star, xf, xc, w, alpha, chi, beta, work, Js_
     m_in = work[Work.M, n - 1]
     g_in = work[Work.G, n - 1]
     rc_in = work[Work.RC, n - 1]
-    target = a * a * fd_star
+    mu_star = amb.mu_star
+    target = a * a * amb.fd_star
     out[0] = Js_guess  # each surface solve starts from the last one's J_s
     s = falling_root_start(mu_star, max(1.0, abs(m_in - mu_star)), True)
     while s.phase != DONE:
-        q = surface_flux(s.x, a, m_in, g_in, rc_in, w, alpha, chi, beta, out[0], out)
+        q = surface_flux(s.x, a, m_in, g_in, rc_in, mat, out[0], out)
         s = falling_root_next(s, q - target, 60, 1e-12 * target, 200)
     return s.x

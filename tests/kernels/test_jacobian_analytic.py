@@ -6,7 +6,7 @@ import math
 import numpy as np
 import pytest
 
-from kernels import grid, solve, state
+from kernels import grid, params, solve, state
 from kernels.fv import AUTO, CAPPED, FREE, rhs_mode
 from kernels.jacobian import analytic_jacobian, fd_jacobian
 from kernels.laws import a_eq, permeability_J, permeability_J_slope, surface_J, surface_J_slope
@@ -41,30 +41,10 @@ def _solve(cells, chi, beta, fd_star, steps):
     a0, aeq = a_eq(0.0, W, ALPHA, chi), a_eq(MU, W, ALPHA, chi)
     v = grid.uniform_state(R_f, a0**3)
     obs = state.OBS.new()
-    st = solve.solve_scene(
-        solve.M_ROS34,
-        v,
-        dvref,
-        Rc,
-        W,
-        ALPHA,
-        chi,
-        beta,
-        MU,
-        fd_star,
-        a0,
-        aeq,
-        1e-3,
-        1e-14,
-        1e6,
-        steps,
-        1e-5,
-        np.zeros(0),
-        np.zeros(0),
-        np.zeros((0, state.NTRACE_COLS)),
-        obs,
-        *state.scratch(cells),
-    )
+    pb = problem(dvref, Rc, chi, beta, fd_star)
+    ctl = params.control(a0=a0, a_eq=aeq, tol=1e-3, h0=1e-14, t_max=1e6, max_steps=steps, settle=1e-5)
+    out = params.Outputs(np.zeros(0), np.zeros(0), np.zeros((0, state.NTRACE_COLS)), obs)
+    st = solve.solve_scene(solve.M_ROS34, v, pb.geo, pb.mat, pb.amb, ctl, out, state.scratch(cells))
     return st, v, (a0 - (3.0 * v[-1]) ** (1.0 / 3.0)) / (a0 - aeq), int(obs[0]["steps"])
 
 
@@ -91,12 +71,16 @@ def drying_state(cells, chi, beta, fd_star):
     return _drying_state(cells, chi, beta, fd_star).copy(), dvref, Rc
 
 
+def problem(dvref, Rc, chi, beta, fd_star):
+    return params.problem_of(dvref, Rc, w=W, alpha=ALPHA, chi=chi, beta=beta, mu_star=MU, fd_star=fd_star)
+
+
 def rhs_at(v, dvref, Rc, chi, beta, mode, fd_star=FD_STAR):
     n = v.shape[0]
     work, _, surf, _ = state.scratch(n)
     f = np.zeros(n)
     surf[Surf.JS] = 2.0
-    assert rhs_mode(v, dvref, Rc, W, ALPHA, chi, beta, MU, fd_star, mode, work, surf, f) == 0
+    assert rhs_mode(v, problem(dvref, Rc, chi, beta, fd_star), mode, work, surf, f) == 0
     return f, work, surf
 
 
@@ -106,7 +90,8 @@ def analytic(v, dvref, Rc, chi, beta, mode, fd_star=FD_STAR):
     f0, work, surf = rhs_at(v, dvref, Rc, chi, beta, mode, fd_star)
     work0, surf0, f00 = work.copy(), surf.copy(), f0.copy()
     lo, di, up = np.full(n, np.nan), np.full(n, np.nan), np.full(n, np.nan)
-    assert analytic_jacobian(v, f0, dvref, Rc, W, ALPHA, chi, beta, MU, fd_star, mode, work, surf, lo, di, up) == 0
+    jac = params.Tridiag(lo, di, up)
+    assert analytic_jacobian(v, problem(dvref, Rc, chi, beta, fd_star), mode, work, surf, jac) == 0
     assert np.array_equal(work, work0) and np.array_equal(surf, surf0) and np.array_equal(f0, f00)
     return lo, di, up
 
@@ -188,23 +173,12 @@ def test_agrees_with_fd_jacobian(cells, chi, beta, mode):
             fd_jacobian(
                 v,
                 f0,
-                dvref,
-                Rc,
-                W,
-                ALPHA,
-                chi,
-                beta,
-                MU,
-                FD_STAR,
+                problem(dvref, Rc, chi, beta, FD_STAR),
                 mode,
                 work,
                 surf,
-                np.zeros(n),
-                np.zeros(n),
-                np.zeros(n),
-                flo,
-                fdi,
-                fup,
+                np.zeros((3, n)),
+                params.Tridiag(flo, fdi, fup),
             )
             == 0
         )

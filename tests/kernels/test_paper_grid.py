@@ -10,6 +10,7 @@ import math
 import numpy as np
 import pytest
 
+from kernels import params
 from kernels.eulerian import model as pg
 from kernels.fv import CAPPED, FREE
 from kernels.laws import a_eq
@@ -34,6 +35,11 @@ def free80():
     return solve_paper(Scene(), 80, rtol=1e-3)
 
 
+def paper_problem(xf, xc, vol, mu_star, fd_star):
+    mat = params.material(w=W, alpha=ALPHA, chi=CHI, beta=BETA)
+    return params.Problem(params.EulerGeometry(xf, xc, vol), mat, params.ambient(mu_star=mu_star, fd_star=fd_star))
+
+
 def _state(n, a, phi):
     y = np.empty(n + 1)
     y[:n] = phi
@@ -52,7 +58,7 @@ def test_semidiscrete_scheme_conserves_solid_to_round_off():
     surf[pg.Surf.JS] = 2.0
     f = np.zeros(n + 1)
     for mode, fd in ((FREE, math.inf), (CAPPED, 3e4)):
-        assert pg.rhs(y, mode, xf, xc, vol, W, ALPHA, CHI, BETA, -5e3, fd, work, surf, f) == 0
+        assert pg.rhs(y, mode, paper_problem(xf, xc, vol, -5e3, fd), work, surf, f) == 0
         a = y[n]
         dsolid = -(a**3) * np.sum(vol * f[:n]) + 3.0 * a**2 * f[n] * np.sum(vol * (1.0 - y[:n]))
         scale = a**2 * abs(f[n])  # the fluid outflow rate
@@ -93,10 +99,10 @@ def test_uniform_equilibrium_is_a_fixed_point():
         surf = np.zeros(pg.N_SURF)
         surf[pg.Surf.JS] = a**3
         f = np.zeros(n + 1)
-        assert pg.rhs(y, FREE, xf, xc, vol, W, ALPHA, CHI, BETA, mu, math.inf, work, surf, f) == 0
+        assert pg.rhs(y, FREE, paper_problem(xf, xc, vol, mu, math.inf), work, surf, f) == 0
         # scale: the same state driven out of equilibrium by a drop of mu_star by 1
         g = np.zeros(n + 1)
-        pg.rhs(y, FREE, xf, xc, vol, W, ALPHA, CHI, BETA, mu - 1.0, math.inf, work, surf, g)
+        pg.rhs(y, FREE, paper_problem(xf, xc, vol, mu - 1.0, math.inf), work, surf, g)
         assert np.max(np.abs(g)) > 1.0
         assert np.max(np.abs(f)) <= 1e-9 * np.max(np.abs(g))
 

@@ -12,7 +12,7 @@ import math
 import numpy as np
 import pytest
 
-from kernels import state
+from kernels import params, state
 from kernels.rkc import S_MAX, rkc2_beta, rkc2_h_max, rkc2_stages, rkc2_step, rkc2_step_tridiag
 from kernels.state import Surf
 
@@ -46,14 +46,14 @@ class Stepper:
     """Caller-allocated scratch, as a driver would hold it."""
 
     def __init__(self):
-        self.work = np.zeros((1, 1))
-        self.surf = np.zeros(8)
-        self.ym1, self.ym2, self.fy, self.vnew, self.fnew, self.errv = (np.zeros(N) for _ in range(6))
+        self.sc = state.scratch(N)
+        self.new = np.zeros((2, N))
+        self.vnew, self.fnew, self.errv = self.new[0], self.new[1], self.sc.vec[state.Vec.ERR]
+        # the model's problem types, unused by the tridiagonal operator (one compiled recursion)
+        self.pb = params.problem_of(LO, LO, w=1.0, alpha=1.0, chi=0.0, beta=1.0, mu_star=0.0, fd_star=math.inf)
 
     def step(self, y, f0, h, s):
-        st = rkc2_step_tridiag(
-            y, f0, h, s, LO, DI, UP, self.work, self.surf, self.ym1, self.ym2, self.fy, self.vnew, self.fnew, self.errv
-        )
+        st = rkc2_step_tridiag(y, f0, h, s, params.Tridiag(LO, DI, UP), self.pb, self.sc, self.new)
         assert st == 0
         return self.vnew.copy(), self.fnew.copy()
 
@@ -168,38 +168,40 @@ def test_model_rhs_step_agrees_with_fine_heun():
     R_f = grid.reference_faces(n, "clustered")
     dvref, Rc = grid.geometry(R_f)
     v = grid.uniform_state(R_f, a_eq(mu0, w, al, ch) ** 3)
-    work, _, surf, _ = state.scratch(n)
+    sc = state.scratch(n)
+    work, surf = sc.work, sc.surf
     surf[Surf.JS] = 2.0
     f0 = np.zeros(n)
-    lo, di, up, delta, vp, fp, y2, f2, yn, e = (np.zeros(n) for _ in range(10))
+    lo, di, up, yn = (np.zeros(n) for _ in range(4))
+    jac = params.Tridiag(lo, di, up)
+    pb = params.problem_of(dvref, Rc, w=w, alpha=al, chi=ch, beta=be, mu_star=mu, fd_star=fd)
 
     def f_of(y, out):
-        assert rhs(y, dvref, Rc, w, al, ch, be, mu, fd, work, surf, out) == 0
+        assert rhs(y, pb, work, surf, out) == 0
 
     def heun(y, f, h):
-        assert heun_step(y, f, h, dvref, Rc, w, al, ch, be, mu, fd, AUTO, work, surf, y2, f2, yn, e) == 0
+        assert heun_step(y, f, h, AUTO, pb, sc, yn) == 0
         y[:] = yn
         f_of(y, f)
 
     f_of(v, f0)
-    assert fd_jacobian(v, f0, dvref, Rc, w, al, ch, be, mu, fd, AUTO, work, surf, delta, vp, fp, lo, di, up) == 0
+    assert fd_jacobian(v, f0, pb, AUTO, work, surf, np.zeros((3, n)), jac) == 0
     rho = gershgorin_radius(lo, di, up)
     t = 0.0
     while t < 1e-5:  # leave the initial layer (the surface jump at t = 0+)
         heun(v, f0, 0.5 / rho)
         t += 0.5 / rho
-    assert fd_jacobian(v, f0, dvref, Rc, w, al, ch, be, mu, fd, AUTO, work, surf, delta, vp, fp, lo, di, up) == 0
+    assert fd_jacobian(v, f0, pb, AUTO, work, surf, np.zeros((3, n)), jac) == 0
     rho = gershgorin_radius(lo, di, up)
-    ym1, ym2, fy, vnew, fnew, errv, fchk = (np.zeros(n) for _ in range(7))
+    new = np.zeros((2, n))
+    vnew, fnew, fchk = new[0], new[1], np.zeros(n)
     errs = []
     for hr in (50.0, 200.0):
         h = hr / rho
         s = rkc2_stages(h, rho, S_MAX)
         assert s >= 9  # really beyond the explicit limit
-        assert (
-            rkc2_step(v, f0, h, s, dvref, Rc, w, al, ch, be, mu, fd, AUTO, work, surf, ym1, ym2, fy, vnew, fnew, errv)
-            == 0
-        )
+        assert rkc2_step(v, f0, h, s, AUTO, pb, sc, new) == 0
+        errv = sc.vec[state.Vec.ERR].copy()  # the Heun steps below reuse that row
         a_new = surf[Surf.A]
         f_of(vnew, fchk)
         np.testing.assert_allclose(fnew, fchk, rtol=1e-12, atol=1e-12 * np.abs(fchk).max())

@@ -5,7 +5,7 @@ import math
 import numpy as np
 import pytest
 
-from kernels import grid, solve
+from kernels import grid, params, solve
 from kernels.fv import FREE, rhs_mode
 from kernels.laws import a_eq, surface_J
 from kernels.state import NTRACE_COLS, OBS, scratch
@@ -13,6 +13,16 @@ from kernels.status import S_METHOD, S_OK, S_TMAX
 from sweep.scene import Scene, run_scene
 
 W, ALPHA, CHI, BETA = 1.28e-4, 250.0, 0.4, 1.5
+MAT = params.material(w=W, alpha=ALPHA, chi=CHI, beta=BETA)
+
+
+def problem(dvref, Rc, mu_star, fd_star=math.inf):
+    return params.problem(params.Geometry(dvref, Rc), MAT, params.ambient(mu_star=mu_star, fd_star=fd_star))
+
+
+def outputs(times=(), trace_rows=0):
+    times = np.asarray(times, dtype=float)
+    return params.Outputs(times, np.zeros(times.shape), np.zeros((trace_rows, NTRACE_COLS)), OBS.new())
 
 
 def state(cells, J0, kind="clustered"):
@@ -27,10 +37,10 @@ def test_uniform_equilibrium_is_a_fixed_point_of_the_discrete_model():
         v, dvref, Rc = state(50, a**3)
         work, _, surf, _ = scratch(50)
         f = np.zeros(50)
-        assert rhs_mode(v, dvref, Rc, W, ALPHA, CHI, BETA, mu, math.inf, FREE, work, surf, f) == 0
+        assert rhs_mode(v, problem(dvref, Rc, mu), FREE, work, surf, f) == 0
         # |dv/dt| relative to the fluxes the same state sees out of equilibrium
         f_off = np.zeros(50)
-        rhs_mode(v, dvref, Rc, W, ALPHA, CHI, BETA, mu - 100.0, math.inf, FREE, work, surf, f_off)
+        rhs_mode(v, problem(dvref, Rc, mu - 100.0), FREE, work, surf, f_off)
         assert np.max(np.abs(f)) < 1e-9 * np.max(np.abs(f_off))
 
 
@@ -39,33 +49,12 @@ def test_scene_started_at_equilibrium_stays_there():
     cells = 30
     v, dvref, Rc = state(cells, a**3)
     v0 = v.copy()
-    obs = OBS.new()
-    times = np.array([1e-3, 1.0])
-    a_at = np.zeros(2)
-    st = solve.solve_scene(
-        solve.M_ROS2,
-        v,
-        dvref,
-        Rc,
-        W,
-        ALPHA,
-        CHI,
-        BETA,
-        -5e3,
-        math.inf,
-        a,
-        a + 1e-3,
-        1e-3,
-        1e-6,
-        10.0,
-        10000,
-        1e-5,
-        times,
-        a_at,
-        np.zeros((0, NTRACE_COLS)),
-        obs,
-        *scratch(cells),
-    )
+    out = outputs(times=(1e-3, 1.0))
+    a_at = out.a_at
+    ctl = params.control(a0=a, a_eq=a + 1e-3, tol=1e-3, h0=1e-6, t_max=10.0, max_steps=10000, settle=1e-5)
+    amb = params.ambient(mu_star=-5e3, fd_star=math.inf)
+    geo = params.Geometry(dvref, Rc)
+    st = solve.solve_scene(solve.M_ROS2, v, geo, MAT, amb, ctl, out, scratch(cells))
     # a_eq passed as a + 1e-3 so the loop cannot 'settle': it must run to t_max and stay put
     assert st == S_TMAX
     assert np.max(np.abs(v - v0) / v0) < 1e-10
@@ -82,31 +71,9 @@ def test_free_drying_conserves_solid_and_keeps_J_above_one():
     aeq = a_eq(-5e3, W, ALPHA, CHI)
     a0 = a_eq(0.0, W, ALPHA, CHI)
     v = grid.uniform_state(R_f, a0**3)
-    obs = OBS.new()
-    st = solve.solve_scene(
-        solve.M_ROS2,
-        v,
-        dvref,
-        Rc,
-        W,
-        ALPHA,
-        CHI,
-        BETA,
-        -5e3,
-        math.inf,
-        a0,
-        aeq,
-        1e-3,
-        1e-14,
-        1e6,
-        10**6,
-        1e-5,
-        np.zeros(0),
-        np.zeros(0),
-        np.zeros((0, NTRACE_COLS)),
-        obs,
-        *scratch(60),
-    )
+    ctl = params.control(a0=a0, a_eq=aeq, tol=1e-3, h0=1e-14, t_max=1e6, max_steps=10**6, settle=1e-5)
+    amb = params.ambient(mu_star=-5e3, fd_star=math.inf)
+    st = solve.solve_scene(solve.M_ROS2, v, params.Geometry(dvref, Rc), MAT, amb, ctl, outputs(), scratch(60))
     assert st == S_OK
     r3 = np.concatenate(([0.0], 3.0 * v))  # r^3 at faces
     cell_vol = (r3[1:] - r3[:-1]) / 3.0  # current volume / 4 pi
@@ -123,45 +90,23 @@ def _kernel_run(method, steppers, fd_star=1e4, cells=40):
     dvref, Rc = grid.geometry(R_f)
     aeq, a0 = a_eq(-5e3, W, ALPHA, CHI), a_eq(0.0, W, ALPHA, CHI)
     v = grid.uniform_state(R_f, a0**3)
-    obs = OBS.new()
-    st = solve.solve_scene(
-        method,
-        v,
-        dvref,
-        Rc,
-        W,
-        ALPHA,
-        CHI,
-        BETA,
-        -5e3,
-        fd_star,
-        a0,
-        aeq,
-        1e-3,
-        1e-14,
-        1e6,
-        10**6,
-        1e-5,
-        np.zeros(0),
-        np.zeros(0),
-        np.zeros((0, NTRACE_COLS)),
-        obs,
-        *scratch(cells),
-        0.0,
-        steppers,
-    )
+    out = outputs()
+    ctl = params.control(a0=a0, a_eq=aeq, tol=1e-3, h0=1e-14, t_max=1e6, max_steps=10**6, settle=1e-5)
+    amb = params.ambient(mu_star=-5e3, fd_star=fd_star)
+    st = solve.solve_scene(method, v, params.Geometry(dvref, Rc), MAT, amb, ctl, out, scratch(cells), steppers)
+    obs = out.obs
     return st, v, obs
 
 
 def test_default_stepper_only_build_is_the_same_solver():
-    # steppers=None compiles ROS34PW2 alone (the cold start of a default scene); same numbers
-    st1, v1, o1 = _kernel_run(solve.M_ROS34, 1)
-    st0, v0, o0 = _kernel_run(solve.M_ROS34, None)
+    # ROS34PW2_ONLY compiles ROS34PW2 alone (the cold start of a default scene); same numbers
+    st1, v1, o1 = _kernel_run(solve.M_ROS34, solve.EVERY_STEPPER)
+    st0, v0, o0 = _kernel_run(solve.M_ROS34, solve.ROS34PW2_ONLY)
     assert st1 == st0 == S_OK
     np.testing.assert_array_equal(v0, v1)
     np.testing.assert_array_equal(o0, o1)
     # ... and refuses another method instead of silently using ROS34PW2
-    assert _kernel_run(solve.M_ROS2, None)[0] == S_METHOD
+    assert _kernel_run(solve.M_ROS2, solve.ROS34PW2_ONLY)[0] == S_METHOD
 
 
 def test_free_drying_maximum_is_at_the_surface_at_t0():

@@ -18,7 +18,7 @@ import math
 import numpy as np
 import pytest
 
-from kernels import grid, solve, state, status
+from kernels import grid, params, solve, state, status
 from kernels.laws import a_eq
 from solver.driver import run_quasi_static, solve_on_grid
 from solver.resolution import resolve
@@ -69,31 +69,17 @@ def test_the_loop_resets_every_field_to_its_declared_initial_value():
         if fill is not None:
             obs.view(np.float64)[:] = fill
         v = grid.uniform_state(R_f, a0**3)
+        ctl = params.control(a0=a0, a_eq=aeq, tol=1e-3, h0=1e-14, t_max=1e6, max_steps=10**6, settle=1e-5)
         st = solve.solve_scene(
             solve.M_ROS34,
             v,
-            dvref,
-            Rc,
-            1.28e-4,
-            250.0,
-            0.4,
-            1.5,
-            -5e3,
-            1e4,
-            a0,
-            aeq,
-            1e-3,
-            1e-14,
-            1e6,
-            10**6,
-            1e-5,
-            np.zeros(0),
-            np.zeros(0),
-            np.zeros((0, state.NTRACE_COLS)),
-            obs,
-            *state.scratch(cells),
-            0.0,
-            None,
+            params.Geometry(dvref, Rc),
+            params.material(w=1.28e-4, alpha=250.0, chi=0.4, beta=1.5),
+            params.ambient(mu_star=-5e3, fd_star=1e4),
+            ctl,
+            params.Outputs(np.zeros(0), np.zeros(0), np.zeros((0, state.NTRACE_COLS)), obs),
+            state.scratch(cells),
+            solve.ROS34PW2_ONLY,
         )
         assert st == status.S_OK
         out.append(obs.copy())

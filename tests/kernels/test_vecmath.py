@@ -5,7 +5,7 @@ import math
 import numpy as np
 import pytest
 
-from kernels import fv, grid, state
+from kernels import fv, grid, params, state
 from kernels.laws import osmotic_pressure, permeability_J
 from kernels.vecmath import vexp, vlog
 
@@ -77,7 +77,8 @@ def test_cell_states_match_the_scalar_laws():
     v = np.cumsum(J * dvref)
     w, al, ch, be = 1.28e-4, 250.0, 0.4, 1.5
     work = np.zeros((state.N_WORK_ROWS, n))
-    assert fv.cell_states(v, dvref, Rc, w, al, ch, be, work) == 0
+    pb = params.problem_of(dvref, Rc, w=w, alpha=al, chi=ch, beta=be, mu_star=0.0, fd_star=math.inf)
+    assert fv.cell_states(v, pb, work) == 0
     Jc, rc, lnr, m, g, k, st = work[: state.Work.Q]  # the rows J..ST
     vlo = np.concatenate(([0.0], v[:-1]))
     J_ref = (v - vlo) / dvref
@@ -110,4 +111,5 @@ def test_cell_states_still_reject_states_outside_the_domain():
     J[7] = 0.999
     v = np.cumsum(J * dvref)
     work = np.zeros((state.N_WORK_ROWS, n))
-    assert fv.cell_states(v, dvref, Rc, 1.28e-4, 250.0, 0.4, 1.5, work) == 1
+    pb = params.problem_of(dvref, Rc, w=1.28e-4, alpha=250.0, chi=0.4, beta=1.5, mu_star=0.0, fd_star=math.inf)
+    assert fv.cell_states(v, pb, work) == 1
