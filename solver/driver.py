@@ -50,7 +50,7 @@ def solve_on_grid(
     (``a_stop``, ``t_stop``: where the run ended, either way).  ``times`` overrides scene.times
     (the a(t) report times).  ``r_skin``: the skin grid (kernels.grid.skin_faces) instead of
     scene.grid.  ``policy``: settle, t_max, max_steps and skin_fraction of the run.  ``fields_at``
-    (sorted times): also the state at those times (dense output, kernels.solve._snapshot) as
+    (sorted times): also the state at those times (dense output, kernels.dense.snapshot) as
     ``snap_t``, ``snap_v`` (times, cells) and the grid's faces ``R_f`` (solver.fields turns them
     into fields); None: the kernel is called without them (a study scene pays nothing)."""
     method, code = method_of(scene)

@@ -69,7 +69,7 @@ class Policy:
     max_steps: int = 2_000_000
 
     # --- Peak stop: peak-only runs stop once max_r s_t is falling and 5 % below its maximum
-    # (kernels.solve._peak_final; tests/kernels/test_peak_stop.py: bit for bit the full run's peak).
+    # (kernels.peak.peak_final; tests/kernels/test_peak_stop.py: bit for bit the full run's peak).
     peak_drop: float = 0.05
 
     # --- Fast drying (Pe >= pe_split): each group of observables gets the resolution it needs.

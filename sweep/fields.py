@@ -9,7 +9,7 @@ Layout:
   difference, solver.fields.ladder_fields: how) when a ladder ran; ``r_face(time, R_face)`` the
   current radius of the cell faces (solid volume: sum (1 - phi_f) d(r_face**3)/3 = 1/3).
 - ``time``: exactly the requested times (sorted, duplicates once), by dense output of the
-  integrator (kernels.solve._snapshot: per-face cubic Hermite of the state between the two
+  integrator (kernels.dense.snapshot: per-face cubic Hermite of the state between the two
   accepted steps around each time, from the right-hand sides at both ends, as a(t) is
   interpolated).  Chosen over stepping onto the times: the run is the run without fields, step
   for step, so the fields agree with the scene's scalars and a study scene's numbers do not

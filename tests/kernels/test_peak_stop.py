@@ -1,4 +1,4 @@
-"""The stop rule of peak-only drying runs (kernels.solve._peak_final, solve_scene peak_drop > 0).
+"""The stop rule of peak-only drying runs (kernels.peak.peak_final, solve_scene peak_drop > 0).
 
 The rule is not a theorem: it stops a drying run once the limit has released (or never bound),
 the outflow is well below the limit, and max_r s_t is falling and PEAK_DROP (the policy's
