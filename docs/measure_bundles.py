@@ -22,6 +22,28 @@ import numpy as np, numba, time, resource, math
 from numba import njit
 """
 
+# the kernel of every bundled variant (the record variant unpacks its 1-element arrays in top)
+BUNDLED = """
+@njit(cache=True)
+def leaf(x, m, a, c, h):
+    w = m.w; al = m.alpha; ch = m.chi; be = m.beta; mu = a.mu_star; fd = a.fd_star; tol = c.tol
+    s = 0.0
+    for i in range(x.shape[0]):
+        s += (x[i] * w + al) / (1.0 + ch * x[i]) + be * math.log1p(x[i]) - mu * tol + fd * h
+    return s
+@njit(cache=True)
+def mid(x, m, a, c, h):
+    return leaf(x, m, a, c, h) + leaf(x, m, a, c, 0.5 * h)
+@njit(cache=True)
+def top(x, m, a, c, n):
+    s = 0.0
+    for k in range(n):
+        s += mid(x, m, a, c, c.h) * 1e-9
+    return s
+def call(x, n):
+    return top(x, Mat(1e-4, 1e-3, 0.4, 1.5), Amb(-5e3, 1e4), Ctl(1e-3, 1e-6), n)
+"""
+
 BODY = {
     "positional": """
 @njit(cache=True)
@@ -82,24 +104,6 @@ class Amb(NamedTuple):
 class Ctl(NamedTuple):
     tol: float
     h: float
-@njit(cache=True)
-def leaf(x, m, a, c, h):
-    w = m.w; al = m.alpha; ch = m.chi; be = m.beta; mu = a.mu_star; fd = a.fd_star; tol = c.tol
-    s = 0.0
-    for i in range(x.shape[0]):
-        s += (x[i] * w + al) / (1.0 + ch * x[i]) + be * math.log1p(x[i]) - mu * tol + fd * h
-    return s
-@njit(cache=True)
-def mid(x, m, a, c, h):
-    return leaf(x, m, a, c, h) + leaf(x, m, a, c, 0.5 * h)
-@njit(cache=True)
-def top(x, m, a, c, n):
-    s = 0.0
-    for k in range(n):
-        s += mid(x, m, a, c, c.h) * 1e-9
-    return s
-def call(x, n):
-    return top(x, Mat(1e-4, 1e-3, 0.4, 1.5), Amb(-5e3, 1e4), Ctl(1e-3, 1e-6), n)
 """,
     "jitclass": """
 from numba.experimental import jitclass
@@ -115,24 +119,6 @@ class Amb:
 class Ctl:
     def __init__(self, tol, h):
         self.tol = tol; self.h = h
-@njit(cache=True)
-def leaf(x, m, a, c, h):
-    w = m.w; al = m.alpha; ch = m.chi; be = m.beta; mu = a.mu_star; fd = a.fd_star; tol = c.tol
-    s = 0.0
-    for i in range(x.shape[0]):
-        s += (x[i] * w + al) / (1.0 + ch * x[i]) + be * math.log1p(x[i]) - mu * tol + fd * h
-    return s
-@njit(cache=True)
-def mid(x, m, a, c, h):
-    return leaf(x, m, a, c, h) + leaf(x, m, a, c, 0.5 * h)
-@njit(cache=True)
-def top(x, m, a, c, n):
-    s = 0.0
-    for k in range(n):
-        s += mid(x, m, a, c, c.h) * 1e-9
-    return s
-def call(x, n):
-    return top(x, Mat(1e-4, 1e-3, 0.4, 1.5), Amb(-5e3, 1e4), Ctl(1e-3, 1e-6), n)
 """,
     "structref": """
 from numba.core import types
@@ -158,26 +144,11 @@ class CtlT(types.StructRef):
 class Ctl(structref.StructRefProxy):
     pass
 structref.define_proxy(Ctl, CtlT, ["tol", "h"])
-@njit(cache=True)
-def leaf(x, m, a, c, h):
-    w = m.w; al = m.alpha; ch = m.chi; be = m.beta; mu = a.mu_star; fd = a.fd_star; tol = c.tol
-    s = 0.0
-    for i in range(x.shape[0]):
-        s += (x[i] * w + al) / (1.0 + ch * x[i]) + be * math.log1p(x[i]) - mu * tol + fd * h
-    return s
-@njit(cache=True)
-def mid(x, m, a, c, h):
-    return leaf(x, m, a, c, h) + leaf(x, m, a, c, 0.5 * h)
-@njit(cache=True)
-def top(x, m, a, c, n):
-    s = 0.0
-    for k in range(n):
-        s += mid(x, m, a, c, c.h) * 1e-9
-    return s
-def call(x, n):
-    return top(x, Mat(1e-4, 1e-3, 0.4, 1.5), Amb(-5e3, 1e4), Ctl(1e-3, 1e-6), n)
 """,
 }
+
+for _k in ("namedtuple", "jitclass", "structref"):
+    BODY[_k] += BUNDLED
 
 RUN = """
 x = np.linspace(0.0, 1.0, 200)

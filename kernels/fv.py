@@ -55,12 +55,8 @@ def cell_states(v, pb, work):
     some J is not > 1 (the state is outside the model's domain).
     """
     n = v.shape[0]
-    dvref = pb.geo.dvref
-    Rc = pb.geo.Rc
-    w = pb.mat.w
-    alpha = pb.mat.alpha
-    chi = pb.mat.chi
-    beta = pb.mat.beta
+    dvref, Rc = pb.geo
+    w, alpha, chi, beta = pb.mat.w, pb.mat.alpha, pb.mat.chi, pb.mat.beta
     J, rc, lnr, m, g, k, st, q = work_rows(work)
     J[0] = v[0] / dvref[0]
     lnr[0] = 1.5 * v[0]
@@ -75,14 +71,19 @@ def cell_states(v, pb, work):
         g[i] = Ji
     if not ok:
         return 1
-    logs = work[Work.LNR : Work.G + 1].reshape(3 * n)
-    vlog(logs, logs, work[Work.K : Work.Q + 1].reshape(3 * n).view(np.int64))  # ln(1.5 (v_lo + v_hi)), ln u, ln J
+    # row by row (elementwise, so the same numbers as one call over the three rows): a reshape
+    # would compile numba's shape-error formatting into every caller
+    ibuf = work[Work.K].view(np.int64)
+    vlog(lnr, lnr, ibuf)  # ln(1.5 (v_lo + v_hi))
+    vlog(m, m, ibuf)  # ln u
+    vlog(g, g, ibuf)  # ln J
     for i in range(n):
         lnr[i] = THIRD * lnr[i]
         st[i] = lnr[i]
         q[i] = beta * g[i]
-    exps = work[Work.ST : Work.Q + 1].reshape(2 * n)
-    vexp(exps, exps, work[Work.G : Work.K + 1].reshape(2 * n).view(np.int64))  # r_c, J^beta
+    ibuf = work[Work.G].view(np.int64)
+    vexp(st, st, ibuf)  # r_c
+    vexp(q, q, ibuf)  # J^beta
     ia = 1.0 / alpha
     iw = 1.0 / w
     for i in range(n):
@@ -204,7 +205,7 @@ def rhs_mode(v, pb, mode, work, surf, dvdt):
 @njit(cache=True, error_model="numpy")
 def rhs(v, pb, work, surf, dvdt):
     """dv/dt with the evaporation limit applied pointwise, F_d = min(F_free, F_d*)   (rhs_mode AUTO)."""
-    return rhs_mode(v, pb, AUTO, work, surf, dvdt)
+    return rhs_mode(v, pb, np.int64(AUTO), work, surf, dvdt)
 
 
 @njit(cache=True, error_model="numpy")

@@ -108,12 +108,8 @@ def analytic_jacobian(v, pb, mode, work, surf, jac):
     """
     n = v.shape[0]
     lo, di, up = jac
-    dvref = pb.geo.dvref
-    Rc = pb.geo.Rc
-    w = pb.mat.w
-    alpha = pb.mat.alpha
-    chi = pb.mat.chi
-    beta = pb.mat.beta
+    dvref, Rc = pb.geo
+    w, alpha, chi, beta = pb.mat.w, pb.mat.alpha, pb.mat.chi, pb.mat.beta
     J, rc, lnr, m, g, k, _, _ = work_rows(work)
     # cell A = i (its derivatives w.r.t. its lower face v[i-1] (L) and upper face v[i] (R))
     JA = J[0]

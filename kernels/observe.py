@@ -110,7 +110,7 @@ def snapshot_rows(v_all, which, initial, pb0, pb, cells, surface, sc):
         p = pb0 if initial[k] else pb
         surf[:] = 0.0
         surf[Surf.JS] = 2.0  # the surface solve's first guess, as for a first rhs call
-        if rhs_mode(v_all[k], p, AUTO, work, surf, dvdt) != 0:
+        if rhs_mode(v_all[k], p, np.int64(AUTO), work, surf, dvdt) != 0:  # int64: as the loop's modes
             return row
         cells[0, row] = work[Work.J]
         cells[1, row] = work[Work.RC]

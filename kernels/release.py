@@ -19,8 +19,8 @@ RELEASE_C_TOL = 1e-10
 RELEASE_H_TOL = 1e-10
 
 
-@njit(cache=True, error_model="numpy")
-def locate_release(rn, mode, h, c_old, c_new, v, surf_guess, every_stepper):
+@njit(cache=True, error_model="numpy", inline="always")
+def locate_release(rn, mode, h, c_old, c_new, v, surf_guess):
     """The release inside the accepted CAPPED step of length h from v, where c = F_free - F_d*
     falls from c_old > 0 to c_new < 0: Illinois regula falsi on the step length (kernels.roots),
     each point a trial step from v; every accepted trial replaces the rows (VNEW, FNEW).  Ends
@@ -47,7 +47,7 @@ def locate_release(rn, mode, h, c_old, c_new, v, surf_guess, every_stepper):
         if abs(c_new) <= RELEASE_C_TOL * fd_star or (h_hi - h_lo) <= RELEASE_H_TOL * h or c_lo <= 0.0:
             break
         he = falsi_point(h_lo, h_hi, c_lo, c_hi)
-        st, err, nc = trial(rn, mode, he, v, f0, surf_guess, best, every_stepper)
+        st, err, nc = trial(rn, mode, he, v, f0, surf_guess, best)
         nrhs += nc
         if st != 0 or not (err <= 1.0):
             break
@@ -60,7 +60,7 @@ def locate_release(rn, mode, h, c_old, c_new, v, surf_guess, every_stepper):
     return h_used, c_new, nrhs
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", inline="always")
 def switched(o, mode, t_event, surf):
     """The observers of a switch of the surface mode to ``mode`` at t_event (surf from the rhs
     call in the new mode at the state there)."""

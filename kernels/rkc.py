@@ -161,7 +161,7 @@ def rkc2_h_max(rho, s):
     return (s * s - 1.0) / (1.54 * rho)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _f(problem, y, jac, pb, mode, work, surf, out):
     """F(y) for the chosen problem; returns the RHS status (0 ok)."""
     if problem == P_MODEL:
@@ -170,7 +170,7 @@ def _f(problem, y, jac, pb, mode, work, surf, out):
     return 0
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _rkc2_core(problem, v, f0, h, s, mode, jac, pb, sc, new):
     """The Chebyshev recursion (module docstring) with s >= 2 stages; see ``rkc2_step``."""
     n = v.shape[0]

@@ -15,6 +15,9 @@ the status to a code of kernels/status.py; the Python layer (``solver``) reads b
   kernels.peak         ``observe_accepted``, ``zoom``: the observers of an accepted state and the
                        peak sampling; ``peak_final``: the stop rule of peak-only runs
                        (kernels.observe.settled: the other).
+The parts called from one or two places are ``inline="always"``: numba types them inside their
+caller and compiles no library of their own, each of which would optimise and generate machine
+code for its whole call tree once more (docs/kernels.md, "Cold compile of the default build").
 """
 
 import math
@@ -26,7 +29,7 @@ from .dense import fractions, report_times, snapshot
 from .fv import CAPPED, FREE, rhs_mode
 from .jacobian import analytic_jacobian
 from .observe import monotone_slopes, reset, settled
-from .params import Problem, Run, Tridiag
+from .params import Problem, Run, Snapshots, Tridiag
 from .peak import ZOOM_WINDOW, observe_accepted, peak_final, zoom
 from .release import locate_release, switched
 from .state import OBS_INIT, Surf, Vec
@@ -35,21 +38,24 @@ from .stepcontrol import ERR_PREV_FLOOR, M_HEUN, M_RKC2, M_ROS2, M_ROS34, accept
 
 __all__ = ["M_HEUN", "M_RKC2", "M_ROS2", "M_ROS34", "solve_scene"]
 
-# solve_scene's compile-time switches: each value is a type of its own, so numba compiles one
-# build per value and prunes the branches the type rules out.  The cache readers (sweep.execute
-# compiled_kinds) find the switches by these parameter names.
-ROS34PW2_ONLY = None  # every_stepper: only ROS34PW2 is compiled; another method returns S_METHOD
-EVERY_STEPPER = 1  # every_stepper: every stepper is compiled, ``method`` chooses
-NO_SNAPSHOTS = None  # snaps: no dense output compiled
-STEPPER_SWITCH = "every_stepper"
-SNAPSHOT_SWITCH = "snaps"
+# solve_scene has one build: every stepper is compiled (``method`` chooses at run time) and the
+# dense output always is (NO_SNAPSHOTS(cells), empty, costs nothing per step).  A build per
+# stepper set or per snapshot type would each be compiled by sweep.warm, each with the whole loop
+# (docs/kernels.md, "Cold compile of the default build").
+METHODS = (M_ROS2, M_HEUN, M_ROS34, M_RKC2)
+
+
+def NO_SNAPSHOTS(cells: int) -> Snapshots:
+    """The Snapshots of a run without field times: none (solve_scene's one build takes arrays)."""
+    return Snapshots(np.zeros(0), np.zeros((0, cells)))
+
 
 # The step control holds the error of the radius a per step below A_TOL_FACTOR tol min(a, |a0 - a_eq|)
 # (steppers.error_norm); the same scale says when a is at a_eq "to the solver's tolerance".
 A_TOL_FACTOR = 0.1
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", inline="always")
 def _push(vA, fA, vB, fB, v, f):
     """The two-state history moves on: A <- B <- (v, f)."""
     for i in range(v.shape[0]):
@@ -60,7 +66,7 @@ def _push(vA, fA, vB, fB, v, f):
 
 
 @njit(cache=True, error_model="numpy")
-def solve_scene(method, v, geo, mat, amb, ctl, out, sc, every_stepper=EVERY_STEPPER, snaps=NO_SNAPSHOTS):
+def solve_scene(method, v, geo, mat, amb, ctl, out, sc, snaps):
     """Integrate one scene from the state v (overwritten with the final state) until it settles.
 
     The surface is in one of two modes, FREE (mu_star) or CAPPED (outflow a^2 F_d*), each with a
@@ -76,27 +82,18 @@ def solve_scene(method, v, geo, mat, amb, ctl, out, sc, every_stepper=EVERY_STEP
     ctl.peak_drop > 0 (drying only): stop as soon as the stress peak and t_crossover are final
     by the rule of peak_final (the field ``stop`` = 1); the time-course observables are then
     incomplete.
-    every_stepper, snaps: compile-time switches (a type each: numba compiles a build per type
-    and prunes the branch the type rules out).  every_stepper = EVERY_STEPPER (default) compiles
-    every stepper and uses ``method``; ROS34PW2_ONLY compiles the default ROS34PW2 only and
-    refuses any other method (S_METHOD).  snaps (kernels.params.Snapshots, sorted times): the
-    state v at those times (dense output, snapshot), the final state after t_final, NaN rows
-    after a peak stop; NO_SNAPSHOTS (default) compiles none of it.
+    method: one of METHODS (another returns S_METHOD).  snaps (kernels.params.Snapshots, sorted
+    times): the state v at those times (dense output, kernels.dense.snapshot), the final state
+    after t_final, NaN rows after a peak stop; NO_SNAPSHOTS(N): none.
     """
-    if every_stepper is None and method != M_ROS34:
+    if method != M_ROS34 and method != M_ROS2 and method != M_RKC2 and method != M_HEUN:
         return S_METHOD
     n = v.shape[0]
-    vec = sc.vec
-    surf = sc.surf
-    work = sc.work
+    work, vec, surf, _ = sc
     pb = Problem(geo, mat, amb)
-    a0 = ctl.a0
-    a_eq = ctl.a_eq
-    tol = ctl.tol
+    a0, a_eq, tol = ctl.a0, ctl.a_eq, ctl.tol
     fd_star = amb.fd_star
-    times = out.times
-    a_at = out.a_at
-    trace = out.trace
+    times, a_at, trace, _ = out
     f0 = vec[Vec.F0]
     vnew = vec[Vec.VNEW]
     fnew = vec[Vec.FNEW]
@@ -111,13 +108,12 @@ def solve_scene(method, v, geo, mat, amb, ctl, out, sc, every_stepper=EVERY_STEP
         it_times += 1
     t_need = times[times.shape[0] - 1] if times.shape[0] > 0 else 0.0
     it_snap = 0
-    if snaps is not None:
-        snaps.v[:, :] = math.nan
-        while it_snap < snaps.t.shape[0] and snaps.t[it_snap] <= 0.0:
-            snaps.v[it_snap, :] = v
-            it_snap += 1
-        if snaps.t.shape[0] > 0:
-            t_need = max(t_need, snaps.t[snaps.t.shape[0] - 1])
+    snaps.v[:, :] = math.nan
+    while it_snap < snaps.t.shape[0] and snaps.t[it_snap] <= 0.0:
+        snaps.v[it_snap, :] = v
+        it_snap += 1
+    if snaps.t.shape[0] > 0:
+        t_need = max(t_need, snaps.t[snaps.t.shape[0] - 1])
     # Requested times after the gel has settled are not integrated to: at the settled state the
     # error estimate is ~0, the steps grow 4x each, and a(t) interpolated across such a step carries
     # round-off slopes times a huge h (docs/kernels.md, "Settled runs stop").  Settled (as without
@@ -209,7 +205,7 @@ def solve_scene(method, v, geo, mat, amb, ctl, out, sc, every_stepper=EVERY_STEP
             status = S_DOMAIN
             break
         # ---- trial steps until one is accepted
-        st, err, h, nc, nrej = attempt(rn, mode, h, t, expo, v, surf_guess, every_stepper)
+        st, err, h, nc, nrej = attempt(rn, mode, h, t, expo, v, surf_guess)
         nrhs += nc
         rejects += nrej
         if st == S_LINEAR:
@@ -228,7 +224,7 @@ def solve_scene(method, v, geo, mat, amb, ctl, out, sc, every_stepper=EVERY_STEP
             new_mode = np.int64(CAPPED)
         if new_mode == FREE and mode == CAPPED:
             # the release defines t_crossover: land a step on it
-            h_used, c_new, nc = locate_release(rn, mode, h, c_old, c_new, v, surf_guess, every_stepper)
+            h_used, c_new, nc = locate_release(rn, mode, h, c_old, c_new, v, surf_guess)
             nrhs += nc
         event = 0.0
         if new_mode != mode:
@@ -247,7 +243,7 @@ def solve_scene(method, v, geo, mat, amb, ctl, out, sc, every_stepper=EVERY_STEP
         # slopes limited to a monotone interpolant of the step (observe.monotone_slopes: why), for
         # a_at and the crossings t50..t99 alike (unchanged, bit for bit, where already monotone)
         da_old, da_new = monotone_slopes(t, t_new, a, a_new, f0[n - 1] / (a * a), fnew[n - 1] / (a_new * a_new))
-        if snaps is not None:
+        if it_snap < snaps.t.shape[0]:
             it_snap = snapshot(t, t_new, v, vnew, f0, fnew, snaps, it_snap)
         it_times = report_times(t, t_new, a, a_new, da_old, da_new, out, it_times, a_lo, a_hi)
         nfr = fractions(o, nfr, a0, a_eq, t, t_new, a, a_new, da_old, da_new)
@@ -269,7 +265,7 @@ def solve_scene(method, v, geo, mat, amb, ctl, out, sc, every_stepper=EVERY_STEP
             and mB >= m_cur
             and mB >= (1.0 - ZOOM_WINDOW * tol) * o.max_s_theta
         ):
-            nc, sampled = zoom(rn, tA, mA, tB, mB, t, m_cur, mode, surf_guess, every_stepper)
+            nc, sampled = zoom(rn, tA, mA, tB, mB, t, m_cur, mode, surf_guess)
             nrhs += nc
             if sampled:
                 stale = True
@@ -305,10 +301,9 @@ def solve_scene(method, v, geo, mat, amb, ctl, out, sc, every_stepper=EVERY_STEP
         while it_times < times.shape[0]:
             a_at[it_times] = a_eq  # after t_final: settled (see a_done above)
             it_times += 1
-        if snaps is not None:
-            while it_snap < snaps.t.shape[0]:
-                snaps.v[it_snap, :] = v  # after t_final: the settled final state
-                it_snap += 1
+        while it_snap < snaps.t.shape[0]:
+            snaps.v[it_snap, :] = v  # after t_final: the settled final state
+            it_snap += 1
     o.a_final = a
     o.t_final = t
     o.steps = steps

@@ -30,7 +30,7 @@ ROWS = (
     (S_TMAX, "t_max", "did not settle before t_max"),
     (S_HMIN, "step_underflow", "step size underflow"),
     (S_LINEAR, "linear_solve", "singular linear system in the implicit step"),
-    (S_METHOD, "method", "the solver was compiled for ROS34PW2 only (ROS34PW2_ONLY) and asked for another method"),
+    (S_METHOD, "method", "the method code is not one of the solver's (kernels.solve.METHODS)"),
     (S_BUDGET, "budget", "wall-time budget exhausted"),
     (S_INIT, "initial_domain", "the initial state is outside the model's domain"),
     (S_STALLED, "stalled", "came to rest away from a_eq: solid volume drifted (tighten rtol)"),

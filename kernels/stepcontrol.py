@@ -43,13 +43,13 @@ HEUN_SAFETY = 0.9  # explicit Heun: h <= HEUN_SAFETY 2/rho, rho the Gershgorin b
 RKC_RHO_MARGIN = 1.2  # RKC2: rho = RKC_RHO_MARGIN x the Gershgorin bound (rkc.f's 20 % margin)
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", inline="always")
 def too_small(h, t):
     """Step-size underflow."""
     return h < H_MIN_ABS or h < H_MIN_REL * t
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", inline="always")
 def reject_factor(err, expo):
     """The step factor after a rejected trial (error norm err > 1; inf: it left the domain)."""
     if err == math.inf:
@@ -57,7 +57,7 @@ def reject_factor(err, expo):
     return max(MIN_FACTOR, SAFETY * err**-expo)
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", inline="always")
 def accept_factor(err, err_prev, expo, rejected):
     """The step factor after an accepted step (err <= 1): the PI controller, no growth right
     after a rejection (``rejected``: this step was preceded by one)."""
@@ -68,7 +68,7 @@ def accept_factor(err, err_prev, expo, rejected):
     return fac
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", inline="always")
 def cap_step(method, h, t, t_max, jac):
     """h capped at the explicit methods' stability limit (Jacobian jac) and at t_max - t."""
     if method == M_HEUN:
@@ -85,10 +85,10 @@ def cap_step(method, h, t, t_max, jac):
 
 
 @njit(cache=True, error_model="numpy")
-def trial(rn, mode, h, v, f0, surf_guess, new, every_stepper):
+def trial(rn, mode, h, v, f0, surf_guess, new):
     """One trial step of length h from (v, f0) in a fixed surface mode; on success new[0] is the
     state, new[1] = rhs(new[0]) and work/surf describe it.  Returns (status, error norm, rhs
-    calls); error inf on failure.  every_stepper: solve_scene's compile-time switch."""
+    calls); error inf on failure."""
     pb = rn.pb
     sc = rn.sc
     surf = sc.surf
@@ -97,11 +97,7 @@ def trial(rn, mode, h, v, f0, surf_guess, new, every_stepper):
     tol = rn.ctl.tol
     dvref = pb.geo.dvref
     surf[Surf.JS] = surf_guess
-    if every_stepper is None:
-        # ROS34PW2 only: with every_stepper = None (a type, so numba prunes the other branch when
-        # it compiles) the other steppers are not compiled at all
-        st = ros34pw2_step(v, f0, h, mode, rn.jac, pb, sc, vnew)
-    elif rn.method == M_ROS34:
+    if rn.method == M_ROS34:
         st = ros34pw2_step(v, f0, h, mode, rn.jac, pb, sc, vnew)
     elif rn.method == M_RKC2:
         # rho, for RKC2, from the Jacobian: the Gershgorin bound with RKC_RHO_MARGIN
@@ -129,8 +125,8 @@ def trial(rn, mode, h, v, f0, surf_guess, new, every_stepper):
     return 0, err, 2
 
 
-@njit(cache=True, error_model="numpy")
-def attempt(rn, mode, h, t, expo, v, surf_guess, every_stepper):
+@njit(cache=True, error_model="numpy", inline="always")
+def attempt(rn, mode, h, t, expo, v, surf_guess):
     """Trial steps from the accepted state (t, v; its rhs in the row F0) until one is accepted
     (error norm <= 1; the rows VNEW, FNEW then hold it), the linear solve fails or the step
     underflows; after each rejection h shrinks by reject_factor.
@@ -143,7 +139,7 @@ def attempt(rn, mode, h, t, expo, v, surf_guess, every_stepper):
     rejects = 0
     while True:
         h = cap_step(rn.method, h, t, t_max, rn.jac)
-        st, err, nc = trial(rn, mode, h, v, f0, surf_guess, new, every_stepper)
+        st, err, nc = trial(rn, mode, h, v, f0, surf_guess, new)
         nrhs += nc
         if st == S_LINEAR or (err <= 1.0) or too_small(h, t):
             break

@@ -71,7 +71,7 @@ def solve_on_grid(
     a_at = np.full(times.shape, np.nan)
     trace = np.empty((trace_rows, state.NTRACE_COLS))  # rows past the filled ones are never read
     obs = state.OBS.new()
-    snaps = solve.NO_SNAPSHOTS
+    snaps = solve.NO_SNAPSHOTS(cells)
     if fields_at is not None:
         snap_t = np.asarray(fields_at, dtype=float)
         if np.any(np.diff(snap_t) < 0.0):
@@ -90,11 +90,8 @@ def solve_on_grid(
         peak_drop=peak_drop,
     )
     outputs = params.Outputs(times, a_at, trace, obs)
-    build = solve.ROS34PW2_ONLY if code == solve.M_ROS34 else solve.EVERY_STEPPER
     t0 = time.perf_counter()
-    st = solve.solve_scene(
-        code, v, params.Geometry(dvref, Rc), mat, amb, ctl, outputs, state.scratch(cells), build, snaps
-    )
+    st = solve.solve_scene(code, v, params.Geometry(dvref, Rc), mat, amb, ctl, outputs, state.scratch(cells), snaps)
     wall = time.perf_counter() - t0
     a_at_out = np.empty_like(a_at)
     a_at_out[order] = a_at
@@ -125,7 +122,7 @@ def solve_on_grid(
             out[k] = None
         out["a_at"] = [None] * len(out["a_at"])
         out["a_at_err"] = [None] * len(out["a_at"])
-    if snaps is not None:
+    if fields_at is not None:
         out["snap_t"], out["snap_v"], out["R_f"] = snaps.t, snaps.v, R_f
     return out
 

@@ -179,17 +179,14 @@ def _duration(sec: float) -> str:
     return f"{sec / 3600:.0f} h"
 
 
-def _compiled(disp, last_arg=None) -> bool:
-    """The numba dispatcher has an overload (whose steppers argument has type ``last_arg``; any
-    overload when None) loaded in this process or in its on-disk cache (execute.compiled_kinds)."""
+def _compiled(disp) -> bool:
+    """The numba dispatcher has a build loaded in this process or in its on-disk cache
+    (execute.compiled_kinds)."""
     from .execute import compiled_kinds
 
-    kinds = compiled_kinds(disp)
-    return bool(kinds) if last_arg is None else last_arg in kinds
+    return bool(compiled_kinds(disp))
 
 
-# Cold compile of the solver, measured on this machine: the ROS34PW2-only build (method auto /
-# rosenbrock) ~25 s; the build with every stepper (another method) ~17 s more.
 def cold_solver(scene, trace_rows: int = 0):
     """What a first run must compile for this scene, in words, or None when the compiled
     solver is loaded or in numba's cache (or when that cannot be told: numba internals)."""
@@ -201,12 +198,8 @@ def cold_solver(scene, trace_rows: int = 0):
 
             return None if _compiled(loop.solve_loop) else "the paper-grid scheme, ~10 s"
         from kernels import solve
-        from solver.driver import method_of
 
-        _, code = method_of(scene)
-        if code == solve.M_ROS34:
-            return None if _compiled(solve.solve_scene, "none") else "the ROS34PW2 solver, ~25 s"
-        return None if _compiled(solve.solve_scene, "int64") else "the solver with every method, ~20-45 s"
+        return None if _compiled(solve.solve_scene) else "the solver, ~15 s"
     except Exception:  # noqa: BLE001 -- numba's cache layout is internal: when unsure, say nothing
         return None
 

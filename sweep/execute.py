@@ -121,32 +121,23 @@ def run_chunk(chunk):
     return [(i, run_one(s)) for i, s in chunk]
 
 
+SOLVER_BUILD = "solver"  # kernels.solve.solve_scene has one build, for every method and fields
+
+
 def _stepper_kind(method: str) -> str:
-    """The numba type of solve_scene's stepper switch for a method (solver.driver passes
-    ROS34PW2_ONLY = None for ROS34PW2, the default stepper, and EVERY_STEPPER = 1 otherwise):
-    one compiled build each."""
-    return "none" if method in ("auto", "rosenbrock") else "int64"
+    """The build (compiled_kinds) a run of ``method`` needs: the one build of the solver."""
+    return SOLVER_BUILD
 
 
 def compiled_kinds(disp) -> set:
-    """The build kinds of a solver entry point (the numba type of solve_scene's compile-time
-    switch ``kernels.solve.STEPPER_SWITCH``, "+fields" when its ``SNAPSHOT_SWITCH`` holds
-    snapshots; "" for an entry without them) loaded in this process or in numba's on-disk cache
-    index for this machine and source.  Reads the index through the dispatcher's own cache object,
+    """The builds of a solver entry point (``{SOLVER_BUILD}`` once compiled, else empty: the solver
+    and the paper's loop have one each) loaded in this process or in numba's on-disk cache index
+    for this machine and source.  Reads the index through the dispatcher's own cache object,
     which checks the source stamp and the CPU: an entry counts only if its key equals the one this
     process would look up.  Private numba API: callers treat any exception as "cannot tell"."""
-    import inspect
-
-    from kernels.solve import SNAPSHOT_SWITCH, STEPPER_SWITCH
-
-    names = list(inspect.signature(disp.py_func).parameters)
 
     def kind(sig):
-        if STEPPER_SWITCH not in names or len(sig) <= names.index(STEPPER_SWITCH):
-            return ""
-        snap = names.index(SNAPSHOT_SWITCH)
-        fields = len(sig) > snap and "none" not in str(sig[snap]).lower()
-        return str(sig[names.index(STEPPER_SWITCH)]) + ("+fields" if fields else "")
+        return SOLVER_BUILD
 
     kinds = {kind(sig) for sig in disp.overloads}
     cache = disp._cache
@@ -201,17 +192,17 @@ def warm(scenes) -> None:
 
 
 def fields_kind(method: str) -> str:
-    """The build kind (compiled_kinds) of a fields run of ``method``: the solver with snapshots."""
-    return _stepper_kind(method) + "+fields"
+    """The build (compiled_kinds) of a fields run of ``method``: the solver's one build."""
+    return _stepper_kind(method)
 
 
 def fields_compiled(method: str = "auto"):
     """The solver's fields build for ``method`` is loaded or in numba's cache: True or False, None
     when that cannot be told (compiled_kinds reads numba internals)."""
     try:
-        from kernels import solve
+        from kernels import observe, solve
 
-        return fields_kind(method) in compiled_kinds(solve.solve_scene)
+        return fields_kind(method) in compiled_kinds(solve.solve_scene) and bool(compiled_kinds(observe.snapshot_rows))
     except Exception:  # noqa: BLE001 -- numba's cache layout is internal
         return None
 

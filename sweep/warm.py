@@ -4,10 +4,10 @@ Run by ``make venv`` after installing (and again whenever kernels/*.py change: n
 directory is keyed by a hash of the kernel sources, kernels/__init__.py), and at the start of
 every HPC job (sweep.cluster), so that the first ``scene``, ``run`` or test of a user starts
 solving at once instead of after ~25 s of silent compilation.  It compiles what a study can
-need: the default ROS34PW2 build, the all-steppers build (ros2, rkc, explicit share one
-specialisation), the paper's Eulerian grid and the closed-form quasi-static model, by solving
-one tiny scene of each (sweep.execute.warm), and the solver's fields build (a 16-cell scene
-with two field times: sweep.execute.warm_fields; ~10 s more cold).
+need: the solver (one build for every method and for fields), the paper's Eulerian grid and
+the closed-form quasi-static model, by solving one tiny scene of each (sweep.execute.warm), and
+the snapshot kernel of fields runs (a 16-cell scene with two field times:
+sweep.execute.warm_fields).
 
 Prints one line: ``kernels compiled into numba's cache in 24.1 s (...)`` or ``kernels already in
 numba's cache (1.3 s to load ...)``; ``--quiet``: nothing unless it compiled.
@@ -18,7 +18,7 @@ from __future__ import annotations
 import sys
 import time
 
-KINDS = (("auto", "clustered"), ("ros2", "clustered"), ("auto", "paper"))
+KINDS = (("auto", "clustered"), ("auto", "paper"))
 
 
 def main(argv=None) -> int:
@@ -41,7 +41,7 @@ def main(argv=None) -> int:
     warm_fields("auto")
     dt = time.perf_counter() - t0
     where = numba.config.CACHE_DIR
-    what = "ROS34PW2, all steppers, paper grid, quasi-static, ROS34PW2 with fields"
+    what = "the solver, paper grid, quasi-static, fields"
     if cold:
         print(f"kernels compiled into numba's cache in {dt:.1f} s ({what}; {where})", file=sys.stderr)
     elif not quiet:

@@ -9,6 +9,7 @@ go to a record (kernels.state.EULER_OBS), the status to a code of kernels/status
 import math
 from typing import NamedTuple
 
+import numpy as np
 from numba import njit
 
 from ..fv import AUTO, CAPPED, FREE
@@ -28,7 +29,7 @@ EVENT_TOL = 1e-6  # a located switch has |F_free - target| <= EVENT_TOL F_d*
 RHO_EVERY = 25  # accepted steps between spectral-radius updates
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", inline="always")
 def _observe(y, t, mode, pb, work, surf, tmp, o, solid0):
     """Fold the accepted state y (work/surf from an rhs call at y) into the record o."""
     n = y.shape[0] - 1
@@ -67,7 +68,7 @@ def _observe(y, t, mode, pb, work, surf, tmp, o, solid0):
     o.solid_final = sv
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", inline="always")
 def _linear_crossing(tk, frac, a0, dA, t_old, t, a_old, a_new):
     """tk, or, while tk is NaN, the time in the step [t_old, t] where a crosses a0 + frac dA
     (linear between the accepted states) if it does."""
@@ -89,7 +90,7 @@ class Switch(NamedTuple):
     ctol: float
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", inline="always")
 def _locate_switch(y, f0, h, t, rho, sw, mode, pb, sc):
     """The surface-mode switch inside the accepted step of length h: Illinois regula falsi
     (kernels.roots) on g(h) = sg (c(h) - target), c = F_free - F_d*, from the bracket sw
@@ -155,15 +156,9 @@ def solve_loop(y, geo, mat, amb, ctl, obs, sc):
     (model.N_SURF,), tmp (2,).  Returns a status code of kernels/status.py.
     """
     pb = Problem(geo, mat, amb)
-    work = sc.work
-    vecs = sc.vec
-    surf = sc.surf
-    tmp = sc.tmp
+    work, vecs, surf, tmp = sc
     fd_star = amb.fd_star
-    a0 = ctl.a0
-    aeq = ctl.a_eq
-    rtol = ctl.tol
-    max_steps = ctl.max_steps
+    a0, aeq, rtol, max_steps = ctl.a0, ctl.a_eq, ctl.tol, ctl.max_steps
     n1 = y.shape[0]
     n = n1 - 1
     f0 = vecs[Vec.F0]
@@ -175,7 +170,9 @@ def solve_loop(y, geo, mat, amb, ctl, obs, sc):
     nrhs = 0
     has_cap = fd_star < math.inf
     surf[Surf.JS] = y[n] ** 3
-    if rhs(y, AUTO, pb, work, surf, f0) != 0:
+    # int64 modes and counts, not literal constants: a literal argument is a compiled
+    # specialisation of its own (tests/kernels/test_params.py checks one build per function)
+    if rhs(y, np.int64(AUTO), pb, work, surf, f0) != 0:
         return S_INIT
     nrhs += 1
     o.fd_free_initial = surf[Surf.F_FREE]
@@ -190,7 +187,7 @@ def solve_loop(y, geo, mat, amb, ctl, obs, sc):
     a_scale = abs(dA)
     for i in range(n1):
         eig[i] = 0.0
-    rho = spectral_radius(y, f0, mode, pb, work, surf, vecs, 50)
+    rho = spectral_radius(y, f0, mode, pb, work, surf, vecs, np.int64(50))
     nrhs += 50
     o.rho_evals += 1
     if rho <= 0.0:
@@ -206,7 +203,7 @@ def solve_loop(y, geo, mat, amb, ctl, obs, sc):
     status = S_MAXSTEPS
     while steps + rejects < max_steps:
         if need_rho or since_rho >= RHO_EVERY:
-            r = spectral_radius(y, f0, mode, pb, work, surf, vecs, 20)
+            r = spectral_radius(y, f0, mode, pb, work, surf, vecs, np.int64(20))
             nrhs += 20
             o.rho_evals += 1
             if r > 0.0:

@@ -51,6 +51,26 @@ def test_a_run_without_compile_or_throughput_still_renders():
     assert "Fracture-map" not in text and "Cold start" not in text and "Earlier runs" not in text
 
 
+def test_the_cold_compile_ab_renders_with_both_sides_and_their_ratio():
+    """bench.runs.cold_build's record (A: a base commit, B: the tree) reaches the report and the
+    headline: both medians and B/A; a failed side or base is said, not hidden."""
+    run = report.load_run(RUNS_PATH)
+    cb = {
+        "base": "abc1234",
+        "repeats": 2,
+        "A": [{"cpu_s": 20.0, "wall_s": 25.0}, {"cpu_s": 22.0, "wall_s": 27.0}],
+        "B": [{"cpu_s": 9.0, "wall_s": 12.0}, {"cpu_s": 10.0, "wall_s": 13.0}],
+    }
+    cb.update(A_median_cpu_s=21.0, B_median_cpu_s=9.5, ratio=9.5 / 21.0)
+    run = dict(run, compile=dict(run["compile"], cold_build=cb), history=[])
+    run["headline"] = report.headline(run)
+    md = report.render_report(run, "x.png")
+    assert "A = commit abc1234 21.0 s CPU (median of 20.0, 22.0)" in md and "B/A = 0.45" in md
+    assert "9.5 s against 21.0 s at commit abc1234 (0.45x)" in report.render_headline(run).replace("\n  ", " ")
+    failed = dict(run, compile=dict(run["compile"], cold_build={"base": "nope", "error": "git worktree add nope: bad"}))
+    assert "not measured (git worktree add nope: bad)" in report.render_report(failed, "x.png")
+
+
 def test_table_helper():
     assert report.table(["a", "b"], [["1", "2"]]) == ["| a | b |", "|---|---|", "| 1 | 2 |"]
 

@@ -76,15 +76,15 @@ def test_bad_out_is_refused(tmp_path, name, words):
 
 
 def test_the_fields_build_is_warmed_and_then_no_compile_notice(tmp_path):
-    """sweep.warm (run by `make venv`) compiles the solver's fields build (the snapshot arrays
-    make it a specialisation of its own, ~10-30 s cold): afterwards numba's cache index holds it
+    """sweep.warm (run by `make venv`) compiles what a fields run needs (the solver's one build and
+    the snapshot kernel, kernels.observe.snapshot_rows): afterwards numba's cache index holds them
     and a first `fields` process starts without the compile notice."""
-    from kernels import solve
-    from sweep.execute import compiled_kinds, fields_kind, warm_fields
+    from kernels import observe, solve
+    from sweep.execute import compiled_kinds, fields_compiled, fields_kind, warm_fields
 
     warm_fields("auto")
     assert fields_kind("auto") in compiled_kinds(solve.solve_scene)
-    assert fields_kind("auto") != "none"  # the plain build is another kind
+    assert compiled_kinds(observe.snapshot_rows) and fields_compiled("auto") is True
     p = sweep("fields", *SWELL, "--times", "0,1e-3", "--out", str(tmp_path / "f.nc"))
     assert p.returncode == 0, p.stderr
     assert "compiling" not in p.stderr, p.stderr

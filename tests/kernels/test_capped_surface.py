@@ -23,7 +23,9 @@ def capped_state(fd_star, beta, cells, t_end):
     pb = params.problem_of(dvref, Rc, w=W, alpha=ALPHA, chi=CHI, beta=beta, mu_star=-5e3, fd_star=fd_star)
     ctl = params.control(a0=a0, a_eq=aeq, tol=1e-4, h0=1e-14, t_max=t_end, max_steps=10**6, settle=1e-5)
     out = params.Outputs(np.zeros(0), np.zeros(0), np.zeros((0, state.NTRACE_COLS)), state.OBS.new())
-    solve.solve_scene(solve.M_ROS34, v, pb.geo, pb.mat, pb.amb, ctl, out, state.scratch(cells))
+    solve.solve_scene(
+        solve.M_ROS34, v, pb.geo, pb.mat, pb.amb, ctl, out, state.scratch(cells), solve.NO_SNAPSHOTS(cells)
+    )
     work, _, surf, _ = state.scratch(cells)
     f = np.zeros(cells)
     surf[Surf.JS] = 2.0

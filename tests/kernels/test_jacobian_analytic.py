@@ -44,7 +44,9 @@ def _solve(cells, chi, beta, fd_star, steps):
     pb = problem(dvref, Rc, chi, beta, fd_star)
     ctl = params.control(a0=a0, a_eq=aeq, tol=1e-3, h0=1e-14, t_max=1e6, max_steps=steps, settle=1e-5)
     out = params.Outputs(np.zeros(0), np.zeros(0), np.zeros((0, state.NTRACE_COLS)), obs)
-    st = solve.solve_scene(solve.M_ROS34, v, pb.geo, pb.mat, pb.amb, ctl, out, state.scratch(cells))
+    st = solve.solve_scene(
+        solve.M_ROS34, v, pb.geo, pb.mat, pb.amb, ctl, out, state.scratch(cells), solve.NO_SNAPSHOTS(cells)
+    )
     return st, v, (a0 - (3.0 * v[-1]) ** (1.0 / 3.0)) / (a0 - aeq), int(obs[0]["steps"])
 
 

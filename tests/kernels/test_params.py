@@ -94,3 +94,34 @@ def test_record_fields_hold_the_values_given():
     assert amb["mu_star"] == -5e3 and amb["fd_star"] == math.inf
     mat = params.material(w=1.28e-4, alpha=250.0, chi=0.4, beta=1.5)
     assert (mat["w"], mat["alpha"], mat["chi"], mat["beta"]) == (1.28e-4, 250.0, 0.4, 1.5)
+
+
+SPECIALISATIONS = """
+import importlib, json, math, pkgutil
+import kernels
+from sweep.execute import warm, warm_fields, representatives
+from sweep.warm import KINDS
+warm(representatives(KINDS))
+warm_fields("auto")
+many = {}
+for m in pkgutil.walk_packages(kernels.__path__, "kernels."):
+    mod = importlib.import_module(m.name)
+    for name, obj in vars(mod).items():
+        if getattr(obj, "__module__", None) == m.name and hasattr(obj, "signatures") and len(obj.signatures) > 1:
+            many[m.name + "." + name] = [str(s) for s in obj.signatures]
+print(json.dumps(many))
+"""
+
+
+def test_the_default_build_compiles_each_kernel_once():
+    """What sweep.warm compiles (every solver, fields) holds one specialisation per kernel: a
+    literal constant or a second argument type would compile a kernel (and every caller above
+    it) again.  kernels.observe.reset is the exception: one per observables layout."""
+    import json
+    import subprocess
+    import sys
+
+    p = subprocess.run([sys.executable, "-c", SPECIALISATIONS], capture_output=True, text=True, cwd=KERNELS.parent)
+    assert p.returncode == 0, p.stderr[-2000:]
+    many = json.loads(p.stdout.strip().splitlines()[-1])
+    assert set(many) <= {"kernels.observe.reset"}, many

@@ -54,7 +54,7 @@ def test_scene_started_at_equilibrium_stays_there():
     ctl = params.control(a0=a, a_eq=a + 1e-3, tol=1e-3, h0=1e-6, t_max=10.0, max_steps=10000, settle=1e-5)
     amb = params.ambient(mu_star=-5e3, fd_star=math.inf)
     geo = params.Geometry(dvref, Rc)
-    st = solve.solve_scene(solve.M_ROS2, v, geo, MAT, amb, ctl, out, scratch(cells))
+    st = solve.solve_scene(solve.M_ROS2, v, geo, MAT, amb, ctl, out, scratch(cells), solve.NO_SNAPSHOTS(cells))
     # a_eq passed as a + 1e-3 so the loop cannot 'settle': it must run to t_max and stay put
     assert st == S_TMAX
     assert np.max(np.abs(v - v0) / v0) < 1e-10
@@ -73,7 +73,9 @@ def test_free_drying_conserves_solid_and_keeps_J_above_one():
     v = grid.uniform_state(R_f, a0**3)
     ctl = params.control(a0=a0, a_eq=aeq, tol=1e-3, h0=1e-14, t_max=1e6, max_steps=10**6, settle=1e-5)
     amb = params.ambient(mu_star=-5e3, fd_star=math.inf)
-    st = solve.solve_scene(solve.M_ROS2, v, params.Geometry(dvref, Rc), MAT, amb, ctl, outputs(), scratch(60))
+    st = solve.solve_scene(
+        solve.M_ROS2, v, params.Geometry(dvref, Rc), MAT, amb, ctl, outputs(), scratch(60), solve.NO_SNAPSHOTS(60)
+    )
     assert st == S_OK
     r3 = np.concatenate(([0.0], 3.0 * v))  # r^3 at faces
     cell_vol = (r3[1:] - r3[:-1]) / 3.0  # current volume / 4 pi
@@ -85,7 +87,7 @@ def test_free_drying_conserves_solid_and_keeps_J_above_one():
     assert abs((3 * v[-1]) ** (1 / 3) - aeq) <= 1e-5 * (a0 - aeq)
 
 
-def _kernel_run(method, steppers, fd_star=1e4, cells=40):
+def _kernel_run(method, snaps, fd_star=1e4, cells=40):
     R_f = grid.reference_faces(cells, "clustered")
     dvref, Rc = grid.geometry(R_f)
     aeq, a0 = a_eq(-5e3, W, ALPHA, CHI), a_eq(0.0, W, ALPHA, CHI)
@@ -93,20 +95,17 @@ def _kernel_run(method, steppers, fd_star=1e4, cells=40):
     out = outputs()
     ctl = params.control(a0=a0, a_eq=aeq, tol=1e-3, h0=1e-14, t_max=1e6, max_steps=10**6, settle=1e-5)
     amb = params.ambient(mu_star=-5e3, fd_star=fd_star)
-    st = solve.solve_scene(method, v, params.Geometry(dvref, Rc), MAT, amb, ctl, out, scratch(cells), steppers)
+    st = solve.solve_scene(method, v, params.Geometry(dvref, Rc), MAT, amb, ctl, out, scratch(cells), snaps)
     obs = out.obs
     return st, v, obs
 
 
-def test_default_stepper_only_build_is_the_same_solver():
-    # ROS34PW2_ONLY compiles ROS34PW2 alone (the cold start of a default scene); same numbers
-    st1, v1, o1 = _kernel_run(solve.M_ROS34, solve.EVERY_STEPPER)
-    st0, v0, o0 = _kernel_run(solve.M_ROS34, solve.ROS34PW2_ONLY)
-    assert st1 == st0 == S_OK
-    np.testing.assert_array_equal(v0, v1)
-    np.testing.assert_array_equal(o0, o1)
-    # ... and refuses another method instead of silently using ROS34PW2
-    assert _kernel_run(solve.M_ROS2, solve.ROS34PW2_ONLY)[0] == S_METHOD
+def test_one_build_for_every_method_and_an_unknown_method_is_refused():
+    # solve_scene has one build (kernels/solve.py: why); a method code outside METHODS is refused
+    # instead of silently running another stepper
+    assert _kernel_run(solve.M_ROS34, solve.NO_SNAPSHOTS(40))[0] == S_OK
+    assert _kernel_run(7, solve.NO_SNAPSHOTS(40))[0] == S_METHOD
+    assert set(solve.METHODS) == {solve.M_ROS2, solve.M_HEUN, solve.M_ROS34, solve.M_RKC2}
 
 
 def test_free_drying_maximum_is_at_the_surface_at_t0():

@@ -79,7 +79,7 @@ def test_the_loop_resets_every_field_to_its_declared_initial_value():
             ctl,
             params.Outputs(np.zeros(0), np.zeros(0), np.zeros((0, state.NTRACE_COLS)), obs),
             state.scratch(cells),
-            solve.ROS34PW2_ONLY,
+            solve.NO_SNAPSHOTS(cells),
         )
         assert st == status.S_OK
         out.append(obs.copy())
