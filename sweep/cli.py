@@ -345,7 +345,7 @@ def cmd_fields(args) -> int:
 
     if fields_compiled(scene.method) is False:  # None (cannot tell): say nothing
         print(
-            "python -m sweep fields: compiling kernels (first run only: the solver with snapshots, ~10-30 s; "
+            "python -m sweep fields: compiling kernels (first run only: the solver and its snapshot kernel, ~15 s; "
             "numba caches them in .numba-cache/)",
             file=sys.stderr,
             flush=True,

@@ -116,7 +116,9 @@ print(json.dumps(many))
 def test_the_default_build_compiles_each_kernel_once():
     """What sweep.warm compiles (every solver, fields) holds one specialisation per kernel: a
     literal constant or a second argument type would compile a kernel (and every caller above
-    it) again.  kernels.observe.reset is the exception: one per observables layout."""
+    it) again.  The exceptions: kernels.observe.reset, one per observables layout, and
+    kernels.roots.falling_root_next, whose growth caps are literal constants at its callers in
+    kernels.fv (60 and 80): a small function with no call tree below it."""
     import json
     import subprocess
     import sys
@@ -124,4 +126,4 @@ def test_the_default_build_compiles_each_kernel_once():
     p = subprocess.run([sys.executable, "-c", SPECIALISATIONS], capture_output=True, text=True, cwd=KERNELS.parent)
     assert p.returncode == 0, p.stderr[-2000:]
     many = json.loads(p.stdout.strip().splitlines()[-1])
-    assert set(many) <= {"kernels.observe.reset"}, many
+    assert set(many) <= {"kernels.observe.reset", "kernels.roots.falling_root_next"}, many
