@@ -289,7 +289,7 @@ def cold_build(base: str = COMPILE_BASE, repeats: int = COMPILE_REPEATS, log=pri
         tree = Path(d) / "tree"
         git = ["git", "-C", str(ROOT)]
         try:
-            subprocess.run(git + ["worktree", "add", "--detach", str(tree), base], capture_output=True, check=True)
+            subprocess.run(git + ["worktree", "add", "--detach", str(tree), base], capture_output=True, text=True, check=True)
         except (OSError, subprocess.CalledProcessError) as exc:
             return {"base": base, "error": f"git worktree add {base}: {getattr(exc, 'stderr', b'') or exc}"}
         try:

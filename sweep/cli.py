@@ -199,7 +199,7 @@ def cold_solver(scene, trace_rows: int = 0):
             return None if _compiled(loop.solve_loop) else "the paper-grid scheme, ~10 s"
         from kernels import solve
 
-        return None if _compiled(solve.solve_scene) else "the solver, ~15 s"
+        return None if _compiled(solve.solve_scene) else "the solver, ~20 s"
     except Exception:  # noqa: BLE001 -- numba's cache layout is internal: when unsure, say nothing
         return None
 
@@ -345,7 +345,7 @@ def cmd_fields(args) -> int:
 
     if fields_compiled(scene.method) is False:  # None (cannot tell): say nothing
         print(
-            "python -m sweep fields: compiling kernels (first run only: the solver and its snapshot kernel, ~15 s; "
+            "python -m sweep fields: compiling kernels (first run only: the solver and its snapshot kernel, ~20 s; "
             "numba caches them in .numba-cache/)",
             file=sys.stderr,
             flush=True,

@@ -222,7 +222,7 @@ def test_a_cold_cache_is_announced_before_compiling(tmp_path):
     """With an empty numba cache the first stderr line, within seconds of the start and before any
     output, says the kernels are being compiled (first run only, with the expected time)."""
     line, dt, out = _first_stderr_line(["scene", *FAST], env={"GELSWEEP_CACHE_DIR": str(tmp_path / "cache")})
-    assert line.startswith("python -m sweep scene: compiling kernels (first run only: the solver, ~15 s")
+    assert line.startswith("python -m sweep scene: compiling kernels (first run only: the solver, ~20 s")
     assert dt < 15.0, dt  # 1.2-1.4 s measured (validation compiles the small equilibrium kernels)
     assert out == ""
 
