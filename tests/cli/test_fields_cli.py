@@ -80,7 +80,7 @@ def test_the_fields_build_is_warmed_and_then_no_compile_notice(tmp_path):
     the snapshot kernel, kernels.observe.snapshot_rows): afterwards numba's cache index holds them
     and a first `fields` process starts without the compile notice."""
     from kernels import observe, solve
-    from sweep.execute import compiled_kinds, fields_compiled, fields_kind, warm_fields
+    from sweep.pipeline.execute import compiled_kinds, fields_compiled, fields_kind, warm_fields
 
     warm_fields("auto")
     assert fields_kind("auto") in compiled_kinds(solve.solve_scene)

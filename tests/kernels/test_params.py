@@ -99,7 +99,7 @@ def test_record_fields_hold_the_values_given():
 SPECIALISATIONS = """
 import importlib, json, math, pkgutil
 import kernels
-from sweep.execute import warm, warm_fields, representatives
+from sweep.pipeline.execute import warm, warm_fields, representatives
 from sweep.warm import KINDS
 warm(representatives(KINDS))
 warm_fields("auto")

@@ -25,15 +25,27 @@ import time
 import numpy as np
 import pytest
 import xarray as xr
+from support import REPO, comparable, open_result, sweep_cmd, wait_for_saved, write_study
 
 from solver.resolution import cost_hint
-from sweep import critical, run_study
-from sweep.checkpoint import LOG, Batch, Checkpoint, CheckpointError, Memory, encode, pack, partial_dir, record_schema
-from sweep.execute import InProcess, fan_out_study, make_tasks, run_chunk
-from sweep.result import build_dataset, contiguous_chunks, dataset_from_reader, write_atomic
+from sweep import run_study
+from sweep.analysis import critical
+from sweep.pipeline import stages
+from sweep.pipeline.checkpoint import (
+    LOG,
+    Batch,
+    Checkpoint,
+    CheckpointError,
+    Memory,
+    encode,
+    pack,
+    partial_dir,
+    record_schema,
+)
+from sweep.pipeline.execute import InProcess, fan_out_study, make_tasks, run_chunk
+from sweep.pipeline.result import build_dataset, contiguous_chunks, write_atomic
+from sweep.pipeline.study import StudyError, load_study, parse_study
 from sweep.scene import Scene
-from sweep.study import StudyError, load_study, parse_study
-from sweep.testing import REPO, comparable, open_result, sweep_cmd, wait_for_saved, write_study
 
 CHEAP = (
     'fd_star = {start = 1e-3, stop = 0.3, num = 20, spacing = "log"}\n'
@@ -57,12 +69,12 @@ def _streamed(study, records, path, info, batch=2):
     """The records through the run's path: packed per task, logged, assembled from the log."""
     header = {"study_hash": study.hash, "study_file": study.path, "scenes": len(study.scenes)}
     ck = Checkpoint(path, header, resume=False, restart=True)
-    schema = record_schema(study)
+    schema = stages.schema(study)
     for idx in make_tasks(study.scenes, np.arange(len(study.scenes)), batch):
         ck.append(pack(idx, [records[int(i)] for i in idx], schema))
     reader = ck.reader()
     try:
-        ds = dataset_from_reader(study, reader, info)
+        ds = stages.from_reader(study, reader, info)
         write_atomic(ds, path)
     finally:
         reader.close()
@@ -93,7 +105,7 @@ def test_streamed_result_equals_the_in_memory_build(tmp_path, case, monkeypatch)
     info = {"command": "test", "executor": "test"}
     old = tmp_path / "old.nc"
     critical.clear_memo()  # critical_solves counts solves beyond the (process-wide) memo: start each empty
-    write_atomic(build_dataset(study, pairs, info), old)
+    write_atomic(stages.assemble(study, pairs, info), old)
     new = tmp_path / "new.nc"
     critical.clear_memo()
     _streamed(study, pairs, new, info)
@@ -107,11 +119,11 @@ def test_streamed_result_equals_the_in_memory_build(tmp_path, case, monkeypatch)
     # in memory (run_study without out): the same dataset as the file
     mem = Memory(len(study.scenes))
     for idx in make_tasks(study.scenes, np.arange(len(study.scenes)), 3):
-        mem.append(pack(idx, [pairs[int(i)] for i in idx], record_schema(study)))
-    from sweep.runner import _in_memory
+        mem.append(pack(idx, [pairs[int(i)] for i in idx], stages.schema(study)))
+    from sweep.pipeline.runner import _in_memory
 
     critical.clear_memo()
-    _same_file_content(_in_memory(dataset_from_reader(study, mem.reader(), info)), b)
+    _same_file_content(_in_memory(stages.from_reader(study, mem.reader(), info)), b)
 
 
 def test_run_study_writes_what_the_in_memory_build_gives(tmp_path):
@@ -149,7 +161,7 @@ def test_sigkill_mid_run_then_resume_reuses_the_checkpoint(tmp_path):
             os.killpg(p.pid, signal.SIGKILL)
             p.wait()
     assert not out.exists()
-    from sweep.checkpoint import peek
+    from sweep.pipeline.checkpoint import peek
 
     saved = peek(out)[1]
     assert 3 <= saved < 8
@@ -177,7 +189,7 @@ def test_damage_before_good_records_is_refused(tmp_path):
     (use --restart) instead of dropping saved scenes silently."""
     header = {"study_hash": "abc", "scenes": 4}
     out = tmp_path / "d.nc"
-    from sweep.checkpoint import Schema
+    from sweep.pipeline.checkpoint import Schema
 
     ck = Checkpoint(out, header, resume=False, restart=False)
     for i in range(3):

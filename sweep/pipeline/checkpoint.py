@@ -23,7 +23,7 @@ error (``--restart``).
 Before (issue #14) the checkpoint was one JSON line per scene, the whole run_scene dict, and
 the client kept every record as a dict (~5.5 KB per scene: 797 MB at 100,000 scenes).  Now the
 client keeps a bit per scene (``done``) and the batch in hand; the result is assembled from the
-log (``Reader``, sweep.result) in chunks of contiguous scenes.
+log (``Reader``, sweep.pipeline.result) in chunks of contiguous scenes.
 """
 
 from __future__ import annotations
@@ -58,8 +58,6 @@ BOOKKEEPING_KEYS = (
     "method",
     "grid",
 )
-# what critical_rate reads from a seeded grid scene of a fracture map (sweep.fracture.seed_memo)
-SEED_KEYS = ("max_s_theta", "max_s_theta_err", "t99", "t99_err")
 
 
 class CheckpointError(RuntimeError):
@@ -120,19 +118,19 @@ class Schema:
         return f"Schema({self.columns!r}, ntimes={self.ntimes})"
 
 
-def record_schema(study) -> Schema:
+def record_schema(study, extra_keys=()) -> Schema:
     """What the checkpoint keeps of each scene of ``study``: its observables (and ``resolved``), the
-    bookkeeping keys, and for a fracture map the keys its critical curves seed from the grid."""
-    from . import fracture, meta
+    bookkeeping keys, and ``extra_keys`` (floats: what the study's analysis stages read from the
+    grid, sweep.pipeline.stages.record_keys)."""
+    from sweep import meta
 
     cols = {}
     for name in list(study.observables) + ["resolved"]:
         cols[name] = "times" if name in ("a_at", "a_at_err") else meta.OBSERVABLES[name].dtype
     for key in BOOKKEEPING_KEYS:
         cols[key] = meta.BOOKKEEPING[meta.RENAMED.get(key, key)].dtype
-    if fracture.applies(study):
-        for key in SEED_KEYS:
-            cols.setdefault(key, "f8")
+    for key in extra_keys:
+        cols.setdefault(key, "f8")
     return Schema(cols.items(), len(study.fixed.get("times") or ()))
 
 
@@ -172,7 +170,7 @@ class Batch:
 def pack(idx, records, schema: Schema) -> Batch:
     """run_scene dicts (one per flat index in ``idx``) -> a Batch of ``schema``'s columns.
 
-    The same conversions as the dataset's (sweep.result.build_dataset): None -> NaN (floats) or -1
+    The same conversions as the dataset's (sweep.pipeline.result.build_dataset): None -> NaN (floats) or -1
     (integers), lists of strings joined with "; ", a(t) lists of the wrong length left NaN."""
     n = len(records)
     cols = {}
@@ -362,8 +360,8 @@ def _read_record(fd, e: _Entry):
 
 class Reader:
     """Reads columns of the finished scenes for contiguous ranges of flat indices (the assembly of
-    the result, sweep.result).  ``entries``: the records; a range reads only the records whose
-    indices lie around it (tasks hold sorted runs of the flat order, sweep.execute.make_tasks), so
+    the result, sweep.pipeline.result).  ``entries``: the records; a range reads only the records whose
+    indices lie around it (tasks hold sorted runs of the flat order, sweep.pipeline.execute.make_tasks), so
     assembling M scenes reads the log about once per column."""
 
     def __init__(self, total: int, entries, words: dict, longest: dict, path=None, batches=None):

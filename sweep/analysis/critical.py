@@ -31,8 +31,9 @@ import math
 import time
 from collections import OrderedDict
 
-from .scene import Scene, run_scene
-from .units import Scales, UnitsError
+from solver.physics import quasi_static_max
+from sweep.scene import Scene, run_scene
+from sweep.units import Scales, UnitsError
 
 VERDICTS = ("critical", "cracks-at-any-rate", "never-cracks", "failed")
 
@@ -69,19 +70,6 @@ def _solve(scene: Scene, counter: list) -> dict:
     if len(_MEMO) > MEMO_SIZE:
         _MEMO.popitem(last=False)
     return r
-
-
-def quasi_static_max(scene: Scene) -> float:
-    """The F_d* -> 0 limit of max_s_theta: closed form (kernels.quasistatic), no solve."""
-    import numpy as np
-
-    from kernels.laws import a_eq
-    from kernels.quasistatic import quasistatic_scene
-
-    w, al, ch = scene.omega_ratio, scene.alpha, scene.chi
-    out = np.zeros(7)
-    quasistatic_scene(a_eq(scene.mu0, w, al, ch), a_eq(scene.mu, w, al, ch), 1.0, out)
-    return float(out[0])
 
 
 def _first_guess(scene: Scene, s_f: float, s_qs: float) -> float:
@@ -350,7 +338,7 @@ def at_rate(scene: Scene, rate_or_fd_star, scales: Scales | None = None) -> dict
     t_crossover (+ _err) and its _s/_h twins (None when never evaporation-limited), tau_s,
     status, message, solves, wall_s.  Uses the same memo as critical_rate.
     """
-    from .units import dimensional_twins
+    from sweep.units import dimensional_twins
 
     t0 = time.perf_counter()
     scales = Scales() if scales is None else scales

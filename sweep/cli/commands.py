@@ -37,10 +37,10 @@ import time
 from pathlib import Path
 
 from solver.policy import DEFAULT_POLICY
-
-from . import fit_cli, lab_cli
-from . import scene as _scene
-from .cliargs import (  # noqa: F401  (re-exported: sweep.cli is where users and tests look)
+from sweep import scene as _scene
+from sweep.cli import fit as fit_cli
+from sweep.cli import lab as lab_cli
+from sweep.cli.args import (  # noqa: F401  (re-exported: sweep.cli.commands is where users and tests look)
     SCENE_OPTIONS,
     VALUE_OPTIONS,
     InputError,
@@ -53,8 +53,8 @@ from .cliargs import (  # noqa: F401  (re-exported: sweep.cli is where users and
     parse_number,
     scene_from_args,
 )
-from .scene import PARAMS
-from .units import dimensional_twins
+from sweep.scene import PARAMS
+from sweep.units import dimensional_twins
 
 _fmt = fmt
 _parse_number = parse_number
@@ -122,53 +122,17 @@ def _quasi_static_path(scene, trace_rows: int) -> bool:
     return uses_quasi_static(scene, trace_rows, DEFAULT_POLICY)
 
 
-# Work model of one solve on N cells at time tolerance tol, measured here (one core, default
-# material, free drying: the most steps; a finite F_d* takes 2-15x fewer):
-#   seconds ~ US * 1e-6 * N * n,   n = N100 (N/100)**PN (tol/1e-3)**-PR
-# with n the steps (ROS34PW2, ROS2, Heun; at most max_steps) or the right-hand-side evaluations
-# (RKC2, whose stages grow with N, and the paper's scheme).  Within 1.4x of the measured wall at
-# 400 cells/1e-10 (19 s), 1600/1e-6 (8.4 s) and 6400/1e-3 (4.3 s) for ROS34PW2.
-WORK_MODEL = {  # method: (US per cell and n, N100, PN, PR)
-    "rosenbrock": (0.22, 700.0, 0.35, 0.32),  # 690/1379/2159/2874 steps at 100/400/1600/6400 cells
-    "ros2": (0.30, 2300.0, 0.45, 0.5),  # 1683/2284 steps at 48/96 cells, x11 at 1e-5
-    "rkc": (0.0625, 153000.0, 1.2, 0.08),  # 63655/146298 evaluations at 48/96 cells
-    "explicit": (0.26, 5.5e6, 2.0, 0.0),  # stability limit: 1.26e6 steps at 48 cells, ~N**2
-    "paper": (0.2, 9600.0, 0.9, 0.22),  # 9580/17753 evaluations at 100/200 cells, x2.8 at 1e-5
-}
 WARN_SECONDS = 30.0
 
 
 def estimated_seconds(scene, trace_rows: int = 0):
-    """(seconds, what): a rough estimate of the solve's wall time on one core, and what it
-    assumes, in words.  With cells=None the ladder's finest grid is the larger of the two-level
-    ladder's (sqrt of cost_hint) and 2 base_cells (rtol/1e-3)**-0.5 (second order: the grid
-    that meets rtol when 2 base_cells meets 1e-3, as for free drying), at most max_cells (the
-    default solver.policy); the coarser levels add ~60 % (the cost grows like N**1.35:
-    1/(1 - 2**-1.35) = 1.65 for a long ladder, 1.4 for two levels)."""
-    from solver.resolution import cost_hint, resolve
+    """(seconds, what): solver.cost.estimated_seconds with the words for the warning line."""
+    from solver.cost import estimated_seconds as _estimate
 
-    p = DEFAULT_POLICY
-    if _quasi_static_path(scene, trace_rows):
-        return 0.0, "the closed-form quasi-static model"
-    method, _, tol = resolve(scene, p)
-    if scene.grid == "paper":
-        key, n_cells, tol, ladder = "paper", scene.cells or p.paper_cells, scene.rtol, 1.0
-    elif scene.cells is not None:
-        key, n_cells, ladder = method, scene.cells, 1.0
-    else:
-        n_cells = max(math.sqrt(cost_hint(scene, p)), 2 * p.base_cells * (scene.rtol / 1e-3) ** -0.5)
-        key, n_cells, ladder = method, min(n_cells, p.max_cells), 1.6
-    us, n100, pn, pr = WORK_MODEL[key]
-    n = n100 * (n_cells / 100.0) ** pn * (tol / 1e-3) ** -pr
-    if key in ("rosenbrock", "ros2", "explicit"):
-        n = min(n, p.max_steps)
-    grid = (
-        f"{int(n_cells)} cells"
-        if scene.cells is not None or key == "paper"
-        else f"a grid ladder to ~{int(n_cells)} cells"
-    )
-    how = "the paper's scheme" if key == "paper" else f"method {method}"
-    return ladder * us * 1e-6 * n_cells * n, f"{grid}, rtol {_scene.show(scene.rtol)}, {how}"
+    sec, grid, how = _estimate(scene, DEFAULT_POLICY, _quasi_static_path(scene, trace_rows))
+    if grid is None:
+        return sec, how
+    return sec, f"{grid}, rtol {_scene.show(scene.rtol)}, {how}"
 
 
 def _duration(sec: float) -> str:
@@ -182,7 +146,7 @@ def _duration(sec: float) -> str:
 def _compiled(disp) -> bool:
     """The numba dispatcher has a build loaded in this process or in its on-disk cache
     (execute.compiled_kinds)."""
-    from .execute import compiled_kinds
+    from sweep.pipeline.execute import compiled_kinds
 
     return bool(compiled_kinds(disp))
 
@@ -212,7 +176,7 @@ def _warm_up(scene, trace_rows: int) -> None:
 
         run_quasi_static(scene, DEFAULT_POLICY)  # closed form: microseconds once loaded
         return
-    from .execute import warm
+    from sweep.pipeline.execute import warm
 
     warm([scene])  # a 16-cell free-drying scene with the same method and grid
 
@@ -261,14 +225,14 @@ def cmd_scene(args) -> int:
 
 
 def cmd_run(args) -> int:
-    # the body, its exit statuses and the Python API (sweep.run_study) are in sweep/runner.py
-    from .runner import cli_run
+    # the body, its exit statuses and the Python API (sweep.run_study) are in sweep/pipeline/runner.py
+    from sweep.pipeline.runner import cli_run
 
     return cli_run(args)
 
 
 def cmd_cluster_script(args) -> int:
-    from .runner import cli_cluster_script
+    from sweep.pipeline.runner import cli_cluster_script
 
     return cli_cluster_script(args)
 
@@ -277,7 +241,7 @@ def cmd_plot(args) -> int:
     """Exit status: 0 the figure is written; 2 bad input (a file that is not a plottable gelsweep
     result, an --out that cannot be written): one line naming the file, nothing written; 3 the
     figure is written but a result holds failed scenes (left out of the figure)."""
-    from .plot import PlotError, plot_result
+    from sweep.plot import PlotError, plot_result
 
     src = Path(args.result)
     out = Path(args.out) if args.out else src.with_suffix(".png")
@@ -296,8 +260,8 @@ def cmd_plot(args) -> int:
 
 def _field_times(args, scene):
     """The --times (scene.times, parsed and checked with the scene) or --log-times of ``fields``
-    (exactly one), checked (sweep.fields.check_times)."""
-    from .fields import FieldsError, check_times, log_times
+    (exactly one), checked (sweep.analysis.fields.check_times)."""
+    from sweep.analysis.fields import FieldsError, check_times, log_times
 
     if (args.times is None) == (args.log_times is None):
         raise InputError(
@@ -327,8 +291,8 @@ def cmd_fields(args) -> int:
     """Exit status: 0 the fields file is written and the scene's status is ok; 2 bad input (scene
     options, times, --out): one line, nothing run or written; 3 the file is written but the
     scene's status is not ok (its fields hold the states the run reached, NaN after)."""
-    from .fields import FieldsError, check_out, scene_fields
-    from .result import write_atomic
+    from sweep.analysis.fields import FieldsError, check_out, scene_fields
+    from sweep.pipeline.result import write_atomic
 
     scene, scales = lab_cli.scene_from_lab_args(args)
     times = _field_times(args, scene)
@@ -341,7 +305,7 @@ def cmd_fields(args) -> int:
         check_out(args.out)
     except FieldsError as e:
         raise InputError(str(e)) from None
-    from .execute import fields_compiled
+    from sweep.pipeline.execute import fields_compiled
 
     if fields_compiled(scene.method) is False:  # None (cannot tell): say nothing
         print(
@@ -459,7 +423,7 @@ def build_parser() -> argparse.ArgumentParser:
         help="space-time fields of one scene into a netCDF file",
         description="Solve one scene and write its fields (phi_f, J, u_s, s_r, s_theta, p, mu_f, "
         "total stresses) at exactly the given times, and its time series per accepted "
-        "step, as netCDF (sweep.fields: the layout).  Plot with python -m sweep plot.",
+        "step, as netCDF (sweep.analysis.fields: the layout).  Plot with python -m sweep plot.",
         epilog="exit status: 0 written, the scene's status is ok; 2 bad input (nothing run or "
         "written); 3 written, the scene's status is not ok; 130 interrupted",
     )
