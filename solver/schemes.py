@@ -113,7 +113,9 @@ def solve_reference(
     y0 = grid_mod.uniform_state(R_f, a0**3)
     atol = rtol * 1e-3 if atol is None else atol
     mat = params.material(w=scene.omega_ratio, alpha=scene.alpha, chi=scene.chi, beta=scene.beta)
-    amb = params.ambient(mu_star=scene.mu, fd_star=scene.fd_star)
+    # as a numpy.record (the same numba type as the plain record): kernels.reference.integrate
+    # also reads its fields in Python, by attribute (tests/kernels/test_state.py runs it)
+    amb = np.array([params.ambient(mu_star=scene.mu, fd_star=scene.fd_star)]).view(np.recarray)[0]
     r = integrate(
         params.problem(params.Geometry(dvref, Rc), mat, amb),
         y0,

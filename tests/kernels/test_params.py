@@ -80,7 +80,9 @@ def test_a_swapped_bundle_does_not_compile():
     f = np.zeros(v.shape[0])
     mode = np.int64(FREE)
     assert rhs_mode(v, params.Problem(geo, mat, amb), mode, work, surf, f) == 0
-    with pytest.raises(TypingError):  # the material record has no mu_star, the ambient no w
+    # the material record has no mu_star, the ambient no w: numba's typing refuses it (a
+    # TypingError, or the KeyError of the record's field lookup)
+    with pytest.raises((TypingError, KeyError)):
         rhs_mode(v, params.Problem(geo, amb, mat), mode, work, surf, f)
     with pytest.raises(TypeError):  # refused before numba sees it
         params.problem(geo, amb, mat)
