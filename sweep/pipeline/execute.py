@@ -82,26 +82,23 @@ def run_task(task):
     return pack(idx, run_scenes(scenes[int(i)] for i in idx), schema)
 
 
+SOLVER_BUILD = "solver"  # kernels.solve.solve_scene has one build, for every method and fields
+
+
 def _stepper_kind(method: str) -> str:
-    """The numba type of solve_scene's last argument for a method (sweep.scene.solve_on_grid passes
-    None for ROS34PW2, the default stepper, and 1 otherwise): one compiled specialisation each."""
-    return "none" if method in ("auto", "rosenbrock") else "int64"
+    """The build (compiled_kinds) a run of ``method`` needs: the one build of the solver."""
+    return SOLVER_BUILD
 
 
 def compiled_kinds(disp) -> set:
-    """The build kinds of a solver entry point (the numba type of solve_scene's steppers argument,
-    "" for an entry without one) loaded in this process or in numba's on-disk cache index for this
-    machine and source.  Reads the index through the dispatcher's own cache object, which checks
-    the source stamp and the CPU: an entry counts only if its key equals the one this process would
-    look up.  Private numba API: callers treat any exception as "cannot tell"."""
-    from kernels.solve import STEPPERS_ARG
+    """The builds of a solver entry point (``{SOLVER_BUILD}`` once compiled, else empty: the solver
+    and the paper's loop have one each) loaded in this process or in numba's on-disk cache index
+    for this machine and source.  Reads the index through the dispatcher's own cache object,
+    which checks the source stamp and the CPU: an entry counts only if its key equals the one this
+    process would look up.  Private numba API: callers treat any exception as "cannot tell"."""
 
     def kind(sig):
-        if len(sig) <= STEPPERS_ARG:
-            return ""
-        # a fields run passes the snapshot arrays after the steppers argument (its own build)
-        fields = len(sig) > STEPPERS_ARG + 1 and "array" in str(sig[STEPPERS_ARG + 1])
-        return str(sig[STEPPERS_ARG]) + ("+fields" if fields else "")
+        return SOLVER_BUILD
 
     kinds = {kind(sig) for sig in disp.overloads}
     cache = disp._cache
@@ -157,17 +154,17 @@ def warm(scenes) -> None:
 
 
 def fields_kind(method: str) -> str:
-    """The build kind (compiled_kinds) of a fields run of ``method``: the solver with snapshots."""
-    return _stepper_kind(method) + "+fields"
+    """The build (compiled_kinds) of a fields run of ``method``: the solver's one build."""
+    return _stepper_kind(method)
 
 
 def fields_compiled(method: str = "auto"):
     """The solver's fields build for ``method`` is loaded or in numba's cache: True or False, None
     when that cannot be told (compiled_kinds reads numba internals)."""
     try:
-        from kernels import solve
+        from kernels import observe, solve
 
-        return fields_kind(method) in compiled_kinds(solve.solve_scene)
+        return fields_kind(method) in compiled_kinds(solve.solve_scene) and bool(compiled_kinds(observe.snapshot_rows))
     except Exception:  # noqa: BLE001 -- numba's cache layout is internal
         return None
 
