@@ -29,7 +29,7 @@ from types import SimpleNamespace
 
 import numpy as np
 
-from kernels import grid, solve, state, status
+from kernels import grid, params, solve, state, status
 from kernels.laws import a_eq as a_eq_fn
 from kernels.observe import hermite_crossing, monotone_slopes
 
@@ -122,9 +122,11 @@ class StageRunner:
         self.a_init = a_eq_fn(protocol.mu0, self.w, self.al, self.ch)
         self.R_f = grid.reference_faces(cells, protocol.grid)
         self.dvref, self.Rc = grid.geometry(self.R_f)
+        self.geo = params.Geometry(self.dvref, self.Rc)
+        self.mat = params.material(w=self.w, alpha=self.al, chi=self.ch, beta=self.be)
         self.obs = state.OBS.new()
-        self.work, self.vec, self.surf, self.tmp = state.scratch(cells)
-        self.steppers = None if self.code == solve.M_ROS34 else 1
+        self.scratch = state.scratch(cells)
+        self.snaps = solve.NO_SNAPSHOTS(cells)
         self.tol, self.policy, self.cells = tol, policy, cells
 
     def initial_state(self):
@@ -147,35 +149,19 @@ class StageRunner:
         while True:
             trace = np.empty((rows, state.NTRACE_COLS))
             t0 = time.perf_counter()
-            st = solve.solve_scene(
-                self.code,
-                v,
-                self.dvref,
-                self.Rc,
-                self.w,
-                self.al,
-                self.ch,
-                self.be,
-                mu,
-                fd_star,
-                a_start,
-                aeq,
-                self.tol,
-                1e-14,
-                t_end,
-                self.policy.max_steps,
-                self.policy.settle,
-                times,
-                a_at,
-                trace,
-                self.obs,
-                self.work,
-                self.vec,
-                self.surf,
-                self.tmp,
-                0.0,
-                self.steppers,
+            ctl = params.control(
+                a0=a_start,
+                a_eq=aeq,
+                tol=self.tol,
+                h0=1e-14,
+                t_max=t_end,
+                max_steps=self.policy.max_steps,
+                settle=self.policy.settle,
+                peak_drop=0.0,
             )
+            amb = params.ambient(mu_star=mu, fd_star=fd_star)
+            outputs = params.Outputs(times, a_at, trace, self.obs)
+            st = solve.solve_scene(self.code, v, self.geo, self.mat, amb, ctl, outputs, self.scratch, self.snaps)
             wall += time.perf_counter() - t0
             rb = state.OBS.readback(self.obs, trace if rows else None)
             if not (grow and rows and len(rb["trace"]) == rows and rb["steps"] + 1 > rows):
@@ -535,7 +521,7 @@ def solve_stages_reference(protocol, cells: int = 200, rtol: float = 1e-9, atol:
 
     for s in protocol.stages:
         aeq = a_eq_fn(s.mu, w, al, ch)
-        model = Model(dvref, Rc, w, al, ch, be, s.mu, s.fd_star)
+        model = Model(params.problem_of(dvref, Rc, w=w, alpha=al, chi=ch, beta=be, mu_star=s.mu, fd_star=s.fd_star))
         finite = math.isfinite(s.duration)
         # to equilibrium: the scenes this path checks settle within 0.1 tau (drying by ~1e-2)
         t_end = s.duration if finite else REFERENCE_T_END
