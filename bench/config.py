@@ -31,21 +31,106 @@ SCENES = {
     "small_swell": (dict(mu0=-5e3, mu=-4.3e3), (1e-6, 6e-6, 4e-5)),
     "small_dry": (dict(mu0=-4.3e3, mu=-5e3), (1e-6, 6e-6, 3e-5)),
 }
+# The coverage set (bench.coverage): the benchmark scenes and these, each with a reference of its own,
+# across material (beta, chi, alpha, omega_ratio), direction (drying, swelling, both small pairs) and
+# F_d* 1e0..1e7; times for a(t) ~ (t50/5, t50, t90) of each scene (from a coarse run).
+COVERAGE_EXTRA = {
+    "dry_1e0": (dict(fd_star=1e0), (0.5, 2.0, 4.0)),
+    "dry_5e1": (dict(fd_star=50.8), (0.01, 0.04, 0.08)),
+    "dry_3e2": (dict(fd_star=3e2), (1.7e-3, 6.7e-3, 1.3e-2)),
+    "dry_3e3": (dict(fd_star=3e3), (1.7e-4, 6.7e-4, 1.3e-3)),
+    "dry_3e4": (dict(fd_star=3e4), (1.7e-5, 6.7e-5, 1.3e-4)),
+    "dry_3e5": (dict(fd_star=3e5), (3e-6, 1.5e-5, 7e-5)),
+    "dry_1e7": (dict(fd_star=1e7), (2e-6, 1e-5, 6e-5)),
+    "beta1_1e2": (dict(fd_star=1e2, beta=1.0), (5e-3, 2e-2, 4e-2)),
+    "beta1_1e4": (dict(fd_star=1e4, beta=1.0), (5e-5, 2e-4, 4e-4)),
+    "beta2_1e3": (dict(fd_star=1e3, beta=2.0), (5e-4, 2e-3, 4e-3)),
+    "beta25_1e4": (dict(fd_star=1e4, beta=2.5), (5e-5, 2e-4, 4e-4)),
+    "beta185_3e5": (dict(fd_star=3e5, beta=1.85), (3e-6, 1.5e-5, 7e-5)),
+    "chi0_1e1": (dict(fd_star=1e1, chi=0.0), (0.05, 0.2, 0.4)),
+    "chi0_1e3": (dict(fd_star=1e3, chi=0.0), (5e-4, 2e-3, 4e-3)),
+    "chi0_1e5": (dict(fd_star=1e5, chi=0.0), (5e-6, 2e-5, 8e-5)),
+    "chi02_1e4": (dict(fd_star=1e4, chi=0.2), (5e-5, 2e-4, 4e-4)),
+    "alpha100_1e4": (dict(fd_star=1e4, alpha=100.0), (5e-5, 2e-4, 4e-4)),
+    "alpha1000_1e3": (dict(fd_star=1e3, alpha=1000.0), (5e-4, 2e-3, 4e-3)),
+    "w5e-5_1e3": (dict(fd_star=1e3, omega_ratio=5e-5), (5e-4, 2e-3, 4e-3)),
+    "w109_5e1": (dict(fd_star=50.8, omega_ratio=1.09e-4), (0.01, 0.04, 0.08)),
+    "w5e-4_1e4": (dict(fd_star=1e4, omega_ratio=5e-4), (5e-5, 2e-4, 4e-4)),
+    "dry_inf_b2": (dict(fd_star=INF, beta=2.0), (2e-6, 1e-5, 6e-5)),
+    "dry_2e4_1e4": (dict(mu=-2e4, fd_star=1e4), (5e-5, 2e-4, 4e-4)),
+    "part_dry_1e4": (dict(mu0=-1e3, fd_star=1e4), (5e-5, 2e-4, 4e-4)),
+    "swell_b2": (dict(mu0=-5e3, mu=0.0, beta=2.0), (4e-4, 2e-3, 1e-2)),
+    "swell_chi0": (dict(mu0=-5e3, mu=0.0, chi=0.0), (4e-4, 2e-3, 1e-2)),
+    "swell_2e4": (dict(mu0=-2e4, mu=0.0), (4e-4, 2e-3, 1e-2)),
+    "swell_a1000": (dict(mu0=-5e3, mu=0.0, alpha=1000.0), (4e-4, 2e-3, 1e-2)),
+    "swell_w5e-4": (dict(mu0=-5e3, mu=0.0, omega_ratio=5e-4), (4e-4, 2e-3, 1e-2)),
+    "small_swell_b2": (dict(mu0=-5e3, mu=-4.3e3, beta=2.0), (1e-6, 6e-6, 4e-5)),
+    "small_swell_chi0": (dict(mu0=-5e3, mu=-4.3e3, chi=0.0), (1e-6, 6e-6, 4e-5)),
+    "small_dry_1e3": (dict(mu0=-4.3e3, mu=-5e3, fd_star=1e3), (1e-6, 6e-6, 3e-5)),
+}
+# every scene with a reference: the benchmark's and the coverage set's
+REF_SCENES = {**SCENES, **COVERAGE_EXTRA}
+# The coverage cases (scene, cells, rtol): every reference scene on the default ladder at the three
+# rtol, and fixed grids (cells given: only a(t) after t_final has an estimate there).
+COVERAGE_RTOLS = (1e-2, 1e-3, 1e-4)
+COVERAGE_FIXED = (("dry_1e3", 100, 1e-3), ("dry_1e4", 100, 1e-3), ("swell", 100, 1e-3), ("small_dry", 50, 1e-4))
+COVERAGE_CASES = tuple((n, None, t) for n in REF_SCENES for t in COVERAGE_RTOLS) + COVERAGE_FIXED
+# Calibration scenes: the constants of solver.policy's time term were set on these (the benchmark's
+# ten), and three scenes whose misses in a first pass shaped the model (swell_2e4, swell_a1000:
+# free swelling's t99 at rtol 1e-2 -> the free regime's tighter tolerance; small_dry_1e3: a limit
+# that releases before t50 -> that regime too); the others are held out (not used to set anything).
+CALIBRATION_SCENES = (
+    "dry_1e1",
+    "dry_1e2",
+    "dry_1e3",
+    "dry_1e4",
+    "dry_1e5",
+    "dry_1e6",
+    "dry_inf",
+    "swell",
+    "small_swell",
+    "small_dry",
+    "swell_2e4",
+    "swell_a1000",
+    "small_dry_1e3",
+)
 QUICK_SCENES = ("dry_1e3", "dry_1e4", "small_swell")
 # The issue's speed target (>= 10x the peer, aim 30x) is stated for F_d* 1e3..1e5.
 HEADLINE_SCENES = ("dry_1e3", "dry_1e4", "dry_1e5")
 
 # ----------------------------------------------------------------------------- reference
-REF_SETTINGS = dict(levels=(200, 400, 800), rtol=1e-10, atol_over_rtol=1e-3, grid="clustered", settle=1e-5)
+# The scalar observables a reference records (and a(t) at the scene's times); t50/t90/t_max for
+# the coverage of every reported error (bench.coverage).
+REF_KEYS = ("max_s_theta", "t_max_s_theta", "t_crossover", "t50", "t90", "t99")
+REF_SETTINGS = dict(
+    levels=(200, 400, 800),
+    rtol=1e-10,
+    atol_over_rtol=1e-3,
+    grid="clustered",
+    settle=1e-5,
+    keys=REF_KEYS,
+)
 # Scenes whose three reference levels must be finer (the observed order at 200/400/800 was 1.3-1.7:
 # not yet asymptotic; the default ladder itself goes to 1408 cells there).
-REF_LEVELS = {"dry_1e6": (400, 800, 1600)}
+REF_LEVELS = {
+    "dry_1e6": (400, 800, 1600),
+    "dry_1e7": (400, 800, 1600),
+    "dry_3e5": (300, 600, 1200),
+    "beta185_3e5": (300, 600, 1200),
+}
 # Scenes whose max_s_theta and t_crossover come from the skin grid (kernels.grid.skin_faces, r_skin
 # of solver.resolution.skin_radius): on the clustered grid they converge at order ~1.3 up to 3200 cells
 # at F_d* = 1e6 (the last session's check: reference uncertain to ~7e-4), on the skin grid at ~2.
-REF_SKIN = {"dry_1e6": (400, 800, 1600)}
+REF_SKIN = {
+    "dry_1e6": (400, 800, 1600),
+    "dry_1e7": (400, 800, 1600),
+    "dry_3e5": (300, 600, 1200),
+    "beta185_3e5": (300, 600, 1200),
+}
 # --quick without a cached full reference: cheap enough for a few minutes, not a yardstick for 1e-3.
-QUICK_REF_SETTINGS = dict(levels=(100, 200, 400), rtol=1e-9, atol_over_rtol=1e-3, grid="clustered", settle=1e-5)
+QUICK_REF_SETTINGS = dict(
+    levels=(100, 200, 400), rtol=1e-9, atol_over_rtol=1e-3, grid="clustered", settle=1e-5, keys=REF_KEYS
+)
 # The kernel sources that define the model: their hash is the cache key's code part.
 REF_SOURCES = (
     "kernels/fv.py",
@@ -151,7 +236,7 @@ def make_scene(name: str, **over):
     """The benchmark scene ``name`` as a sweep.scene.Scene, with keyword overrides."""
     from sweep.scene import Scene
 
-    kw, times = SCENES[name]
+    kw, times = REF_SCENES[name]
     return Scene(**kw, times=times, **over)
 
 

@@ -17,13 +17,14 @@ import time
 
 from .config import (
     QUICK_REF_SETTINGS,
+    REF_KEYS,
     REF_LEVELS,
     REF_PATH,
+    REF_SCENES,
     REF_SETTINGS,
     REF_SKIN,
     REF_SOURCES,
     ROOT,
-    SCENES,
     make_scene,
 )
 from .runs import versions
@@ -42,8 +43,8 @@ def source_hash() -> str:
 
 
 def observables(r: dict) -> dict:
-    """The benchmarked observables of a result dict."""
-    return {"max_s_theta": r["max_s_theta"], "t_crossover": r["t_crossover"], "t99": r["t99"], "a_at": list(r["a_at"])}
+    """The benchmarked observables of a result dict (config.REF_KEYS and a(t))."""
+    return {**{k: r[k] for k in REF_KEYS}, "a_at": list(r["a_at"])}
 
 
 def richardson(vals):
@@ -94,8 +95,8 @@ def compute_reference(name: str, settings: dict, log) -> dict:
         levels.append(
             dict(cells=cells, wall_s=r["wall_s"], steps=r["steps"], **observables(r), a0=r["a0"], a_eq=r["a_eq"])
         )
-    out = {"levels": levels, "a0": levels[0]["a0"], "a_eq": levels[0]["a_eq"], "times": list(SCENES[name][1])}
-    _extrapolate_into(out, levels, ("max_s_theta", "t_crossover", "t99"))
+    out = {"levels": levels, "a0": levels[0]["a0"], "a_eq": levels[0]["a_eq"], "times": list(REF_SCENES[name][1])}
+    _extrapolate_into(out, levels, REF_KEYS)
     if settings.get("skin_levels"):
         # the stress peak and t_c from the skin grid; the clustered values are kept for comparison
         from solver.policy import DEFAULT_POLICY as P
@@ -113,10 +114,8 @@ def compute_reference(name: str, settings: dict, log) -> dict:
             )
             if r["status"] != "ok":
                 raise RuntimeError(f"skin reference for {name} at {cells} cells failed: {r['message']}")
-            skin.append(
-                dict(cells=cells, wall_s=r["wall_s"], max_s_theta=r["max_s_theta"], t_crossover=r["t_crossover"])
-            )
-        peak = ("max_s_theta", "t_crossover")
+            peak = ("max_s_theta", "t_max_s_theta", "t_crossover")
+            skin.append(dict(cells=cells, wall_s=r["wall_s"], **{k: r[k] for k in peak}))
         out["skin"] = {
             "r_skin": r_skin,
             "levels": skin,
@@ -161,7 +160,7 @@ def stale(names, settings: dict, entries: dict | None = None, code: str | None =
         if not (
             entries.get(n)
             and entries[n].get("key") == cache_key(n, settings, code)
-            and entries[n].get("scene") == repr(SCENES[n])
+            and entries[n].get("scene") == repr(REF_SCENES[n])
         )
     ]
 
@@ -189,7 +188,7 @@ def load_references(names, settings: dict, log, recompute: bool = False) -> dict
         ref = compute_reference(name, s, log)
         entries[name] = {
             "key": cache_key(name, settings, code),
-            "scene": repr(SCENES[name]),
+            "scene": repr(REF_SCENES[name]),
             "settings": s,
             "source_hash": code,
             "computed": _dt.datetime.now(_dt.UTC).isoformat(timespec="seconds"),
@@ -197,11 +196,33 @@ def load_references(names, settings: dict, log, recompute: bool = False) -> dict
             "versions": versions(),
             "reference": ref,
         }
+        # written after every scene: an interrupted computation resumes where it stopped
+        fresh = read_cache()
+        fresh[name] = entries[name]
+        REF_PATH.parent.mkdir(exist_ok=True)
+        blob = json.dumps({"description": DESCRIPTION, "entries": fresh}, indent=1, default=float) + "\n"
+        atomic_write_bytes(REF_PATH, blob.encode())
     if todo:
         log(f"reference computed for {', '.join(sorted(todo))}; cached in {REF_PATH.relative_to(ROOT)}")
-        REF_PATH.parent.mkdir(exist_ok=True)
-        blob = json.dumps({"description": DESCRIPTION, "entries": entries}, indent=1, default=float) + "\n"
-        atomic_write_bytes(REF_PATH, blob.encode())
+        entries = read_cache()
     else:
         log(f"reference: all {len(names)} scenes from the cache ({REF_PATH.relative_to(ROOT)})")
     return {name: entries[name]["reference"] for name in names}
+
+
+def main(argv=None) -> None:
+    """Compute (or resume) the references of the given scenes, default every one of
+    config.REF_SCENES, cheapest first; each is cached as soon as it is done."""
+    import sys
+
+    names = list(argv if argv is not None else sys.argv[1:]) or list(REF_SCENES)
+    unknown = [n for n in names if n not in REF_SCENES]
+    if unknown:
+        print(f"python -m bench.reference: error: unknown scene {unknown[0]!r}; allowed: {', '.join(REF_SCENES)}")
+        raise SystemExit(2)
+    for name in names:
+        load_references([name], REF_SETTINGS, lambda s: print(s, flush=True))
+
+
+if __name__ == "__main__":
+    main()

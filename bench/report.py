@@ -14,6 +14,7 @@ import json
 import math
 import textwrap
 
+from . import coverage
 from .config import HEADLINE_SCENES, HISTORY_SHOWN, METHOD_LABELS
 
 HEADLINE_START = "<!-- bench-headline:start: written by `python -m bench.run` from docs/bench_runs.json -->"
@@ -654,6 +655,7 @@ def render_report(run: dict, png_name: str) -> str:
     L = _header(run) + _how(run) + _reference(run) + _compile(run) + ["## Headline\n"]
     L += (
         _default(run)
+        + coverage.render(run.get("coverage") or {})
         + _tuned(run)
         + _throughput(run)
         + _fields(run)

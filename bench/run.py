@@ -8,6 +8,7 @@ bench.report, rendered from the saved data of the run.
 
     python -m bench.run            # full run (~15 min on the 2-core machine, reference cached)
     python -m bench.run --quick    # subset: docs/benchmarks_quick.md, *_quick.png, bench_runs_quick.json
+    python -m bench.run --only-coverage   # the error estimates' coverage alone: docs/benchmarks_coverage.md
 
 A full run writes docs/bench_runs.json (the run's data, with the headline of every earlier full
 run in ``history``), docs/benchmarks.md, docs/work_precision.png and the README's Speed headline.
@@ -69,6 +70,12 @@ def parse(argv):
     ap = _Parser(prog="python -m bench.run", description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="a fast subset (3 scenes, short ladders)")
     ap.add_argument("--recompute-reference", action="store_true", help="ignore the cached reference")
+    ap.add_argument(
+        "--only-coverage",
+        action="store_true",
+        help="only the coverage of the error estimates (bench.coverage): docs/benchmarks_coverage.md",
+    )
+    ap.add_argument("--no-coverage", action="store_true", help="skip the coverage of the error estimates")
     ap.add_argument("--scenes", nargs="+", metavar="NAME", help="restrict to these scenes (of bench.config.SCENES)")
     ap.add_argument("--no-compile", action="store_true", help="skip the cold/warm compile measurement")
     ap.add_argument("--no-throughput", action="store_true", help="skip the fracture-map throughput runs")
@@ -91,7 +98,17 @@ def suffix(args) -> str:
     """'' for the complete full run (the one the README quotes), else '_quick' or '_partial'."""
     if args.quick:
         return "_quick"
-    if args.scenes or args.no_compile or args.no_throughput or args.no_fields or args.no_critical or not args.study:
+    if args.only_coverage:
+        return "_coverage"
+    if (
+        args.scenes
+        or args.no_coverage
+        or args.no_compile
+        or args.no_throughput
+        or args.no_fields
+        or args.no_critical
+        or not args.study
+    ):
         return "_partial"
     return ""
 
@@ -128,6 +145,8 @@ def main(argv=None):
             fail(f"{README.relative_to(ROOT)}: {exc}", "a full run rewrites the text between them")
     T0 = time.perf_counter()
     log = lambda s: print(s, flush=True)  # noqa: E731
+    if args.only_coverage:
+        return save_coverage(coverage_run(args, log), T0, log)
 
     scenes = list(args.scenes or (config.QUICK_SCENES if args.quick else SCENES))
     methods = runs.available_methods()
@@ -165,8 +184,41 @@ def main(argv=None):
         compile=comp,
         references=refs,
     )
+    if not (args.quick or args.no_coverage or args.scenes):
+        run["coverage"] = coverage_run(args, log)
     run["headline"] = report.headline(run)
     save(run, sfx, log)
+
+
+def coverage_run(args, log) -> dict:
+    """The coverage of the error estimates (bench.coverage) on every reference scene."""
+    from . import coverage
+
+    names = list(config.REF_SCENES)
+    refs = reference.load_references(names, config.REF_SETTINGS, log, recompute=args.recompute_reference)
+    rows = coverage.run_cases(refs, log)
+    return dict(rows=rows, summary=coverage.summary(rows))
+
+
+def save_coverage(cov: dict, T0: float, log) -> None:
+    """--only-coverage: docs/bench_runs_coverage.json and docs/benchmarks_coverage.md."""
+    from sweep.pipeline.checkpoint import atomic_write_bytes
+
+    from . import coverage
+
+    meta = dict(
+        date=_dt.datetime.now(_dt.UTC).strftime("%Y-%m-%d %H:%M UTC"),
+        commit=commit(),
+        total_s=time.perf_counter() - T0,
+    )
+    data, md = DOCS / "bench_runs_coverage.json", DOCS / "benchmarks_coverage.md"
+    atomic_write_bytes(data, (json.dumps(dict(meta=meta, coverage=cov), indent=1, default=float) + "\n").encode())
+    head = [
+        "# Coverage of the error estimates\n",
+        f"`python -m bench.run --only-coverage`, {meta['date']}, commit {meta['commit']}, {meta['total_s']:.0f} s.\n",
+    ]
+    atomic_write_bytes(md, "\n".join(head + coverage.render(cov)).encode())
+    log(f"wrote {data.relative_to(ROOT)}, {md.relative_to(ROOT)}")
 
 
 if __name__ == "__main__":

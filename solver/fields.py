@@ -168,7 +168,7 @@ def level_fields(level: dict, scene) -> dict:
     return out
 
 
-def ladder_fields(fine: dict, coarse: dict | None, scene) -> dict:
+def ladder_fields(fine: dict, coarse: dict | None, scene, time_err: float = 0.0) -> dict:
     """Fields of the finest grid with an error estimate from the next coarser one.
 
     ``<name>_err`` = |f_fine - f_coarse| r/(r**2 - 1) (r = N_fine/N_coarse; the coarse fields
@@ -176,8 +176,10 @@ def ladder_fields(fine: dict, coarse: dict | None, scene) -> dict:
     uses for a(t), valid for any convergence order >= 1 (a drying front converges more slowly
     than order 2 pointwise), 2/3 of the difference for r = 2.  It bounds the fine grid's own error
     when the pair converges; it does not include the time integration (dense output within the
-    step tolerance, far smaller here) nor the interpolation in R of the coarse grid, which near a
-    front can dominate (a stated overestimate there).  None for a coarse grid: no ``_err``.
+    step tolerance) nor the interpolation in R of the coarse grid, which near a front can dominate
+    (a stated overestimate there).  ``time_err``: the time-integration part, relative (added as
+    time_err |f_fine|; solver.resolution.run passes solver.policy's time_err_c["fields"] tol).
+    None for a coarse grid: no ``_err``.
     """
     f = level_fields(fine, scene)
     if coarse is None:
@@ -194,7 +196,7 @@ def ladder_fields(fine: dict, coarse: dict | None, scene) -> dict:
     fine_all = np.stack([f[name] for name in names])  # (field, time, R): one gather for all fields
     coarse_all = np.stack([c[name] for name in names])
     lo, hi = coarse_all[:, :, j], coarse_all[:, :, j + 1]
-    err = factor * np.abs(fine_all - (lo + (hi - lo) * wgt))
+    err = factor * np.abs(fine_all - (lo + (hi - lo) * wgt)) + time_err * np.abs(fine_all)
     for k, name in enumerate(names):
         f[name + "_err"] = err[k]
     return f

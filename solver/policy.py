@@ -58,6 +58,59 @@ class Policy:
     # sensitive to the time tolerance (it moved by up to 6e-4 at F_d* ~ 2e2 on 24/48 cells).
     time_tol_factor: float = 0.25
     pe_loose_time: float = 10.0
+    # Swelling and free drying (and drying whose limit released before t50): rtol/16.  There the
+    # late steps grow long while a(t) flattens, and the times t50..t99 found in them move by up to
+    # 4 tol (free swelling from mu* -2e4, rtol 1e-2: t99 off by 9.4e-3 at tol = rtol/4 on 192
+    # cells, by 4e-5 at tol/100), which at rtol/4 would leave the time term of t99 (time_err_c)
+    # above rtol; at rtol/16 it is ~1/4 of rtol, for ~1.6x the steps of those (cheap) scenes.
+    time_tol_factor_free: float = 0.0625
+
+    # --- Time-integration term of every error estimate (solver.resolution.time_error).  The grid
+    # ladder's Richardson term measures the grid error only: both levels run at the same time
+    # tolerance tol, so what the step control leaves is nearly common to both and cancels in
+    # their difference (measured: at F_d* = 10, rtol 1e-3, max_s_theta's true error was 45x its
+    # Richardson term, t99's 900x; tests/sweep/test_error_estimates.py).  Each reported <key>_err
+    # adds c tol |x| (|x| the value; for a(t) the size change |a0 - a_eq|, for the fields the
+    # field's value), c = time_err_c[key][regime] of three regimes (solver.resolution.time_regime):
+    #   limited: evaporation-limited drying at tol = rtol/4 (Pe < pe_loose_time): a(t) is linear
+    #     while the limit binds, the times are well conditioned;
+    #   free: swelling and free drying (tol = rtol/4): a(t) ~ sqrt(t) early and flattens late,
+    #     so a small error of a moves t90, t99 much (a time error of a is divided by da/dt);
+    #   fast: tol = rtol itself (Pe >= pe_loose_time): the steps are set by the drying front
+    #     crossing the cells, the time error is far below tol.
+    # t_max_s_theta, the time of a flat maximum, moves like the square root of the value's error:
+    # c sqrt(tol) t_max; max_s_theta's time error grows faster than tol (the largest single-run
+    # errors over the calibration set: 2e-3 at tol 2.5e-3, 1.1e-4 at 2.5e-4, 4e-6 at 2.5e-5, an
+    # envelope 3.5 tol**1.25): c tol**1.25 |x|, so that a constant fitted at the loose end does not
+    # charge the default rtol four times what it measured there.
+    # Calibration (bench.config.CALIBRATION_SCENES: F_d* 1e1..1e6 and free drying, free swelling,
+    # both small pairs, each at rtol 1e-2, 1e-3, 1e-4, against its bench reference): per key and
+    # regime the largest (|x - x_ref| - grid term - u_ref) / (tol |x_ref|) of the ladder results
+    # (the grid term alone: time_err_c = 0), and the largest |x(tol) - x(tol/100)| / (tol |x|) of
+    # single runs at the ladders' two finest grids; c is 2x the larger, rounded up
+    # (limited / free / fast; free at tol = rtol/16, time_tol_factor_free):
+    #   max_s_theta (tol**1.25)  3.5 (F_d* 1e2) / 0.8 / 0.038              -> 7 / 2 / 0.08
+    #   t_crossover   0.019 / - / 0.0066                                   -> 0.04 / 0.04 / 0.015
+    #   t50           0.013 / 0.68 (free swelling) / 7e-8                  -> 0.03 / 1.4 / 0.01
+    #   t90           0.018 / 2.3 (free swelling) / 0.0081                 -> 0.04 / 5 / 0.02
+    #   t99           0.020 / 1.5 (free swelling) / 0.062                  -> 0.04 / 3 / 0.15
+    #   a(t)          0.015 / 0.32 (free swelling) / 0.0017                -> 0.03 / 0.65 / 0.005
+    #   t_max (sqrt)  0.20 / 36 (small swelling: a broad maximum) / 0.29   -> 0.5 / 73 / 0.6
+    # (a(t) on top of the step control's own 0.1 tol of solver.driver.a_at_own_err; the fields take
+    # a(t)'s constants).  Verified on the held-out scenes of the benchmark's coverage set
+    # (docs/benchmarks_coverage.md).
+    time_err_c: tuple = (
+        ("max_s_theta", (7.0, 2.0, 0.08)),
+        ("t_max_s_theta", (0.5, 73.0, 0.6)),
+        ("t_crossover", (0.04, 0.04, 0.015)),
+        ("t50", (0.03, 1.4, 0.01)),
+        ("t90", (0.04, 5.0, 0.02)),
+        ("t99", (0.04, 3.0, 0.15)),
+        ("a_at", (0.03, 0.65, 0.005)),
+        ("fields", (0.03, 0.65, 0.005)),
+    )
+    # the power of tol in each key's time term (1 where not listed)
+    time_err_q: tuple = (("max_s_theta", 1.25),)
 
     # --- One run: it has settled when |a - a_eq| <= settle |a0 - a_eq|, every cell's
     # |J - J_eq| <= settle |J0 - J_eq|, the limit is released and all requested times are passed
@@ -117,6 +170,9 @@ class Policy:
     # estimate is below rtol.
     qs_c: float = 0.345
     qs_safety: float = 2.0
+    # the reported max_s_theta_err and t_crossover_err of the shortcut: its estimate times this (the
+    # fit's spread is 2 %; at F_d* = 10 the true error was 1.01x the bare estimate, bench coverage)
+    qs_err_margin: float = 1.1
 
     # --- grid = "paper": the paper's N (appendix Numerical scheme) when cells is not given.
     paper_cells: int = 100

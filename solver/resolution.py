@@ -19,6 +19,8 @@ from __future__ import annotations
 import functools
 import math
 
+import numpy as np
+
 from .driver import TIME_COURSE, a_at_ladder, method_of, run_quasi_static, solve_on_grid
 from .fields import FIELD_TRACE_ROWS
 from .physics import drying_peclet, quasi_static_error, skin_front_radius
@@ -26,12 +28,21 @@ from .policy import DEFAULT_POLICY, Policy
 from .schemes import solve_paper
 
 
-def time_tolerance(scene, policy: Policy = DEFAULT_POLICY) -> float:
+def time_tolerance(scene, policy: Policy = DEFAULT_POLICY, free: bool = False) -> float:
     """The time-integration tolerance: rtol for one grid as asked and for fast drying
-    (Pe >= pe_loose_time), rtol * time_tol_factor otherwise (solver.policy: why)."""
+    (Pe >= pe_loose_time), rtol * time_tol_factor_free for swelling and free drying (or
+    ``free``: a drying scene whose time course runs mostly after the release, time_regime),
+    rtol * time_tol_factor otherwise (solver.policy: why)."""
     if scene.cells is not None or (drying_peclet(scene) or 0.0) >= policy.pe_loose_time:
         return scene.rtol
+    if free or _free_scene(scene):
+        return scene.rtol * policy.time_tol_factor_free
     return scene.rtol * policy.time_tol_factor
+
+
+def _free_scene(scene) -> bool:
+    """Swelling or free drying: no evaporation-limited phase to speak of."""
+    return scene.mu > scene.mu0 or math.isinf(scene.fd_star)
 
 
 def resolve(scene, policy: Policy = DEFAULT_POLICY):
@@ -97,13 +108,15 @@ def ladder(
     times=None,
     done_keys=None,
     r_skin=None,
+    a_target: bool = False,
 ) -> dict:
     """Solve on N, 2N, 4N, ... until the error estimate of every one of done_keys (default: the
     targets; estimates are made for all targets) is below rtol, or max_cells.
 
     The estimate of each target: |x_2N - x_N| / (r**2 - 1) of the last pair, or from three levels
     on the change of the extrapolated value between the last two pairs when that is smaller
-    (solver.policy: why both are upper bounds when converging)."""
+    (solver.policy: why both are upper bounds when converging), plus the time-integration term
+    time_error.  ``a_target``: a(t) at the requested times is a target too (a_at_met)."""
     done_keys = targets if done_keys is None else done_keys
     levels = []
     extrap_prev = None
@@ -119,6 +132,9 @@ def ladder(
             r_skin=r_skin,
         )
         levels.append(r)
+        if len(levels) == 1 and r["status_code"] == 0 and scene.rtol > tol > time_tolerance(scene, policy, True):
+            if released_early(r):  # the free regime's tolerance is needed: run says so, and restarts
+                return dict(levels=levels, extrap={}, errs={}, done=False, cells=cells, tol=tol, times=(), restart=True)
         if r["status_code"] != 0 or len(levels) < 2:
             if r["status_code"] != 0:
                 break
@@ -135,7 +151,10 @@ def ladder(
             errs[k] = abs(fine[k] - coarse[k]) / richardson_div(coarse, fine)
             if extrap_prev is not None and extrap_prev.get(k) is not None:
                 errs[k] = min(errs[k], abs(x - extrap_prev[k]))
+            errs[k] += time_error(policy, k, tol, x, scene, fine)
         done = all(errs[k] is None or errs[k] <= scene.rtol * abs(extrap[k]) for k in done_keys)
+        if done and a_target:
+            done = a_at_met(scene, ladder_a_at(scene, coarse, fine, tol, times_of(scene, times), policy)[1], fine)
         nxt = next_cells(cells, policy)
         if done or nxt is None:
             break
@@ -152,6 +171,74 @@ def ladder(
     )
 
 
+def t_max_error(scene, coarse: dict, fine: dict, tol: float, policy: Policy):
+    """Error estimate of t_max_s_theta, the fine grid's own (not extrapolated: the time of a flat
+    maximum does not converge smoothly): |t_2N - t_N| / (r - 1), a bound of the fine grid's error
+    for any convergence order >= 1, plus the time term c sqrt(tol) t_max (solver.policy: the time
+    of a maximum moves like the square root of the value's error); None without both values."""
+    tc, tf = coarse.get("t_max_s_theta"), fine.get("t_max_s_theta")
+    if tc is None or tf is None:
+        return None
+    r = fine["cells"] / coarse["cells"]
+    c = dict(policy.time_err_c)["t_max_s_theta"][time_regime(scene, tol, fine)]
+    return abs(tf - tc) / (r - 1.0) + c * math.sqrt(tol) * abs(tf)
+
+
+LIMITED, FREE, FAST = 0, 1, 2
+
+
+def time_regime(scene, tol: float, level: dict | None = None) -> int:
+    """Which of solver.policy.time_err_c's constants applies: FAST where the time tolerance is
+    rtol itself, FREE for swelling and free drying and for a drying scene whose ``level`` (a
+    solve's result) released the limit before t50 (the time course runs mostly free), LIMITED
+    for evaporation-limited drying."""
+    if tol >= scene.rtol:
+        return FAST
+    if _free_scene(scene) or released_early(level):
+        return FREE
+    return LIMITED
+
+
+def released_early(level: dict | None) -> bool:
+    """The limit released before t50: most of the change is free diffusion (small pairs with a
+    limit: at mu* -4.3e3 -> -5e3, F_d* = 1e3, t_c = 3.4e-6 against t50 = 7.1e-6 and t99 = 8e-5)."""
+    if not level:
+        return False
+    tc, t50 = level.get("t_crossover"), level.get("t50")
+    return tc is not None and t50 is not None and tc < t50
+
+
+def time_error(policy: Policy, key: str, tol: float, x, scene, level: dict | None = None) -> float:
+    """The time-integration part of an error estimate: c tol**q |x| (|x| the value; for a_at the
+    size change |a0 - a_eq|), c = time_err_c[key][time_regime], q = time_err_q[key] (1 unless
+    listed; solver.policy: the calibration); 0 for a key without constants."""
+    c = dict(policy.time_err_c).get(key)
+    if c is None:
+        return 0.0
+    return c[time_regime(scene, tol, level)] * tol ** dict(policy.time_err_q).get(key, 1.0) * abs(x)
+
+
+def times_of(scene, times):
+    return tuple(scene.times if times is None else times)
+
+
+def ladder_a_at(scene, coarse: dict, fine: dict, tol: float, times, policy: Policy):
+    """(a_at, a_at_err) of the ladder's two finest levels: solver.driver.a_at_ladder (Richardson,
+    the grid term and the step control's own part) plus time_error on |a0 - a_eq| at t > 0."""
+    vals, errs = a_at_ladder(coarse, fine, tol, times)
+    span = abs(fine["a0"] - fine["a_eq"])
+    dt = time_error(policy, "a_at", tol, span, scene, fine)
+    errs = [None if e is None else (e + dt if t > 0.0 else e) for t, e in zip(times, errs)]
+    return vals, errs
+
+
+def a_at_met(scene, a_errs, level: dict) -> bool:
+    """Does a(t) meet rtol at every requested time: a_at_err <= rtol |a0 - a_eq| (the measure of
+    the benchmark, docs/numerics.md "Error estimates")?  A missing estimate does not meet it."""
+    span = abs(level["a0"] - level["a_eq"])
+    return all(e is not None and e <= scene.rtol * span for e in a_errs)
+
+
 def ladder_result(scene, lad: dict, targets, policy: Policy, done_keys=None) -> dict:
     """The finest level's dict with the extrapolated values, estimates and the ladder's totals."""
     levels, extrap, errs, done = lad["levels"], lad["extrap"], lad["errs"], lad["done"]
@@ -161,7 +248,8 @@ def ladder_result(scene, lad: dict, targets, policy: Policy, done_keys=None) -> 
             out[k] = extrap[k]
         for k in targets:
             out[k + "_err"] = errs[k]
-        out["a_at"], out["a_at_err"] = a_at_ladder(levels[-2], levels[-1], lad["tol"], lad["times"])
+        out["a_at"], out["a_at_err"] = ladder_a_at(scene, levels[-2], levels[-1], lad["tol"], lad["times"], policy)
+        out["t_max_s_theta_err"] = t_max_error(scene, levels[-2], levels[-1], lad["tol"], policy)
         out["extrapolated"] = True
         out["resolved"] = 1 if done else 0
         if not done:
@@ -177,6 +265,7 @@ def ladder_result(scene, lad: dict, targets, policy: Policy, done_keys=None) -> 
     else:
         for k in targets:
             out[k + "_err"] = None
+        out["t_max_s_theta_err"] = None
         out["extrapolated"] = False
         out["resolved"] = -1
     out["levels"] = [lv["cells"] for lv in levels]
@@ -206,6 +295,12 @@ def tolerance_warnings(scene, out: dict, policy: Policy = DEFAULT_POLICY) -> lis
             f"{k} ~ {out[k + '_err'] / abs(out[k]):.2g}"
             for k in policy.targets + policy.time_targets
             if out.get(k + "_err") is not None and out.get(k) and out[k + "_err"] > rtol * abs(out[k])
+        ]
+        span = abs(out.get("a0", 0.0) - out.get("a_eq", 0.0))
+        over += [
+            f"a_at(t = {t:g}) ~ {e / span:.2g} of |a0 - a_eq|"
+            for t, e in zip(scene.times, out.get("a_at_err") or [])
+            if span > 0.0 and (e is None or e > rtol * span)
         ]
         finest = f"{max(out['levels'])} cells" + (
             f", time course {max(out['time_levels'])} cells" if out.get("time_levels") else ""
@@ -267,7 +362,16 @@ def run_split(solve, scene, tol: float, policy: Policy) -> dict:
         peak[k] += sum(p[k] for p in pilots)
     timec = ladder_result(
         scene,
-        ladder(solve, scene, tol, policy.time_first_grid, reported, policy, done_keys=time_targets),
+        ladder(
+            solve,
+            scene,
+            tol,
+            policy.time_first_grid,
+            reported,
+            policy,
+            done_keys=time_targets,
+            a_target=bool(scene.times),
+        ),
         reported,
         policy,
         done_keys=time_targets,
@@ -303,6 +407,35 @@ def run_split(solve, scene, tol: float, policy: Policy) -> dict:
         if peak["resolved"] != 1:
             out["message"] = peak["message"] + "; " + out["message"]
     out["warnings"] = tolerance_warnings(scene, out, policy)
+    return out
+
+
+def _snap_kw(scene) -> dict:
+    """The snapshot request of a one-grid run with a(t) times (fixed_grid_a_at): the state at
+    each requested time t > 0, sorted."""
+    times = sorted({float(t) for t in scene.times if t > 0.0})
+    return {"fields_at": times} if times else {}
+
+
+def fixed_grid_a_at(scene, out: dict) -> dict:
+    """a(t) of one grid from the cell-volume dense output (kernels.solve._snapshot: the
+    per-cell monotone Hermite of the volumes, summed to the surface face, a = (3 v_N)**(1/3))
+    instead of the monotone Hermite of a(t) itself: on the long late steps of a fixed grid the
+    latter is off by up to 3e-3 of |a0 - a_eq| where the former stays within 2e-4
+    (tests/sweep/test_error_estimates.py).  Up to t_final and a0 at t <= 0 as before; after
+    t_final the run's a_eq.  The snapshot arrays are dropped (no fields were asked for)."""
+    out = dict(out)  # a fields run keeps its snapshots in the caller's list (with_snapshots)
+    snap_t, snap_v = out.pop("snap_t", None), out.pop("snap_v", None)
+    out.pop("R_f", None)
+    if snap_t is None or out.get("a_at") is None:
+        return out
+    a_of = {float(t): float(np.cbrt(3.0 * v[-1])) for t, v in zip(snap_t, snap_v) if np.isfinite(v[-1])}
+    lo, hi = min(out["a0"], out["a_eq"]), max(out["a0"], out["a_eq"])
+    t_final = out.get("t_final")
+    out["a_at"] = [
+        a if (a is None or t_final is None or t <= 0.0 or t > t_final or t not in a_of) else min(hi, max(lo, a_of[t]))
+        for t, a in zip(scene.times, out["a_at"])
+    ]
     return out
 
 
@@ -342,6 +475,7 @@ def with_snapshots(solve, fields_at, runs: list, trace_rows: int):
         if kw.get("peak_drop", 0.0) > 0.0:
             return solve(scene, cells, tol, **kw)
         kw["trace_rows"] = max(kw.get("trace_rows", 0), trace_rows)
+        kw.pop("fields_at", None)  # the fields' times (they include a fixed grid's a(t) times)
         r = solve(scene, cells, tol, fields_at=fields_at, **kw)
         runs.append(r)
         return r
@@ -369,18 +503,22 @@ def run(scene, trace_rows: int = 0, policy: Policy = DEFAULT_POLICY, solve=None,
         out.setdefault("levels", [out["cells"]])
         out.setdefault("a_at", [None] * len(scene.times))  # the paper grid does not report a(t)
         out.setdefault("a_at_err", [None] * len(scene.times))
-        for k in policy.targets:
+        for k in policy.targets + ("t_max_s_theta",):
             out.setdefault(k + "_err", None)
         out.setdefault("extrapolated", False)
         out.setdefault("resolved", -1)
         out["warnings"] = tolerance_warnings(scene, out, policy)  # 2.704 at F_d* = 1e4 (converged 2.930): say so
         return out
     if uses_quasi_static(scene, trace_rows, policy):
-        return run_quasi_static(scene, policy)
+        out = run_quasi_static(scene, policy)
+        # the calibrated estimate qs_c F_d*/D is a fit (+- 2 %): reported with qs_err_margin
+        for k in ("max_s_theta_err", "t_crossover_err"):
+            out[k] *= policy.qs_err_margin
+        return out
     if scene.cells is not None:
-        out = solve(scene, scene.cells, tol, trace_rows=trace_rows)
+        out = fixed_grid_a_at(scene, solve(scene, scene.cells, tol, trace_rows=trace_rows, **_snap_kw(scene)))
         out["levels"] = [scene.cells]
-        for k in policy.targets:
+        for k in policy.targets + ("t_max_s_theta",):
             out[k + "_err"] = None
         out["extrapolated"] = False
         out["resolved"] = -1  # one grid as asked: no error estimate
@@ -390,8 +528,36 @@ def run(scene, trace_rows: int = 0, policy: Policy = DEFAULT_POLICY, solve=None,
         return run_split(solve, scene, tol, policy)
     done = policy.targets + policy.time_targets
     reported = policy.targets + policy.time_reported
-    lad = ladder(solve, scene, tol, first_grid(scene, policy), reported, policy, trace_rows=trace_rows, done_keys=done)
+    lad = ladder(
+        solve,
+        scene,
+        tol,
+        first_grid(scene, policy),
+        reported,
+        policy,
+        trace_rows=trace_rows,
+        done_keys=done,
+        a_target=bool(scene.times),
+    )
+    first = None
+    if lad.get("restart"):
+        # the time course runs mostly after the release (time_regime): the free regime's tolerance
+        first, tol = lad["levels"][0], time_tolerance(scene, policy, free=True)
+        lad = ladder(
+            solve,
+            scene,
+            tol,
+            first_grid(scene, policy),
+            reported,
+            policy,
+            trace_rows=trace_rows,
+            done_keys=done,
+            a_target=bool(scene.times),
+        )
     out = ladder_result(scene, lad, reported, policy, done_keys=done)
+    if first is not None:
+        for k in ("wall_s", "steps", "rhs_evals", "rejected"):
+            out[k] += first[k]
     if trace_rows and "trace" not in out:
         out["trace"] = solve(scene, out["cells"], tol, trace_rows=trace_rows)["trace"]
     out["warnings"] = tolerance_warnings(scene, out, policy)

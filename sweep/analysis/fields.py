@@ -86,6 +86,27 @@ def _field_runs(out: dict):
     return fine, (coarser[-1] if coarser else None)
 
 
+def fields_over_rtol(f: dict, rtol: float) -> dict:
+    """name -> relative error of the fields whose error estimate is above rtol, by the measure of
+    docs/numerics.md "Error estimates": max over (time, R) of |<name>_err| divided by the field's
+    range max - min over (time, R) (a field's own scale: sigma_r is 0 at the surface, a stress
+    changes sign, so a pointwise relative error says nothing there)."""
+    out = {}
+    for name, x in f.items():
+        if not name.endswith("_err") or name[:-4] not in f:
+            continue
+        v = f[name[:-4]]
+        ok = np.isfinite(v) & np.isfinite(x)
+        if not ok.any():
+            continue
+        span = float(np.max(v[ok]) - np.min(v[ok]))
+        e = float(np.max(x[ok]))
+        rel = e / span if span > 0.0 else (0.0 if e == 0.0 else math.inf)
+        if rel > rtol:
+            out[name[:-4]] = rel
+    return out
+
+
 def isolines(R, r, phi, levels=ISOLINE_LEVELS) -> np.ndarray:
     """r_phi(time, level): the current radius where phi_f crosses each level, the outermost
     crossing (between neighbouring points along R, linear in R, r interpolated alike); NaN where
@@ -165,7 +186,7 @@ def scene_fields(scene, times, policy=None, scales=None) -> xr.Dataset:
     (before any work).  ``policy``: solver.policy.Policy (default: DEFAULT_POLICY)."""
     from solver.fields import FIELD_NAMES, FIELD_TRACE_ROWS, ladder_fields
     from solver.policy import DEFAULT_POLICY
-    from solver.resolution import run
+    from solver.resolution import run, time_regime, time_tolerance
 
     t = check_times(times)
     if scene.grid == "paper":
@@ -179,7 +200,8 @@ def scene_fields(scene, times, policy=None, scales=None) -> xr.Dataset:
     fine, coarse = _field_runs(out)
     if fine is None:
         raise RuntimeError("the solver returned no snapshots")
-    f = ladder_fields(fine, coarse, sc)
+    tol = time_tolerance(sc, policy)
+    f = ladder_fields(fine, coarse, sc, dict(policy.time_err_c)["fields"][time_regime(sc, tol)] * tol)
     # one Dataset constructor call over plain Variables: assigning ~40 variables one by one aligns
     # and copies the whole Dataset each time (measured 55 ms of a 13 ms free-swelling scene)
     tr2 = ("time", "R")
@@ -216,10 +238,16 @@ def scene_fields(scene, times, policy=None, scales=None) -> xr.Dataset:
     data["a_core"] = _v(lines[:, -1], ("time",), "a_core")
 
     warnings = list(out.get("warnings", []))
+    over = {} if coarse is None else fields_over_rtol(f, scene.rtol)
     if trace.shape[0] >= FIELD_TRACE_ROWS:
         warnings.append(f"the t_step series holds the first {FIELD_TRACE_ROWS} accepted steps only")
     if coarse is None:
         warnings.append("no field error estimate: one grid (the _err variables are absent)")
+    elif over:
+        warnings.append(
+            f"fields above rtol = {scene.rtol:g} (max |<name>_err| / the field's range over time and R): "
+            + ", ".join(f"{k} {v:.2g}" for k, v in over.items())
+        )
     attrs = {
         "title": "space-time fields of one scene",
         "Conventions": "CF-1.8",
@@ -236,6 +264,8 @@ def scene_fields(scene, times, policy=None, scales=None) -> xr.Dataset:
         "cells_coarse": int(coarse["cells"]) if coarse is not None else -1,
         "levels": json.dumps(out.get("levels", [])),
         "warnings": "; ".join(warnings),
+        # 1: every field's error estimate within rtol (fields_over_rtol), 0: not, -1: no estimate
+        "fields_resolved": -1 if coarse is None else int(not over),
         "scene": json.dumps(
             {
                 k: getattr(scene, k)

@@ -8,7 +8,7 @@ from pathlib import Path
 import pytest
 
 from bench import reference, report, runs
-from bench.config import DOCS, REF_SETTINGS, RUNS_PATH, SCENES
+from bench.config import DOCS, REF_SCENES, REF_SETTINGS, RUNS_PATH, SCENES
 from solver.policy import DEFAULT_POLICY
 from sweep.scene import Scene, run_scene
 
@@ -20,10 +20,10 @@ def test_cached_reference_is_keyed_by_todays_settings_and_scenes():
     the source hash it was computed with): a settings or scene change recomputes (~15 min), a pure
     refactoring of the benchmark must not."""
     entries = reference.read_cache()
-    assert set(entries) == set(SCENES)
+    assert set(entries) == set(REF_SCENES) and set(SCENES) <= set(REF_SCENES)
     for name, e in entries.items():
         assert e["key"] == reference.cache_key(name, REF_SETTINGS, code=e["source_hash"])
-        assert e["scene"] == repr(SCENES[name])
+        assert e["scene"] == repr(REF_SCENES[name])
     assert entries["dry_1e6"]["settings"]["skin_levels"] == [400, 800, 1600]
 
 

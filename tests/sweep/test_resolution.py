@@ -210,11 +210,11 @@ def test_skin_pilots_shrink_with_a_loose_tolerance():
 
 
 def test_last_level_uses_the_cell_budget():
-    # free drying needs 48/96/192 for t99 at rtol 1e-3; with a 160-cell budget the last level is
-    # 160 (ratio 5/3 >= LAST_RATIO_MIN), extrapolated with r**2 - 1 = 16/9 instead of 3
+    # free drying needs 48/96/192/384 for t99 at rtol 1e-3; with a 320-cell budget the last level
+    # is 320 (ratio 5/3 >= LAST_RATIO_MIN), extrapolated with r**2 - 1 = 16/9 instead of 3
     ref = run_scene(Scene())
-    assert ref["levels"] == [48, 96, 192]
-    small = replace(P, max_cells=160)
+    assert ref["levels"] == [48, 96, 192, 384]
+    small = replace(P, max_cells=320)
     sc = Scene()
     lad = R.ladder(
         R.solve_with(small),
@@ -225,12 +225,12 @@ def test_last_level_uses_the_cell_budget():
         small,
         done_keys=P.targets + P.time_targets,
     )
-    assert [lv["cells"] for lv in lad["levels"]] == [48, 96, 160]
+    assert [lv["cells"] for lv in lad["levels"]] == [48, 96, 192, 320]
     c, f = lad["levels"][-2], lad["levels"][-1]
     assert lad["extrap"]["t99"] == f["t99"] + (f["t99"] - c["t99"]) / (16.0 / 9.0)
     assert lad["extrap"]["t99"] == pytest.approx(ref["t99"], rel=sc.rtol)
-    assert R.next_cells(160, small) is None and R.next_cells(110, small) is None
-    assert R.next_cells(100, small) == 160 and R.next_cells(80, small) == 160
+    assert R.next_cells(320, small) is None and R.next_cells(220, small) is None
+    assert R.next_cells(200, small) == 320 and R.next_cells(160, small) == 320
 
 
 # The ladder's rules on a synthetic solve (no solver): x and y are exactly second order,
