@@ -129,6 +129,8 @@ def render(cov: dict) -> list:
         + ".",
         f"- Held-out scenes ({len(held)}; not used for any calibration): " + ", ".join(held) + ".\n",
     ]
+    if cov.get("missing"):
+        L.insert(-2, f"- Scenes of the set without a reference in this run: {', '.join(cov['missing'])}.")
     body = []
     for k in KEYS:
         cells = []

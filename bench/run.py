@@ -190,14 +190,21 @@ def main(argv=None):
     save(run, sfx, log)
 
 
-def coverage_run(args, log) -> dict:
-    """The coverage of the error estimates (bench.coverage) on every reference scene."""
+def coverage_run(args, log, cached_only: bool = False) -> dict:
+    """The coverage of the error estimates (bench.coverage) on every reference scene;
+    ``cached_only``: on the scenes whose reference is cached (the others listed as missing)."""
     from . import coverage
 
     names = list(config.REF_SCENES)
-    refs = reference.load_references(names, config.REF_SETTINGS, log, recompute=args.recompute_reference)
+    if cached_only:
+        missing = reference.stale(names, config.REF_SETTINGS)
+        names = [n for n in names if n not in missing]
+        refs = reference.load_references(names, config.REF_SETTINGS, log)
+    else:
+        missing = []
+        refs = reference.load_references(names, config.REF_SETTINGS, log, recompute=args.recompute_reference)
     rows = coverage.run_cases(refs, log)
-    return dict(rows=rows, summary=coverage.summary(rows))
+    return dict(rows=rows, summary=coverage.summary(rows), missing=missing)
 
 
 def save_coverage(cov: dict, T0: float, log) -> None:

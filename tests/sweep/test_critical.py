@@ -31,19 +31,20 @@ def max_s(fd):
 
 def test_critical_rate_is_consistent_with_forward_scenes(crit):
     """At the returned F_d* the stress is below the fracture stress and within the scene's error
-    estimate of it; solving at F_d* -+ its error bar brackets the fracture stress; 1 % below gives
-    less, 1 % above more (the error bar is well under 1 %, so this is a real check)."""
+    estimate of it; solving at F_d* -+ its error bar brackets the fracture stress; 2 % below gives
+    less, 2 % above more (the error bar, 1.4 % at this scene's rtol 1e-2 with the time-integration
+    term of the stress's estimate, is under 2 %, so this is a real check)."""
     assert crit["verdict"] == "critical"
     fc, err = crit["critical_fd_star"], crit["critical_fd_star_err"]
     s_f = crit["fracture_stress"]
     assert s_f == pytest.approx(1e5 / SCALES.stress_scale(W), rel=1e-15)
     assert crit["max_s_theta_qs"] < s_f < crit["max_s_theta_free"]
-    assert 0 < err < 0.01 * fc
+    assert 0 < err < 0.02 * fc
     s_c, e_c = max_s(fc)
     assert s_c < s_f
     assert s_f - s_c <= e_c
     assert max_s(fc - err)[0] < s_f < max_s(fc + err)[0]
-    assert max_s(0.99 * fc)[0] < s_f < max_s(1.01 * fc)[0]
+    assert max_s(0.98 * fc)[0] < s_f < max_s(1.02 * fc)[0]
 
 
 def test_error_bar_covers_the_more_accurate_answer(crit):

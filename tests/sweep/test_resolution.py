@@ -69,7 +69,8 @@ def test_time_tolerance_policy():
     assert R.resolve(Scene(fd_star=1e6))[2] == 1e-3
     assert R.resolve(Scene(fd_star=1e3))[2] == 1e-3 * P.time_tol_factor
     assert R.resolve(Scene(fd_star=1e3, cells=50))[2] == 1e-3  # one grid as asked: tol = rtol
-    assert R.resolve(Scene())[2] == 1e-3 * P.time_tol_factor  # free drying
+    assert R.resolve(Scene())[2] == 1e-3 * P.time_tol_factor_free  # free drying
+    assert R.resolve(Scene(mu0=-5e3, mu=0.0))[2] == 1e-3 * P.time_tol_factor_free  # swelling
 
 
 @pytest.fixture(scope="module")
