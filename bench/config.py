@@ -114,7 +114,6 @@ REF_SETTINGS = dict(
 # not yet asymptotic; the default ladder itself goes to 1408 cells there).
 REF_LEVELS = {
     "dry_1e6": (400, 800, 1600),
-    "dry_1e7": (400, 800, 1600),
     "dry_3e5": (300, 600, 1200),
     "beta185_3e5": (300, 600, 1200),
 }
@@ -123,7 +122,7 @@ REF_LEVELS = {
 # at F_d* = 1e6 (the last session's check: reference uncertain to ~7e-4), on the skin grid at ~2.
 REF_SKIN = {
     "dry_1e6": (400, 800, 1600),
-    "dry_1e7": (400, 800, 1600),
+    "dry_1e7": (200, 400, 800),  # coarser than dry_1e6 (400..1600: ~1 h); its uncertainty u_ref says how far
     "dry_3e5": (300, 600, 1200),
     "beta185_3e5": (300, 600, 1200),
 }

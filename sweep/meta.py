@@ -140,20 +140,21 @@ OBSERVABLES: dict[str, Var] = {
         "1",
         "error estimate of max_s_theta",
         twin="stress",
-        comment="Richardson, from the grid ladder (docs/numerics.md); NaN without a ladder (cells given, grid = paper)",
+        comment='grid ladder (Richardson) plus the time-integration term (docs/numerics.md "Error estimates"); '
+        "NaN without a ladder (cells given, grid = paper)",
     ),
     "t_crossover_err": Var(
         "1",
         "error estimate of t_crossover",
         twin="time",
-        comment="Richardson, from the grid ladder (docs/numerics.md); NaN without a ladder",
+        comment="grid ladder (Richardson) plus the time-integration term (docs/numerics.md); NaN without a ladder",
     ),
     "t99_err": Var(
         "1",
         "error estimate of t99",
         twin="time",
-        comment="Richardson, from the grid ladder (the time-course ladder for fast drying; "
-        "docs/numerics.md); NaN without a ladder",
+        comment="grid ladder (Richardson; the time-course ladder for fast drying) plus the time-integration "
+        "term (docs/numerics.md); NaN without a ladder",
     ),
     "resolved": Var(
         "1",
