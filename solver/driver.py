@@ -268,4 +268,5 @@ def run_quasi_static(scene, policy: Policy = DEFAULT_POLICY) -> dict:
         "t50_err": None,
         "t90_err": None,
         "t99_err": None,
+        "t_max_s_theta_err": None,
     }
