@@ -18,7 +18,7 @@ import pytest
 import xarray as xr
 from support import comparable, open_result, write_study
 
-from sweep import cli
+from sweep.cli import commands as cli
 from sweep.pipeline import execute
 from sweep.pipeline.execute import (
     MAX_TASK,
@@ -141,13 +141,13 @@ def test_run_without_batch_equals_batch_1_and_resumes_a_fixed_batch_checkpoint(t
 
     # a checkpoint of the batch-1 run holding 2 of the 6 scenes, continued by the sized run
     from sweep.pipeline.checkpoint import Checkpoint, pack, record_schema
-    from sweep.pipeline.execute import run_chunk
+    from sweep.pipeline.execute import run_scenes
 
     st = load_study(one)
     out = tmp_path / "resumed.nc"
     ck = Checkpoint(out, {"study_hash": st.hash, "study_file": str(one)}, resume=False, restart=False, total=6)
     for i in (0, 4):
-        ck.append(pack([i], [r for _, r in run_chunk([(i, st.scenes[i])])], record_schema(st)))
+        ck.append(pack([i], run_scenes([st.scenes[i]]), record_schema(st)))
     ck.close()
     assert cli.main(["run", str(auto), "--out", str(out), "--workers", "0", "--resume"]) == 0
     err = capsys.readouterr().err
