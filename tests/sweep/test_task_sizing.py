@@ -18,7 +18,7 @@ import pytest
 import xarray as xr
 from support import comparable, open_result, write_study
 
-from sweep import cli
+from sweep.cli import commands as cli
 from sweep.pipeline import execute
 from sweep.pipeline.execute import (
     MAX_TASK,
