@@ -29,7 +29,7 @@ from types import SimpleNamespace
 
 import numpy as np
 
-from kernels import grid, params, solve, state, status
+from kernels import dense, grid, params, solve, state, status
 from kernels.laws import a_eq as a_eq_fn
 from kernels.observe import hermite_crossing, monotone_slopes
 
@@ -37,7 +37,7 @@ from .driver import TIME_COURSE, method_of
 from .policy import DEFAULT_POLICY, Policy
 from .resolution import extrapolate, first_grid, ladder, next_cells, richardson_div, time_tolerance
 
-FRACTIONS = solve.FRACTIONS
+FRACTIONS = dense.FRACTIONS
 TRACE_CHUNK = 20000  # trace rows per stage (more when a stage takes more steps: it is re-run with enough)
 # A stage of finite duration ends with the kernel's t_max status (its last step lands on the end);
 # the last step can also fall one rounding short of it, which the step-size floor then reports.

@@ -152,6 +152,9 @@ def _check_out(path):
     return p
 
 
+PAPER_A_D_M = 0.76e-3  # m: the dry radius of the paper's Fig. 1 bead (Sec. III), protocol's default
+
+
 def cmd_protocol(args) -> int:
     import os
 
@@ -168,6 +171,16 @@ def cmd_protocol(args) -> int:
             "allowed: --mu (or --rh) below --mu0 (--rh0)"
         )
     s = scales or Scales()
+    a_d_default = s.a_d is None
+    if a_d_default:
+        # a schedule is a lab recipe (mm/h over hours): without --a-d it is the paper's Fig. 1 bead's,
+        # said on stderr and in the JSON (a_d_default); the dimensionless schedule does not depend on it
+        s = Scales(**{**s.as_dict(), "a_d": PAPER_A_D_M})
+        print(
+            f"{_cli.PROG} protocol: no --a-d given: rates and times for the paper's bead, a_d = 0.76 mm "
+            "(give --a-d or --a-swollen for yours)",
+            file=sys.stderr,
+        )
     try:
         fs = s.stress_star(args.fracture_stress, scene.omega_ratio, "--fracture-stress")
     except UnitsError as e:
@@ -204,6 +217,7 @@ def cmd_protocol(args) -> int:
         x.pop("stage_file", None)
     r["scene"] = {k: getattr(scene, k) for k in ("mu0", "mu", "beta", "omega_ratio", "alpha", "chi", "rtol")}
     r["scales"] = s.as_dict()
+    r["a_d_default"] = a_d_default
     if args.json:
         print(json.dumps(_cli.jsonable(r), allow_nan=False))
     else:

@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from sweep.plot import pyplot, save_figure
+from sweep.plot import figures, save_figure
 
 from .common import TRACE_ROWS
 
@@ -45,7 +45,7 @@ def schedule_figure(out) -> dict:
         "constant critical rate": run_scene(sc.replace(fd_star=r["constant_fd_star"]), trace_rows=TRACE_ROWS)["trace"],
         "stress-limited schedule": run_protocol(r["protocol"], trace_rows=TRACE_ROWS)["trace"],
     }
-    plt = pyplot()
+    plt = figures()
     fig, axes = plt.subplots(3, 1, figsize=(7.0, 8.5), sharex=True)
     colours = {"constant critical rate": "0.35", "stress-limited schedule": "C3"}
     for name, tr in runs.items():
@@ -93,7 +93,7 @@ def speedup_figure(out) -> dict:
         r = stress_limited_schedule(sc, f"{s} kPa", scales, recipes=())
         if r["verdict"] == "critical":
             rows[s] = (r["speedup"], r["drying_time_h"], r["constant_drying_time_h"])
-    plt = pyplot()
+    plt = figures()
     fig, (ax1, ax2) = plt.subplots(2, 1, figsize=(6.5, 6.0), sharex=True)
     x = np.array(sorted(rows))
     ax1.plot(x, [rows[s][0] for s in x], "o-", color="C3")

@@ -93,7 +93,7 @@ def _stepper_kind(method: str) -> str:
 def compiled_kinds(disp) -> set:
     """The builds of a solver entry point (``{SOLVER_BUILD}`` once compiled, else empty: the solver
     and the paper's loop have one each) loaded in this process or in numba's on-disk cache index
-    for this machine and source.  Reads the index through the dispatcher's own cache object,
+    for this CPU and source.  Reads the index through the dispatcher's own cache object,
     which checks the source stamp and the CPU: an entry counts only if its key equals the one this
     process would look up.  Private numba API: callers treat any exception as "cannot tell"."""
 
