@@ -132,7 +132,14 @@ def ladder(
             r_skin=r_skin,
         )
         levels.append(r)
-        if len(levels) == 1 and r["status_code"] == 0 and scene.rtol > tol > time_tolerance(scene, policy, True):
+        # a protocol (stages) has its own time tolerance, the tightest of its stages' (solver.stages)
+        restartable = getattr(scene, "stages", None) is None
+        if (
+            restartable
+            and len(levels) == 1
+            and r["status_code"] == 0
+            and scene.rtol > tol > time_tolerance(scene, policy, True)
+        ):
             if released_early(r):  # the free regime's tolerance is needed: run says so, and restarts
                 return dict(levels=levels, extrap={}, errs={}, done=False, cells=cells, tol=tol, times=(), restart=True)
         if r["status_code"] != 0 or len(levels) < 2:

@@ -104,6 +104,17 @@ class Protocol:
     def drying(self) -> bool:
         return self.stages[-1].mu < self.scene.mu0
 
+    @property
+    def mu(self) -> float:
+        """The last stage's ambient: where the protocol ends (swelling overall when above mu0)."""
+        return self.stages[-1].mu
+
+    @property
+    def fd_star(self) -> float:
+        """The most limiting stage's evaporation limit (inf when every stage dries freely): what
+        the numerics policy reads of a scene's limit (drying Peclet number, time-error regime)."""
+        return min(s.fd_star for s in self.stages)
+
     def replace(self, **changes) -> Protocol:
         stages = changes.pop("stages", self.stages)
         return Protocol(self.scene.replace(**changes) if changes else self.scene, stages)

@@ -176,17 +176,18 @@ def cmd_protocol(args) -> int:
         # a schedule is a lab recipe (mm/h over hours): without --a-d it is the paper's Fig. 1 bead's,
         # said on stderr and in the JSON (a_d_default); the dimensionless schedule does not depend on it
         s = Scales(**{**s.as_dict(), "a_d": PAPER_A_D_M})
-        print(
-            f"{_cli.PROG} protocol: no --a-d given: rates and times for the paper's bead, a_d = 0.76 mm "
-            "(give --a-d or --a-swollen for yours)",
-            file=sys.stderr,
-        )
     try:
         fs = s.stress_star(args.fracture_stress, scene.omega_ratio, "--fracture-stress")
     except UnitsError as e:
         raise _cli.InputError(str(e)) from None
     out_path = _check_out(args.out) if args.out else None
     fit, conf = lab_cli.fit_from_args(args)
+    if a_d_default:  # said once the input is checked (bad input stays one line)
+        print(
+            f"{_cli.PROG} protocol: no --a-d given: rates and times for the paper's bead, a_d = 0.76 mm "
+            "(give --a-d or --a-swollen for yours)",
+            file=sys.stderr,
+        )
     unc = None
     try:
         if fit is not None:  # the schedule at the fitted values; the constant rate's interval beside it

@@ -37,7 +37,6 @@ installed (no checkout on PYTHONPATH, no ``cd``).
 
 from __future__ import annotations
 
-import os
 import re
 import shlex
 import sys
@@ -90,14 +89,12 @@ def _text(where, key, v):
 
 
 def default_cache_dir() -> str:
-    """Where this process's kernels keep numba's cache (kernels/__init__.py): GELSWEEP_CACHE_DIR,
-    else ``.numba-cache`` beside the installed ``kernels`` package (found without importing it)."""
-    import importlib.util
+    """Where this process's kernels keep numba's cache (kernels.cache_base): GELSWEEP_CACHE_DIR,
+    else a checkout's ``.numba-cache``, else (an installed package) the per-user cache directory,
+    never site-packages; the job scripts hand it to the workers."""
+    from kernels import cache_base
 
-    env = os.environ.get("GELSWEEP_CACHE_DIR")
-    if env:
-        return env
-    return str(Path(importlib.util.find_spec("kernels").origin).resolve().parent.parent / ".numba-cache")
+    return cache_base()
 
 
 def parse_cluster(doc, where: str = "cluster.") -> dict:
