@@ -94,11 +94,11 @@ def test_grid_resolution_is_visible(refs):
 
 
 def test_domain_exit_gives_nan_derivative():
-    from kernels import grid
+    from kernels import grid, params
 
     R_f = grid.reference_faces(10, "uniform")
     dvref, Rc = grid.geometry(R_f)
-    m = Model(dvref, Rc, 1.28e-4, 250.0, 0.4, 1.5, -5e3, math.inf)
+    m = Model(params.problem_of(dvref, Rc, w=1.28e-4, alpha=250.0, chi=0.4, beta=1.5, mu_star=-5e3, fd_star=math.inf))
     v = grid.uniform_state(R_f, 2.0)
     assert np.all(np.isfinite(m.f(0.0, v)))
     v[3] = v[2]  # cell 3 has no fluid and no solid volume: J = 0

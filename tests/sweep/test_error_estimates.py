@@ -19,6 +19,7 @@ import pytest
 
 from solver import resolution as R
 from solver.policy import DEFAULT_POLICY as P
+from sweep.analysis.fields import scene_fields
 from sweep.scene import Scene, run_scene
 
 KEYS = ("max_s_theta", "t_crossover", "t50", "t90", "t99")
@@ -118,7 +119,7 @@ def test_fields_agree_with_the_scene_a_at(free_swelling):
     """The surface of the fields (the finest grid's r at R = 1) at the same rtol agrees with the
     scene's a(t) within rtol of the size change."""
     r, ref = free_swelling
-    ds = run_scene(FREE_SWELLING, fields_at=FREE_SWELLING.times)
+    ds = scene_fields(FREE_SWELLING, FREE_SWELLING.times)
     a_fields = ds["r"].values[:, -1]
     for af, x, (xr, _) in zip(a_fields, r["a_at"], ref["a_at"]):
         assert abs(af - x) <= FREE_SWELLING.rtol * ref["span"]
@@ -139,7 +140,7 @@ def test_fixed_grid_a_at_is_the_cell_volume_dense_output():
     a(t) on 96 cells where the Hermite of a(t) alone was 3e-3 off over long late steps."""
     sc = Scene(mu0=-5e3, mu=0.0, cells=96, rtol=1e-3, times=(2e-3, 1e-2, 3e-2))
     r = run_scene(sc)
-    ds = run_scene(sc, fields_at=sc.times)
+    ds = scene_fields(sc, sc.times)
     assert r["a_at"] == pytest.approx(list(ds["r"].values[:, -1]), rel=1e-12)
     ref = converged(sc.replace(cells=None), cells=(400, 800), tol=1e-8)
     for x, (xr, u) in zip(r["a_at"], ref["a_at"]):

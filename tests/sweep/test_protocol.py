@@ -37,8 +37,6 @@ SAME = (
     "t99",
     "a_final",
     "t_final",
-    "a_at",
-    "a_at_err",
     "max_s_theta_err",
     "t_crossover_err",
     "t99_err",
@@ -63,6 +61,13 @@ def test_one_stage_protocol_is_the_scene_bit_for_bit(kw):
     assert a["status"] == b["status"] == "ok"
     for k in SAME:
         assert a.get(k) == b.get(k), k
+    # a(t): the scene interpolates each cell's volume between accepted steps (its dense output), a
+    # protocol the surface radius a(t) over the same steps: the same numbers to round-off
+    for k in ("a_at", "a_at_err"):
+        xs, ys = a.get(k), b.get(k)
+        assert len(xs) == len(ys), k
+        for x, y in zip(xs, ys):
+            assert (x is None and y is None) or x == pytest.approx(y, rel=1e-12, abs=1e-15), (k, x, y)
     (st,) = b["stages"]
     assert st["max_s_theta"] == a["max_s_theta"] and st["a_end"] == a["a_final"]
 
