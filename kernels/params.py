@@ -15,7 +15,6 @@ take keywords only, so a call site names every value.  The measured comparison w
 NamedTuples, ``jitclass`` and ``StructRef``: docs/kernels.md.
 """
 
-from __future__ import annotations
 
 from typing import NamedTuple
 

@@ -49,9 +49,11 @@ def run(argv, cwd, env=None, timeout=1800):  # a bound against a hang, not a spe
 
 
 def expected_wheel_files() -> set:
-    """What the wheel must hold besides its .dist-info: the source's modules and the studies."""
+    """What the wheel must hold besides its .dist-info: the source's modules, the studies and the
+    example data (the tutorial's CSV)."""
     out = {p.relative_to(REPO).as_posix() for pkg in PACKAGES for p in (REPO / pkg).rglob("*.py")}
     out |= {f"sweep/studies/{p.name}" for p in (REPO / "studies").glob("*.toml")}
+    out |= {f"sweep/data/{p.name}" for p in (REPO / "sweep" / "data").glob("*.csv")}
     return out
 
 
