@@ -15,7 +15,6 @@ take keywords only, so a call site names every value.  The measured comparison w
 NamedTuples, ``jitclass`` and ``StructRef``: docs/kernels.md.
 """
 
-
 from typing import NamedTuple
 
 import numpy as np
