@@ -535,22 +535,9 @@ def run(scene, trace_rows: int = 0, policy: Policy = DEFAULT_POLICY, solve=None,
         return run_split(solve, scene, tol, policy)
     done = policy.targets + policy.time_targets
     reported = policy.targets + policy.time_reported
-    lad = ladder(
-        solve,
-        scene,
-        tol,
-        first_grid(scene, policy),
-        reported,
-        policy,
-        trace_rows=trace_rows,
-        done_keys=done,
-        a_target=bool(scene.times),
-    )
-    first = None
-    if lad.get("restart"):
-        # the time course runs mostly after the release (time_regime): the free regime's tolerance
-        first, tol = lad["levels"][0], time_tolerance(scene, policy, free=True)
-        lad = ladder(
+
+    def run_ladder(tol):
+        return ladder(
             solve,
             scene,
             tol,
@@ -561,6 +548,13 @@ def run(scene, trace_rows: int = 0, policy: Policy = DEFAULT_POLICY, solve=None,
             done_keys=done,
             a_target=bool(scene.times),
         )
+
+    lad = run_ladder(tol)
+    first = None
+    if lad.get("restart"):
+        # the time course runs mostly after the release (time_regime): the free regime's tolerance
+        first, tol = lad["levels"][0], time_tolerance(scene, policy, free=True)
+        lad = run_ladder(tol)
     out = ladder_result(scene, lad, reported, policy, done_keys=done)
     if first is not None:
         for k in ("wall_s", "steps", "rhs_evals", "rejected"):
