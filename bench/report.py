@@ -46,6 +46,12 @@ def table(header, rows) -> list:
     return ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)] + ["| " + " | ".join(r) + " |" for r in rows]
 
 
+def _section(title: str, intro: str, header, row, entries) -> list:
+    """A section of the report: its heading, the paragraph that says what was measured and how, and a
+    table of one row per entry (``row(entry)``: the cells, already strings)."""
+    return [f"## {title}\n", intro] + table(header, [row(e) for e in entries]) + [""]
+
+
 def fmt_e(e) -> str:
     if e is None:
         return "-"
@@ -246,6 +252,19 @@ def _cold_build_line(cb) -> str:
     )
 
 
+# The error columns of the default settings' tables: the true error of max_s_theta and t_crossover,
+# each with the ladder's estimate and whether the estimate bounds it, then the errors of t99 and a(t).
+ERR_HEADER = ["err max_s_theta", "est", "bound", "err t_c", "est", "bound", "err t99", "err a(t)"]
+
+
+def _err_cells(r) -> list:
+    """The ERR_HEADER cells of a default-settings row."""
+    e, est = r["err"], r.get("est", {})
+    return [
+        c for k in ("max_s_theta", "t_crossover") for c in (fmt_e(e[k]), fmt_e(est.get(k)), _bound(est.get(k), e[k]))
+    ] + [fmt_e(e["t99"]), fmt_e(e["a_at"])]
+
+
 def _default(run):
     """The headline for the DEFAULT settings (auto at rtol = target) and the grid ladder's error estimates."""
     rows, scenes, target = run["rows"], run["scenes"], run["meta"]["config"]["target"]
@@ -268,17 +287,12 @@ def _default(run):
         r = auto.get(name)
         if r is None:
             continue
-        e, est = r["err"], r.get("est", {})
+        e = r["err"]
         ok = _meets(r, target)
         (met if ok else missed).append(name)
         peer = best_at(rows, name, "scipy-bdf", target)
         same = best_at(rows, name, "scipy-bdf", max(e["target"] or 0.0, 1e-8)) if ok else None
         ratios[name] = ratio(peer, r) if ok else None
-        estimated = [
-            c
-            for k in ("max_s_theta", "t_crossover")
-            for c in (fmt_e(e[k]), fmt_e(est.get(k)), _bound(est.get(k), e[k]))
-        ]
         vs = [_x(ratio(peer, r)), _peer_cell(same), _x(ratio(same, r))] if ok else ["-", "-", "-"]
         body.append(
             [
@@ -286,9 +300,7 @@ def _default(run):
                 _status(r),
                 _grids(r),
                 f"{1e3 * r['wall_s']:.1f}",
-                *estimated,
-                fmt_e(e["t99"]),
-                fmt_e(e["a_at"]),
+                *_err_cells(r),
                 "yes" if ok else "NO",
                 _peer_cell(peer),
                 *vs,
@@ -300,14 +312,7 @@ def _default(run):
             "status",
             "grids",
             "wall ms",
-            "err max_s_theta",
-            "est",
-            "bound",
-            "err t_c",
-            "est",
-            "bound",
-            "err t99",
-            "err a(t)",
+            *ERR_HEADER,
             "target <= 1e-3",
             "peer @1e-3",
             "vs peer @1e-3",
@@ -356,34 +361,10 @@ def _default(run):
                     _status(r),
                     _grids(r),
                     f"{1e3 * r['wall_s']:.1f}",
-                    fmt_e(e["max_s_theta"]),
-                    fmt_e(est.get("max_s_theta")),
-                    b1,
-                    fmt_e(e["t_crossover"]),
-                    fmt_e(est.get("t_crossover")),
-                    b2,
-                    fmt_e(e["t99"]),
-                    fmt_e(e["a_at"]),
+                    *_err_cells(r),
                 ]
             )
-    L += table(
-        [
-            "scene",
-            "rtol",
-            "status",
-            "grids",
-            "wall ms",
-            "err max_s_theta",
-            "est",
-            "bound",
-            "err t_c",
-            "est",
-            "bound",
-            "err t99",
-            "err a(t)",
-        ],
-        body,
-    )
+    L += table(["scene", "rtol", "status", "grids", "wall ms", *ERR_HEADER], body)
     L.append("")
     L.append("Is the estimate an upper bound of the true error? Per scene (over the rtol above):\n")
     for name in scenes:
@@ -499,31 +480,29 @@ def _fields(run):
         return []
     cfg = run["meta"]["config"]
     target = cfg.get("fields_target", 1.5)
-    L = [
-        "## Fields cost\n",
+
+    def row(item):
+        name, r = item
+        lo, hi = r["ratio_range"]
+        return [
+            name,
+            f"{r['plain_s'] * 1e3:.1f}",
+            f"{r['fields_s'] * 1e3:.1f}",
+            f"{r['fields_solve_s'] * 1e3:.1f}",
+            f"**{r['ratio']:.2f}x** [{lo:.2f}, {hi:.2f}]",
+            "yes" if r["ratio"] <= target else "no",
+            f"{r['plain_grid']} {r['plain_levels']}",
+            f"{r['fields_levels']}",
+            f"{r['nbytes'] / 1e6:.2f}",
+        ]
+
+    return _section(
+        "Fields cost",
         f"`scene_fields(scene, T)` with {cfg.get('fields_times', 50)} times (t = 0 and log-spaced over "
         "[t_final 1e-6, t_final] of the plain run) against `run_scene(scene)`: whole calls in one process, "
         "alternated pair by pair after a warm-up, medians (ratio: the median of the pairwise ratios, its range "
         f"in brackets). The fields call returns the Dataset (fields of the two finest grids of the ladder, the "
         f"error estimate, isolines, the t_step series); the issue's target: at most {target}x.\n",
-    ]
-    rows = []
-    for name, r in fc.items():
-        lo, hi = r["ratio_range"]
-        rows.append(
-            [
-                name,
-                f"{r['plain_s'] * 1e3:.1f}",
-                f"{r['fields_s'] * 1e3:.1f}",
-                f"{r['fields_solve_s'] * 1e3:.1f}",
-                f"**{r['ratio']:.2f}x** [{lo:.2f}, {hi:.2f}]",
-                "yes" if r["ratio"] <= target else "no",
-                f"{r['plain_grid']} {r['plain_levels']}",
-                f"{r['fields_levels']}",
-                f"{r['nbytes'] / 1e6:.2f}",
-            ]
-        )
-    L += table(
         [
             "scene",
             "plain (ms)",
@@ -535,75 +514,69 @@ def _fields(run):
             "fields ladder",
             "Dataset (MB)",
         ],
-        rows,
+        row,
+        fc.items(),
     )
-    return L + [""]
 
 
 def _critical(run):
     cq = run.get("critical") or {}
     if not cq:
         return []
-    L = [
-        "## Critical drying rate queries\n",
+
+    def row(r):
+        fc, fe = r.get("critical_fd_star"), r.get("critical_fd_star_err")
+        return [
+            f"{r['fracture_stress']:g}",
+            r["verdict"],
+            "-" if fc is None else f"{fc:.5g}" + ("" if fe is None else f" +- {fe:.2g}"),
+            f"{r['solves']}",
+            f"**{r['wall_s']:.2f}**",
+            ", ".join(f"{w:.2f}" for w in r["walls_s"]),
+            f"{r['warm_wall_s'] * 1e3:.2f} ({r['warm_solves']} solves)",
+        ]
+
+    return _section(
+        "Critical drying rate queries",
         "`sweep.analysis.critical.critical_rate(Scene(mu0=0, mu=-5e3), s_f)` (`python -m sweep critical`): the paper's "
         "drying scene at the default settings, each fracture stress s_f (units of kB T/Omega_p) from an empty "
         "memo, median of the repeats; then the same query again with the memo warm.\n",
-    ]
-    rows = []
-    for r in cq.values():
-        fc, fe = r.get("critical_fd_star"), r.get("critical_fd_star_err")
-        rows.append(
-            [
-                f"{r['fracture_stress']:g}",
-                r["verdict"],
-                "-" if fc is None else f"{fc:.5g}" + ("" if fe is None else f" +- {fe:.2g}"),
-                f"{r['solves']}",
-                f"**{r['wall_s']:.2f}**",
-                ", ".join(f"{w:.2f}" for w in r["walls_s"]),
-                f"{r['warm_wall_s'] * 1e3:.2f} ({r['warm_solves']} solves)",
-            ]
-        )
-    L += table(
         ["s_f", "verdict", "critical F_d*", "solves", "wall (s)", "repeats (s)", "memo warm (ms)"],
-        rows,
+        row,
+        cq.values(),
     )
-    return L + [""]
 
 
 def _protocol(run):
     pq = run.get("protocol") or {}
     if not pq:
         return []
-    L = [
-        "## Stress-limited schedule queries\n",
+    f = lambda x: "-" if x is None else f"{x:.4g}"  # noqa: E731
+
+    def row(r):
+        return [
+            str(r["fracture_stress"]),
+            r["verdict"],
+            f"**{r['cpu_s']:.1f}**",
+            f"{r['wall_s']:.1f}",
+            f"{r['solves']} + {r['ladder_runs']} ladders",
+            f(r["drying_time_h"]),
+            f(r["constant_drying_time_h"]),
+            f(r["speedup"]),
+            ", ".join(f"{k}: {f(v)}" for k, v in r["staged"].items()) or "-",
+        ]
+
+    return _section(
+        "Stress-limited schedule queries",
         "`sweep.analysis.schedule.stress_limited_schedule` (`gelsweep protocol --fracture-stress S --a-d 0.76mm`): "
         "the paper's drying scene, one query per fracture stress from an empty memo (the constant critical rate, "
         "the schedule and its 2/3/5-stage recipes); CPU seconds of the query (target: under 30 s on 2 cores) "
         "and wall.\n",
-    ]
-    rows = []
-    for r in pq.values():
-        f = lambda x: "-" if x is None else f"{x:.4g}"  # noqa: E731
-        rows.append(
-            [
-                str(r["fracture_stress"]),
-                r["verdict"],
-                f"**{r['cpu_s']:.1f}**",
-                f"{r['wall_s']:.1f}",
-                f"{r['solves']} + {r['ladder_runs']} ladders",
-                f(r["drying_time_h"]),
-                f(r["constant_drying_time_h"]),
-                f(r["speedup"]),
-                ", ".join(f"{k}: {f(v)}" for k, v in r["staged"].items()) or "-",
-            ]
-        )
-    L += table(
         ["fracture stress", "verdict", "CPU (s)", "wall (s)", "solves", "schedule (h)", "constant (h)", "speedup",
          "recipes (h)"],
-        rows,
+        row,
+        pq.values(),
     )  # fmt: skip
-    return L + [""]
 
 
 def _skin(run):

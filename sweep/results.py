@@ -333,7 +333,23 @@ _SEARCH_META = {
 _RATE = "critical evaporation limit F_d*, below which the overall maximum of s_theta stays below the fracture stress"
 
 
-class CriticalResult(Result):
+class _SearchResult(Result):
+    """The base of critical_rate's and at_rate's results: the metadata of the fields both calls
+    give (``_SEARCH_META``, merged under each subclass's own), and a title naming the field that
+    says how the call ended (``_TITLE_FIELD``)."""
+
+    __slots__ = ()
+    _TITLE_FIELD = ""
+
+    def __init_subclass__(cls, **kwargs):
+        super().__init_subclass__(**kwargs)
+        cls._OWN_META = cls._OWN_META | _SEARCH_META
+
+    def _title(self) -> str:
+        return f"{type(self).__name__}: {self._data.get(self._TITLE_FIELD)}"
+
+
+class CriticalResult(_SearchResult):
     """The critical drying rate of one drying scene: what :func:`sweep.critical_rate` returns.
 
     Every field is an attribute and a key of this read-only ``Mapping``; ``to_dict()`` gives
@@ -368,6 +384,7 @@ class CriticalResult(Result):
     """
 
     __slots__ = ()
+    _TITLE_FIELD = "verdict"
     _HEADLINE = (
         "verdict",
         "critical_fd_star",
@@ -399,13 +416,10 @@ class CriticalResult(Result):
         "points": ("1", "every solved [F_d*, max_s_theta, max_s_theta_err], sorted by F_d*"),
         "monotone": (None, "whether the solved max stresses rise with F_d* within their error estimates"),
         "message": (None, "message of the critical drying-rate search"),
-    } | _SEARCH_META
-
-    def _title(self) -> str:
-        return f"CriticalResult: {self._data.get('verdict')}"
+    }
 
 
-class AtRateResult(Result):
+class AtRateResult(_SearchResult):
     """Max stress and crossover time at one drying rate: what :func:`sweep.at_rate` returns.
 
     Every field is an attribute and a key of this read-only ``Mapping``; ``to_dict()`` gives a
@@ -433,6 +447,7 @@ class AtRateResult(Result):
     """
 
     __slots__ = ()
+    _TITLE_FIELD = "status"
     _HEADLINE = ("fd_star", "rate_mm_h", "max_s_theta", "max_s_theta_kpa", "t_crossover", "t_crossover_h", "status")
     _OWN_META = {
         "fd_star": ("1", "evaporation limit F_d* on the drying flux, scaled by a_d/tau"),
@@ -446,7 +461,4 @@ class AtRateResult(Result):
         "t_crossover_err_h": ("h", "error estimate of t_crossover"),
         "status": (None, "scene status word"),
         "message": (None, "status message of the scene"),
-    } | _SEARCH_META
-
-    def _title(self) -> str:
-        return f"AtRateResult: {self._data.get('status')}"
+    }
