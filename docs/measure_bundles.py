@@ -22,8 +22,15 @@ import numpy as np, numba, time, resource, math
 from numba import njit
 """
 
-# the kernel of every bundled variant (the record variant unpacks its 1-element arrays in top)
-BUNDLED = """
+# The bundles: class name -> (fields, the values a call passes, as source text); every field a float64.
+BUNDLES = {
+    "Mat": (("w", "alpha", "chi", "beta"), ("1e-4", "1e-3", "0.4", "1.5")),
+    "Amb": (("mu_star", "fd_star"), ("-5e3", "1e4")),
+    "Ctl": (("tol", "h"), ("1e-3", "1e-6")),
+}
+
+# leaf and mid of every bundled variant (the record variant's top unpacks its 1-element arrays)
+LEAF_MID = """
 @njit(cache=True)
 def leaf(x, m, a, c, h):
     w = m.w; al = m.alpha; ch = m.chi; be = m.beta; mu = a.mu_star; fd = a.fd_star; tol = c.tol
@@ -34,15 +41,75 @@ def leaf(x, m, a, c, h):
 @njit(cache=True)
 def mid(x, m, a, c, h):
     return leaf(x, m, a, c, h) + leaf(x, m, a, c, 0.5 * h)
-@njit(cache=True)
+"""
+# the kernel of the variants whose bundles are objects (NamedTuple, jitclass, StructRef)
+BUNDLED = (
+    LEAF_MID
+    + """@njit(cache=True)
 def top(x, m, a, c, n):
     s = 0.0
     for k in range(n):
         s += mid(x, m, a, c, c.h) * 1e-9
     return s
 def call(x, n):
-    return top(x, Mat(1e-4, 1e-3, 0.4, 1.5), Amb(-5e3, 1e4), Ctl(1e-3, 1e-6), n)
+    return top(x, """
+    + ", ".join(f"{name}({', '.join(values)})" for name, (_, values) in BUNDLES.items())
+    + """, n)
 """
+)
+
+
+def namedtuple_class(name, fields):
+    """The source of a bundle as a NamedTuple of floats."""
+    return f"class {name}(NamedTuple):\n" + "".join(f"    {f}: float\n" for f in fields)
+
+
+def jitclass_class(name, fields):
+    """The source of a bundle as a jitclass of float64 fields."""
+    spec = ", ".join(f'("{f}", numba.float64)' for f in fields)
+    return (
+        f"@jitclass([{spec}])\nclass {name}:\n    def __init__(self, {', '.join(fields)}):\n        "
+        + "; ".join(f"self.{f} = {f}" for f in fields)
+        + "\n"
+    )
+
+
+def structref_class(name, fields):
+    """The source of a bundle as a StructRef (its type, its proxy class, the fields)."""
+    return (
+        f"@structref.register\nclass {name}T(types.StructRef):\n    def preprocess_fields(self, fields):\n"
+        "        return tuple((n, types.unliteral(t)) for n, t in fields)\n"
+        f"class {name}(structref.StructRefProxy):\n    pass\n"
+        f"structref.define_proxy({name}, {name}T, [" + ", ".join(f'"{f}"' for f in fields) + "])\n"
+    )
+
+
+def record_variant():
+    """The bundles as numpy structured records (``rec.w``), passed as 1-element arrays."""
+    dtypes = "".join(
+        f"{name.upper()} = np.dtype([" + ", ".join(f'("{f}", np.float64)' for f in fields) + "], align=True)\n"
+        for name, (fields, _) in BUNDLES.items()
+    )
+    top = """@njit(cache=True)
+def top(x, mat, amb, ctl, n):
+    m = mat[0]; a = amb[0]; c = ctl[0]
+    s = 0.0
+    for k in range(n):
+        s += mid(x, m, a, c, c.h) * 1e-9
+    return s
+def call(x, n):
+"""
+    fill = "".join(
+        f"    {name.lower()} = np.zeros(1, {name.upper()}); {name.lower()}[0] = ({', '.join(values)})\n"
+        for name, (_, values) in BUNDLES.items()
+    )
+    return "\n" + dtypes + LEAF_MID.lstrip("\n") + top + fill + "    return top(x, mat, amb, ctl, n)\n"
+
+
+def bundled_variant(imports, make_class):
+    """The bundles as objects: ``imports``, one class per bundle by ``make_class``, the BUNDLED kernel."""
+    return imports + "".join(make_class(name, fields) for name, (fields, _) in BUNDLES.items()) + BUNDLED
+
 
 BODY = {
     "positional": """
@@ -64,91 +131,13 @@ def top(x, w, al, ch, be, mu, fd, tol, h, n):
 def call(x, n):
     return top(x, 1e-4, 1e-3, 0.4, 1.5, -5e3, 1e4, 1e-3, 1e-6, n)
 """,
-    "record": """
-MAT = np.dtype([("w", np.float64), ("alpha", np.float64), ("chi", np.float64), ("beta", np.float64)], align=True)
-AMB = np.dtype([("mu_star", np.float64), ("fd_star", np.float64)], align=True)
-CTL = np.dtype([("tol", np.float64), ("h", np.float64)], align=True)
-@njit(cache=True)
-def leaf(x, m, a, c, h):
-    w = m.w; al = m.alpha; ch = m.chi; be = m.beta; mu = a.mu_star; fd = a.fd_star; tol = c.tol
-    s = 0.0
-    for i in range(x.shape[0]):
-        s += (x[i] * w + al) / (1.0 + ch * x[i]) + be * math.log1p(x[i]) - mu * tol + fd * h
-    return s
-@njit(cache=True)
-def mid(x, m, a, c, h):
-    return leaf(x, m, a, c, h) + leaf(x, m, a, c, 0.5 * h)
-@njit(cache=True)
-def top(x, mat, amb, ctl, n):
-    m = mat[0]; a = amb[0]; c = ctl[0]
-    s = 0.0
-    for k in range(n):
-        s += mid(x, m, a, c, c.h) * 1e-9
-    return s
-def call(x, n):
-    mat = np.zeros(1, MAT); mat[0] = (1e-4, 1e-3, 0.4, 1.5)
-    amb = np.zeros(1, AMB); amb[0] = (-5e3, 1e4)
-    ctl = np.zeros(1, CTL); ctl[0] = (1e-3, 1e-6)
-    return top(x, mat, amb, ctl, n)
-""",
-    "namedtuple": """
-from typing import NamedTuple
-class Mat(NamedTuple):
-    w: float
-    alpha: float
-    chi: float
-    beta: float
-class Amb(NamedTuple):
-    mu_star: float
-    fd_star: float
-class Ctl(NamedTuple):
-    tol: float
-    h: float
-""",
-    "jitclass": """
-from numba.experimental import jitclass
-@jitclass([("w", numba.float64), ("alpha", numba.float64), ("chi", numba.float64), ("beta", numba.float64)])
-class Mat:
-    def __init__(self, w, alpha, chi, beta):
-        self.w = w; self.alpha = alpha; self.chi = chi; self.beta = beta
-@jitclass([("mu_star", numba.float64), ("fd_star", numba.float64)])
-class Amb:
-    def __init__(self, mu_star, fd_star):
-        self.mu_star = mu_star; self.fd_star = fd_star
-@jitclass([("tol", numba.float64), ("h", numba.float64)])
-class Ctl:
-    def __init__(self, tol, h):
-        self.tol = tol; self.h = h
-""",
-    "structref": """
-from numba.core import types
-from numba.experimental import structref
-@structref.register
-class MatT(types.StructRef):
-    def preprocess_fields(self, fields):
-        return tuple((n, types.unliteral(t)) for n, t in fields)
-class Mat(structref.StructRefProxy):
-    pass
-structref.define_proxy(Mat, MatT, ["w", "alpha", "chi", "beta"])
-@structref.register
-class AmbT(types.StructRef):
-    def preprocess_fields(self, fields):
-        return tuple((n, types.unliteral(t)) for n, t in fields)
-class Amb(structref.StructRefProxy):
-    pass
-structref.define_proxy(Amb, AmbT, ["mu_star", "fd_star"])
-@structref.register
-class CtlT(types.StructRef):
-    def preprocess_fields(self, fields):
-        return tuple((n, types.unliteral(t)) for n, t in fields)
-class Ctl(structref.StructRefProxy):
-    pass
-structref.define_proxy(Ctl, CtlT, ["tol", "h"])
-""",
+    "record": record_variant(),
+    "namedtuple": bundled_variant("\nfrom typing import NamedTuple\n", namedtuple_class),
+    "jitclass": bundled_variant("\nfrom numba.experimental import jitclass\n", jitclass_class),
+    "structref": bundled_variant(
+        "\nfrom numba.core import types\nfrom numba.experimental import structref\n", structref_class
+    ),
 }
-
-for _k in ("namedtuple", "jitclass", "structref"):
-    BODY[_k] += BUNDLED
 
 RUN = """
 x = np.linspace(0.0, 1.0, 200)
