@@ -32,6 +32,24 @@ def method_of(scene):
     return method, METHOD_CODES[method]
 
 
+def control_and_outputs(*, a0, a_eq, tol, t_max, policy: Policy, peak_drop, times, a_at, trace, obs):
+    """(CONTROL record, Outputs) of one kernel run (kernels.params): the change a0 -> a_eq, the
+    step control at ``tol`` from the first step 1e-14 to ``t_max`` within the policy's step budget
+    and settling fraction, ``peak_drop`` (> 0: stop at a final stress peak); a(t) at the sorted
+    ``times`` into ``a_at``, the trace rows and the observables' record ``obs``."""
+    ctl = params.control(
+        a0=a0,
+        a_eq=a_eq,
+        tol=tol,
+        h0=1e-14,
+        t_max=t_max,
+        max_steps=policy.max_steps,
+        settle=policy.settle,
+        peak_drop=peak_drop,
+    )
+    return ctl, params.Outputs(times, a_at, trace, obs)
+
+
 def solve_on_grid(
     scene,
     cells: int,
@@ -79,17 +97,18 @@ def solve_on_grid(
         snaps = params.Snapshots(snap_t, np.full((snap_t.shape[0], cells), np.nan))
     mat = params.material(w=w, alpha=al, chi=ch, beta=scene.beta)
     amb = params.ambient(mu_star=scene.mu, fd_star=scene.fd_star)
-    ctl = params.control(
+    ctl, outputs = control_and_outputs(
         a0=a0,
         a_eq=aeq,
         tol=tol,
-        h0=1e-14,
         t_max=policy.t_max,
-        max_steps=policy.max_steps,
-        settle=policy.settle,
+        policy=policy,
         peak_drop=peak_drop,
+        times=times,
+        a_at=a_at,
+        trace=trace,
+        obs=obs,
     )
-    outputs = params.Outputs(times, a_at, trace, obs)
     t0 = time.perf_counter()
     st = solve.solve_scene(code, v, params.Geometry(dvref, Rc), mat, amb, ctl, outputs, state.scratch(cells), snaps)
     wall = time.perf_counter() - t0

@@ -33,7 +33,7 @@ from kernels import dense, grid, params, solve, state, status
 from kernels.laws import a_eq as a_eq_fn
 from kernels.observe import hermite_crossing, monotone_slopes
 
-from .driver import TIME_COURSE, method_of
+from .driver import TIME_COURSE, control_and_outputs, method_of
 from .policy import DEFAULT_POLICY, Policy
 from .resolution import extrapolate, first_grid, ladder, next_cells, richardson_div, time_tolerance
 
@@ -149,18 +149,19 @@ class StageRunner:
         while True:
             trace = np.empty((rows, state.NTRACE_COLS))
             t0 = time.perf_counter()
-            ctl = params.control(
+            ctl, outputs = control_and_outputs(
                 a0=a_start,
                 a_eq=aeq,
                 tol=self.tol,
-                h0=1e-14,
                 t_max=t_end,
-                max_steps=self.policy.max_steps,
-                settle=self.policy.settle,
+                policy=self.policy,
                 peak_drop=0.0,
+                times=times,
+                a_at=a_at,
+                trace=trace,
+                obs=self.obs,
             )
             amb = params.ambient(mu_star=mu, fd_star=fd_star)
-            outputs = params.Outputs(times, a_at, trace, self.obs)
             st = solve.solve_scene(self.code, v, self.geo, self.mat, amb, ctl, outputs, self.scratch, self.snaps)
             wall += time.perf_counter() - t0
             rb = state.OBS.readback(self.obs, trace if rows else None)
