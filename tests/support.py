@@ -17,6 +17,25 @@ from sweep import meta
 
 REPO = Path(__file__).resolve().parent.parent
 
+# The scalar observables that every solve of a scene reports (run_scene, the reference path, a
+# protocol, a point of a study): the radii, the stress peak and where it is, the crossover, the
+# event times and the drying flux; tests compare two results key by key over them.
+SCENE_SCALARS = (
+    "a0",
+    "a_eq",
+    "a_final",
+    "t_final",
+    "max_s_theta",
+    "t_max_s_theta",
+    "r_max_s_theta",
+    "t_crossover",
+    "t50",
+    "t90",
+    "t99",
+    "fd_initial",
+    "fd_max",
+)
+
 SMALL_STUDY = """\
 [study]
 title = "test study"
@@ -100,6 +119,24 @@ def free_port() -> int:
 
 def sweep_cmd(*args) -> list:
     return [sys.executable, "-m", "sweep", *map(str, args)]
+
+
+@contextlib.contextmanager
+def sweep_run(study, out, *options, cwd=REPO, group=False, **popen):
+    """``python -m sweep run STUDY --out OUT OPTIONS...`` as a child process for the block
+    (``popen``: subprocess.Popen's keywords; ``group``: a session of its own, so that a kill
+    reaches every process of the run).  A run still going when the block is left (a failed
+    assertion) is killed -- its whole process group with ``group`` -- and reaped."""
+    p = subprocess.Popen(sweep_cmd("run", study, "--out", out, *options), cwd=cwd, start_new_session=group, **popen)
+    try:
+        yield p
+    finally:
+        if p.poll() is None:
+            if group:
+                os.killpg(p.pid, signal.SIGKILL)
+            else:
+                p.kill()
+            p.communicate()
 
 
 def dask_cmd(*args) -> list:

@@ -23,10 +23,11 @@ import time
 
 import pytest
 import xarray as xr
-from support import assert_bad_input, comparable, open_result, sweep_cmd, wait_for_saved, write_study
+from support import assert_bad_input, comparable, open_result, sweep_cmd, sweep_run, wait_for_saved, write_study
 
 pytestmark = pytest.mark.hpc
 
+PIPES = dict(stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)  # a run's stderr read, its stdout dropped
 RUN_TIMEOUT = 600  # s: each job starts a Python, loads numba's cache and a dask worker (~5-20 s on a loaded node)
 
 
@@ -136,23 +137,12 @@ def test_a_job_cancelled_mid_study_loses_nothing(slurm, tmp_path):
     )  # 64 scenes of ~0.2 s each: ~6 s of work per worker
     cl = _cluster_file(tmp_path / "slurm.toml", jobs=2)
     out = tmp_path / "q.nc"
-    p = subprocess.Popen(
-        sweep_cmd("run", study, "--out", out, "--cluster", cl),
-        cwd=tmp_path,
-        stderr=subprocess.PIPE,
-        stdout=subprocess.DEVNULL,
-        text=True,
-    )
-    try:
+    with sweep_run(study, out, "--cluster", cl, cwd=tmp_path, **PIPES) as p:
         saved = wait_for_saved(out, 4, p, timeout=RUN_TIMEOUT)
         running = [j for j, state, _ in _queue() if state == "RUNNING"]
         assert p.poll() is None and saved >= 4 and len(running) == 2, (saved, running, p.poll())
         subprocess.run(["scancel", running[0]], check=True, timeout=30)
         _, err = p.communicate(timeout=RUN_TIMEOUT)
-    finally:
-        if p.poll() is None:
-            p.kill()
-            p.communicate()
     assert p.returncode == 0, err
     assert "Traceback" not in err, err
     assert f"wrote {out}: 64 scenes" in err, err
@@ -185,23 +175,17 @@ def test_a_job_the_queue_refuses_is_one_line_exit_2(slurm, tmp_path, over, reaso
 def test_a_job_the_queue_holds_is_said_with_its_reason_and_cancelled_at_the_end(slurm, tmp_path):
     study = write_study(tmp_path / "s.toml")
     cl = _cluster_file(tmp_path / "slurm.toml", wait_notice=3, directives=["--begin=now+3600"])
-    p = subprocess.Popen(
-        sweep_cmd("run", study, "--out", tmp_path / "q.nc", "--cluster", cl),
-        cwd=tmp_path,
-        stderr=subprocess.PIPE,
-        stdout=subprocess.DEVNULL,
-        text=True,
-    )
     lines, deadline = [], time.monotonic() + RUN_TIMEOUT
-    try:
-        for line in p.stderr:
-            lines.append(line)
-            if line.startswith("no worker has joined after") or time.monotonic() > deadline:
-                break
-        assert [j for j, state, why in _queue() if state == "PENDING" and why == "BeginTime"], _queue()
-    finally:
-        p.send_signal(signal.SIGTERM)
-        _, rest = p.communicate(timeout=120)
+    with sweep_run(study, tmp_path / "q.nc", "--cluster", cl, cwd=tmp_path, **PIPES) as p:
+        try:
+            for line in p.stderr:
+                lines.append(line)
+                if line.startswith("no worker has joined after") or time.monotonic() > deadline:
+                    break
+            assert [j for j, state, why in _queue() if state == "PENDING" and why == "BeginTime"], _queue()
+        finally:
+            p.send_signal(signal.SIGTERM)
+            _, rest = p.communicate(timeout=120)
     err = "".join(lines) + rest
     assert p.returncode == 130, err
     assert "Traceback" not in err, err

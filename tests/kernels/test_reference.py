@@ -11,6 +11,7 @@ import math
 
 import numpy as np
 import pytest
+from support import SCENE_SCALARS
 
 from kernels.reference import Model, tridiagonal_sparsity
 from solver.schemes import solve_reference
@@ -20,22 +21,9 @@ CASES = {
     "drying_fd1e3": (Scene(fd_star=1e3, times=(1e-3, 3e-3)), ("max_s_theta", "t_crossover", "t50", "t90", "t99")),
     "swelling_small": (Scene(mu0=-5e3, mu=-4.3e3, times=(1e-5, 3e-5)), ("max_s_theta", "t50", "t90", "t99")),
 }
-CORE_KEYS = (
-    "a0",
-    "a_eq",
-    "a_final",
-    "t_final",
-    "max_s_theta",
-    "t_max_s_theta",
-    "r_max_s_theta",
+CORE_KEYS = SCENE_SCALARS + (
     "max_at_surface",
-    "t_crossover",
-    "t50",
-    "t90",
-    "t99",
     "a_at",
-    "fd_initial",
-    "fd_max",
     "steps",
     "rejected",
     "rhs_evals",

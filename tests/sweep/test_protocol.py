@@ -12,6 +12,7 @@ from __future__ import annotations
 import math
 
 import pytest
+from support import SCENE_SCALARS
 
 from solver.stages import solve_stages_reference
 from sweep.protocol import (
@@ -26,17 +27,8 @@ from sweep.protocol import (
 )
 from sweep.scene import Scene, run_scene
 
-SAME = (
-    "max_s_theta",
-    "t_max_s_theta",
-    "r_max_s_theta",
+SAME = SCENE_SCALARS + (
     "max_at_surface",
-    "t_crossover",
-    "t50",
-    "t90",
-    "t99",
-    "a_final",
-    "t_final",
     "max_s_theta_err",
     "t_crossover_err",
     "t99_err",

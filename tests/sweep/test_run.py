@@ -13,11 +13,13 @@ import pytest
 import xarray as xr
 from support import (
     REPO,
+    SCENE_SCALARS,
     comparable,
     dask_processes,
     free_port,
     open_result,
     sweep_cmd,
+    sweep_run,
     wait_for_saved,
     write_study,
 )
@@ -97,23 +99,12 @@ def test_worker_killed_mid_study_loses_nothing(slow, work, external):
     study, ref = slow
     address, workers = external
     out = work / "slow_killed_worker.nc"
-    p = subprocess.Popen(
-        sweep_cmd("run", study, "--out", out, "--scheduler", address),
-        cwd=REPO,
-        stdout=subprocess.PIPE,
-        stderr=subprocess.PIPE,
-        text=True,
-    )
-    try:
+    with sweep_run(study, out, "--scheduler", address, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True) as p:
         n = wait_for_saved(out, 1, p)
         assert p.poll() is None and n < 8, "study finished before a worker could be killed"
         assert workers[0].poll() is None
         workers[0].send_signal(signal.SIGKILL)
         _, err = p.communicate(timeout=180)
-    finally:
-        if p.poll() is None:
-            p.kill()
-            p.wait()
     assert p.returncode == 0, err
     ds = open_result(out)
     assert (ds.status == 0).all()
@@ -123,22 +114,11 @@ def test_worker_killed_mid_study_loses_nothing(slow, work, external):
 def test_sigkill_then_resume_equals_uninterrupted(slow, work):
     study, ref = slow
     out = work / "slow_sigkill.nc"
-    p = subprocess.Popen(
-        sweep_cmd("run", study, "--out", out, "--workers", "0"),
-        cwd=REPO,
-        stdout=subprocess.DEVNULL,
-        stderr=subprocess.DEVNULL,
-        start_new_session=True,
-    )
-    try:
+    with sweep_run(study, out, "--workers", "0", group=True, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL) as p:
         n = wait_for_saved(out, 2, p)
         assert p.poll() is None and n < 8, "study finished before it could be killed"
         os.killpg(p.pid, signal.SIGKILL)  # the whole process group, at an arbitrary moment
         p.wait(30)
-    finally:
-        if p.poll() is None:
-            os.killpg(p.pid, signal.SIGKILL)
-            p.wait()
     assert not out.exists()
     saved = peek(out)[1]
     assert saved >= 2
@@ -162,18 +142,20 @@ def test_sigint_stops_cleanly_and_keeps_work(slow, work):
     out = work / "slow_sigint.nc"
     # the child gets the default SIGINT disposition: under a non-interactive `cmd &` (a CI runner,
     # nohup) SIGINT is inherited as ignored, and Python then installs no KeyboardInterrupt handler
-    p = subprocess.Popen(
-        sweep_cmd("run", study, "--out", out, "--workers", "0"),
-        cwd=REPO,
+    with sweep_run(
+        study,
+        out,
+        "--workers",
+        "0",
         stdout=subprocess.PIPE,
         stderr=subprocess.PIPE,
         text=True,
         preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL),
-    )
-    n = wait_for_saved(out, 1, p)
-    assert p.poll() is None and n < 8
-    p.send_signal(signal.SIGINT)
-    _, err = p.communicate(timeout=60)
+    ) as p:
+        n = wait_for_saved(out, 1, p)
+        assert p.poll() is None and n < 8
+        p.send_signal(signal.SIGINT)
+        _, err = p.communicate(timeout=60)
     assert p.returncode == 130
     assert "Traceback" not in err and "--resume" in err
     assert not out.exists() and peek(out)[1] >= 1
@@ -336,21 +318,7 @@ def test_map_equals_scene_json(small):
     one = cli.from_jsonable(json.loads(r.stdout))
     point = ds.sel(fd_star=1e5, beta=1.85)
     compared = 0
-    for name in (
-        "a0",
-        "a_eq",
-        "a_final",
-        "t_final",
-        "max_s_theta",
-        "t_max_s_theta",
-        "r_max_s_theta",
-        "t_crossover",
-        "t50",
-        "t90",
-        "t99",
-        "fd_initial",
-        "fd_max",
-    ):
+    for name in SCENE_SCALARS:
         v = float(point[name])
         want = math.nan if one[name] is None else one[name]
         assert (v == want) or (math.isnan(v) and math.isnan(want)), (name, v, want)
@@ -653,14 +621,7 @@ def test_progress_shows_from_the_start(work):
     """`0/M` is on stderr before the first scene has finished (here a ~2 s scene, in-process)."""
     study = write_study(work / "prog.toml", axes="fd_star = [inf]\nbeta = [1.5, 1.6]", batch=1, cells=3200, rtol=1e-3)
     out = work / "prog.nc"
-    p = subprocess.Popen(
-        sweep_cmd("run", study, "--out", out, "--workers", "0"),
-        cwd=REPO,
-        stdout=subprocess.DEVNULL,
-        stderr=subprocess.PIPE,
-        text=True,
-    )
-    try:
+    with sweep_run(study, out, "--workers", "0", stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True) as p:
         seen = []
         for line in p.stderr:
             seen.append(line)
@@ -670,10 +631,6 @@ def test_progress_shows_from_the_start(work):
         assert saved == 0, seen
         assert seen[0].startswith("test study: 2 scenes to run") and "1 per task" in seen[0]
         assert p.wait(120) == 0
-    finally:
-        if p.poll() is None:
-            p.kill()
-            p.wait()
 
 
 def test_compile_notice(monkeypatch, work, capsys):

@@ -25,7 +25,7 @@ import time
 import numpy as np
 import pytest
 import xarray as xr
-from support import REPO, comparable, open_result, sweep_cmd, wait_for_saved, write_study
+from support import REPO, comparable, open_result, sweep_cmd, sweep_run, wait_for_saved, write_study
 
 from solver.resolution import cost_hint
 from sweep import run_study
@@ -144,22 +144,11 @@ def test_sigkill_mid_run_then_resume_reuses_the_checkpoint(tmp_path):
     axes = "fd_star = [1e5, inf]\nbeta = [1.5, 1.6, 1.7, 1.85]"  # 8 scenes of 0.05-0.5 s at 800 cells
     study = write_study(tmp_path / "slow.toml", axes=axes, batch=1, cells=800, rtol=1e-3)
     out = tmp_path / "slow.nc"
-    p = subprocess.Popen(
-        sweep_cmd("run", study, "--out", out, "--workers", "0"),
-        cwd=REPO,
-        stdout=subprocess.DEVNULL,
-        stderr=subprocess.DEVNULL,
-        start_new_session=True,
-    )
-    try:
+    with sweep_run(study, out, "--workers", "0", group=True, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL) as p:
         n = wait_for_saved(out, 3, p)
         assert p.poll() is None and n < 8, "study finished before it could be killed"
         os.killpg(p.pid, signal.SIGKILL)
         p.wait(30)
-    finally:
-        if p.poll() is None:
-            os.killpg(p.pid, signal.SIGKILL)
-            p.wait()
     assert not out.exists()
     from sweep.pipeline.checkpoint import peek
 
