@@ -220,19 +220,19 @@ def dask_processes(n_workers=2, nanny=True, log_dir=None):
             _stop(p)
 
 
-def wait_for_lines(path, n, proc, timeout=60.0) -> int:
-    """Wait until ``path`` holds at least ``n`` complete lines (or ``proc`` exits); returns the count."""
-    t0 = time.monotonic()
-    k = 0
-    while time.monotonic() - t0 < timeout:
-        if path.exists():
-            k = path.read_bytes().count(b"\n")
-            if k >= n:
-                return k
-        if proc.poll() is not None:
-            return k
-        time.sleep(0.02)
-    return k
+def fail_one_scene(monkeypatch, beta=1.85, fd_star=1e5) -> None:
+    """A failing point of a sweep: sweep.scene.run_scene raises FloatingPointError for the scene
+    at (beta, fd_star) (one scene of write_study's default axes) and solves every other."""
+    from sweep import scene as scene_mod
+
+    real = scene_mod.run_scene
+
+    def flaky(scene):
+        if scene.beta == beta and scene.fd_star == fd_star:
+            raise FloatingPointError("synthetic failure")
+        return real(scene)
+
+    monkeypatch.setattr(scene_mod, "run_scene", flaky)
 
 
 def wait_for_saved(out, n, proc, timeout=60.0) -> int:

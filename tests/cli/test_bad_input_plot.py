@@ -11,7 +11,7 @@ import subprocess
 
 import pytest
 import xarray as xr
-from support import sweep_cmd, write_study
+from support import fail_one_scene, sweep_cmd, write_study
 
 from sweep.cli import commands as cli
 
@@ -110,16 +110,7 @@ def test_good_input_still_plots_and_replaces_the_figure(work):
 
 def test_a_result_with_failed_scenes_plots_without_them_and_exits_3(work, tmp_path, monkeypatch):
     """Exit-status policy: 3 = the work ran but some scene(s) failed; the figure is still written."""
-    from sweep import scene as scene_mod
-
-    real = scene_mod.run_scene
-
-    def flaky(scene):
-        if scene.beta == 1.85 and scene.fd_star == 1e5:
-            raise FloatingPointError("synthetic failure")
-        return real(scene)
-
-    monkeypatch.setattr(scene_mod, "run_scene", flaky)
+    fail_one_scene(monkeypatch)
     study = write_study(tmp_path / "flaky.toml")
     cli.main(["run", str(study), "--out", str(tmp_path / "flaky.nc"), "--workers", "0", "--quiet"])
     r = subprocess.run(

@@ -16,6 +16,7 @@ from support import (
     SCENE_SCALARS,
     comparable,
     dask_processes,
+    fail_one_scene,
     free_port,
     open_result,
     sweep_cmd,
@@ -270,14 +271,7 @@ def test_result_format_and_bit_exact_round_trip(work):
 
 
 def test_scene_failure_is_recorded_not_fatal(work, capsys, monkeypatch):
-    real = scene_mod.run_scene
-
-    def flaky(scene):
-        if scene.beta == 1.85 and scene.fd_star == 1e5:
-            raise FloatingPointError("synthetic failure")
-        return real(scene)
-
-    monkeypatch.setattr(scene_mod, "run_scene", flaky)
+    fail_one_scene(monkeypatch)
     study = write_study(work / "flaky.toml")
     out = work / "flaky.nc"
     rc, err = run(["run", study, "--out", out, "--workers", "0", "--quiet"], capsys)
