@@ -224,10 +224,10 @@ def capped_surface_mu(a, amb, work, mat, Js_guess, out):
     target = a * a * amb.fd_star
     m_N = work[Work.M, work.shape[1] - 1]
     out[0] = Js_guess  # each surface solve starts from the last one's J_s
-    s = falling_root_start(mu_star, max(1.0, abs(m_N - mu_star)), True)
+    s = falling_root_start(mu_star, max(1.0, abs(m_N - mu_star)), np.bool_(True))
     while s.phase != DONE:
         q = surface_flux(s.x, a, work, mat, out[0], out)
-        s = falling_root_next(s, q - target, 60, 1e-13 * target, 200)
+        s = falling_root_next(s, q - target, np.int64(60), 1e-13 * target, 200)
     return s.x
 
 
@@ -256,8 +256,8 @@ def capped_surface_state(a, fd_star, work, mat, Js_free, out):
     (else it returns the free state's mu_s).  Writes out[0] = J_s, returns mu_d.
     """
     target = a * a * fd_star
-    s = falling_root_start(math.log(Js_free - 1.0), 0.25, False)
+    s = falling_root_start(math.log(Js_free - 1.0), 0.25, np.bool_(False))
     while s.phase != DONE:
         q = flux_at_surface_z(s.x, a, work, mat, out)
-        s = falling_root_next(s, q - target, 80, 1e-13 * target, 200)
+        s = falling_root_next(s, q - target, np.int64(80), 1e-13 * target, 200)
     return out[1]

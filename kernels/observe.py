@@ -112,12 +112,15 @@ def snapshot_rows(v_all, which, initial, pb0, pb, cells, surface, sc):
         surf[Surf.JS] = 2.0  # the surface solve's first guess, as for a first rhs call
         if rhs_mode(v_all[k], p, np.int64(AUTO), work, surf, dvdt) != 0:  # int64: as the loop's modes
             return row
-        cells[0, row] = work[Work.J]
-        cells[1, row] = work[Work.RC]
-        cells[2, row] = work[Work.LNR]
-        cells[3, row] = work[Work.M]
-        cells[4, row] = work[Work.G]
-        cells[5, row] = work[Work.ST]
+        # element by element: a row assigned from an array would compile numba's shape-mismatch
+        # error with its string formatting (docs/kernels.md, "Cold compile of the default build")
+        for i in range(n):
+            cells[0, row, i] = work[Work.J, i]
+            cells[1, row, i] = work[Work.RC, i]
+            cells[2, row, i] = work[Work.LNR, i]
+            cells[3, row, i] = work[Work.M, i]
+            cells[4, row, i] = work[Work.G, i]
+            cells[5, row, i] = work[Work.ST, i]
         a = surf[Surf.A]
         capped = surf[Surf.CAPPED]
         Js, mu_s = surface_state(a, capped, surf[Surf.JS], p.amb, work, p.mat, sc.tmp)

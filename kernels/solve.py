@@ -56,6 +56,14 @@ A_TOL_FACTOR = 0.1
 
 
 @njit(cache=True, error_model="numpy", inline="always")
+def _copy_row(m, k, v):
+    """m[k, :] = v, element by element: a row assigned from an array compiles numba's
+    shape-mismatch error and its string formatting (docs/kernels.md, "Cold compile")."""
+    for i in range(v.shape[0]):
+        m[k, i] = v[i]
+
+
+@njit(cache=True, error_model="numpy", inline="always")
 def _push(vA, fA, vB, fB, v, f):
     """The two-state history moves on: A <- B <- (v, f)."""
     for i in range(v.shape[0]):
@@ -110,7 +118,7 @@ def solve_scene(method, v, geo, mat, amb, ctl, out, sc, snaps):
     it_snap = 0
     snaps.v[:, :] = math.nan
     while it_snap < snaps.t.shape[0] and snaps.t[it_snap] <= 0.0:
-        snaps.v[it_snap, :] = v
+        _copy_row(snaps.v, it_snap, v)
         it_snap += 1
     if snaps.t.shape[0] > 0:
         t_need = max(t_need, snaps.t[snaps.t.shape[0] - 1])
@@ -302,7 +310,7 @@ def solve_scene(method, v, geo, mat, amb, ctl, out, sc, snaps):
             a_at[it_times] = a_eq  # after t_final: settled (see a_done above)
             it_times += 1
         while it_snap < snaps.t.shape[0]:
-            snaps.v[it_snap, :] = v  # after t_final: the settled final state
+            _copy_row(snaps.v, it_snap, v)  # after t_final: the settled final state
             it_snap += 1
     o.a_final = a
     o.t_final = t

@@ -108,7 +108,7 @@ def _locate_switch(y, f0, h, t, rho, sw, mode, pb, sc):
     glo = g0
     hhi = h
     ghi = g1
-    side = 0
+    side = np.int64(0)  # int64, not a literal (one specialisation of illinois_update)
     hh = h
     ok = abs(ghi) <= ctol
     for _ in range(60):

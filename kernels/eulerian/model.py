@@ -180,8 +180,8 @@ def capped_surface_J(y, amb, mat, work, Js_guess, out):
     mu_star = amb.mu_star
     target = a * a * amb.fd_star
     out[0] = Js_guess  # each surface solve starts from the last one's J_s
-    s = falling_root_start(mu_star, max(1.0, abs(m_in - mu_star)), True)
+    s = falling_root_start(mu_star, max(1.0, abs(m_in - mu_star)), np.bool_(True))
     while s.phase != DONE:
         q = surface_flux(s.x, a, m_in, g_in, rc_in, mat, out[0], out)
-        s = falling_root_next(s, q - target, 60, 1e-12 * target, 200)
+        s = falling_root_next(s, q - target, np.int64(60), 1e-12 * target, 200)
     return s.x

@@ -4,6 +4,7 @@
 import ast
 import inspect
 import math
+import os
 from pathlib import Path
 
 import numpy as np
@@ -115,17 +116,22 @@ print(json.dumps(many))
 """
 
 
-def test_the_default_build_compiles_each_kernel_once():
+def test_the_default_build_compiles_each_kernel_once(tmp_path):
     """What sweep.warm compiles (every solver, fields) holds one specialisation per kernel: a
     literal constant or a second argument type would compile a kernel (and every caller above
-    it) again.  The exceptions: kernels.observe.reset, one per observables layout, and
-    kernels.roots.falling_root_next, whose growth caps are literal constants at its callers in
-    kernels.fv (60 and 80): a small function with no call tree below it."""
+    it) again.  The one exception: kernels.observe.reset, one per observables layout (the
+    solver's and the Eulerian loop's records).  Compiled cold, in an empty cache of its own: a
+    kernel loaded from the cache lists only the signatures its process asked for, so a filled
+    cache would hide a second specialisation."""
     import json
     import subprocess
     import sys
 
-    p = subprocess.run([sys.executable, "-c", SPECIALISATIONS], capture_output=True, text=True, cwd=KERNELS.parent)
+    env = {k: v for k, v in os.environ.items() if k != "NUMBA_CACHE_DIR"}
+    env["GELSWEEP_CACHE_DIR"] = str(tmp_path)
+    p = subprocess.run(
+        [sys.executable, "-c", SPECIALISATIONS], capture_output=True, text=True, cwd=KERNELS.parent, env=env
+    )
     assert p.returncode == 0, p.stderr[-2000:]
     many = json.loads(p.stdout.strip().splitlines()[-1])
-    assert set(many) <= {"kernels.observe.reset", "kernels.roots.falling_root_next"}, many
+    assert set(many) <= {"kernels.observe.reset"}, many
