@@ -34,6 +34,7 @@ from __future__ import annotations
 
 import math
 import time
+from dataclasses import dataclass
 
 import numpy as np
 import scipy.sparse as sp
@@ -98,6 +99,23 @@ def _stress(model, y):
     return st_surf, a, True
 
 
+@dataclass(frozen=True)
+class BDFOptions:
+    """The limits of one SciPy BDF run (integrate): ``settle`` is the settling rule's fraction
+    (kernels.observe.settled), ``t_max`` the end time, ``first_step`` the first step size,
+    ``max_steps`` the step budget, ``max_wall`` (s) a wall budget (status S_BUDGET), ``modes``
+    restarts each surface mode's phase on the event (False: the pointwise rhs), ``max_restarts``
+    the restarts after a failed step."""
+
+    settle: float = 1e-5
+    t_max: float = 1e6
+    first_step: float = 1e-14
+    max_steps: int = 2_000_000
+    max_wall: float = math.inf
+    modes: bool = True
+    max_restarts: int = 20
+
+
 def integrate(
     pb,
     y0,
@@ -106,22 +124,17 @@ def integrate(
     times,
     rtol: float,
     atol: float,
-    *,
-    settle: float = 1e-5,
-    t_max: float = 1e6,
-    first_step: float = 1e-14,
-    max_steps: int = 2_000_000,
-    max_wall: float = math.inf,
-    modes: bool = True,
-    max_restarts: int = 20,
+    opts: BDFOptions = BDFOptions(),
 ) -> dict:
     """Integrate one scene with SciPy BDF from the state y0.
 
     pb: the kernels.params.Problem (grid, material, ambient); initial and equilibrium radii a0, aeq;
-    ``times``: the a(t) report times (any order).  ``max_wall`` (s) aborts with status S_BUDGET.
+    ``times``: the a(t) report times (any order); ``opts``: the run's limits (BDFOptions).
     Returns the observables as plain numbers (NaN where a time never came; ``a_at`` in the order
     of ``times``) with the status code; solver.schemes.solve_reference builds the result dict.
     """
+    settle, t_max, first_step, max_steps = opts.settle, opts.t_max, opts.first_step, opts.max_steps
+    max_wall, modes, max_restarts = opts.max_wall, opts.modes, opts.max_restarts
     dvref = pb.geo.dvref
     fd = pb.amb.fd_star
     n = dvref.shape[0]

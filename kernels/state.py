@@ -17,7 +17,7 @@ the loop resets every field from ``Layout.init`` through its float64 view (kerne
 The scene's scalars travel the same way (kernels/params.py).
 
 Scratch arrays (``Surf``, ``Work``, ``Vec``, ``Trace``): named slots, an ``IntEnum`` generated from
-one ordered tuple of (name, meaning) each, usable as compile-time constant indices in nopython
+one table of ``NAME  meaning`` lines each, usable as compile-time constant indices in nopython
 code (``surf[Surf.JS]``, ``work[Work.LNR:Work.G + 1]``).  They stay plain arrays because the
 kernels slice them (rows as vectors, ``surf[Surf.SCRATCH:...]`` as an out-array).
 """
@@ -222,81 +222,90 @@ EULER_OBS = Layout(
 EULER_OBS_INIT = EULER_OBS.init
 
 
-def slots(name: str, entries) -> type[IntEnum]:
-    """Named slots 0, 1, ... of a scratch array from ((name, meaning), ...) (an IntEnum)."""
-    return IntEnum(name, [(n, i) for i, (n, _) in enumerate(entries)])
+def slots(name: str, table: str) -> type[IntEnum]:
+    """Named slots 0, 1, ... of a scratch array (an IntEnum) from a table of lines ``NAME  meaning``."""
+    names = [line.split(maxsplit=1)[0] for line in table.splitlines() if line.strip()]
+    return IntEnum(name, [(n, i) for i, n in enumerate(names)])
 
 
 # kernels.fv.rhs_mode's surface record (one float per slot).
-SURF_SLOTS = (
-    ("F_FREE", "free outflow per unit area Q(mu_star)/a^2 of the last rhs_mode call"),
-    ("CAPPED", "1 if that call applied the evaporation limit"),
-    ("JS", "J_s of the free surface state of that call (also the next surface solve's Newton guess)"),
-    ("A", "radius a of that state"),
-    ("SCRATCH", "out-slot of the surface solve inside rhs_mode"),
-    ("DA", "|a0 - a_eq|, the scene's change of a: a scale of steppers.error_norm"),
-    ("DJ", "|a0^3 - a_eq^3|, the scene's change of J: a scale of steppers.error_norm"),
+Surf = slots(
+    "Surf",
+    """
+    F_FREE   free outflow per unit area Q(mu_star)/a^2 of the last rhs_mode call
+    CAPPED   1 if that call applied the evaporation limit
+    JS       J_s of the free surface state of that call (also the next surface solve's Newton guess)
+    A        radius a of that state
+    SCRATCH  out-slot of the surface solve inside rhs_mode
+    DA       |a0 - a_eq|, the scene's change of a: a scale of steppers.error_norm
+    DJ       |a0^3 - a_eq^3|, the scene's change of J: a scale of steppers.error_norm
+    """,
 )
-Surf = slots("Surf", SURF_SLOTS)
 N_SURF = len(Surf)
 
 # kernels.fv's cell states, one row of N each (rhs_mode fills them; the Jacobian and the
 # observers read them).  fv.cell_states relies on LNR, M, G and K, ST, Q being adjacent rows.
-WORK_ROWS = (
-    ("J", "cell Jacobian J = cell volume / reference volume"),
-    ("RC", "cell-centre radius r_c"),
-    ("LNR", "ln r_c"),
-    ("M", "s_r - Pi"),
-    ("G", "s_r - s_theta"),
-    ("K", "permeability k(J)"),
-    ("ST", "s_theta"),
-    ("Q", "fluid flux out through the cell's outer face"),
+Work = slots(
+    "Work",
+    """
+    J    cell Jacobian J = cell volume / reference volume
+    RC   cell-centre radius r_c
+    LNR  ln r_c
+    M    s_r - Pi
+    G    s_r - s_theta
+    K    permeability k(J)
+    ST   s_theta
+    Q    fluid flux out through the cell's outer face
+    """,
 )
-Work = slots("Work", WORK_ROWS)
 N_WORK_ROWS = len(Work)
 
 # kernels.solve.solve_scene's scratch vectors, one row of N each.
-VEC_ROWS = (
-    ("F0", "rhs at the accepted state"),
-    ("K1", "stage 1 (Rosenbrock), Y_(j-1) (RKC2)"),
-    ("K2", "stage 2 (Rosenbrock, Heun), Y_(j-2) (RKC2)"),
-    ("Y2", "stage argument (Rosenbrock, Heun), F(Y_(j-1)) (RKC2)"),
-    ("VNEW", "the trial state"),
-    ("FNEW", "rhs at the trial state"),
-    ("ERR", "embedded error estimate of the trial"),
-    ("LO", "Jacobian, sub-diagonal"),
-    ("DI", "Jacobian, diagonal"),
-    ("UP", "Jacobian, super-diagonal"),
-    ("MLO", "shifted matrix I - gamma h A, sub-diagonal"),
-    ("MDI", "shifted matrix, diagonal"),
-    ("MUP", "shifted matrix, super-diagonal"),
-    ("C", "Thomas factor c"),
-    ("D", "Thomas factor d"),
-    ("FP", "rhs scratch (refreshing a stale state, a zoom sample's start)"),
-    ("VBEST", "the release search's trial state, a zoom sample's state"),
-    ("FBEST", "rhs at that state"),
-    ("K3", "stage 3 (ROS34PW2)"),
-    ("K4", "stage 4 (ROS34PW2)"),
-    ("TMP", "matrix-vector scratch (ROS34PW2)"),
-    ("VA", "the older of the last two accepted states (zoom history)"),
-    ("FA", "rhs there"),
-    ("VB", "the newer of the last two accepted states"),
-    ("FB", "rhs there"),
+Vec = slots(
+    "Vec",
+    """
+    F0     rhs at the accepted state
+    K1     stage 1 (Rosenbrock), Y_(j-1) (RKC2)
+    K2     stage 2 (Rosenbrock, Heun), Y_(j-2) (RKC2)
+    Y2     stage argument (Rosenbrock, Heun), F(Y_(j-1)) (RKC2)
+    VNEW   the trial state
+    FNEW   rhs at the trial state
+    ERR    embedded error estimate of the trial
+    LO     Jacobian, sub-diagonal
+    DI     Jacobian, diagonal
+    UP     Jacobian, super-diagonal
+    MLO    shifted matrix I - gamma h A, sub-diagonal
+    MDI    shifted matrix, diagonal
+    MUP    shifted matrix, super-diagonal
+    C      Thomas factor c
+    D      Thomas factor d
+    FP     rhs scratch (refreshing a stale state, a zoom sample's start)
+    VBEST  the release search's trial state, a zoom sample's state
+    FBEST  rhs at that state
+    K3     stage 3 (ROS34PW2)
+    K4     stage 4 (ROS34PW2)
+    TMP    matrix-vector scratch (ROS34PW2)
+    VA     the older of the last two accepted states (zoom history)
+    FA     rhs there
+    VB     the newer of the last two accepted states
+    FB     rhs there
+    """,
 )
-Vec = slots("Vec", VEC_ROWS)
 NVEC = len(Vec)
 
 # Columns of the trace (one row per accepted state while rows last).
-TRACE_COLS = (
-    ("T", "time t"),
-    ("A", "radius a"),
-    ("FD", "drying flux F_d = -da/dt"),
-    ("PHI_S", "surface porosity 1 - 1/J_s"),
-    ("MAX_ST", "max_r s_theta"),
-    ("MU_S", "surface chemical potential mu_s"),
-    ("CAPPED", "1 while the evaporation limit binds"),
+Trace = slots(
+    "Trace",
+    """
+    T       time t
+    A       radius a
+    FD      drying flux F_d = -da/dt
+    PHI_S   surface porosity 1 - 1/J_s
+    MAX_ST  max_r s_theta
+    MU_S    surface chemical potential mu_s
+    CAPPED  1 while the evaporation limit binds
+    """,
 )
-Trace = slots("Trace", TRACE_COLS)
 NTRACE_COLS = len(Trace)
 
 

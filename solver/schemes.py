@@ -19,7 +19,7 @@ from kernels import params, state, status
 from kernels.eulerian import loop as euler_loop
 from kernels.eulerian import model as euler_model
 from kernels.laws import a_eq as a_eq_fn
-from kernels.reference import integrate
+from kernels.reference import BDFOptions, integrate
 
 # The paper's scheme: its time-integration tolerance is rtol * PAPER_TIME_TOL_FACTOR.  Measured
 # (free drying, 20/40/80 cells): the solid-volume drift, pure time-integration error (the
@@ -90,22 +90,18 @@ def solve_reference(
     rtol: float = 1e-9,
     atol: float | None = None,
     grid: str | None = None,
-    settle: float = 1e-5,
-    t_max: float = 1e6,
-    first_step: float = 1e-14,
-    max_steps: int = 2_000_000,
-    max_wall: float = math.inf,
-    modes: bool = True,
-    max_restarts: int = 20,
     r_skin: float | None = None,
+    **limits,
 ) -> dict:
     """Integrate one scene with SciPy BDF (kernels/reference.py); returns run_scene's keys
     (method = "scipy-bdf").
 
-    ``atol`` defaults to rtol * 1e-3 (state v = r^3/3 is O(0.01..70)).  ``max_wall`` (s) aborts
-    with status "budget".  ``r_skin``: the skin grid of kernels.grid.skin_faces instead of ``grid``
-    (default: the scene's).
+    ``atol`` defaults to rtol * 1e-3 (state v = r^3/3 is O(0.01..70)).  ``r_skin``: the skin grid
+    of kernels.grid.skin_faces instead of ``grid`` (default: the scene's).  ``limits``: the fields
+    of kernels.reference.BDFOptions (settle, t_max, first_step, max_steps, max_wall, modes,
+    max_restarts); ``max_wall`` (s) aborts with status "budget".
     """
+    opts = BDFOptions(**limits)
     kind = grid or scene.grid
     a0, aeq = _radii(scene)
     R_f = grid_mod.reference_faces(cells, kind) if r_skin is None else grid_mod.skin_faces(cells, r_skin)
@@ -124,13 +120,7 @@ def solve_reference(
         scene.times,
         rtol,
         atol,
-        settle=settle,
-        t_max=t_max,
-        first_step=first_step,
-        max_steps=max_steps,
-        max_wall=max_wall,
-        modes=modes,
-        max_restarts=max_restarts,
+        opts,
     )
     code = r["status_code"]
     opt = state.nan2none

@@ -13,28 +13,32 @@ from ..roots import DONE, falling_root_next, falling_root_start
 from ..state import slots
 
 # rhs's surface record (one float per slot)
-SURF_SLOTS = (
-    ("F_FREE", "free outflow per unit area Q(mu_star)/a^2"),
-    ("CAPPED", "1 if the cap was applied"),
-    ("JS", "J_s of the free surface state (also the Newton guess)"),
-    ("A", "radius a"),
-    ("ADOT", "da/dt"),
-    ("SCRATCH", "out-slot of the surface solve inside rhs"),
+Surf = slots(
+    "EulerSurf",
+    """
+    F_FREE   free outflow per unit area Q(mu_star)/a^2
+    CAPPED   1 if the cap was applied
+    JS       J_s of the free surface state (also the Newton guess)
+    A        radius a
+    ADOT     da/dt
+    SCRATCH  out-slot of the surface solve inside rhs
+    """,
 )
-Surf = slots("EulerSurf", SURF_SLOTS)
 N_SURF = len(Surf)
 
 # cell states, one row of N each
-WORK_ROWS = (
-    ("J", "cell J = 1/(1 - phi)"),
-    ("RC", "cell-centre radius"),
-    ("M", "s_r - Pi"),
-    ("G", "s_r - s_theta"),
-    ("KK", "(1 - phi) k(phi)"),
-    ("ST", "s_theta"),
-    ("B", "face fluxes B_f (eq:philawFV; B[f - 1] holds B_f)"),
+Work = slots(
+    "EulerWork",
+    """
+    J   cell J = 1/(1 - phi)
+    RC  cell-centre radius
+    M   s_r - Pi
+    G   s_r - s_theta
+    KK  (1 - phi) k(phi)
+    ST  s_theta
+    B   face fluxes B_f (eq:philawFV; B[f - 1] holds B_f)
+    """,
 )
-Work = slots("EulerWork", WORK_ROWS)
 N_WORK_ROWS = len(Work)
 
 

@@ -10,19 +10,21 @@ from ..state import slots
 from .model import Surf, rhs
 
 # scratch rows of the loop's vecs (one row of N + 1 each)
-VEC_ROWS = (
-    ("F0", "rhs at the accepted state"),
-    ("YJM1", "RKC2 stage Y_(j-1)"),
-    ("YJM2", "RKC2 stage Y_(j-2)"),
-    ("FY", "rhs at Y_(j-1)"),
-    ("YNEW", "the trial state"),
-    ("FNEW", "rhs at the trial state"),
-    ("ERR", "error estimate of the trial"),
-    ("EIG", "power-iteration direction (warm start of the next estimate)"),
-    ("YT", "perturbed state of the power iteration"),
-    ("FT", "rhs there"),
+Vec = slots(
+    "EulerVec",
+    """
+    F0    rhs at the accepted state
+    YJM1  RKC2 stage Y_(j-1)
+    YJM2  RKC2 stage Y_(j-2)
+    FY    rhs at Y_(j-1)
+    YNEW  the trial state
+    FNEW  rhs at the trial state
+    ERR   error estimate of the trial
+    EIG   power-iteration direction (warm start of the next estimate)
+    YT    perturbed state of the power iteration
+    FT    rhs there
+    """,
 )
-Vec = slots("EulerVec", VEC_ROWS)
 NVEC = len(Vec)
 
 
