@@ -13,28 +13,32 @@ from ..roots import DONE, falling_root_next, falling_root_start
 from ..state import slots
 
 # rhs's surface record (one float per slot)
-SURF_SLOTS = (
-    ("F_FREE", "free outflow per unit area Q(mu_star)/a^2"),
-    ("CAPPED", "1 if the cap was applied"),
-    ("JS", "J_s of the free surface state (also the Newton guess)"),
-    ("A", "radius a"),
-    ("ADOT", "da/dt"),
-    ("SCRATCH", "out-slot of the surface solve inside rhs"),
+Surf = slots(
+    "EulerSurf",
+    """
+    F_FREE   free outflow per unit area Q(mu_star)/a^2
+    CAPPED   1 if the cap was applied
+    JS       J_s of the free surface state (also the Newton guess)
+    A        radius a
+    ADOT     da/dt
+    SCRATCH  out-slot of the surface solve inside rhs
+    """,
 )
-Surf = slots("EulerSurf", SURF_SLOTS)
 N_SURF = len(Surf)
 
 # cell states, one row of N each
-WORK_ROWS = (
-    ("J", "cell J = 1/(1 - phi)"),
-    ("RC", "cell-centre radius"),
-    ("M", "s_r - Pi"),
-    ("G", "s_r - s_theta"),
-    ("KK", "(1 - phi) k(phi)"),
-    ("ST", "s_theta"),
-    ("B", "face fluxes B_f (eq:philawFV; B[f - 1] holds B_f)"),
+Work = slots(
+    "EulerWork",
+    """
+    J   cell J = 1/(1 - phi)
+    RC  cell-centre radius
+    M   s_r - Pi
+    G   s_r - s_theta
+    KK  (1 - phi) k(phi)
+    ST  s_theta
+    B   face fluxes B_f (eq:philawFV; B[f - 1] holds B_f)
+    """,
 )
-Work = slots("EulerWork", WORK_ROWS)
 N_WORK_ROWS = len(Work)
 
 
@@ -180,8 +184,8 @@ def capped_surface_J(y, amb, mat, work, Js_guess, out):
     mu_star = amb.mu_star
     target = a * a * amb.fd_star
     out[0] = Js_guess  # each surface solve starts from the last one's J_s
-    s = falling_root_start(mu_star, max(1.0, abs(m_in - mu_star)), True)
+    s = falling_root_start(mu_star, max(1.0, abs(m_in - mu_star)), np.bool_(True))
     while s.phase != DONE:
         q = surface_flux(s.x, a, m_in, g_in, rc_in, mat, out[0], out)
-        s = falling_root_next(s, q - target, 60, 1e-12 * target, 200)
+        s = falling_root_next(s, q - target, np.int64(60), 1e-12 * target, 200)
     return s.x
