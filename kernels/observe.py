@@ -176,3 +176,13 @@ def reset(obs, init):
     for i in range(len(init)):
         flat[i] = init[i]
     return obs[0]
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def close_run(o, a, t, steps, rejects, nrhs):
+    """The run's last state (a, t) and its step counts into the observables record o (either loop's)."""
+    o.a_final = a
+    o.t_final = t
+    o.steps = steps
+    o.rejected = rejects
+    o.rhs_evals = nrhs

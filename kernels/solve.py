@@ -28,7 +28,7 @@ from numba import njit
 from .dense import fractions, report_times, snapshot
 from .fv import CAPPED, FREE, rhs_mode
 from .jacobian import analytic_jacobian
-from .observe import monotone_slopes, reset, settled
+from .observe import close_run, monotone_slopes, reset, settled
 from .params import Problem, Run, Snapshots, Tridiag
 from .peak import ZOOM_WINDOW, observe_accepted, peak_final, zoom
 from .release import locate_release, switched
@@ -312,10 +312,6 @@ def solve_scene(method, v, geo, mat, amb, ctl, out, sc, snaps):
         while it_snap < snaps.t.shape[0]:
             _copy_row(snaps.v, it_snap, v)  # after t_final: the settled final state
             it_snap += 1
-    o.a_final = a
-    o.t_final = t
-    o.steps = steps
-    o.rhs_evals = nrhs
-    o.rejected = rejects
+    close_run(o, a, t, steps, rejects, nrhs)
     o.jac_evals = njac
     return status

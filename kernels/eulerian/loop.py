@@ -13,7 +13,7 @@ import numpy as np
 from numba import njit
 
 from ..fv import AUTO, CAPPED, FREE
-from ..observe import max_index, reset
+from ..observe import close_run, max_index, reset
 from ..params import Problem
 from ..rkc import S_MAX, rkc2_h_max, rkc2_stages
 from ..roots import falsi_point, illinois_update
@@ -289,10 +289,6 @@ def solve_loop(y, geo, mat, amb, ctl, obs, sc):
             # at rest away from a_eq: the grid's equilibrium moved because solid volume drifted
             status = S_STALLED
             break
-    o.a_final = y[n]
-    o.t_final = t
-    o.steps = steps
-    o.rejected = rejects
-    o.rhs_evals = nrhs
+    close_run(o, y[n], t, steps, rejects, nrhs)
     o.events = events
     return status
