@@ -47,6 +47,8 @@ COVERAGE_EXTRA = {
     "beta2_1e3": (dict(fd_star=1e3, beta=2.0), (5e-4, 2e-3, 4e-3)),
     "beta25_1e4": (dict(fd_star=1e4, beta=2.5), (5e-5, 2e-4, 4e-4)),
     "beta185_3e5": (dict(fd_star=3e5, beta=1.85), (3e-6, 1.5e-5, 7e-5)),
+    "chi0_3e5": (dict(fd_star=3e5, chi=0.0), (2e-6, 1e-5, 5e-5)),
+    "beta2_2e5": (dict(fd_star=2e5, beta=2.0), (2.5e-6, 1.2e-5, 5e-5)),
     "chi0_1e1": (dict(fd_star=1e1, chi=0.0), (0.05, 0.2, 0.4)),
     "chi0_1e3": (dict(fd_star=1e3, chi=0.0), (5e-4, 2e-3, 4e-3)),
     "chi0_1e5": (dict(fd_star=1e5, chi=0.0), (5e-6, 2e-5, 8e-5)),
@@ -76,9 +78,12 @@ COVERAGE_RTOLS = (1e-2, 1e-3, 1e-4)
 COVERAGE_FIXED = (("dry_1e3", 100, 1e-3), ("dry_1e4", 100, 1e-3), ("swell", 100, 1e-3), ("small_dry", 50, 1e-4))
 COVERAGE_CASES = tuple((n, None, t) for n in REF_SCENES for t in COVERAGE_RTOLS) + COVERAGE_FIXED
 # Calibration scenes: the constants of solver.policy's time term were set on these (the benchmark's
-# ten), and three scenes whose misses in a first pass shaped the model (swell_2e4, swell_a1000:
+# ten), and scenes whose misses in an earlier pass shaped the model (swell_2e4, swell_a1000:
 # free swelling's t99 at rtol 1e-2 -> the free regime's tighter tolerance; small_dry_1e3: a limit
-# that releases before t50 -> that regime too); the others are held out (not used to set anything).
+# that releases before t50 -> that regime too; dry_3e5: max_s_theta at rtol 1e-2 on a
+# pre-asymptotic pair -> solver.policy.order2_rtol's any-order grid term, with chi0_3e5 and
+# beta2_2e5 added as held-out scenes of its regime); the others are held out (not used to set
+# anything).
 CALIBRATION_SCENES = (
     "dry_1e1",
     "dry_1e2",
@@ -93,6 +98,7 @@ CALIBRATION_SCENES = (
     "swell_2e4",
     "swell_a1000",
     "small_dry_1e3",
+    "dry_3e5",
 )
 QUICK_SCENES = ("dry_1e3", "dry_1e4", "small_swell")
 # The speed target (>= 10x the peer, aim 30x) is stated for F_d* 1e3..1e5.
@@ -116,6 +122,8 @@ REF_LEVELS = {
     "dry_1e6": (400, 800, 1600),
     "dry_3e5": (300, 600, 1200),
     "beta185_3e5": (300, 600, 1200),
+    "chi0_3e5": (300, 600, 1200),
+    "beta2_2e5": (300, 600, 1200),
 }
 # Scenes whose max_s_theta and t_crossover come from the skin grid (kernels.grid.skin_faces, r_skin
 # of solver.resolution.skin_radius): on the clustered grid they converge at order ~1.3 up to 3200 cells
@@ -125,6 +133,8 @@ REF_SKIN = {
     "dry_1e7": (200, 400, 800),  # coarser than dry_1e6 (400..1600: ~1 h); its uncertainty u_ref says how far
     "dry_3e5": (300, 600, 1200),
     "beta185_3e5": (300, 600, 1200),
+    "chi0_3e5": (300, 600, 1200),
+    "beta2_2e5": (300, 600, 1200),
 }
 # --quick without a cached full reference: cheap enough for a few minutes, not a yardstick for 1e-3.
 QUICK_REF_SETTINGS = dict(

@@ -49,6 +49,26 @@ class Policy:
     last_ratio_min: float = 1.5
     targets: tuple = ("max_s_theta", "t_crossover")  # the accuracy target of a scene
     extrapolated: tuple = ("max_s_theta", "t_crossover", "t50", "t90", "t99")
+    # The order behind the grid term (resolution.grid_term).  For an error C N**-p the pair
+    # difference |x_2N - x_N| / 3 bounds the order-2 extrapolation's error only for p >= 1.32
+    # (2**p >= 2.5); r/(r**2 - 1) of it (2/3 at r = 2) bounds it for any p >= 1.  The latter is used
+    #   - for any_order, t50: in fast drying the front shapes a(t) until about t50, and t50 converges
+    #     at order 1.22-1.36 on the ladder's grids 48..384 (F_d* 3e5, 1e6, 1e7, clustered, the same
+    #     at tol 1e-2 and 1e-4), where |x_2N - x_N| / 3 fell short (F_d* = 1e6, rtol 1e-2: 6.5e-3
+    #     against a true 6.9e-3); t90 and t99 measured 1.42-1.58 and 1.52-1.73 there, inside the
+    #     order-2 bound (driver.a_at_ladder uses the any-order bound for a(t), for the same reason);
+    #   - for every key of a pair whose coarse grid is below the first grid at rtol order2_rtol
+    #     (resolution.order2_grid): the first grid's N ~ rtol**-0.5 assumes order 2 from the start,
+    #     but at rtol 1e-2 fast drying's first pairs are pre-asymptotic: max_s_theta's order on
+    #     72-144-288 cells at F_d* = 3e5 was 1.0-1.1 (1.15 at 1e5 on 48-96-192, 1.4 at 3e4), the
+    #     pair rule 1.8e-3 against a true 2.45e-3 (the time part: < 2e-4, tol 1e-2 against 1e-4);
+    #     from the first grid at rtol 1e-3 on the orders were 1.3-1.7 and the pair rule held there
+    #     (docs/benchmarks_coverage.md).  At F_d* <= 1e4 the order is ~2 from 24 cells: there the
+    #     any-order bound is a 2x margin at rtol 1e-2.
+    # Neither adds a solve at rtol <= order2_rtol (t50 stops no ladder; the first grid is then at or
+    # above order2_grid).
+    any_order: tuple = ("t50",)
+    order2_rtol: float = 1e-3
 
     # --- Time tolerance.  rtol * time_tol_factor so that grid differences dominate, and rtol itself
     # for fast drying (Pe >= pe_loose_time): there the steps are set by the drying front crossing

@@ -87,6 +87,29 @@ def richardson_div(coarse: dict, fine: dict) -> float:
     return r * r - 1.0
 
 
+def order2_grid(scene, policy: Policy = DEFAULT_POLICY, skin: bool = False) -> int:
+    """The coarsest grid of a pair whose grid term is taken at order 2 (grid_term): the ladder's
+    first grid (first_grid, or skin_first_grid for the skin ladder) at rtol = policy.order2_rtol;
+    0 without a finite drying limit (free drying and swelling start at base_cells at every rtol)."""
+    pe = drying_peclet(scene)
+    if pe is None:
+        return 0
+    c = policy.skin_c if skin else policy.grid_c
+    return _round_cells(c * pe**policy.grid_q * (policy.order2_rtol / 1e-3) ** -0.5, policy)
+
+
+def grid_term(policy: Policy, key: str, coarse: dict, fine: dict, n_order2: int = 0) -> float:
+    """The grid part of a pair's error estimate of the extrapolated value: |x_rN - x_N| / (r**2 - 1)
+    (for an error C N**-p it bounds the extrapolation's error where r**p >= (r**2 + 1)/2: p >= 1.32
+    at r = 2), or r times that, the bound for any order p >= 1, for the keys of policy.any_order (t50) and
+    for every key of a pair whose coarse grid is below ``n_order2`` (order2_grid: not yet at order
+    2); solver.policy: why."""
+    d = abs(fine[key] - coarse[key]) / richardson_div(coarse, fine)
+    if key in policy.any_order or coarse["cells"] < n_order2:
+        d *= fine["cells"] / coarse["cells"]
+    return d
+
+
 def extrapolate(coarse: dict, fine: dict, key: str):
     """Richardson value (order 2) of one observable from grids N and r N (r = 2, or less for a
     last level at max_cells); None if missing."""
@@ -109,14 +132,17 @@ def ladder(
     done_keys=None,
     r_skin=None,
     a_target: bool = False,
+    n_order2: int = 0,
 ) -> dict:
     """Solve on N, 2N, 4N, ... until the error estimate of every one of done_keys (default: the
     targets; estimates are made for all targets) is below rtol, or max_cells.
 
-    The estimate of each target: |x_2N - x_N| / (r**2 - 1) of the last pair, or from three levels
-    on the change of the extrapolated value between the last two pairs when that is smaller
-    (solver.policy: why both are upper bounds when converging), plus the time-integration term
-    time_error.  ``a_target``: a(t) at the requested times is a target too (a_at_met)."""
+    The estimate of each target: the grid term of the last pair (grid_term: |x_2N - x_N| /
+    (r**2 - 1), or r times that for a key of any order and for a pair coarser than ``n_order2``),
+    or from three levels on the change of the extrapolated value between the last two pairs when
+    that is smaller (solver.policy: why both are upper bounds when converging), plus the
+    time-integration term time_error.  ``a_target``: a(t) at the requested times is a target too
+    (a_at_met)."""
     done_keys = targets if done_keys is None else done_keys
     levels = []
     extrap_prev = None
@@ -155,7 +181,7 @@ def ladder(
             if x is None:
                 errs[k] = None
                 continue
-            errs[k] = abs(fine[k] - coarse[k]) / richardson_div(coarse, fine)
+            errs[k] = grid_term(policy, k, coarse, fine, n_order2)
             if extrap_prev is not None and extrap_prev.get(k) is not None:
                 errs[k] = min(errs[k], abs(x - extrap_prev[k]))
             errs[k] += time_error(policy, k, tol, x, scene, fine)
@@ -361,7 +387,18 @@ def run_split(solve, scene, tol: float, policy: Policy) -> dict:
     targets, reported, time_targets = policy.targets, policy.time_reported, policy.time_targets
     peak = ladder_result(
         scene,
-        ladder(solve, scene, tol, n1, targets, policy, peak_drop=policy.peak_drop, times=(), r_skin=r_skin),
+        ladder(
+            solve,
+            scene,
+            tol,
+            n1,
+            targets,
+            policy,
+            peak_drop=policy.peak_drop,
+            times=(),
+            r_skin=r_skin,
+            n_order2=order2_grid(scene, policy, skin=r_skin is not None),
+        ),
         targets,
         policy,
     )
@@ -547,6 +584,7 @@ def run(scene, trace_rows: int = 0, policy: Policy = DEFAULT_POLICY, solve=None,
             trace_rows=trace_rows,
             done_keys=done,
             a_target=bool(scene.times),
+            n_order2=order2_grid(scene, policy),
         )
 
     lad = run_ladder(tol)

@@ -35,7 +35,7 @@ from kernels.observe import hermite_crossing, monotone_slopes
 
 from .driver import TIME_COURSE, method_of
 from .policy import DEFAULT_POLICY, Policy
-from .resolution import extrapolate, first_grid, ladder, next_cells, richardson_div, time_tolerance
+from .resolution import extrapolate, first_grid, ladder, next_cells, order2_grid, richardson_div, time_tolerance
 
 FRACTIONS = dense.FRACTIONS
 TRACE_CHUNK = 20000  # trace rows per stage (more when a stage takes more steps: it is re-run with enough)
@@ -460,7 +460,8 @@ def run_stages(protocol, trace_rows: int = 0, policy: Policy = DEFAULT_POLICY, s
     done = policy.targets + policy.time_targets
     reported = policy.targets + policy.time_reported
     first = protocol_first_grid(protocol, policy)
-    lad = ladder(solve, protocol, tol, first, reported, policy, trace_rows=trace_rows, done_keys=done)
+    n2 = max(order2_grid(sc, policy) for sc in _stage_scenes(protocol))  # as protocol_first_grid
+    lad = ladder(solve, protocol, tol, first, reported, policy, trace_rows=trace_rows, done_keys=done, n_order2=n2)
     out = ladder_result(protocol, lad, reported, policy, done_keys=done)
     levels = lad["levels"]
     if len(levels) >= 2 and out["status_code"] == 0:

@@ -396,3 +396,34 @@ def test_resolved_results_meet_rtol_against_a_fine_grid_reference(name):
         if k in asymptotic:
             assert d1 * d2 > 0 and 1.75 <= math.log2(d1 / d2) <= 2.25, (k, v)
             assert abs(r[k] - ref) <= r[k + "_err"], (k, r[k], ref, r[k + "_err"])
+
+
+def test_grid_term_of_a_pre_asymptotic_pair_bounds_any_order():
+    """An observable of order 1, w(N) = w* + C/N: the order-2 value of the pair (48, 96) is off by
+    C/(3 48), twice the pair rule |w_96 - w_48| / 3.  Below n_order2 (and for the any-order keys,
+    t50) the grid term is r/(r**2 - 1) of the difference, which is that error exactly:
+    the bound for any order >= 1 is tight at order 1."""
+    ws, C = 1.0, 0.3
+    coarse, fine = (
+        {"cells": 48, "w": ws + C / 48, "t50": ws + C / 48},
+        {"cells": 96, "w": ws + C / 96, "t50": ws + C / 96},
+    )
+    true = abs(R.extrapolate(coarse, fine, "w") - ws)
+    assert true == pytest.approx(C / (3 * 48), rel=1e-12)
+    assert R.grid_term(P, "w", coarse, fine) == pytest.approx(true / 2, rel=1e-12)  # order 2 assumed: short
+    assert R.grid_term(P, "w", coarse, fine, n_order2=96) == pytest.approx(true, rel=1e-12)
+    assert R.grid_term(P, "w", coarse, fine, n_order2=48) == pytest.approx(true / 2, rel=1e-12)  # 48 is at order 2
+    assert "t50" in P.any_order and R.grid_term(P, "t50", coarse, fine) == pytest.approx(true, rel=1e-12)
+
+
+def test_order2_grid_is_the_first_grid_at_order2_rtol():
+    """Pairs from the first grid at rtol 1e-3 on are taken at order 2: no looser grid term (and so
+    no extra level) at rtol <= 1e-3; at rtol 1e-2 the first pairs of drying are below it."""
+    assert P.order2_rtol == 1e-3
+    for fd in (1e3, 1e4, 1e5, 3e5):
+        sc = Scene(fd_star=fd)
+        assert R.order2_grid(sc) == first_grid(sc)
+        assert R.order2_grid(sc, skin=True) == R.skin_first_grid(sc)
+        assert first_grid(sc.replace(rtol=1e-4)) >= R.order2_grid(sc)
+    assert first_grid(Scene(fd_star=3e5, rtol=1e-2)) < R.order2_grid(Scene(fd_star=3e5, rtol=1e-2))
+    assert R.order2_grid(Scene()) == 0 and R.order2_grid(Scene(mu0=-5e3, mu=0.0)) == 0
