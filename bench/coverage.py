@@ -10,7 +10,7 @@ scene's times relative to |a0 - a_eq|) the ratio
 (u_ref the reference's own uncertainty, bench.reference.richardson; 0 for an error at round-off,
 ROUNDOFF) is <= 1 where the estimate
 covers the error.  Coverage per key: the share of cases with ratio <= 1 and the worst ratio, the
-calibration scenes (config.CALIBRATION_SCENES: solver.policy's temporal constants were set on them)
+calibration scenes (config.CALIBRATION_SCENES: solver.policy's error-estimate constants and rules were set on them)
 and the held-out ones apart.
 """
 
@@ -124,7 +124,7 @@ def render(cov: dict) -> list:
         "1e-2, 1e-3, 1e-4 and a few fixed grids). Per key with an estimate: the share of values with "
         "|x - x_ref| <= x_err + u_ref (u_ref the reference's own uncertainty) and the worst ratio "
         "|x - x_ref| / (x_err + u_ref); a(t) counts each requested time, relative to |a0 - a_eq|.\n",
-        f"- Calibration scenes ({len(calib)}; solver.policy's temporal constants were set on them): "
+        f"- Calibration scenes ({len(calib)}; solver.policy's error-estimate constants and rules were set on them): "
         + ", ".join(calib)
         + ".",
         f"- Held-out scenes ({len(held)}; not used for any calibration): " + ", ".join(held) + ".\n",

@@ -22,18 +22,21 @@ def crit():
     return critical_rate(SCENE, "100 kPa", SCALES)
 
 
-def max_s(fd):
+def max_s(fd, rtol=SCENE.rtol):
     """A forward scene, solved directly (not through the critical-rate memo)."""
-    r = run_scene(SCENE.replace(fd_star=fd))
+    r = run_scene(SCENE.replace(fd_star=fd, rtol=rtol))
     assert r["status"] == "ok"
     return r["max_s_theta"], r["max_s_theta_err"]
 
 
 def test_critical_rate_is_consistent_with_forward_scenes(crit):
     """At the returned F_d* the stress is below the fracture stress and within the scene's error
-    estimate of it; solving at F_d* -+ its error bar brackets the fracture stress; 2 % below gives
-    less, 2 % above more (the error bar, 1.4 % at this scene's rtol 1e-2 with the time-integration
-    term of the stress's estimate, is under 2 %, so this is a real check)."""
+    estimate of it; solving at F_d* -+ its error bar brackets the fracture stress.  The bar covers
+    the true error: scenes 10x tighter (rtol 1e-3) at F_d* -+ the bar bracket the fracture stress
+    even with their own error estimates taken against them, so the tighter scenes' critical rate
+    lies inside the bar.  (Measured: the bar is 1.3 % of F_d*, the rtol 1e-2 stress estimate
+    through the slope d max_s/d ln F_d* ~ 3.7; the rtol 1e-4 root is 3e-4 from F_d*.  The bar is
+    asserted under 2 %, so the bracket is no vacuous check.)"""
     assert crit["verdict"] == "critical"
     fc, err = crit["critical_fd_star"], crit["critical_fd_star_err"]
     s_f = crit["fracture_stress"]
@@ -44,7 +47,8 @@ def test_critical_rate_is_consistent_with_forward_scenes(crit):
     assert s_c < s_f
     assert s_f - s_c <= e_c
     assert max_s(fc - err)[0] < s_f < max_s(fc + err)[0]
-    assert max_s(0.98 * fc)[0] < s_f < max_s(1.02 * fc)[0]
+    (s_lo, e_lo), (s_hi, e_hi) = (max_s(f, rtol=1e-3) for f in (fc - err, fc + err))
+    assert s_lo + e_lo < s_f < s_hi - e_hi
 
 
 def test_error_bar_covers_the_more_accurate_answer(crit):
