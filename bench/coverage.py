@@ -10,8 +10,8 @@ scene's times relative to |a0 - a_eq|) the ratio
 (u_ref the reference's own uncertainty, bench.reference.richardson; 0 for an error at round-off,
 ROUNDOFF) is <= 1 where the estimate
 covers the error.  Coverage per key: the share of cases with ratio <= 1 and the worst ratio, the
-calibration scenes (config.CALIBRATION_SCENES: solver.policy's error-estimate constants and rules were set on them)
-and the held-out ones apart.
+calibration scenes (config.CALIBRATION_SCENES: solver.policy's error-estimate constants and
+rules were set on them) and the held-out ones apart.
 """
 
 from __future__ import annotations

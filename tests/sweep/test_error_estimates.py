@@ -9,7 +9,7 @@ time-integration term of solver.policy.time_err_c), and rtol on everything asked
 - the fields of a scene agree with its a(t).
 
 The benchmark (``python -m bench.run --only-coverage``, docs/benchmarks_coverage.md) measures the
-coverage on 42 scenes with references of their own; these are the cheap cases of it.
+coverage on 44 scenes with references of their own; these are the cheap cases of it.
 """
 
 import math
