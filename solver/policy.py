@@ -66,7 +66,8 @@ class Policy:
     #     (docs/benchmarks_coverage.md).  At F_d* <= 1e4 the order is ~2 from 24 cells: there the
     #     any-order bound is a 2x margin at rtol 1e-2.
     # Neither adds a solve at rtol <= order2_rtol (t50 stops no ladder; the first grid is then at or
-    # above order2_grid).
+    # above order2_grid).  At rtol 1e-2 the larger term can cost a third level: 1 of the coverage
+    # set's 44 rtol-1e-2 ladders (alpha100_1e4), and F_d* ~ 4.5e4 at w 1.09e-4 (32/64 -> 32/64/128).
     any_order: tuple = ("t50",)
     order2_rtol: float = 1e-3
 
