@@ -13,10 +13,9 @@ import time
 import numpy as np
 
 from kernels import grid, params, solve, state, status
-from kernels.laws import a_eq as a_eq_fn
 from kernels.quasistatic import quasistatic_scene
 
-from .physics import quasi_static_error
+from .physics import quasi_static_error, radii
 from .policy import DEFAULT_POLICY, Policy
 
 # The keys only a run to equilibrium gives (and a_at): None after a peak stop.  Not a policy
@@ -73,8 +72,7 @@ def solve_on_grid(
     into fields); None: the kernel is called without them (a study scene pays nothing)."""
     method, code = method_of(scene)
     w, al, ch = scene.omega_ratio, scene.alpha, scene.chi
-    a0 = a_eq_fn(scene.mu0, w, al, ch)
-    aeq = a_eq_fn(scene.mu, w, al, ch)
+    a0, aeq = radii(scene)
     R_f = (
         grid.reference_faces(cells, scene.grid)
         if r_skin is None
@@ -199,9 +197,7 @@ def a_at_ladder(coarse: dict, fine: dict, tol: float, times):
 def run_quasi_static(scene, policy: Policy = DEFAULT_POLICY) -> dict:
     """The closed-form quasi-static model with the run_scene keys (method 'quasi-static')."""
     t0 = time.perf_counter()
-    w, al, ch = scene.omega_ratio, scene.alpha, scene.chi
-    a0 = a_eq_fn(scene.mu0, w, al, ch)
-    aeq = a_eq_fn(scene.mu, w, al, ch)
+    a0, aeq = radii(scene)
     o = np.zeros(7)
     quasistatic_scene(a0, aeq, scene.fd_star, o)
     err = quasi_static_error(scene, policy)

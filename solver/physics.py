@@ -7,6 +7,7 @@ this module (as Scene validation does) does not load numba.
 
 from __future__ import annotations
 
+import functools
 import math
 from functools import lru_cache
 
@@ -51,15 +52,29 @@ def equilibrium_problem(scene):
     return None
 
 
+@functools.lru_cache(maxsize=4096)
+def equilibrium_radius(mu: float, w: float, alpha: float, chi: float) -> float:
+    """a_eq at ambient mu (kernels.laws.a_eq), memoised: one scene asks for its two radii from
+    the Peclet number, the quasi-static check and the run itself."""
+    from kernels.laws import a_eq
+
+    return a_eq(mu, w, alpha, chi)
+
+
+def radii(scene) -> tuple:
+    """(a0, a_eq) of a scene: the equilibrium radii at mu0 and at mu."""
+    w, al, ch = scene.omega_ratio, scene.alpha, scene.chi
+    return equilibrium_radius(scene.mu0, w, al, ch), equilibrium_radius(scene.mu, w, al, ch)
+
+
 def drying_peclet(scene):
     """Pe = F_d* / D(J_eq) of a drying scene with a finite limit, else None."""
-    from kernels.laws import a_eq as a_eq_fn
     from kernels.laws import effective_diffusivity
 
     if not (scene.drying and math.isfinite(scene.fd_star)):
         return None
     w, al, ch = scene.omega_ratio, scene.alpha, scene.chi
-    J_eq = a_eq_fn(scene.mu, w, al, ch) ** 3
+    J_eq = equilibrium_radius(scene.mu, w, al, ch) ** 3
     return scene.fd_star / effective_diffusivity(J_eq, w, al, ch, scene.beta)
 
 
@@ -67,14 +82,12 @@ def quasi_static_error(scene, policy: Policy = DEFAULT_POLICY):
     """Estimated relative error of the closed-form max_s_theta, policy.qs_c F_d* / D(3 sqrt 3)
     (solver.policy: its calibration), or None where it does not apply (swelling; a quasi-static
     maximum not at a = sqrt 3 inside the path; free drying)."""
-    from kernels.laws import a_eq as a_eq_fn
     from kernels.laws import effective_diffusivity
 
     if not scene.drying or not math.isfinite(scene.fd_star):
         return None
     w, al, ch = scene.omega_ratio, scene.alpha, scene.chi
-    a0 = a_eq_fn(scene.mu0, w, al, ch)
-    aeq = a_eq_fn(scene.mu, w, al, ch)
+    a0, aeq = radii(scene)
     if not (aeq < math.sqrt(3.0) < a0):
         return None
     D = effective_diffusivity(3.0 * math.sqrt(3.0), w, al, ch, scene.beta)
@@ -94,12 +107,10 @@ def quasi_static_max(scene) -> float:
     """The F_d* -> 0 limit of max_s_theta: closed form (kernels.quasistatic), no solve."""
     import numpy as np
 
-    from kernels.laws import a_eq
     from kernels.quasistatic import quasistatic_scene
 
-    w, al, ch = scene.omega_ratio, scene.alpha, scene.chi
     out = np.zeros(7)
-    quasistatic_scene(a_eq(scene.mu0, w, al, ch), a_eq(scene.mu, w, al, ch), 1.0, out)
+    quasistatic_scene(*radii(scene), 1.0, out)
     return float(out[0])
 
 

@@ -18,8 +18,9 @@ from kernels import grid as grid_mod
 from kernels import params, state, status
 from kernels.eulerian import loop as euler_loop
 from kernels.eulerian import model as euler_model
-from kernels.laws import a_eq as a_eq_fn
 from kernels.reference import BDFOptions, integrate
+
+from .physics import radii
 
 # The paper's scheme: its time-integration tolerance is rtol * PAPER_TIME_TOL_FACTOR.  Measured
 # (free drying, 20/40/80 cells): the solid-volume drift, pure time-integration error (the
@@ -27,11 +28,6 @@ from kernels.reference import BDFOptions, integrate
 # 1e-3, 3e-4/2e-4/1e-4 at 1e-5; with 1e-3 the 20- and 40-cell runs come to rest away from a_eq
 # (status stalled).
 PAPER_TIME_TOL_FACTOR = 0.01
-
-
-def _radii(scene):
-    w, al, ch = scene.omega_ratio, scene.alpha, scene.chi
-    return a_eq_fn(scene.mu0, w, al, ch), a_eq_fn(scene.mu, w, al, ch)
 
 
 def solve_paper(scene, cells: int, rtol: float = 1e-3, max_steps: int = 2_000_000, h0: float = 1e-14) -> dict:
@@ -46,7 +42,7 @@ def solve_paper(scene, cells: int, rtol: float = 1e-3, max_steps: int = 2_000_00
     fd_initial is F_d(0+) (= min(free, F_d*)), fd_free_initial the grid's free outflow at t = 0.
     """
     w, al, ch, beta = scene.omega_ratio, scene.alpha, scene.chi, scene.beta
-    a0, aeq = _radii(scene)
+    a0, aeq = radii(scene)
     xf, xc, vol = euler_model.geometry(cells)
     y = np.empty(cells + 1)
     y[:cells] = 1.0 - 1.0 / a0**3
@@ -103,7 +99,7 @@ def solve_reference(
     """
     opts = BDFOptions(**limits)
     kind = grid or scene.grid
-    a0, aeq = _radii(scene)
+    a0, aeq = radii(scene)
     R_f = grid_mod.reference_faces(cells, kind) if r_skin is None else grid_mod.skin_faces(cells, r_skin)
     dvref, Rc = grid_mod.geometry(R_f)
     y0 = grid_mod.uniform_state(R_f, a0**3)
