@@ -39,10 +39,7 @@ CONTROL = np.dtype(
 
 
 def _record(dtype, values: dict):
-    rec = np.zeros(1, dtype=dtype)
-    for name in dtype.names:
-        rec[0][name] = values[name]
-    return rec[0]
+    return np.array([tuple(values[name] for name in dtype.names)], dtype=dtype)[0]
 
 
 def material(*, w: float, alpha: float, chi: float, beta: float):

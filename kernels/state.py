@@ -35,7 +35,7 @@ from .params import Scratch
 
 def nan2none(x):
     """float(x), or None where x is NaN or infinite (a time that never came, no crossover)."""
-    return None if not np.isfinite(x) else float(x)
+    return None if not math.isfinite(x) else float(x)
 
 
 _READ = {
@@ -101,10 +101,9 @@ class Layout:
 
         ``trace``: the trace array the run filled; its filled rows are returned under the "rows"
         field's key (the field is skipped without a trace)."""
-        rec = obs[0]
         out = {}
-        for f in self.fields:
-            x = rec[f.name]
+        # every field is a float64 (__init__): one conversion of the record to Python floats
+        for f, x in zip(self.fields, obs.view(np.float64).tolist()):
             if f.kind == "rows":
                 if trace is not None:
                     out[f.out] = trace[: int(x)].copy()

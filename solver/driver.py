@@ -8,6 +8,7 @@ argument (solver.policy); which grids to solve and how to combine them is solver
 
 from __future__ import annotations
 
+import functools
 import time
 
 import numpy as np
@@ -49,6 +50,16 @@ def control_and_outputs(*, a0, a_eq, tol, t_max, policy: Policy, peak_drop, time
     return ctl, params.Outputs(times, a_at, trace, obs)
 
 
+@functools.lru_cache(maxsize=64)
+def reference_grid(cells: int, kind: str):
+    """(R_f, dvref, Rc) of the reference grid (kernels.grid), memoised: a ladder solves the same
+    few grids scene after scene.  The kernels only read the geometry (tests/kernels/test_state.py
+    checks a solve leaves it as it was); hand out copies of R_f."""
+    R_f = grid.reference_faces(cells, kind)
+    dvref, Rc = grid.geometry(R_f)
+    return R_f, dvref, Rc
+
+
 def solve_on_grid(
     scene,
     cells: int,
@@ -73,12 +84,11 @@ def solve_on_grid(
     method, code = method_of(scene)
     w, al, ch = scene.omega_ratio, scene.alpha, scene.chi
     a0, aeq = radii(scene)
-    R_f = (
-        grid.reference_faces(cells, scene.grid)
-        if r_skin is None
-        else grid.skin_faces(cells, r_skin, policy.skin_fraction)
-    )
-    dvref, Rc = grid.geometry(R_f)
+    if r_skin is None:
+        R_f, dvref, Rc = reference_grid(cells, scene.grid)
+    else:
+        R_f = grid.skin_faces(cells, r_skin, policy.skin_fraction)
+        dvref, Rc = grid.geometry(R_f)
     v = grid.uniform_state(R_f, a0**3)
     times_in = tuple(scene.times if times is None else times)
     times = np.asarray(times_in, dtype=float)
@@ -112,7 +122,7 @@ def solve_on_grid(
     wall = time.perf_counter() - t0
     a_at_out = np.empty_like(a_at)
     a_at_out[order] = a_at
-    a_at_list = [state.nan2none(x) for x in a_at_out]
+    a_at_list = [state.nan2none(x) for x in a_at_out.tolist()]
     rb = state.OBS.readback(obs, trace if trace_rows else None)  # every observable, named once (kernels.state)
     own = a_at_own_err(times_in, a_at_list, a0, aeq, rb["a_final"], rb["t_final"], tol)
     out = {
@@ -140,7 +150,7 @@ def solve_on_grid(
         out["a_at"] = [None] * len(out["a_at"])
         out["a_at_err"] = [None] * len(out["a_at"])
     if fields_at is not None:
-        out["snap_t"], out["snap_v"], out["R_f"] = snaps.t, snaps.v, R_f
+        out["snap_t"], out["snap_v"], out["R_f"] = snaps.t, snaps.v, R_f.copy()
     return out
 
 

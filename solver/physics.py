@@ -69,13 +69,18 @@ def radii(scene) -> tuple:
 
 def drying_peclet(scene):
     """Pe = F_d* / D(J_eq) of a drying scene with a finite limit, else None."""
-    from kernels.laws import effective_diffusivity
-
     if not (scene.drying and math.isfinite(scene.fd_star)):
         return None
-    w, al, ch = scene.omega_ratio, scene.alpha, scene.chi
-    J_eq = equilibrium_radius(scene.mu, w, al, ch) ** 3
-    return scene.fd_star / effective_diffusivity(J_eq, w, al, ch, scene.beta)
+    return scene.fd_star / _diffusivity_at_eq(scene.mu, scene.omega_ratio, scene.alpha, scene.chi, scene.beta)
+
+
+@functools.lru_cache(maxsize=4096)
+def _diffusivity_at_eq(mu: float, w: float, alpha: float, chi: float, beta: float) -> float:
+    """D(J_eq) at ambient mu, memoised: the ladder asks for a scene's Peclet number several times
+    a run (time tolerance, first grid, split, time regime), each a call through numba's dispatcher."""
+    from kernels.laws import effective_diffusivity
+
+    return effective_diffusivity(equilibrium_radius(mu, w, alpha, chi) ** 3, w, alpha, chi, beta)
 
 
 def quasi_static_error(scene, policy: Policy = DEFAULT_POLICY):

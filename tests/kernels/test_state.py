@@ -9,6 +9,7 @@ Specified here:
 - the surface porosity at the crossover (phi_s_crossover) is the equilibrium porosity at t_c, as
   the paper finds (Sec. IV.B: t_c "agrees with the time at which the porosity reaches its
   equilibrium value at the surface");
+- the memoised reference grid a ladder reuses comes out of every solve as it went in;
 - one status table: each code has one word and one message, every scheme's result and the
   result file's flag_meanings use it.
 """
@@ -132,3 +133,19 @@ def test_one_status_table_for_every_scheme_and_the_result_file():
     assert list(attrs["flag_values"]) == codes
     assert attrs["flag_meanings"].split() == words
     assert meta.STATUS_WORDS[meta.STATUS_EXCEPTION] == "exception"
+
+
+def test_a_solve_leaves_the_memoised_reference_grid_as_it_was():
+    # solver.driver.reference_grid hands the same arrays to every solve on that grid: the
+    # kernels must only read them (a write would leak from one scene into the next)
+    from solver.driver import reference_grid
+
+    R_f, dvref, Rc = reference_grid(24, "clustered")
+    before = [a.copy() for a in (R_f, dvref, Rc)]
+    fields = solve_on_grid(Scene(fd_star=1e4), 24, 1e-3, fields_at=(1e-4,))
+    solve_on_grid(Scene(mu0=-5e3, mu=-4.3e3), 24, 1e-3)
+    for a, b in zip((R_f, dvref, Rc), before):
+        np.testing.assert_array_equal(a, b)
+    np.testing.assert_array_equal(R_f, grid.reference_faces(24, "clustered"))
+    fields["R_f"][:] = 0.0  # a caller's copy: the memoised faces stay
+    np.testing.assert_array_equal(reference_grid(24, "clustered")[0], before[0])
