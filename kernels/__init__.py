@@ -1,6 +1,6 @@
 """Compiled physics and numerics of the Bertrand et al. (2016) spherical-gel model.
 
-The physics and numerics are ``@njit(cache=True)`` functions over floats and arrays the caller
+The physics and numerics are ``@njit(cache=True, _nrt=False)`` functions over floats and arrays the caller
 allocates; beside them are plain-data modules that the compiled code reads as constants: the
 layouts of the compiled state (``state``: the observables' record, named slots of the scratch
 arrays), the status table (``status``), the reference grid (``grid``, NumPy) and the SciPy

@@ -22,6 +22,24 @@ from collections.abc import Mapping
 __all__ = ["Result", "SceneResult", "CriticalResult", "AtRateResult"]
 
 
+_IMMUTABLE = (bool, int, float, str, type(None))
+
+
+def _plain_copy(x):
+    """A deep copy of result data (numbers, strings, None, lists, tuples, dicts, arrays), built
+    directly for those types (copy.deepcopy for anything else): to_dict runs once per scene of
+    a study, where deepcopy's generic machinery cost ~5x as much."""
+    if isinstance(x, _IMMUTABLE):
+        return x
+    if type(x) is list:
+        return [_plain_copy(v) for v in x]
+    if type(x) is tuple:
+        return tuple(_plain_copy(v) for v in x)
+    if type(x) is dict:
+        return {k: _plain_copy(v) for k, v in x.items()}
+    return copy.deepcopy(x)
+
+
 def _fmt(v) -> str:
     if isinstance(v, float):
         return "NaN" if math.isnan(v) else f"{v:.6g}"
@@ -102,7 +120,7 @@ class Result(Mapping):
         dict
             Exactly the keys and values of the result, in order.
         """
-        return copy.deepcopy(self._data)
+        return {k: _plain_copy(v) for k, v in self._data.items()}
 
     def attrs(self, name: str) -> dict:
         """The CF attributes of a field (``units``, ``long_name``, and where declared

@@ -1,5 +1,7 @@
 """The kernels' named argument bundles (kernels/params.py): every compiled function takes at most
-10 parameters, and a bundle passed in the place of another is refused."""
+10 parameters, and a bundle passed in the place of another is refused; the default build holds
+one specialisation per kernel, every kernel compiled without reference counting and none
+returning an array."""
 
 import ast
 import inspect
@@ -106,14 +108,42 @@ from sweep.pipeline.execute import warm, warm_fields, representatives
 from sweep.warm import KINDS
 warm(representatives(KINDS))
 warm_fields("auto")
-many = {}
+many, arrays_out = {}, {}
 for m in pkgutil.walk_packages(kernels.__path__, "kernels."):
     mod = importlib.import_module(m.name)
     for name, obj in vars(mod).items():
-        if getattr(obj, "__module__", None) == m.name and hasattr(obj, "signatures") and len(obj.signatures) > 1:
-            many[m.name + "." + name] = [str(s) for s in obj.signatures]
-print(json.dumps(many))
+        if getattr(obj, "__module__", None) == m.name and hasattr(obj, "signatures"):
+            if len(obj.signatures) > 1:
+                many[m.name + "." + name] = [str(s) for s in obj.signatures]
+            for sig, cres in obj.overloads.items():
+                if "array" in str(cres.signature.return_type).lower():
+                    arrays_out[m.name + "." + name] = str(cres.signature.return_type)
+print(json.dumps({"many": many, "arrays_out": arrays_out}))
 """
+
+
+def _keywords(decorator) -> dict:
+    if not isinstance(decorator, ast.Call):
+        return {}
+    return {k.arg: getattr(k.value, "value", None) for k in decorator.keywords}
+
+
+def test_every_kernel_runs_without_reference_counting():
+    """Every @njit function under kernels/ is compiled with ``_nrt=False``: no kernel allocates
+    (the caller owns every array), so numba's reference counts of array views (row slices,
+    ``.view(np.int64)``, bundle fields) are pure cost: they were ~19 % of a solve's compiled time
+    (docs/kernels.md).  Without them a kernel cannot allocate (numba refuses to compile it) and
+    must not hand an array to Python (nothing would own it):
+    test_the_default_build_compiles_each_kernel_once lists the kernels that return arrays."""
+    missing = []
+    for path in sorted(KERNELS.rglob("*.py")):
+        for node in ast.walk(ast.parse(path.read_text())):
+            if isinstance(node, ast.FunctionDef):
+                for d in node.decorator_list:
+                    if _is_njit(d) and _keywords(d).get("_nrt", True) is not False:
+                        missing.append(f"{path.relative_to(KERNELS.parent).as_posix()}:{node.lineno} {node.name}")
+    assert len(compiled_functions()) > 80
+    assert not missing, "kernels compiled with reference counting: " + ", ".join(missing)
 
 
 def test_the_default_build_compiles_each_kernel_once(tmp_path):
@@ -133,5 +163,10 @@ def test_the_default_build_compiles_each_kernel_once(tmp_path):
         [sys.executable, "-c", SPECIALISATIONS], capture_output=True, text=True, cwd=KERNELS.parent, env=env
     )
     assert p.returncode == 0, p.stderr[-2000:]
-    many = json.loads(p.stdout.strip().splitlines()[-1])
-    assert set(many) <= {"kernels.observe.reset"}, many
+    out = json.loads(p.stdout.strip().splitlines()[-1])
+    assert set(out["many"]) <= {"kernels.observe.reset"}, out["many"]
+    # compiled without reference counting (test_every_kernel_runs_without_reference_counting), a
+    # kernel returning an array to Python would hand back memory nothing owns; numba refuses a
+    # returned array that is not an argument, but not a tuple of views.  The one such kernel is
+    # kernels.fv.work_rows: row views of its argument, for other kernels only.
+    assert set(out["arrays_out"]) <= {"kernels.fv.work_rows"}, out["arrays_out"]
