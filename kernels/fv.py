@@ -75,16 +75,16 @@ def cell_states(v, pb, work):
     # row by row (elementwise, so the same numbers as one call over the three rows): a reshape
     # would compile numba's shape-error formatting into every caller
     ibuf = work[Work.K].view(np.int64)
-    vlog(lnr, lnr, ibuf)  # ln(1.5 (v_lo + v_hi))
-    vlog(m, m, ibuf)  # ln u
-    vlog(g, g, ibuf)  # ln J
+    vlog(lnr, ibuf)  # ln(1.5 (v_lo + v_hi))
+    vlog(m, ibuf)  # ln u
+    vlog(g, ibuf)  # ln J
     for i in range(n):
         lnr[i] = THIRD * lnr[i]
         st[i] = lnr[i]
         q[i] = beta * g[i]
     ibuf = work[Work.G].view(np.int64)
-    vexp(st, st, ibuf)  # r_c
-    vexp(q, q, ibuf)  # J^beta
+    vexp(st, ibuf)  # r_c
+    vexp(q, ibuf)  # J^beta
     ia = 1.0 / alpha
     iw = 1.0 / w
     for i in range(n):
@@ -144,10 +144,10 @@ def face_r2(v, out, ibuf):
     n = v.shape[0]
     for i in range(n):
         out[i] = 3.0 * v[i]
-    vlog(out, out, ibuf)
+    vlog(out, ibuf)
     for i in range(n):
         out[i] = 2.0 * THIRD * out[i]
-    vexp(out, out, ibuf)
+    vexp(out, ibuf)
 
 
 @njit(cache=True, _nrt=False, error_model="numpy")

@@ -8,8 +8,11 @@ loops without calls, which LLVM turns into SIMD code.  Accuracy: within 1 ulp of
 on the ranges the model uses (tests/kernels/test_vecmath.py).  Domain: finite normal positive x
 for vlog; |x| < 708 for vexp (2^k must stay a normal number); the callers guarantee both.
 
-``ibuf`` is int64 scratch of the same length (a float64 row of the caller's work array viewed
-as int64 will do); ``out`` may be ``x`` itself.
+Both work in place: ``x[i]`` is read and written at the same index in one array, which LLVM
+vectorises; with a separate ``out`` that is ``x`` itself (every caller's case) it cannot rule out
+a shifted overlap, and its run-time check sends the loop to the scalar version, ~2x slower
+(docs/kernels.md).  ``ibuf`` is int64 scratch of the same length, another array than ``x`` (a
+float64 row of the caller's work array viewed as int64 will do).
 """
 
 import numpy as np
@@ -31,18 +34,18 @@ ONE_BITS = 0x3FF0000000000000
 
 
 @njit(cache=True, _nrt=False, error_model="numpy")
-def vlog(x, out, ibuf):
-    """out[i] = ln x[i] (fdlibm e_log.c; x finite, normal, > 0)."""
+def vlog(x, ibuf):
+    """x[i] = ln x[i], in place (fdlibm e_log.c; x finite, normal, > 0)."""
     n = x.shape[0]
     xi = x.view(np.int64)
     mb = ibuf.view(np.float64)
-    for i in range(n):  # exponent and mantissa m in [1, 2)
+    for i in range(n):  # exponent k (into x) and mantissa m in [1, 2) (into ibuf)
         b = xi[i]
-        out[i] = float(((b >> 52) & 0x7FF) - 1023)
         ibuf[i] = (b & MANT) | ONE_BITS
+        x[i] = float(((b >> 52) & 0x7FF) - 1023)
     for i in range(n):
         m = mb[i]
-        k = out[i]
+        k = x[i]
         if m > SQRT2:  # m in [sqrt(1/2), sqrt 2)
             m = 0.5 * m
             k = k + 1.0
@@ -53,12 +56,12 @@ def vlog(x, out, ibuf):
         t1 = w * (LG2 + w * (LG4 + w * LG6))
         t2 = z * (LG1 + w * (LG3 + w * (LG5 + w * LG7)))
         hfsq = 0.5 * f * f
-        out[i] = k * LN2_HI - ((hfsq - (s * (hfsq + t1 + t2) + k * LN2_LO)) - f)
+        x[i] = k * LN2_HI - ((hfsq - (s * (hfsq + t1 + t2) + k * LN2_LO)) - f)
 
 
 @njit(cache=True, _nrt=False, error_model="numpy")
-def vexp(x, out, ibuf):
-    """out[i] = e^x[i] (fdlibm e_exp.c reduction and polynomial; |x| < 708)."""
+def vexp(x, ibuf):
+    """x[i] = e^x[i], in place (fdlibm e_exp.c reduction and polynomial; |x| < 708)."""
     n = x.shape[0]
     sb = ibuf.view(np.float64)
     for i in range(n):
@@ -69,7 +72,7 @@ def vexp(x, out, ibuf):
         r = hi - lo
         t = r * r
         c = r - t * (P1 + t * (P2 + t * (P3 + t * (P4 + t * P5))))
-        out[i] = 1.0 - ((lo - (r * c) / (2.0 - c)) - hi)
+        x[i] = 1.0 - ((lo - (r * c) / (2.0 - c)) - hi)
         ibuf[i] = (np.int64(kf) + 1023) << 52  # the bits of 2^k
     for i in range(n):
-        out[i] = out[i] * sb[i]
+        x[i] = x[i] * sb[i]

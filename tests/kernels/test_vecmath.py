@@ -26,20 +26,21 @@ def ulps(got, want):
     ],
 )
 def test_vlog_is_within_one_ulp_of_libm(x):
-    out, ib = np.empty_like(x), np.empty(x.size, np.int64)
-    vlog(x, out, ib)
+    out, ib = x.copy(), np.empty(x.size, np.int64)
+    vlog(out, ib)
     assert ulps(out, np.array([math.log(t) for t in x])) <= 1.0
 
 
-def test_vlog_exact_values_and_in_place():
+def test_vlog_exact_values_in_place_on_a_row():
     x = np.array([1.0, 2.0, 0.5, 1024.0, 2.0**-1000])
-    out, ib = np.empty_like(x), np.empty(x.size, np.int64)
-    vlog(x, out, ib)
+    out, ib = x.copy(), np.empty(x.size, np.int64)
+    vlog(out, ib)
     np.testing.assert_array_equal(out[:1], [0.0])
     np.testing.assert_allclose(out[1:], [math.log(t) for t in x[1:]], rtol=2e-16)
-    y = x.copy()
-    vlog(y, y, ib)
-    np.testing.assert_array_equal(y, out)
+    work = np.zeros((2, x.size))  # as the kernels call it: a row, another row as int64 scratch
+    work[0] = x
+    vlog(work[0], work[1].view(np.int64))
+    np.testing.assert_array_equal(work[0], out)
 
 
 @pytest.mark.parametrize(
@@ -52,20 +53,21 @@ def test_vlog_exact_values_and_in_place():
     ],
 )
 def test_vexp_is_within_one_ulp_of_libm(x):
-    out, ib = np.empty_like(x), np.empty(x.size, np.int64)
-    vexp(x, out, ib)
+    out, ib = x.copy(), np.empty(x.size, np.int64)
+    vexp(out, ib)
     assert ulps(out, np.array([math.exp(t) for t in x])) <= 1.0
 
 
-def test_vexp_exact_values_and_in_place():
+def test_vexp_exact_values_in_place_on_a_row():
     x = np.array([0.0, math.log(2.0), -math.log(2.0) * 10])
-    out, ib = np.empty_like(x), np.empty(x.size, np.int64)
-    vexp(x, out, ib)
+    out, ib = x.copy(), np.empty(x.size, np.int64)
+    vexp(out, ib)
     assert out[0] == 1.0
     np.testing.assert_allclose(out[1:], [2.0, 2.0**-10], rtol=2e-16)
-    y = x.copy()
-    vexp(y, y, ib)
-    np.testing.assert_array_equal(y, out)
+    work = np.zeros((2, x.size))
+    work[0] = x
+    vexp(work[0], work[1].view(np.int64))
+    np.testing.assert_array_equal(work[0], out)
 
 
 def test_cell_states_match_the_scalar_laws():
