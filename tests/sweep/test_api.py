@@ -152,29 +152,12 @@ def test_critical_and_at_rate_results_are_typed():
     sc = sweep.Scene(mu0=0.0, mu=-5e3, cells=24, rtol=1e-2)
     c = sweep.critical_rate(sc, 0.1)
     assert isinstance(c, sweep.CriticalResult) and c.verdict == "cracks-at-any-rate" == c["verdict"]
-    keys = [
-        "verdict",
-        "critical_fd_star",
-        "critical_fd_star_err",
-        "critical_rate_m_s",
-        "critical_rate_m_s_err",
-        "critical_rate_mm_h",
-        "critical_rate_mm_h_err",
-        "solves",
-        "wall_s",
-        "fracture_stress",
-        "fracture_stress_pa",
-        "stress_scale_pa",
-        "max_s_theta_qs",
-        "max_s_theta_free",
-        "max_s_theta_free_err",
-        "tau_s",
-        "rtol",
-        "bracket",
-        "points",
-        "monotone",
-        "message",
-    ]
+    # the CLI's JSON keys, in order: each critical rate in three units, each with its error
+    rates = [f"critical_{unit}{err}" for unit in ("fd_star", "rate_m_s", "rate_mm_h") for err in ("", "_err")]
+    stresses = ["fracture_stress", "fracture_stress_pa", "stress_scale_pa"]
+    limits = ["max_s_theta_qs", "max_s_theta_free", "max_s_theta_free_err"]
+    keys = ["verdict", *rates, "solves", "wall_s", *stresses, *limits, "tau_s", "rtol"]
+    keys += ["bracket", "points", "monotone", "message"]
     assert list(c.to_dict()) == keys
     assert c.max_s_theta_qs == pytest.approx(meta.QUASI_STATIC_MAX, rel=1e-9)
     assert c.units("fracture_stress_pa") == "Pa" and c.units("critical_fd_star") == "1"
