@@ -42,7 +42,9 @@ class Result(Mapping):
     Notes
     -----
     Fields are read as attributes or as keys; neither can be assigned.  ``to_dict()`` returns a
-    deep copy as a plain ``dict``.
+    deep copy as a plain ``dict``.  The metadata of a field, ``attrs(name)``, ``units(name)`` and
+    ``long_name(name)``, takes the name of a field of this result and raises ``KeyError`` for a
+    name that is not one or has no declared metadata (bookkeeping such as ``levels``).
     """
 
     __slots__ = ("_data",)
@@ -95,33 +97,13 @@ class Result(Mapping):
 
     # -- plain data and metadata ------------------------------------------------------------------
     def to_dict(self) -> dict:
-        """The fields as a new plain ``dict`` (a deep copy: changing it leaves the result as it is).
-
-        Returns
-        -------
-        dict
-            Exactly the keys and values of the result, in order.
-        """
+        """The fields as a new plain ``dict``, exactly the keys and values of the result in order (a
+        deep copy: changing it leaves the result as it is)."""
         return copy.deepcopy(self._data)
 
     def attrs(self, name: str) -> dict:
-        """The CF attributes of a field (``units``, ``long_name``, and where declared
-        ``paper_equation``, ``comment``, ``flag_values``/``flag_meanings``).
-
-        Parameters
-        ----------
-        name : str
-            A field of this result.
-
-        Returns
-        -------
-        dict
-
-        Raises
-        ------
-        KeyError
-            If ``name`` is not a field or has no declared metadata (bookkeeping such as ``levels``).
-        """
+        """The CF attributes of field ``name``: ``units``, ``long_name``, and where declared
+        ``paper_equation``, ``comment``, ``flag_values``/``flag_meanings``."""
         if name not in self._data:
             raise KeyError(f"{name!r} is not a field of this {type(self).__name__}")
         if name in self._OWN_META:
@@ -132,17 +114,8 @@ class Result(Mapping):
         return meta.attrs_of(self._META_NAME.get(name, name))
 
     def units(self, name: str) -> str | None:
-        """The units of a field: ``"1"`` for a dimensionless number (in the paper's scales, named
-        in its long name), an SI or lab unit for a dimensional one, ``None`` for text.
-
-        Parameters
-        ----------
-        name : str
-            A field of this result.
-
-        Returns
-        -------
-        str or None
+        """The units of field ``name``: ``"1"`` for a dimensionless number (in the paper's scales,
+        named in its long name), an SI or lab unit for a dimensional one, ``None`` for text.
 
         Examples
         --------
@@ -153,17 +126,8 @@ class Result(Mapping):
         return self.attrs(name).get("units")
 
     def long_name(self, name: str) -> str:
-        """What a field is, in words (with the scale of a dimensionless value), as in the netCDF files.
-
-        Parameters
-        ----------
-        name : str
-            A field of this result.
-
-        Returns
-        -------
-        str
-        """
+        """What field ``name`` is, in words (with the scale of a dimensionless value), as in the
+        netCDF files."""
         return self.attrs(name)["long_name"]
 
     # -- display ------------------------------------------------------------------------------------

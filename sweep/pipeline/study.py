@@ -160,11 +160,7 @@ class Study:
         Returns
         -------
         Study
-
-        Raises
-        ------
-        StudyError
-            One line naming the offending key, as for a study file.
+            What :func:`load_study` gives for that file, or the ``StudyError`` it raises.
 
         Examples
         --------
