@@ -60,6 +60,17 @@ def fail(what: str, allowed: str):
     sys.exit(2)
 
 
+# --no-NAME skips a part of the run (and makes it partial): {NAME: the part}
+SKIPS = {
+    "coverage": "the coverage of the error estimates",
+    "compile": "the cold/warm compile measurements",
+    "throughput": "the fracture-map throughput runs",
+    "fields": "the fields-cost pairs",
+    "critical": "the critical-rate queries",
+    "protocol": "the stress-limited schedule queries",
+}
+
+
 class _Parser(argparse.ArgumentParser):
     def error(self, message):
         opts = ", ".join(a.option_strings[-1] for a in self._actions if a.option_strings)
@@ -75,19 +86,15 @@ def parse(argv):
         action="store_true",
         help="only the coverage of the error estimates (bench.coverage): docs/benchmarks_coverage.md",
     )
-    ap.add_argument("--no-coverage", action="store_true", help="skip the coverage of the error estimates")
     ap.add_argument("--scenes", nargs="+", metavar="NAME", help="restrict to these scenes (of bench.config.SCENES)")
-    ap.add_argument("--no-compile", action="store_true", help="skip the cold/warm compile measurements")
     ap.add_argument(
         "--compile-base",
         default=config.COMPILE_BASE,
         metavar="COMMIT",
         help=f"the A side of the cold-compile A/B (default {config.COMPILE_BASE})",
     )
-    ap.add_argument("--no-throughput", action="store_true", help="skip the fracture-map throughput runs")
-    ap.add_argument("--no-fields", action="store_true", help="skip the fields-cost pairs")
-    ap.add_argument("--no-critical", action="store_true", help="skip the critical-rate queries")
-    ap.add_argument("--no-protocol", action="store_true", help="skip the stress-limited schedule queries")
+    for name, what in SKIPS.items():
+        ap.add_argument(f"--no-{name}", action="store_true", help=f"skip {what}")
     ap.add_argument(
         "--no-study",
         dest="study",
@@ -107,16 +114,7 @@ def suffix(args) -> str:
         return "_quick"
     if args.only_coverage:
         return "_coverage"
-    if (
-        args.scenes
-        or args.no_coverage
-        or args.no_compile
-        or args.no_throughput
-        or args.no_fields
-        or args.no_critical
-        or args.no_protocol
-        or not args.study
-    ):
+    if args.scenes or any(getattr(args, "no_" + name) for name in SKIPS) or not args.study:
         return "_partial"
     return ""
 
