@@ -4,11 +4,10 @@ shortened by Illinois regula falsi on the step length (kernels.roots) until a st
 ``switched`` records a switch in the observables.
 """
 
-import numpy as np
 from numba import njit
 
 from .fv import FREE
-from .roots import falsi_point, illinois_update
+from .roots import falsi_point, illinois_update, step_bracket
 from .state import Surf, Vec
 from .stepcontrol import trial
 
@@ -38,11 +37,7 @@ def locate_release(rn, mode, h, c_old, c_new, v, surf_guess):
     fd_star = rn.pb.amb.fd_star
     h_used = h
     nrhs = 0
-    h_lo = 0.0
-    h_hi = h
-    c_lo = c_old
-    c_hi = c_new
-    side = np.int64(0)  # int64, not a literal (one specialisation of illinois_update)
+    h_lo, h_hi, c_lo, c_hi, side = step_bracket(h, c_old, c_new)
     for _ in range(RELEASE_ITERS):
         if abs(c_new) <= RELEASE_C_TOL * fd_star or (h_hi - h_lo) <= RELEASE_H_TOL * h or c_lo <= 0.0:
             break

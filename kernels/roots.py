@@ -1,7 +1,8 @@
 """Scalar root finding shared by the surface solves and the event location.
 
-* ``falsi_point`` and ``illinois_update``: one Illinois (modified regula falsi) step on a bracket;
-  kernels.solve's release location uses them on the step length.
+* ``step_bracket``, ``falsi_point`` and ``illinois_update``: the bracket [0, h] of a search on a
+  step length and one Illinois (modified regula falsi) step on it; the release location
+  (kernels.release) and the Eulerian surface-mode switch (kernels.eulerian.loop) use them.
 * ``falling_root_start``/``falling_root_next``: the root of a decreasing g with g(x0) > 0 on a
   bracket grown upward from x0, then Illinois.  The evaporation-limited surface state is this
   search three times (kernels.fv.capped_surface_state in ln(J_s - 1), capped_surface_mu in mu,
@@ -20,6 +21,7 @@
 
 from collections import namedtuple
 
+import numpy as np
 from numba import njit
 
 # phases of a falling-root search
@@ -31,6 +33,13 @@ DONE = 3  # s.x is the root
 RootSearch = namedtuple(
     "RootSearch", ("x", "lo", "hi", "flo", "fhi", "side", "step", "x0", "anchored", "grown", "iters", "phase")
 )
+
+
+@njit(cache=True, error_model="numpy")
+def step_bracket(h, g0, gh):
+    """The bracket [0, h] of a root of g on a step length, g(0) = g0 and g(h) = gh of opposite
+    signs, as the (lo, hi, flo, fhi, side) of illinois_update (side 0: no end has moved yet)."""
+    return 0.0, h, g0, gh, np.int64(0)  # int64, not a literal (one specialisation of illinois_update)
 
 
 @njit(cache=True, error_model="numpy")

@@ -16,7 +16,7 @@ from ..fv import AUTO, CAPPED, FREE
 from ..observe import close_run, max_index, reset
 from ..params import Problem
 from ..rkc import S_MAX, rkc2_h_max, rkc2_stages
-from ..roots import falsi_point, illinois_update
+from ..roots import falsi_point, illinois_update, step_bracket
 from ..state import EULER_OBS_INIT
 from ..status import S_DOMAIN, S_HMIN, S_INIT, S_MAXSTEPS, S_OK, S_STALLED
 from .model import Surf, Work, capped_surface_J, rhs, solid_volume
@@ -104,11 +104,7 @@ def _locate_switch(y, f0, h, t, rho, sw, mode, pb, sc):
     surf = sc.surf
     vecs = sc.vec
     nrhs = 0
-    hlo = 0.0
-    glo = g0
-    hhi = h
-    ghi = g1
-    side = np.int64(0)  # int64, not a literal (one specialisation of illinois_update)
+    hlo, hhi, glo, ghi, side = step_bracket(h, g0, g1)
     hh = h
     ok = abs(ghi) <= ctol
     for _ in range(60):
