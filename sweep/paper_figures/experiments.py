@@ -78,6 +78,14 @@ def lab_run(scene: Scene, scales: Scales | None = None) -> dict:
     return out
 
 
+def _save_titled(fig, out, title, set_title=None):
+    """The figure titled (9 pt, by ``set_title``: fig.suptitle unless given, e.g. a single axes'
+    set_title), its layout tightened, saved to ``out``."""
+    (fig.suptitle if set_title is None else set_title)(title, fontsize=9)
+    fig.tight_layout()
+    save_figure(fig, out)
+
+
 def swelling_experiment_numbers() -> dict:
     """The swelling bead in lab units, with the early-time exponent of (a/a_d - 1) ~ t**n fitted
     as swelling_exponents fits it (power_fit on POWER_WINDOW and POWER_HALVES, in units of tau: the
@@ -115,13 +123,11 @@ def swelling_experiment(out) -> dict:
     inset.set_ylabel("a/a_d - 1", fontsize=7)
     inset.tick_params(which="both", labelsize=6)
     inset.legend(fontsize=7, loc="upper left")
-    ax.set_title(
+    title = (
         f"swelling in water: a_d = 0.76 mm, RH 0.6 -> water, omega = {OMEGA_TEXT}, alpha 250, chi 0.4;\n"
-        f"k0 8.0e-20 m^2, T 295 K: tau = {tau:.3g} s (paper ~4.5e5 s)",
-        fontsize=9,
+        f"k0 8.0e-20 m^2, T 295 K: tau = {tau:.3g} s (paper ~4.5e5 s)"
     )
-    fig.tight_layout()
-    save_figure(fig, out)
+    _save_titled(fig, out, title, ax.set_title)
     n1, n2 = s["n_halves"]
     print(
         f"tau {tau:.4g} s ({tau / EXP_TAU_S - 1:+.1%} from the paper's 4.5e5 s); mu*_0 {experiment_mu_air():.5g}; "
@@ -159,13 +165,11 @@ def drying_experiment(out) -> list:
     ax2.text(
         0.02, 0.03, "dotted: the paper's measured rates; dash-dot: crossover t_c", fontsize=7, transform=ax2.transAxes
     )
-    fig.suptitle(
+    title = (
         f"evaporation-limited drying of the swollen bead (a_d = 0.76 mm, omega = {OMEGA_TEXT}) in air at "
-        f"RH {EXP_RH}, F_d* = {', '.join(f'{x:g}' for x in EXP_FD)}; tau = {runs[0]['tau_s']:.3g} s",
-        fontsize=9,
+        f"RH {EXP_RH}, F_d* = {', '.join(f'{x:g}' for x in EXP_FD)}; tau = {runs[0]['tau_s']:.3g} s"
     )
-    fig.tight_layout()
-    save_figure(fig, out)
+    _save_titled(fig, out, title)
     print(f"rate scale a_d/tau {runs[0]['rate_scale_m_s'] * MS_TO_MM_H:.5g} mm/h; a0 {runs[0]['a0_mm']:.3f} mm")
     for r, fd, paper in zip(runs, EXP_FD, EXP_RATE_MM_H):
         print(
@@ -206,13 +210,11 @@ def free_drying_experiment(out) -> dict:
     ax2.set_xlabel("t (s)")
     ax2.set_ylabel("drying flux F_d (mm/h)")
     ax2.legend(fontsize=7, loc="lower left")
-    fig.suptitle(
+    title = (
         f"free drying (F_d* -> inf) of the swollen bead of the drying figure: a_d = 0.76 mm, omega = {OMEGA_TEXT}, "
-        f"RH {EXP_RH}; tau = {r['tau_s']:.3g} s",
-        fontsize=9,
+        f"RH {EXP_RH}; tau = {r['tau_s']:.3g} s"
     )
-    fig.tight_layout()
-    save_figure(fig, out)
+    _save_titled(fig, out, title)
     print(
         f"free drying: t50 {r['t50_s']:.3g} s, t90 {r['t90_s']:.3g} s, "
         f"t99 {r['t99_s']:.3g} s ({r['t99_s'] / 60:.3g} min); "
