@@ -7,7 +7,8 @@ One test, in steps that build on each other:
 - the wheel is built (``pip wheel --no-deps``) from a copy of the source tree (so no stale
   ``build/`` of the checkout leaks into it, and the checkout gets none), and its file list is
   exactly the source's packages: every ``.py`` of kernels/, solver/ and sweep/, the shipped
-  studies as ``sweep/studies/*.toml``, nothing else (no tests, bench, caches);
+  studies as ``sweep/studies/*.toml``, the example data and ``sweep/variables.toml``, nothing
+  else (no tests, bench, caches);
 - it is installed into a new venv (no system site-packages) and, from an empty directory with a
   private ``XDG_CACHE_HOME`` and no ``PYTHONPATH``/``NUMBA_CACHE_DIR``/``GELSWEEP_CACHE_DIR``, the
   installed ``gelsweep`` runs ``--version``, ``warm``, ``scene --json``, ``studies``,
@@ -49,11 +50,12 @@ def run(argv, cwd, env=None, timeout=1800):  # a bound against a hang, not a spe
 
 
 def expected_wheel_files() -> set:
-    """What the wheel must hold besides its .dist-info: the source's modules, the studies and the
-    example data (the tutorial's CSV)."""
+    """What the wheel must hold besides its .dist-info: the source's modules, the studies, the
+    example data (the tutorial's CSV) and sweep.meta's table of variables."""
     out = {p.relative_to(REPO).as_posix() for pkg in PACKAGES for p in (REPO / pkg).rglob("*.py")}
     out |= {f"sweep/studies/{p.name}" for p in (REPO / "studies").glob("*.toml")}
     out |= {f"sweep/data/{p.name}" for p in (REPO / "sweep" / "data").glob("*.csv")}
+    out.add("sweep/variables.toml")
     return out
 
 
