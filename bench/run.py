@@ -167,10 +167,13 @@ def main(argv=None):
         comp["cold_build"] = runs.cold_build(args.compile_base, 1 if args.quick else config.COMPILE_REPEATS, log)
     runs.warm_up(methods)
     rows = runs.work_precision(scenes, methods, refs, args.quick, log)
-    thr = {} if args.no_throughput else runs.throughput(log, args.quick, args.study)
-    fields = {} if args.no_fields else runs.fields_cost(log, args.quick)
-    critical = {} if args.no_critical else runs.critical_cost(log, args.quick)
-    protocol = {} if args.no_protocol else runs.protocol_cost(log, args.quick)
+    measure = {  # the parts of the run after the work-precision rows, each skipped by its --no-NAME
+        "throughput": lambda: runs.throughput(log, args.quick, args.study),
+        "fields": lambda: runs.fields_cost(log, args.quick),
+        "critical": lambda: runs.critical_cost(log, args.quick),
+        "protocol": lambda: runs.protocol_cost(log, args.quick),
+    }
+    parts = {name: {} if getattr(args, "no_" + name) else m() for name, m in measure.items()}
     meta = dict(
         quick=args.quick,
         date=_dt.datetime.now(_dt.UTC).strftime("%Y-%m-%d %H:%M UTC"),
@@ -181,18 +184,7 @@ def main(argv=None):
         config=config.run_config(),
         total_s=time.perf_counter() - T0,
     )
-    run = dict(
-        meta=meta,
-        scenes=scenes,
-        methods=methods,
-        rows=rows,
-        throughput=thr,
-        fields=fields,
-        critical=critical,
-        protocol=protocol,
-        compile=comp,
-        references=refs,
-    )
+    run = dict(meta=meta, scenes=scenes, methods=methods, rows=rows, **parts, compile=comp, references=refs)
     if not (args.quick or args.no_coverage or args.scenes):
         run["coverage"] = coverage_run(args, log)
     run["headline"] = report.headline(run)
