@@ -401,6 +401,8 @@ def add_scene_options(parser, skip=()) -> None:
 
 
 def build_parser() -> argparse.ArgumentParser:
+    from sweep.cli import protocol as protocol_cli
+
     p = _Parser(
         prog=PROG,
         description=__doc__.split("\n")[0],
@@ -436,11 +438,7 @@ def build_parser() -> argparse.ArgumentParser:
         help=f"at most N trace rows (default 200000; allowed: whole numbers in "
         f"[{TRACE_ROWS_RANGE[0]}, {TRACE_ROWS_RANGE[1]}])",
     )
-    s.add_argument(
-        "--stages",
-        metavar="FILE.toml",
-        help="a protocol: the stages of a stage file (sweep.protocol), the gel's state carried from stage to stage",
-    )
+    protocol_cli.add_stages_option(s)
     s.set_defaults(func=cmd_scene)
 
     r = sub.add_parser("run", help="run a study (a file, or a shipped study by name) into a netCDF result")
@@ -477,8 +475,6 @@ def build_parser() -> argparse.ArgumentParser:
     )
     q.set_defaults(func=cmd_plot)
     c = lab_cli.add_critical_parser(sub, add_scene_options)
-    from sweep.cli import protocol as protocol_cli
-
     pr = protocol_cli.add_protocol_parser(sub, add_scene_options)
     f = fit_cli.add_fit_parser(sub)
     d = sub.add_parser(

@@ -20,6 +20,15 @@ from sweep.units import Scales, UnitsError, dimensional_twins, rh_from_mu
 STAGE_OWNED = {"mu": "--mu", "fd_star": "--fd-star", "rh": "--rh", "drying_rate": "--drying-rate"}
 
 
+def add_stages_option(parser):
+    """``--stages FILE.toml`` of ``scene`` (cmd_scene hands such a run to cmd_scene_stages)."""
+    parser.add_argument(
+        "--stages",
+        metavar="FILE.toml",
+        help="a protocol: the stages of a stage file (sweep.protocol), the gel's state carried from stage to stage",
+    )
+
+
 def protocol_from_args(args):
     """(Protocol, Scales or None) from --stages and the other scene options (which override the
     file's base scene; the lab scales of the command line are under the file's)."""
