@@ -12,13 +12,15 @@ read nothing about a variable from anywhere else.
 
 The entries are data: ``sweep/variables.toml``, one TOML table per group (``parameters``,
 ``observables``, ``bookkeeping``, ``scales``, ``critical``, ``fields``, ``coords``), read once at
-import into the dicts of :class:`Var` below (PARAMETERS, OBSERVABLES, ...).  What is derived from
+import into the dicts of :class:`Var` below (PARAMETERS, OBSERVABLES, ...), and the typed results'
+own fields (``results``: :func:`result_fields`).  What is derived from
 other tables stays here: the flags of ``status`` (kernels/status.py) and the ``<field>_err`` entries
 of the space-time fields.
 """
 
 from __future__ import annotations
 
+import functools
 import math
 import tomllib
 from dataclasses import dataclass, replace
@@ -65,6 +67,16 @@ BETA_REFERENCES = (
 STRESS_SCALE = "the stress scale kB T/Omega_p"
 VARIABLES_TOML = Path(__file__).with_name("variables.toml")
 _TABLES = tomllib.loads(VARIABLES_TOML.read_text(encoding="utf-8"))
+
+
+@functools.cache
+def result_fields(*groups: str) -> dict[str, tuple[str | None, str]]:
+    """{field: (units, long_name)} of the typed results' own fields (sweep.results): the groups
+    ``results.<group>`` of variables.toml in turn (a later one wins), units None for text."""
+    out = {}
+    for group in groups:
+        out |= {name: (e.get("units"), e["long_name"]) for name, e in _TABLES["results"][group].items()}
+    return out
 
 
 def _table(group: str) -> dict[str, Var]:

@@ -48,8 +48,9 @@ class Result(Mapping):
     """
 
     __slots__ = ("_data",)
-    # {key: (units, long_name)} for fields that sweep.meta does not declare under that name
-    _OWN_META: dict = {}
+    # the groups of sweep/variables.toml's [results] that declare the fields sweep.meta's other
+    # groups do not declare under that name (sweep.meta.result_fields; a later group wins)
+    _OWN_GROUPS: tuple = ()
     # field -> sweep.meta variable name, where they differ
     _META_NAME: dict = {}
     _HEADLINE: tuple = ()  # the fields the repr shows first
@@ -106,11 +107,12 @@ class Result(Mapping):
         ``paper_equation``, ``comment``, ``flag_values``/``flag_meanings``."""
         if name not in self._data:
             raise KeyError(f"{name!r} is not a field of this {type(self).__name__}")
-        if name in self._OWN_META:
-            units, long_name = self._OWN_META[name]
-            return ({} if units is None else {"units": units}) | {"long_name": long_name}
         from sweep import meta
 
+        own = meta.result_fields(*self._OWN_GROUPS)
+        if name in own:
+            units, long_name = own[name]
+            return ({} if units is None else {"units": units}) | {"long_name": long_name}
         return meta.attrs_of(self._META_NAME.get(name, name))
 
     def units(self, name: str) -> str | None:
@@ -180,10 +182,7 @@ class SceneResult(Result):
 
     __slots__ = ("scene",)
     _META_NAME = {"status_code": "status", "cells": "cells_used", "method": "method_used", "grid": "grid_used"}
-    _OWN_META = {
-        "status": (None, "scene status word"),
-        "startup_s": ("s", "wall-clock time from the command's start to the solve"),
-    }
+    _OWN_GROUPS = ("scene",)
     _HEADLINE = (
         "max_s_theta",
         "t_max_s_theta",
@@ -286,28 +285,17 @@ class SceneResult(Result):
         return ds
 
 
-# fields of both critical_rate's and at_rate's results
-_SEARCH_META = {
-    "tau_s": ("s", "poroelastic time scale tau"),
-    "stress_scale_pa": ("Pa", "stress scale kB T/Omega_p"),
-    "solves": ("1", "scene solves of this call beyond the memo"),
-    "wall_s": ("s", "wall-clock time spent on the call"),
-}
-
-_RATE = "critical evaporation limit F_d*, below which the overall maximum of s_theta stays below the fracture stress"
-
-
 class _SearchResult(Result):
     """The base of critical_rate's and at_rate's results: the metadata of the fields both calls
-    give (``_SEARCH_META``, merged under each subclass's own), and a title naming the field that
-    says how the call ended (``_TITLE_FIELD``)."""
+    give (the group ``results.search``, after each subclass's own), and a title naming the field
+    that says how the call ended (``_TITLE_FIELD``)."""
 
     __slots__ = ()
     _TITLE_FIELD = ""
 
     def __init_subclass__(cls, **kwargs):
         super().__init_subclass__(**kwargs)
-        cls._OWN_META = cls._OWN_META | _SEARCH_META
+        cls._OWN_GROUPS = cls._OWN_GROUPS + ("search",)
 
     def _title(self) -> str:
         return f"{type(self).__name__}: {self._data.get(self._TITLE_FIELD)}"
@@ -360,27 +348,7 @@ class CriticalResult(_SearchResult):
         "solves",
         "message",
     )
-    _OWN_META = {
-        "verdict": (None, "verdict of the critical drying-rate search"),
-        "critical_fd_star": ("1", _RATE + ", scaled by a_d/tau"),
-        "critical_fd_star_err": ("1", "error estimate of critical_fd_star, scaled by a_d/tau"),
-        "fracture_stress": ("1", "fracture stress of the gel, scaled by the stress scale kB T/Omega_p"),
-        "fracture_stress_pa": ("Pa", "fracture stress of the gel"),
-        "max_s_theta_qs": (
-            "1",
-            "quasi-static limit (F_d* -> 0) of the overall maximum of s_theta, scaled by the stress scale kB T/Omega_p",
-        ),
-        "max_s_theta_free": (
-            "1",
-            "overall maximum of s_theta in free drying (F_d* = inf), scaled by the stress scale kB T/Omega_p",
-        ),
-        "max_s_theta_free_err": ("1", "error estimate of max_s_theta_free, scaled by the stress scale kB T/Omega_p"),
-        "rtol": ("1", "requested relative accuracy of every scene solve"),
-        "bracket": ("1", "final bracket [below, above] of the critical F_d*, scaled by a_d/tau"),
-        "points": ("1", "every solved [F_d*, max_s_theta, max_s_theta_err], sorted by F_d*"),
-        "monotone": (None, "whether the solved max stresses rise with F_d* within their error estimates"),
-        "message": (None, "message of the critical drying-rate search"),
-    }
+    _OWN_GROUPS = ("critical",)
 
 
 class AtRateResult(_SearchResult):
@@ -413,16 +381,4 @@ class AtRateResult(_SearchResult):
     __slots__ = ()
     _TITLE_FIELD = "status"
     _HEADLINE = ("fd_star", "rate_mm_h", "max_s_theta", "max_s_theta_kpa", "t_crossover", "t_crossover_h", "status")
-    _OWN_META = {
-        "fd_star": ("1", "evaporation limit F_d* on the drying flux, scaled by a_d/tau"),
-        "rate_m_s": ("m s-1", "evaporation limit on the drying rate"),
-        "rate_mm_h": ("mm h-1", "evaporation limit on the drying rate"),
-        "max_s_theta_kpa": ("kPa", "overall maximum over r and t of the azimuthal effective stress s_theta"),
-        "max_s_theta_err_pa": ("Pa", "error estimate of max_s_theta"),
-        "max_s_theta_err_kpa": ("kPa", "error estimate of max_s_theta"),
-        "t_crossover_h": ("h", "crossover time t_c at which drying stops being evaporation-limited"),
-        "t_crossover_err_s": ("s", "error estimate of t_crossover"),
-        "t_crossover_err_h": ("h", "error estimate of t_crossover"),
-        "status": (None, "scene status word"),
-        "message": (None, "status message of the scene"),
-    }
+    _OWN_GROUPS = ("at_rate",)
