@@ -48,8 +48,10 @@ def table(header, rows) -> list:
 
 def _section(title: str, intro: str, header, row, entries) -> list:
     """A section of the report: its heading, the paragraph that says what was measured and how, and a
-    table of one row per entry (``row(entry)``: the cells, already strings)."""
-    return [f"## {title}\n", intro] + table(header, [row(e) for e in entries]) + [""]
+    table of one row per entry (``row(entry)``: the cells, already strings); no entries (a part of
+    the run that was skipped): no section."""
+    rows = [row(e) for e in entries]
+    return [f"## {title}\n", intro] + table(header, rows) + [""] if rows else []
 
 
 def fmt_e(e) -> str:
@@ -476,8 +478,6 @@ def _throughput(run):
 
 def _fields(run):
     fc = run.get("fields") or {}
-    if not fc:
-        return []
     cfg = run["meta"]["config"]
     target = cfg.get("fields_target", 1.5)
 
@@ -521,8 +521,6 @@ def _fields(run):
 
 def _critical(run):
     cq = run.get("critical") or {}
-    if not cq:
-        return []
 
     def row(r):
         fc, fe = r.get("critical_fd_star"), r.get("critical_fd_star_err")
@@ -549,8 +547,6 @@ def _critical(run):
 
 def _protocol(run):
     pq = run.get("protocol") or {}
-    if not pq:
-        return []
     f = lambda x: "-" if x is None else f"{x:.4g}"  # noqa: E731
 
     def row(r):
