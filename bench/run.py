@@ -60,6 +60,17 @@ def fail(what: str, allowed: str):
     sys.exit(2)
 
 
+# --no-NAME skips a part of the run (and makes it partial): {NAME: the part}
+SKIPS = {
+    "coverage": "the coverage of the error estimates",
+    "compile": "the cold/warm compile measurements",
+    "throughput": "the fracture-map throughput runs",
+    "fields": "the fields-cost pairs",
+    "critical": "the critical-rate queries",
+    "protocol": "the stress-limited schedule queries",
+}
+
+
 class _Parser(argparse.ArgumentParser):
     def error(self, message):
         opts = ", ".join(a.option_strings[-1] for a in self._actions if a.option_strings)
@@ -75,19 +86,15 @@ def parse(argv):
         action="store_true",
         help="only the coverage of the error estimates (bench.coverage): docs/benchmarks_coverage.md",
     )
-    ap.add_argument("--no-coverage", action="store_true", help="skip the coverage of the error estimates")
     ap.add_argument("--scenes", nargs="+", metavar="NAME", help="restrict to these scenes (of bench.config.SCENES)")
-    ap.add_argument("--no-compile", action="store_true", help="skip the cold/warm compile measurements")
     ap.add_argument(
         "--compile-base",
         default=config.COMPILE_BASE,
         metavar="COMMIT",
         help=f"the A side of the cold-compile A/B (default {config.COMPILE_BASE})",
     )
-    ap.add_argument("--no-throughput", action="store_true", help="skip the fracture-map throughput runs")
-    ap.add_argument("--no-fields", action="store_true", help="skip the fields-cost pairs")
-    ap.add_argument("--no-critical", action="store_true", help="skip the critical-rate queries")
-    ap.add_argument("--no-protocol", action="store_true", help="skip the stress-limited schedule queries")
+    for name, what in SKIPS.items():
+        ap.add_argument(f"--no-{name}", action="store_true", help=f"skip {what}")
     ap.add_argument(
         "--no-study",
         dest="study",
@@ -107,16 +114,7 @@ def suffix(args) -> str:
         return "_quick"
     if args.only_coverage:
         return "_coverage"
-    if (
-        args.scenes
-        or args.no_coverage
-        or args.no_compile
-        or args.no_throughput
-        or args.no_fields
-        or args.no_critical
-        or args.no_protocol
-        or not args.study
-    ):
+    if args.scenes or any(getattr(args, "no_" + name) for name in SKIPS) or not args.study:
         return "_partial"
     return ""
 
@@ -169,10 +167,13 @@ def main(argv=None):
         comp["cold_build"] = runs.cold_build(args.compile_base, 1 if args.quick else config.COMPILE_REPEATS, log)
     runs.warm_up(methods)
     rows = runs.work_precision(scenes, methods, refs, args.quick, log)
-    thr = {} if args.no_throughput else runs.throughput(log, args.quick, args.study)
-    fields = {} if args.no_fields else runs.fields_cost(log, args.quick)
-    critical = {} if args.no_critical else runs.critical_cost(log, args.quick)
-    protocol = {} if args.no_protocol else runs.protocol_cost(log, args.quick)
+    measure = {  # the parts of the run after the work-precision rows, each skipped by its --no-NAME
+        "throughput": lambda: runs.throughput(log, args.quick, args.study),
+        "fields": lambda: runs.fields_cost(log, args.quick),
+        "critical": lambda: runs.critical_cost(log, args.quick),
+        "protocol": lambda: runs.protocol_cost(log, args.quick),
+    }
+    parts = {name: {} if getattr(args, "no_" + name) else m() for name, m in measure.items()}
     meta = dict(
         quick=args.quick,
         date=_dt.datetime.now(_dt.UTC).strftime("%Y-%m-%d %H:%M UTC"),
@@ -183,18 +184,7 @@ def main(argv=None):
         config=config.run_config(),
         total_s=time.perf_counter() - T0,
     )
-    run = dict(
-        meta=meta,
-        scenes=scenes,
-        methods=methods,
-        rows=rows,
-        throughput=thr,
-        fields=fields,
-        critical=critical,
-        protocol=protocol,
-        compile=comp,
-        references=refs,
-    )
+    run = dict(meta=meta, scenes=scenes, methods=methods, rows=rows, **parts, compile=comp, references=refs)
     if not (args.quick or args.no_coverage or args.scenes):
         run["coverage"] = coverage_run(args, log)
     run["headline"] = report.headline(run)
