@@ -19,6 +19,11 @@ both Rosenbrock methods is checked through the solver: tests/kernels/test_solver
 
 Returns: 0, S_DOMAIN (a stage left the model's domain) or S_LINEAR (singular matrix), the codes
 of kernels/status.py.
+
+The steps (and kernels.rkc's ``rkc2_step``) are ``inline="always"``: numba types them inside
+their one caller, kernels.stepcontrol.trial, instead of compiling each as a library of its own
+that would optimise and emit the right-hand side's whole call tree once more (docs/kernels.md,
+"Wrappers and library boundaries").
 """
 
 import math
