@@ -213,7 +213,7 @@ def _rkc2_core(problem, v, f0, h, s, mode, jac, pb, sc, new):
     return 0
 
 
-@njit(cache=True, no_cfunc_wrapper=True)
+@njit(cache=True, no_cfunc_wrapper=True, inline="always")
 def rkc2_step(v, f0, h, s, mode, pb, sc, new):
     """One RKC2 step of dv/dt = kernels.fv.rhs_mode(v, pb, mode, ...) with s stages (s >= 2; from ``rkc2_stages``).
 
