@@ -8,6 +8,11 @@ reference path (``reference``, plain Python around SciPy's BDF).  Nothing here i
 ``solver`` or ``sweep``: ``solver`` turns a scene into these arrays and the results back into a
 dict, ``sweep`` validates input.
 
+Every kernel is ``no_cfunc_wrapper=True``: it is called from Python (numba's Python wrapper) or
+from compiled code (the native function), never through a C function pointer, and numba would
+otherwise optimise and emit a C-callable wrapper beside each one (docs/kernels.md, "Wrappers and
+library boundaries").
+
 Numba's on-disk cache is keyed here by a hash of every kernel source file (subpackages too):
 numba links a callee's code into its caller's cache entry, so an edit in ``laws.py`` would
 otherwise leave a stale compiled ``fv.py`` behind (numba keys each file's cache on that file

@@ -9,7 +9,7 @@ from .observe import hermite, hermite_crossing, monotone_slopes
 FRACTIONS = (0.5, 0.9, 0.99)  # of the change a0 -> a_eq: t50, t90, t99
 
 
-@njit(cache=True, error_model="numpy", inline="always")
+@njit(cache=True, no_cfunc_wrapper=True, error_model="numpy", inline="always")
 def report_times(t, t_new, a, a_new, da_old, da_new, out, it_times, a_lo, a_hi):
     """a(t) at the requested times (out.times into out.a_at) inside the accepted step [t, t_new]:
     the Hermite cubic with monotone slopes, clipped to [a_lo, a_hi].  Returns the index of the
@@ -22,7 +22,7 @@ def report_times(t, t_new, a, a_new, da_old, da_new, out, it_times, a_lo, a_hi):
     return it_times
 
 
-@njit(cache=True, error_model="numpy", inline="always")
+@njit(cache=True, no_cfunc_wrapper=True, error_model="numpy", inline="always")
 def fractions(o, nfr, a0, a_eq, t, t_new, a, a_new, da_old, da_new):
     """t50, t90, t99 (FRACTIONS) that a crosses inside the accepted step, on the same cubic.
     nfr: how many were found before; returns how many are found now."""
@@ -42,7 +42,7 @@ def fractions(o, nfr, a0, a_eq, t, t_new, a, a_new, da_old, da_new):
     return nfr
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, no_cfunc_wrapper=True, error_model="numpy")
 def snapshot(t, t_new, v, vnew, f, fnew, snaps, k):
     """Dense output for the requested field times in (t, t_new]: per cell, the cubic Hermite of its
     volume v_i - v_{i-1} from the values and right-hand sides at both ends of the accepted step,

@@ -25,7 +25,7 @@ from .vecmath import vexp, vlog
 THIRD = 1.0 / 3.0
 
 
-@njit(cache=True)
+@njit(cache=True, no_cfunc_wrapper=True)
 def work_rows(work):
     """The cell-state rows of a (state.N_WORK_ROWS, N) work array (kernels.state.Work): J, r_c,
     ln r_c, m = s_r - Pi, g = s_r - s_t, k, s_t, Q (the layout rhs_mode fills and
@@ -42,7 +42,7 @@ def work_rows(work):
     )
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, no_cfunc_wrapper=True, error_model="numpy")
 def cell_states(v, pb, work):
     """Cell J, centre radius, s_r - Pi, s_r - s_t, k and s_t into the work rows J..ST   (eq:J_to_u,
     eq:sigprime, eq:PiMix_nondim).
@@ -107,7 +107,7 @@ def cell_states(v, pb, work):
     return 0
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, no_cfunc_wrapper=True, error_model="numpy")
 def surface_flux(mu_s, a, work, mat, Js_guess, out):
     """Outward flux Q through r = a for surface chemical potential mu_s   (eq:sigrstar, eq:mustar).
 
@@ -120,7 +120,7 @@ def surface_flux(mu_s, a, work, mat, Js_guess, out):
     return _outflow(Js, mu_s, a, work, mat.beta)
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, no_cfunc_wrapper=True, error_model="numpy")
 def _outflow(Js, mu_s, a, work, beta):
     """Q through r = a between the last cell's centre (work's last column) and the surface state
     (J_s, mu_s)."""
@@ -137,7 +137,7 @@ def _outflow(Js, mu_s, a, work, beta):
     return -a * a * kf * dmu / (a - rc_N)
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, no_cfunc_wrapper=True, error_model="numpy")
 def face_r2(v, out, ibuf):
     """r_f^2 = (3 v)^(2/3) at every face (vectorised exp/log; out may not be ibuf's memory)."""
     n = v.shape[0]
@@ -149,7 +149,7 @@ def face_r2(v, out, ibuf):
     vexp(out, out, ibuf)
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, no_cfunc_wrapper=True, error_model="numpy")
 def interior_fluxes(v, rc, lnr, m, g, k, Q, ibuf):
     """Q[i] through face i between cells i and i+1 (i = 0..N-2)   (eq:equilibrium, eq:darcy).
     ibuf: int64 scratch of length N (Q[N-1] is left for the surface flux)."""
@@ -167,7 +167,7 @@ CAPPED = 1  # the outflow is held at a^2 F_d* (the surface sees mu_d(t) > mu_sta
 AUTO = 2  # whichever gives the smaller outflow: min(Q(mu_star), a^2 F_d*)
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, no_cfunc_wrapper=True, error_model="numpy")
 def rhs_mode(v, pb, mode, work, surf, dvdt):
     """dv/dt = -Q with the surface in a given mode   (eq:phi_law; appendix Evaporation-limited drying).
 
@@ -202,13 +202,13 @@ def rhs_mode(v, pb, mode, work, surf, dvdt):
     return 0
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, no_cfunc_wrapper=True, error_model="numpy")
 def rhs(v, pb, work, surf, dvdt):
     """dv/dt with the evaporation limit applied pointwise, F_d = min(F_free, F_d*)   (rhs_mode AUTO)."""
     return rhs_mode(v, pb, np.int64(AUTO), work, surf, dvdt)
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, no_cfunc_wrapper=True, error_model="numpy")
 def capped_surface_mu(a, amb, work, mat, Js_guess, out):
     """mu_d > mu_star at which the outflow equals a^2 F_d*   (appendix Evaporation-limited drying).
 
@@ -231,7 +231,7 @@ def capped_surface_mu(a, amb, work, mat, Js_guess, out):
     return s.x
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, no_cfunc_wrapper=True, error_model="numpy")
 def flux_at_surface_z(z, a, work, mat, out):
     """Outflow through r = a for the surface state J_s = 1 + e^z, whose chemical potential is then
     explicit, mu_s = s_r(J_s, a) - Pi(J_s)   (eq:sigrstar, eq:mustar; as surface_flux).
@@ -244,7 +244,7 @@ def flux_at_surface_z(z, a, work, mat, out):
     return _outflow(Js, mu_s, a, work, mat.beta)
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, no_cfunc_wrapper=True, error_model="numpy")
 def capped_surface_state(a, fd_star, work, mat, Js_free, out):
     """The evaporation-limited surface state: J_s > J_s(mu_star) with outflow a^2 F_d*, and its
     mu_d = s_r - Pi > mu_star   (appendix Evaporation-limited drying).

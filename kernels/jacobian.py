@@ -12,7 +12,7 @@ from .laws import osmotic_stiffness, permeability_J, permeability_J_slope, surfa
 from .state import Surf, Work
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, no_cfunc_wrapper=True, error_model="numpy")
 def fd_jacobian(v, f0, pb, mode, work, surf, fd_work, jac):
     """jac (kernels.params.Tridiag) = d(dv/dt)/dv at v (f0 = rhs(v), whose call left the cell J
     in work[Work.J]); fd_work: (3, N) scratch (the steps, the perturbed state and its rhs).
@@ -57,7 +57,7 @@ def fd_jacobian(v, f0, pb, mode, work, surf, fd_work, jac):
     return 0
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, no_cfunc_wrapper=True, error_model="numpy")
 def _cell_partials(J, r_c, k, Rc, w, alpha, chi, beta):
     """d/dJ and d/dr_c of m = s_r - Pi, g = s_r - s_t and k(J) of one cell   (eq:sigprime, eq:PiMix_nondim).
 
@@ -81,7 +81,7 @@ def _cell_partials(J, r_c, k, Rc, w, alpha, chi, beta):
     )
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, no_cfunc_wrapper=True, error_model="numpy")
 def _cell_face_partials(Ji, r_c, k_i, Rc_i, dvref_i, w, alpha, chi, beta):
     """d(m, g, k) of one cell w.r.t. its lower and upper face volumes: (mL, mR, gL, gR, kL, kR),
     with dJ/dv = -+1/dvref and dr_c/dv = 1/(2 r_c^2) for both faces   (eq:J_to_u)."""
@@ -91,7 +91,7 @@ def _cell_face_partials(Ji, r_c, k_i, Rc_i, dvref_i, w, alpha, chi, beta):
     return -mJ * iv + mr * q, mJ * iv + mr * q, -gJ * iv + gr * q, gJ * iv + gr * q, -kJ * iv, kJ * iv
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, no_cfunc_wrapper=True, error_model="numpy")
 def analytic_jacobian(v, pb, mode, work, surf, jac):
     """jac (kernels.params.Tridiag: lo, di, up) = d(dv/dt)/dv at v by the chain rule through
     rhs_mode   (eq:darcy, eq:mustar).

@@ -8,7 +8,7 @@ import math
 from numba import njit
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, no_cfunc_wrapper=True, error_model="numpy")
 def mixing_bracket(x, ln_1mx, x_alpha, chi):
     """The bracket of eq:PiMix_nondim at x = 1/J, x + ln(1 - x) - x/alpha + chi x^2, so that
     Pi = -bracket/w.  Callers pass ln(1 - x) and x/alpha in the form they have at hand (log1p;
@@ -20,64 +20,64 @@ def mixing_bracket(x, ln_1mx, x_alpha, chi):
     return x + ln_1mx - x_alpha + chi * x * x
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, no_cfunc_wrapper=True, error_model="numpy")
 def osmotic_pressure(J, w, alpha, chi):
     """Pi(J) = -(1/w) [1/J + ln(1 - 1/J) - 1/(alpha J) + chi/J^2]   (eq:PiMix_nondim)."""
     x = 1.0 / J
     return -mixing_bracket(x, math.log1p(-x), x / alpha, chi) / w
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, no_cfunc_wrapper=True, error_model="numpy")
 def osmotic_stiffness(J, w, alpha, chi):
     """-dPi/dJ = (1/(w J^2)) [1/(J-1) + 1/alpha - 2 chi/J]   (derivative of eq:PiMix_nondim)."""
     return (1.0 / (J - 1.0) + 1.0 / alpha - 2.0 * chi / J) / (w * J * J)
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, no_cfunc_wrapper=True, error_model="numpy")
 def s_r(lam_r, J):
     """Radial effective stress (lam_r^2 - 1)/J   (eq:sigprime)."""
     return (lam_r * lam_r - 1.0) / J
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, no_cfunc_wrapper=True, error_model="numpy")
 def s_t(lam_t, J):
     """Azimuthal effective stress (lam_t^2 - 1)/J   (eq:sigprime)."""
     return (lam_t * lam_t - 1.0) / J
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, no_cfunc_wrapper=True, error_model="numpy")
 def permeability(phi, beta):
     """k(phi) = phi / (1 - phi)^beta   (eq:permeability)."""
     return phi / (1.0 - phi) ** beta
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, no_cfunc_wrapper=True, error_model="numpy")
 def permeability_phi_J(phi, J_beta):
     """k = phi/(1 - phi)^beta = phi J^beta from phi and J^beta = 1/(1 - phi)^beta   (eq:permeability,
     eq:J_to_phi); kernels.fv.cell_states has J^beta from its vectorised exp."""
     return phi * J_beta
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, no_cfunc_wrapper=True, error_model="numpy")
 def permeability_J(J, beta):
     """k as a function of J: phi = 1 - 1/J, so k = (1 - 1/J) J^beta   (eq:permeability, eq:J_to_phi)."""
     return permeability_phi_J(1.0 - 1.0 / J, math.exp(beta * math.log(J)))  # J^beta; exp/log is cheaper than pow
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, no_cfunc_wrapper=True, error_model="numpy")
 def permeability_J_slope(J, k, beta):
     """dk/dJ = k (1/(J - 1) + (beta - 1)/J), given k = permeability_J(J, beta)   (derivative of permeability_J)."""
     return k * (1.0 / (J - 1.0) + (beta - 1.0) / J)
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, no_cfunc_wrapper=True, error_model="numpy")
 def surface_residual(J, a, mu_s, w, alpha, chi):
     """s_r(J, lam_t=a) - Pi(J) - mu_s with lam_r = J/a^2   (eq:sigrstar + eq:mustar)."""
     lam_r = J / (a * a)
     return s_r(lam_r, J) - osmotic_pressure(J, w, alpha, chi) - mu_s
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, no_cfunc_wrapper=True, error_model="numpy")
 def surface_residual_x(x, a, mu_s, w, alpha, chi):
     """surface_residual in x = J - 1 > 0, with ln(1 - 1/J) = ln x - ln(1 + x) exact near dry."""
     J = 1.0 + x
@@ -86,7 +86,7 @@ def surface_residual_x(x, a, mu_s, w, alpha, chi):
     return J / (a * a * a * a) - iJ - Pi - mu_s
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, no_cfunc_wrapper=True, error_model="numpy")
 def surface_J(a, mu_s, w, alpha, chi, J_guess):
     """Surface Jacobian J_s solving s_r(J_s, a) - Pi(J_s) = mu_s   (eq:sigrstar, eq:mustar).
 
@@ -124,21 +124,21 @@ def surface_J(a, mu_s, w, alpha, chi, J_guess):
     return 1.0 + math.exp(z)
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, no_cfunc_wrapper=True, error_model="numpy")
 def surface_J_slope(Js, a, w, alpha, chi):
     """dJ_s/da at fixed mu_s: -R_a/R_J = (4 J_s/a^5) / (1/a^4 + 1/J_s^2 - dPi/dJ)   (IFT on surface_residual)."""
     a4 = a * a * a * a
     return 4.0 * Js / (a4 * a) / (1.0 / a4 + 1.0 / (Js * Js) + osmotic_stiffness(Js, w, alpha, chi))
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, no_cfunc_wrapper=True, error_model="numpy")
 def equilibrium_residual(a, mu_star, w, alpha, chi):
     """(a^2 - 1)/a^3 - Pi(a^3) - mu_star   (eq. 29: s_r(a_eq) = Pi(a_eq^3) + mu_star)."""
     J = a * a * a
     return (a * a - 1.0) / J - osmotic_pressure(J, w, alpha, chi) - mu_star
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, no_cfunc_wrapper=True, error_model="numpy")
 def a_eq(mu_star, w, alpha, chi):
     """Equilibrium radius: uniform, isotropic J = a^3 with the surface condition   (eq. 29).
 
@@ -160,19 +160,19 @@ def a_eq(mu_star, w, alpha, chi):
     return (1.0 + math.exp(0.5 * (zlo + zhi))) ** (1.0 / 3.0)
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, no_cfunc_wrapper=True, error_model="numpy")
 def mu_from_rh(rh, w):
     """Ambient chemical potential of humid air: mu_star = (1/w) ln(RH)   (Sec. swelling model)."""
     return math.log(rh) / w
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, no_cfunc_wrapper=True, error_model="numpy")
 def rh_from_mu(mu_star, w):
     """Relative humidity in equilibrium with mu_star: RH = exp(w mu_star)."""
     return math.exp(w * mu_star)
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, no_cfunc_wrapper=True, error_model="numpy")
 def count_equilibria(mu_star, w, alpha, chi):
     """Sign changes of the equilibrium residual (eq. 29) on a fine log grid of J - 1 in [1e-12, 1e9].
 
@@ -192,7 +192,7 @@ def count_equilibria(mu_star, w, alpha, chi):
     return count
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, no_cfunc_wrapper=True, error_model="numpy")
 def effective_diffusivity(J, w, alpha, chi, beta):
     """D(J) = (1 - phi) k(phi) (1/w) [1/(J-1) + 1/alpha - 2 chi/J]: the rate at which internal
     transport evens out the fluid content (MODEL.md, 'Why this is numerically hard')."""

@@ -9,7 +9,7 @@ from .fv import AUTO, capped_surface_state, rhs_mode
 from .state import Surf, Work
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, no_cfunc_wrapper=True, error_model="numpy")
 def hermite(t0, t1, y0, y1, d0, d1, t):
     """Cubic Hermite interpolant of y on [t0, t1] from values and slopes at both ends."""
     h = t1 - t0
@@ -21,7 +21,7 @@ def hermite(t0, t1, y0, y1, d0, d1, t):
     return h00 * y0 + h10 * h * d0 + h01 * y1 + h11 * h * d1
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, no_cfunc_wrapper=True, error_model="numpy")
 def monotone_slopes(t0, t1, y0, y1, d0, d1):
     """Slopes (d0, d1) limited so that the cubic Hermite on [t0, t1] is monotone between y0 and y1
     (Fritsch & Carlson, SIAM J. Numer. Anal. 17, 1980; alpha = d0/delta, beta = d1/delta with delta
@@ -62,7 +62,7 @@ def monotone_slopes(t0, t1, y0, y1, d0, d1):
     return al * delta, be * delta
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, no_cfunc_wrapper=True, error_model="numpy")
 def hermite_crossing(t0, t1, y0, y1, d0, d1, target):
     """First time in [t0, t1] where the Hermite interpolant reaches target (y0, y1 bracket it)."""
     lo = t0
@@ -78,7 +78,7 @@ def hermite_crossing(t0, t1, y0, y1, d0, d1, target):
     return 0.5 * (lo + hi)
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, no_cfunc_wrapper=True, error_model="numpy")
 def surface_state(a, capped, Js_free, amb, work, mat, tmp):
     """(J_s, mu_s) at the surface: the free state, or the evaporation-limited one with mu_d.
 
@@ -91,7 +91,7 @@ def surface_state(a, capped, Js_free, amb, work, mat, tmp):
     return tmp[0], mu_d
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, no_cfunc_wrapper=True, error_model="numpy")
 def snapshot_rows(v_all, which, initial, pb0, pb, cells, surface, sc):
     """Raw field rows of the snapshot states v_all[which] (eq:phi_law surface in mode AUTO, eq:mustar).
 
@@ -132,7 +132,7 @@ def snapshot_rows(v_all, which, initial, pb0, pb, cells, surface, sc):
     return -1
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, no_cfunc_wrapper=True, error_model="numpy")
 def max_index(x):
     """(max_i x_i, its first index i); (-inf, 0) if empty or all NaN."""
     best = -math.inf
@@ -144,13 +144,13 @@ def max_index(x):
     return best, ib
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, no_cfunc_wrapper=True, error_model="numpy")
 def max_cell_stress(work):
     """(max_i s_t, index) over cell centres (the work row ST)."""
     return max_index(work[Work.ST])
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, no_cfunc_wrapper=True, error_model="numpy")
 def settled(v, dvref, a, a0, a_eq, settle):
     """The settling rule of every Lagrangian run (kernels.solve, kernels.reference): |a - a_eq|
     and max |J - J_eq| within settle of their initial distances."""
@@ -168,7 +168,7 @@ def settled(v, dvref, a, a0, a_eq, settle):
     return True
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, no_cfunc_wrapper=True, error_model="numpy")
 def reset(obs, init):
     """Every field of the 1-element record array obs set to its initial value (init: a
     kernels.state Layout's ``init``, in field order); returns the record."""
@@ -178,7 +178,7 @@ def reset(obs, init):
     return obs[0]
 
 
-@njit(cache=True, error_model="numpy", inline="always")
+@njit(cache=True, no_cfunc_wrapper=True, error_model="numpy", inline="always")
 def close_run(o, a, t, steps, rejects, nrhs):
     """The run's last state (a, t) and its step counts into the observables record o (either loop's)."""
     o.a_final = a

@@ -24,7 +24,7 @@ ZOOM_PASSES = 2
 PEAK_FD_MARGIN = 0.1  # the outflow must be this far below the limit (no re-engagement in sight)
 
 
-@njit(cache=True, error_model="numpy", inline="always")
+@njit(cache=True, no_cfunc_wrapper=True, error_model="numpy", inline="always")
 def vertex(t0, t1, t2, y0, y1, y2):
     """Vertex (t, y) of the parabola through three points; (nan, nan) if not a proper maximum."""
     d01 = (y1 - y0) / (t1 - t0)
@@ -40,7 +40,7 @@ def vertex(t0, t1, t2, y0, y1, y2):
     return tv, yv
 
 
-@njit(cache=True, error_model="numpy", inline="always")
+@njit(cache=True, no_cfunc_wrapper=True, error_model="numpy", inline="always")
 def stress_at(rn, a, capped):
     """(max_r s_t including the surface, its radius, at-surface flag, s_t at the surface, J_s, mu_s)
     of the state that the last rhs call described (work/surf)."""
@@ -54,7 +54,7 @@ def stress_at(rn, a, capped):
     return st_surf, a, 1.0, st_surf, st_cell, Js, mu_s
 
 
-@njit(cache=True, error_model="numpy", inline="always")
+@njit(cache=True, no_cfunc_wrapper=True, error_model="numpy", inline="always")
 def fold_stress(o, t, m, r, at_surface, st_surf, st_cell):
     """Fold the stresses of one state at time t into the running maxima."""
     if st_surf > o.max_s_theta_surface:
@@ -68,7 +68,7 @@ def fold_stress(o, t, m, r, at_surface, st_surf, st_cell):
         o.max_at_surface = at_surface
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, no_cfunc_wrapper=True, error_model="numpy")
 def observe_accepted(rn, t, v, f, a, capped, trace):
     """Update the running observables at an accepted state (work/surf from rhs at this state).
     Returns max_r s_t there."""
@@ -96,7 +96,7 @@ def observe_accepted(rn, t, v, f, a, capped, trace):
     return m
 
 
-@njit(cache=True, error_model="numpy", inline="always")
+@njit(cache=True, no_cfunc_wrapper=True, error_model="numpy", inline="always")
 def sample(rn, t_from, v_from, f_from, hz, mode, surf_guess):
     """Integrate one step of length hz from a stored accepted state and fold the stress there into
     the running maximum.  Returns the sampled max_r s_t (nan if the step failed) and rhs calls."""
@@ -117,7 +117,7 @@ def sample(rn, t_from, v_from, f_from, hz, mode, surf_guess):
     return m, 1 + nc
 
 
-@njit(cache=True, error_model="numpy", inline="always")
+@njit(cache=True, no_cfunc_wrapper=True, error_model="numpy", inline="always")
 def zoom(rn, tA, mA, tB, mB, t, m_cur, mode, surf_guess):
     """A maximum of max_r s_t between the last three accepted states (A at tA, B at tB, both in
     the rows VA/FA, VB/FB, and the current one at t): sample at the vertex of the parabola
@@ -168,7 +168,7 @@ def zoom(rn, tA, mA, tB, mB, t, m_cur, mode, surf_guess):
     return nrhs, sampled
 
 
-@njit(cache=True, error_model="numpy", inline="always")
+@njit(cache=True, no_cfunc_wrapper=True, error_model="numpy", inline="always")
 def peak_final(mode, o, fd, fd_star, m_cur, m_prev, peak_drop):
     """Drying: the first release has happened (or the limit never bound), the outflow is well
     below the limit, and max_r s_t is falling and peak_drop below its running maximum."""

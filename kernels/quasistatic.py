@@ -13,13 +13,13 @@ from numba import njit
 SQRT3 = math.sqrt(3.0)
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, no_cfunc_wrapper=True, error_model="numpy")
 def s_qs(a):
     """Uniform effective stress (a^2 - 1)/a^3   (eq. 29)."""
     return (a * a - 1.0) / (a * a * a)
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, no_cfunc_wrapper=True, error_model="numpy")
 def quasistatic_scene(a0, a_eq, fd_star, out):
     """Observables of the quasi-static model for drying (a0 > a_eq) or flux-limited swelling.
 

@@ -19,7 +19,7 @@ RELEASE_C_TOL = 1e-10
 RELEASE_H_TOL = 1e-10
 
 
-@njit(cache=True, error_model="numpy", inline="always")
+@njit(cache=True, no_cfunc_wrapper=True, error_model="numpy", inline="always")
 def locate_release(rn, mode, h, c_old, c_new, v, surf_guess):
     """The release inside the accepted CAPPED step of length h from v, where c = F_free - F_d*
     falls from c_old > 0 to c_new < 0: Illinois regula falsi on the step length (kernels.roots),
@@ -60,7 +60,7 @@ def locate_release(rn, mode, h, c_old, c_new, v, surf_guess):
     return h_used, c_new, nrhs
 
 
-@njit(cache=True, error_model="numpy", inline="always")
+@njit(cache=True, no_cfunc_wrapper=True, error_model="numpy", inline="always")
 def switched(o, mode, t_event, surf):
     """The observers of a switch of the surface mode to ``mode`` at t_event (surf from the rhs
     call in the new mode at the state there)."""

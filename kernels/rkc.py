@@ -47,7 +47,7 @@ P_MODEL = 0
 P_TRIDIAG = 1
 
 
-@njit(cache=True)
+@njit(cache=True, no_cfunc_wrapper=True)
 def chebyshev(s, w0):
     """T_s(w0), T_s'(w0), T_s''(w0) by the three-term recurrences."""
     t0, t1 = 1.0, w0
@@ -74,7 +74,7 @@ def chebyshev(s, w0):
 #     F(Y_s);  rkc2_error(y, Y_s, f0, F(Y_s), h, errv)
 
 
-@njit(cache=True)
+@njit(cache=True, no_cfunc_wrapper=True)
 def rkc2_start(s):
     """(w0, w1, mt_1, cs) of an s-stage step (s >= 2): cs = (T_0, T_1, T_0', T_1', T_0'', T_1'',
     b_0, b_1, a_1) at w0, the recursion's state before stage 2 (b_0 = b_1 = b_2)."""
@@ -86,7 +86,7 @@ def rkc2_start(s):
     return w0, w1, b2 * w1, (1.0, w0, 0.0, 1.0, 0.0, 0.0, b2, b2, 1.0 - b2 * w0)
 
 
-@njit(cache=True)
+@njit(cache=True, no_cfunc_wrapper=True)
 def rkc2_stage(j, w0, w1, cs):
     """(mu_j, nu_j, mt_j, gt_j) of stage j >= 2 (module docstring) and the state shifted to j."""
     t_jm2, t_jm1, d_jm2, d_jm1, e_jm2, e_jm1, b_jm2, b_jm1, a_jm1 = cs
@@ -104,7 +104,7 @@ def rkc2_stage(j, w0, w1, cs):
     return mu, nu, mt, gt, (t_jm1, t_j, d_jm1, d_j, e_jm1, e_j, b_jm1, b_j, 1.0 - b_j * t_j)
 
 
-@njit(cache=True)
+@njit(cache=True, no_cfunc_wrapper=True)
 def rkc2_first(y, f0, mt1, h, y0, y1):
     """Y_0 = y into y0 and Y_1 = y + mt_1 h F_0 into y1."""
     for i in range(y.shape[0]):
@@ -112,7 +112,7 @@ def rkc2_first(y, f0, mt1, h, y0, y1):
         y1[i] = y[i] + mt1 * h * f0[i]
 
 
-@njit(cache=True)
+@njit(cache=True, no_cfunc_wrapper=True)
 def rkc2_combine(coef, h, y, yjm1, yjm2, fy, f0, out):
     """Y_j = (1 - mu - nu) y + mu Y_{j-1} + nu Y_{j-2} + mt h F(Y_{j-1}) + gt h F_0 into out;
     coef = (mu, nu, mt, gt) of stage j (rkc2_stage)."""
@@ -122,14 +122,14 @@ def rkc2_combine(coef, h, y, yjm1, yjm2, fy, f0, out):
         out[i] = c0 * y[i] + mu * yjm1[i] + nu * yjm2[i] + h * (mt * fy[i] + gt * f0[i])
 
 
-@njit(cache=True)
+@njit(cache=True, no_cfunc_wrapper=True)
 def rkc2_error(y, ynew, f0, fnew, h, errv):
     """The SSV98 estimate 0.8 (y_n - y_{n+1}) + 0.4 h (F_n + F_{n+1}) into errv."""
     for i in range(y.shape[0]):
         errv[i] = 0.8 * (y[i] - ynew[i]) + 0.4 * h * (f0[i] + fnew[i])
 
 
-@njit(cache=True)
+@njit(cache=True, no_cfunc_wrapper=True)
 def rkc2_beta(s):
     """Real stability boundary beta(s) = (1 + w0) T_s''(w0)/T_s'(w0) of RKC2 with eps = 2/13."""
     w0 = 1.0 + EPS_DAMP / (s * s)
@@ -137,7 +137,7 @@ def rkc2_beta(s):
     return (1.0 + w0) * e / d
 
 
-@njit(cache=True)
+@njit(cache=True, no_cfunc_wrapper=True)
 def rkc2_stages(h, rho, s_max):
     """Stages s >= 2 with (s^2 - 1)/1.54 >= h rho (rkc.f's rule; beta(s) exceeds (s^2-1)/1.54).
 
@@ -155,13 +155,13 @@ def rkc2_stages(h, rho, s_max):
     return s
 
 
-@njit(cache=True)
+@njit(cache=True, no_cfunc_wrapper=True)
 def rkc2_h_max(rho, s):
     """Largest h that ``rkc2_stages`` accepts for s stages: (s^2 - 1)/(1.54 rho)."""
     return (s * s - 1.0) / (1.54 * rho)
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, no_cfunc_wrapper=True, inline="always")
 def _f(problem, y, jac, pb, mode, work, surf, out):
     """F(y) for the chosen problem; returns the RHS status (0 ok)."""
     if problem == P_MODEL:
@@ -170,7 +170,7 @@ def _f(problem, y, jac, pb, mode, work, surf, out):
     return 0
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, no_cfunc_wrapper=True, inline="always")
 def _rkc2_core(problem, v, f0, h, s, mode, jac, pb, sc, new):
     """The Chebyshev recursion (module docstring) with s >= 2 stages; see ``rkc2_step``."""
     n = v.shape[0]
@@ -213,7 +213,7 @@ def _rkc2_core(problem, v, f0, h, s, mode, jac, pb, sc, new):
     return 0
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, no_cfunc_wrapper=True, inline="always")
 def rkc2_step(v, f0, h, s, mode, pb, sc, new):
     """One RKC2 step of dv/dt = kernels.fv.rhs_mode(v, pb, mode, ...) with s stages (s >= 2; from ``rkc2_stages``).
 
@@ -227,7 +227,7 @@ def rkc2_step(v, f0, h, s, mode, pb, sc, new):
     return _rkc2_core(P_MODEL, v, f0, h, s, mode, Tridiag(f0, f0, f0), pb, sc, new)
 
 
-@njit(cache=True)
+@njit(cache=True, no_cfunc_wrapper=True)
 def rkc2_step_tridiag(v, f0, h, s, jac, pb, sc, new):
     """The same recursion for F(y) = A y with A = jac tridiagonal (kernels.params.Tridiag).
 

@@ -33,13 +33,13 @@ RootSearch = namedtuple(
 )
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, no_cfunc_wrapper=True, error_model="numpy")
 def falsi_point(lo, hi, flo, fhi):
     """The regula falsi point of the bracket [lo, hi] with values flo, fhi of opposite signs."""
     return (lo * fhi - hi * flo) / (fhi - flo)
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, no_cfunc_wrapper=True, error_model="numpy")
 def illinois_update(x, fx, lo, hi, flo, fhi, side):
     """One Illinois (modified regula falsi) bracket update for a root of f with f(lo) > 0 > f(hi).
 
@@ -61,7 +61,7 @@ def illinois_update(x, fx, lo, hi, flo, fhi, side):
     return lo, hi, flo, fhi, side
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, no_cfunc_wrapper=True, error_model="numpy")
 def falling_root_start(x0, step, anchored):
     """A search for the root above x0 of a decreasing g (module docstring): evaluate g at x0 first.
 
@@ -70,7 +70,7 @@ def falling_root_start(x0, step, anchored):
     return RootSearch(x0, x0, x0, 0.0, 0.0, 0, step, x0, anchored, 0, 0, START)
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, no_cfunc_wrapper=True, error_model="numpy")
 def falling_root_next(s, gx, max_grow, g_tol, max_iter):
     """The search state after gx = g(s.x).  Done (s.phase == DONE, the root in s.x) when
     |g| <= g_tol, the bracket has closed to 1e-15 relative, or after max_iter Illinois points;

@@ -55,7 +55,7 @@ def NO_SNAPSHOTS(cells: int) -> Snapshots:
 A_TOL_FACTOR = 0.1
 
 
-@njit(cache=True, error_model="numpy", inline="always")
+@njit(cache=True, no_cfunc_wrapper=True, error_model="numpy", inline="always")
 def _copy_row(m, k, v):
     """m[k, :] = v, element by element: a row assigned from an array compiles numba's
     shape-mismatch error and its string formatting (docs/kernels.md, "Cold compile")."""
@@ -63,7 +63,7 @@ def _copy_row(m, k, v):
         m[k, i] = v[i]
 
 
-@njit(cache=True, error_model="numpy", inline="always")
+@njit(cache=True, no_cfunc_wrapper=True, error_model="numpy", inline="always")
 def _push(vA, fA, vB, fB, v, f):
     """The two-state history moves on: A <- B <- (v, f)."""
     for i in range(v.shape[0]):
@@ -73,7 +73,7 @@ def _push(vA, fA, vB, fB, v, f):
         fB[i] = f[i]
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, no_cfunc_wrapper=True, error_model="numpy")
 def solve_scene(method, v, geo, mat, amb, ctl, out, sc, snaps):
     """Integrate one scene from the state v (overwritten with the final state) until it settles.
 

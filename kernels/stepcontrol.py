@@ -43,13 +43,13 @@ HEUN_SAFETY = 0.9  # explicit Heun: h <= HEUN_SAFETY 2/rho, rho the Gershgorin b
 RKC_RHO_MARGIN = 1.2  # RKC2: rho = RKC_RHO_MARGIN x the Gershgorin bound (rkc.f's 20 % margin)
 
 
-@njit(cache=True, error_model="numpy", inline="always")
+@njit(cache=True, no_cfunc_wrapper=True, error_model="numpy", inline="always")
 def too_small(h, t):
     """Step-size underflow."""
     return h < H_MIN_ABS or h < H_MIN_REL * t
 
 
-@njit(cache=True, error_model="numpy", inline="always")
+@njit(cache=True, no_cfunc_wrapper=True, error_model="numpy", inline="always")
 def reject_factor(err, expo):
     """The step factor after a rejected trial (error norm err > 1; inf: it left the domain)."""
     if err == math.inf:
@@ -57,7 +57,7 @@ def reject_factor(err, expo):
     return max(MIN_FACTOR, SAFETY * err**-expo)
 
 
-@njit(cache=True, error_model="numpy", inline="always")
+@njit(cache=True, no_cfunc_wrapper=True, error_model="numpy", inline="always")
 def accept_factor(err, err_prev, expo, rejected):
     """The step factor after an accepted step (err <= 1): the PI controller, no growth right
     after a rejection (``rejected``: this step was preceded by one)."""
@@ -68,7 +68,7 @@ def accept_factor(err, err_prev, expo, rejected):
     return fac
 
 
-@njit(cache=True, error_model="numpy", inline="always")
+@njit(cache=True, no_cfunc_wrapper=True, error_model="numpy", inline="always")
 def cap_step(method, h, t, t_max, jac):
     """h capped at the explicit methods' stability limit (Jacobian jac) and at t_max - t."""
     if method == M_HEUN:
@@ -84,7 +84,7 @@ def cap_step(method, h, t, t_max, jac):
     return h
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, no_cfunc_wrapper=True, error_model="numpy")
 def trial(rn, mode, h, v, f0, surf_guess, new):
     """One trial step of length h from (v, f0) in a fixed surface mode; on success new[0] is the
     state, new[1] = rhs(new[0]) and work/surf describe it.  Returns (status, error norm, rhs
@@ -125,7 +125,7 @@ def trial(rn, mode, h, v, f0, surf_guess, new):
     return 0, err, 2
 
 
-@njit(cache=True, error_model="numpy", inline="always")
+@njit(cache=True, no_cfunc_wrapper=True, error_model="numpy", inline="always")
 def attempt(rn, mode, h, t, expo, v, surf_guess):
     """Trial steps from the accepted state (t, v; its rhs in the row F0) until one is accepted
     (error norm <= 1; the rows VNEW, FNEW then hold it), the linear solve fails or the step

@@ -38,7 +38,7 @@ from .tridiag import factor_shifted, thomas_solve, tridiag_matvec
 GAMMA_ROS2 = 1.0 + 1.0 / math.sqrt(2.0)
 
 
-@njit(cache=True, error_model="numpy", inline="always")
+@njit(cache=True, no_cfunc_wrapper=True, error_model="numpy", inline="always")
 def ros2_step(v, f0, h, mode, jac, pb, sc, vnew):
     """ROS2: (I - g h A) k1 = f(y); (I - g h A) k2 = f(y + h k1) - 2 k1; y+ = y + h(3 k1 + k2)/2.
 
@@ -67,7 +67,7 @@ def ros2_step(v, f0, h, mode, jac, pb, sc, vnew):
     return 0
 
 
-@njit(cache=True, error_model="numpy", inline="always")
+@njit(cache=True, no_cfunc_wrapper=True, error_model="numpy", inline="always")
 def heun_step(v, f0, h, mode, pb, sc, vnew):
     """Heun: y+ = y + h (f(y) + f(y + h f(y)))/2; errv = y+ - (y + h f(y)) into sc.vec[Vec.ERR]
     (scratch: the rows Y2, K2).  Returns 0 or S_DOMAIN."""
@@ -83,7 +83,7 @@ def heun_step(v, f0, h, mode, pb, sc, vnew):
     return 0
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, no_cfunc_wrapper=True, error_model="numpy")
 def error_norm(errv, vnew, dvref, tol, dJ, da):
     """RMS over cells of |error of J| / (tol min(J - 1, dJ)), or the error of the radius a
     against 0.1 tol min(a, da), whichever is larger.
@@ -141,7 +141,7 @@ R34_BH3 = 0.5
 R34_BH4 = 2.1793326075422950e-1
 
 
-@njit(cache=True, error_model="numpy", inline="always")
+@njit(cache=True, no_cfunc_wrapper=True, error_model="numpy", inline="always")
 def ros34pw2_step(v, f0, h, mode, jac, pb, sc, vnew):
     """One ROS34PW2 step; errv = y+ - y^ (order-2 embedded) into sc.vec[Vec.ERR].  Returns 0,
     S_DOMAIN (a stage outside the domain) or S_LINEAR (singular matrix).  jac, pb, sc as ros2_step

@@ -4,7 +4,7 @@ is diagonally dominant for the diffusive operator)."""
 from numba import njit
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, no_cfunc_wrapper=True, error_model="numpy")
 def thomas_factor(lo, di, up, c, d):
     """LU of the tridiagonal matrix (lo: sub, di: diag, up: super).  c, d: factors for thomas_solve.
 
@@ -25,7 +25,7 @@ def thomas_factor(lo, di, up, c, d):
     return 0
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, no_cfunc_wrapper=True, error_model="numpy")
 def thomas_solve(lo, c, d, b, x):
     """Solve with the factors of thomas_factor; b and x may be the same array."""
     n = b.shape[0]
@@ -36,7 +36,7 @@ def thomas_solve(lo, c, d, b, x):
         x[i] -= c[i] * x[i + 1]
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, no_cfunc_wrapper=True, error_model="numpy")
 def gershgorin_radius(lo, di, up):
     """Upper bound on the spectral radius of a tridiagonal matrix (Gershgorin discs)."""
     n = di.shape[0]
@@ -52,7 +52,7 @@ def gershgorin_radius(lo, di, up):
     return rho
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, no_cfunc_wrapper=True, error_model="numpy")
 def tridiag_matvec(lo, di, up, x, out):
     """out = T x for the tridiagonal T (lo: sub, di: diag, up: super)."""
     n = di.shape[0]
@@ -65,7 +65,7 @@ def tridiag_matvec(lo, di, up, x, out):
         out[i] = s
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, no_cfunc_wrapper=True, error_model="numpy")
 def factor_shifted(lo, di, up, gh, mlo, mdi, mup, c, d):
     """Form M = I - gh T (T tridiagonal) in mlo/mdi/mup and factor it for thomas_solve.
 

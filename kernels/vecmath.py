@@ -30,7 +30,7 @@ MANT = 0x000FFFFFFFFFFFFF
 ONE_BITS = 0x3FF0000000000000
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, no_cfunc_wrapper=True, error_model="numpy")
 def vlog(x, out, ibuf):
     """out[i] = ln x[i] (fdlibm e_log.c; x finite, normal, > 0)."""
     n = x.shape[0]
@@ -56,7 +56,7 @@ def vlog(x, out, ibuf):
         out[i] = k * LN2_HI - ((hfsq - (s * (hfsq + t1 + t2) + k * LN2_LO)) - f)
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, no_cfunc_wrapper=True, error_model="numpy")
 def vexp(x, out, ibuf):
     """out[i] = e^x[i] (fdlibm e_exp.c reduction and polynomial; |x| < 708)."""
     n = x.shape[0]

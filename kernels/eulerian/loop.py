@@ -29,7 +29,7 @@ EVENT_TOL = 1e-6  # a located switch has |F_free - target| <= EVENT_TOL F_d*
 RHO_EVERY = 25  # accepted steps between spectral-radius updates
 
 
-@njit(cache=True, error_model="numpy", inline="always")
+@njit(cache=True, no_cfunc_wrapper=True, error_model="numpy", inline="always")
 def _observe(y, t, mode, pb, work, surf, tmp, o, solid0):
     """Fold the accepted state y (work/surf from an rhs call at y) into the record o."""
     n = y.shape[0] - 1
@@ -68,7 +68,7 @@ def _observe(y, t, mode, pb, work, surf, tmp, o, solid0):
     o.solid_final = sv
 
 
-@njit(cache=True, error_model="numpy", inline="always")
+@njit(cache=True, no_cfunc_wrapper=True, error_model="numpy", inline="always")
 def _linear_crossing(tk, frac, a0, dA, t_old, t, a_old, a_new):
     """tk, or, while tk is NaN, the time in the step [t_old, t] where a crosses a0 + frac dA
     (linear between the accepted states) if it does."""
@@ -90,7 +90,7 @@ class Switch(NamedTuple):
     ctol: float
 
 
-@njit(cache=True, error_model="numpy", inline="always")
+@njit(cache=True, no_cfunc_wrapper=True, error_model="numpy", inline="always")
 def _locate_switch(y, f0, h, t, rho, sw, mode, pb, sc):
     """The surface-mode switch inside the accepted step of length h: Illinois regula falsi
     (kernels.roots) on g(h) = sg (c(h) - target), c = F_free - F_d*, from the bracket sw
@@ -142,7 +142,7 @@ def _locate_switch(y, f0, h, t, rho, sw, mode, pb, sc):
     return hh, 0, nrhs
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, no_cfunc_wrapper=True, error_model="numpy")
 def solve_loop(y, geo, mat, amb, ctl, obs, sc):
     """Integrate the paper's scheme from y (uniform equilibrium at t = 0) until settled.
 

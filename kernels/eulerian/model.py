@@ -50,7 +50,7 @@ def geometry(cells: int):
     return xf, xc, vol
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, no_cfunc_wrapper=True, error_model="numpy")
 def cell_states(phi, a, xf, xc, w, alpha, chi, beta, work):
     """J, centre radius, m = s_r - Pi, g = s_r - s_t, (1-phi) k and s_t at cell centres.
 
@@ -83,7 +83,7 @@ def cell_states(phi, a, xf, xc, w, alpha, chi, beta, work):
     return 0
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, no_cfunc_wrapper=True, error_model="numpy")
 def surface_flux(mu_s, a, m_in, g_in, rc_in, mat, Js_guess, out):
     """Outward fluid flux Q (per steradian) through r = a for surface potential mu_s.
 
@@ -100,7 +100,7 @@ def surface_flux(mu_s, a, m_in, g_in, rc_in, mat, Js_guess, out):
     return -a * a * ks * dmudr
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, no_cfunc_wrapper=True, error_model="numpy")
 def rhs(y, mode, pb, work, surf, dydt):
     """dy/dt of the paper's scheme (module docstring) in surface mode FREE, CAPPED or AUTO.
 
@@ -152,7 +152,7 @@ def rhs(y, mode, pb, work, surf, dydt):
     return 0
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, no_cfunc_wrapper=True, error_model="numpy")
 def solid_volume(y, vol):
     """sum_i V_i (1 - phi_i) per steradian (1/3 for the unit dry sphere)."""
     n = y.shape[0] - 1
@@ -163,7 +163,7 @@ def solid_volume(y, vol):
     return a * a * a * s
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, no_cfunc_wrapper=True, error_model="numpy")
 def capped_surface_J(y, amb, mat, work, Js_guess, out):
     """J_s of the evaporation-limited surface: mu_d in [mu_star, m_in] with Q(mu_d) = a^2 F_d*.
 

@@ -28,7 +28,7 @@ Vec = slots(
 NVEC = len(Vec)
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, no_cfunc_wrapper=True, error_model="numpy")
 def rkc2_step(y, f0, h, s, mode, pb, work, surf, vecs):
     """One RKC2 step: the recursion and error estimate of kernels/rkc.py (SSV98 eqs. 2.4-2.6, 2.9)
     over this scheme's rhs.
@@ -58,7 +58,7 @@ def rkc2_step(y, f0, h, s, mode, pb, work, surf, vecs):
     return 0
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, no_cfunc_wrapper=True, error_model="numpy")
 def spectral_radius(y, fy, mode, pb, work, surf, vecs, iters):
     """Nonlinear power iteration on J d ~ (F(y + eps d) - F(y))/eps, warm-started from vec.
 
@@ -111,7 +111,7 @@ def spectral_radius(y, fy, mode, pb, work, surf, vecs, iters):
     return 1.2 * sigma
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, no_cfunc_wrapper=True, error_model="numpy")
 def err_norm(y, errv, rtol, a_scale):
     """Max over cells of |error of phi| / (rtol max(phi (1 - phi), 1e-6)), or of the error of a
     against rtol a_scale, whichever is larger (NaN counts as too large)."""
