@@ -33,7 +33,7 @@ MANT = 0x000FFFFFFFFFFFFF
 ONE_BITS = 0x3FF0000000000000
 
 
-@njit(cache=True, _nrt=False, error_model="numpy")
+@njit(cache=True, _nrt=False, no_cfunc_wrapper=True, error_model="numpy")
 def vlog(x, ibuf):
     """x[i] = ln x[i], in place (fdlibm e_log.c; x finite, normal, > 0)."""
     n = x.shape[0]
@@ -59,7 +59,7 @@ def vlog(x, ibuf):
         x[i] = k * LN2_HI - ((hfsq - (s * (hfsq + t1 + t2) + k * LN2_LO)) - f)
 
 
-@njit(cache=True, _nrt=False, error_model="numpy")
+@njit(cache=True, _nrt=False, no_cfunc_wrapper=True, error_model="numpy")
 def vexp(x, ibuf):
     """x[i] = e^x[i], in place (fdlibm e_exp.c reduction and polynomial; |x| < 708)."""
     n = x.shape[0]
