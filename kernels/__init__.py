@@ -2,11 +2,11 @@
 
 The physics and numerics are ``@njit(cache=True, _nrt=False, no_cfunc_wrapper=True)`` functions
 over floats and arrays the caller allocates (no reference counts: docs/kernels.md); beside them
-are plain-data modules that the compiled code reads as constants: the layouts of the compiled state (``state``: the observables' record, named slots of the scratch
-arrays), the status table (``status``), the reference grid (``grid``, NumPy) and the SciPy
-reference path (``reference``, plain Python around SciPy's BDF).  Nothing here imports
-``solver`` or ``sweep``: ``solver`` turns a scene into these arrays and the results back into a
-dict, ``sweep`` validates input.
+are plain-data modules that the compiled code reads as constants: the layouts of the compiled
+state (``state``: the observables' record, named slots of the scratch arrays), the status table
+(``status``), the reference grid (``grid``, NumPy) and the SciPy reference path (``reference``,
+plain Python around SciPy's BDF).  Nothing here imports ``solver`` or ``sweep``: ``solver``
+turns a scene into these arrays and the results back into a dict, ``sweep`` validates input.
 
 Every kernel is ``no_cfunc_wrapper=True``: it is called from Python (numba's Python wrapper) or
 from compiled code (the native function), never through a C function pointer, and numba would
