@@ -7,7 +7,6 @@ this module (as Scene validation does) does not load numba.
 
 from __future__ import annotations
 
-import functools
 import math
 from functools import lru_cache
 
@@ -52,7 +51,7 @@ def equilibrium_problem(scene):
     return None
 
 
-@functools.lru_cache(maxsize=4096)
+@lru_cache(maxsize=4096)
 def equilibrium_radius(mu: float, w: float, alpha: float, chi: float) -> float:
     """a_eq at ambient mu (kernels.laws.a_eq), memoised: one scene asks for its two radii from
     the Peclet number, the quasi-static check and the run itself."""
@@ -71,31 +70,31 @@ def drying_peclet(scene):
     """Pe = F_d* / D(J_eq) of a drying scene with a finite limit, else None."""
     if not (scene.drying and math.isfinite(scene.fd_star)):
         return None
-    return scene.fd_star / _diffusivity_at_eq(scene.mu, scene.omega_ratio, scene.alpha, scene.chi, scene.beta)
+    w, al, ch = scene.omega_ratio, scene.alpha, scene.chi
+    return scene.fd_star / diffusivity(equilibrium_radius(scene.mu, w, al, ch) ** 3, w, al, ch, scene.beta)
 
 
-@functools.lru_cache(maxsize=4096)
-def _diffusivity_at_eq(mu: float, w: float, alpha: float, chi: float, beta: float) -> float:
-    """D(J_eq) at ambient mu, memoised: the ladder asks for a scene's Peclet number several times
-    a run (time tolerance, first grid, split, time regime), each a call through numba's dispatcher."""
+@lru_cache(maxsize=4096)
+def diffusivity(J: float, w: float, alpha: float, chi: float, beta: float) -> float:
+    """D(J) (kernels.laws.effective_diffusivity), memoised: a run asks for a scene's Peclet number
+    several times (time tolerance, first grid, split, time regime) and the quasi-static check for
+    D(3 sqrt 3), each otherwise a call through numba's dispatcher."""
     from kernels.laws import effective_diffusivity
 
-    return effective_diffusivity(equilibrium_radius(mu, w, alpha, chi) ** 3, w, alpha, chi, beta)
+    return effective_diffusivity(J, w, alpha, chi, beta)
 
 
 def quasi_static_error(scene, policy: Policy = DEFAULT_POLICY):
     """Estimated relative error of the closed-form max_s_theta, policy.qs_c F_d* / D(3 sqrt 3)
     (solver.policy: its calibration), or None where it does not apply (swelling; a quasi-static
     maximum not at a = sqrt 3 inside the path; free drying)."""
-    from kernels.laws import effective_diffusivity
-
     if not scene.drying or not math.isfinite(scene.fd_star):
         return None
     w, al, ch = scene.omega_ratio, scene.alpha, scene.chi
     a0, aeq = radii(scene)
     if not (aeq < math.sqrt(3.0) < a0):
         return None
-    D = effective_diffusivity(3.0 * math.sqrt(3.0), w, al, ch, scene.beta)
+    D = diffusivity(3.0 * math.sqrt(3.0), w, al, ch, scene.beta)
     return policy.qs_c * scene.fd_star / D
 
 

@@ -30,10 +30,10 @@ from types import SimpleNamespace
 import numpy as np
 
 from kernels import dense, grid, params, solve, state, status
-from kernels.laws import a_eq as a_eq_fn
 from kernels.observe import hermite_crossing, monotone_slopes
 
-from .driver import TIME_COURSE, control_and_outputs, method_of
+from .driver import TIME_COURSE, control_and_outputs, method_of, reference_grid
+from .physics import equilibrium_radius
 from .policy import DEFAULT_POLICY, Policy
 from .resolution import extrapolate, first_grid, ladder, next_cells, order2_grid, richardson_div, time_tolerance
 
@@ -119,9 +119,8 @@ class StageRunner:
     def __init__(self, protocol, cells: int, tol: float, policy: Policy = DEFAULT_POLICY):
         self.method, self.code = method_of(protocol)
         self.w, self.al, self.ch, self.be = protocol.omega_ratio, protocol.alpha, protocol.chi, protocol.beta
-        self.a_init = a_eq_fn(protocol.mu0, self.w, self.al, self.ch)
-        self.R_f = grid.reference_faces(cells, protocol.grid)
-        self.dvref, self.Rc = grid.geometry(self.R_f)
+        self.a_init = equilibrium_radius(protocol.mu0, self.w, self.al, self.ch)
+        self.R_f, self.dvref, self.Rc = reference_grid(cells, protocol.grid)
         self.geo = params.Geometry(self.dvref, self.Rc)
         self.mat = params.material(w=self.w, alpha=self.al, chi=self.ch, beta=self.be)
         self.obs = state.OBS.new()
@@ -134,7 +133,7 @@ class StageRunner:
         return grid.uniform_state(self.R_f, self.a_init**3)
 
     def a_eq(self, mu: float) -> float:
-        return a_eq_fn(mu, self.w, self.al, self.ch)
+        return equilibrium_radius(mu, self.w, self.al, self.ch)
 
     def stage(self, v, mu, fd_star, duration, a_start, times=None, a_at=None, rows: int = 0, grow: bool = False):
         """One stage from the state v (overwritten with the stage's final state): (kernel status,
@@ -203,8 +202,8 @@ def solve_stages_on_grid(
     method, _ = method_of(protocol)
     w, al, ch = protocol.omega_ratio, protocol.alpha, protocol.chi
     stages = protocol.stages
-    a_init = a_eq_fn(protocol.mu0, w, al, ch)
-    a_last = a_eq_fn(stages[-1].mu, w, al, ch)
+    a_init = equilibrium_radius(protocol.mu0, w, al, ch)
+    a_last = equilibrium_radius(stages[-1].mu, w, al, ch)
     run = StageRunner(protocol, cells, tol, policy)
     v = run.initial_state()
     times_in = tuple(protocol.times if times is None else times)
@@ -231,7 +230,7 @@ def solve_stages_on_grid(
     fd_initial = None
     for k, s in enumerate(stages):
         last = k == len(stages) - 1
-        aeq = a_eq_fn(s.mu, w, al, ch)
+        aeq = equilibrium_radius(s.mu, w, al, ch)
         finite = math.isfinite(s.duration)
         # requested protocol times inside this stage (the first stage also answers t <= 0)
         idx = [
@@ -501,10 +500,9 @@ def solve_stages_reference(protocol, cells: int = 200, rtol: float = 1e-9, atol:
 
     w, al, ch, be = protocol.omega_ratio, protocol.alpha, protocol.chi, protocol.beta
     atol = rtol * 1e-3 if atol is None else atol
-    a_init = a_eq_fn(protocol.mu0, w, al, ch)
-    a_last = a_eq_fn(protocol.stages[-1].mu, w, al, ch)
-    R_f = grid.reference_faces(cells, protocol.grid)
-    dvref, Rc = grid.geometry(R_f)
+    a_init = equilibrium_radius(protocol.mu0, w, al, ch)
+    a_last = equilibrium_radius(protocol.stages[-1].mu, w, al, ch)
+    R_f, dvref, Rc = reference_grid(cells, protocol.grid)
     y = grid.uniform_state(R_f, a_init**3)
     tq = np.asarray(protocol.times, dtype=float)
     a_at = np.full(tq.shape, np.nan)
@@ -522,7 +520,7 @@ def solve_stages_reference(protocol, cells: int = 200, rtol: float = 1e-9, atol:
         return (3.0 * v[-1]) ** (1.0 / 3.0)
 
     for s in protocol.stages:
-        aeq = a_eq_fn(s.mu, w, al, ch)
+        aeq = equilibrium_radius(s.mu, w, al, ch)
         model = Model(params.problem_of(dvref, Rc, w=w, alpha=al, chi=ch, beta=be, mu_star=s.mu, fd_star=s.fd_star))
         finite = math.isfinite(s.duration)
         # to equilibrium: the scenes this path checks settle within 0.1 tau (drying by ~1e-2)
